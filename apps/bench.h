@@ -1,0 +1,8 @@
+// The `hsac bench` benchmarks, one function per kind (see cmd_bench.cpp for the table).
+#pragma once
+
+namespace hsac::apps {
+
+int bench_dense(int argc, char** argv, int first);
+
+}  // namespace hsac::apps

@@ -1,0 +1,125 @@
+#include "apps/cli.h"
+
+#include <charconv>
+#include <cmath>
+#include <sstream>
+
+namespace hsac::apps {
+
+Args::Args(std::string command, std::vector<OptionSpec> spec, int argc, char** argv, int first)
+    : command_(std::move(command)), spec_(std::move(spec)) {
+    for (int k = first; k < argc; k++) {
+        std::string a = argv[k];
+        if (a == "--help" || a == "-h") {
+            help_ = true;
+            continue;
+        }
+        if (a.rfind("--", 0) != 0) throw UsageError(command_ + ": unexpected argument '" + a + "'");
+        std::string name = a.substr(2), value;
+        bool inline_value = false;
+        if (const auto eq = name.find('='); eq != std::string::npos) {
+            value = name.substr(eq + 1);
+            name = name.substr(0, eq);
+            inline_value = true;
+        }
+        const OptionSpec* opt = nullptr;
+        for (const auto& s : spec_)
+            if (s.name == name) opt = &s;
+        if (!opt)
+            throw UsageError(command_ + ": unknown option '--" + name + "' (see hsac " + command_ +
+                             " --help)");
+        if (opt->value_name.empty()) {
+            if (inline_value) throw UsageError(command_ + ": option '--" + name + "' takes no value");
+        } else if (!inline_value) {
+            if (k + 1 >= argc) throw UsageError(command_ + ": option '--" + name + "' needs a value");
+            value = argv[++k];
+        }
+        auto& slot = values_[name];
+        if (!slot.empty() && !opt->repeatable)
+            throw UsageError(command_ + ": option '--" + name + "' given more than once");
+        slot.push_back(value);
+    }
+}
+
+std::string Args::str(const std::string& name, const std::string& fallback) const {
+    const auto it = values_.find(name);
+    return it == values_.end() ? fallback : it->second.back();
+}
+
+std::vector<std::string> Args::all(const std::string& name) const {
+    const auto it = values_.find(name);
+    return it == values_.end() ? std::vector<std::string>{} : it->second;
+}
+
+long long parse_int(const std::string& text, const std::string& what) {
+    long long v = 0;
+    const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec != std::errc() || p != text.data() + text.size() || text.empty())
+        throw UsageError(what + ": '" + text + "' is not an integer");
+    return v;
+}
+
+double parse_real(const std::string& text, const std::string& what) {
+    double v = 0;
+    const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec != std::errc() || p != text.data() + text.size() || text.empty() || !std::isfinite(v))
+        throw UsageError(what + ": '" + text + "' is not a finite number");
+    return v;
+}
+
+long long Args::integer(const std::string& name, long long fallback, long long lo, long long hi) const {
+    if (!has(name)) return fallback;
+    const long long v = parse_int(str(name, ""), command_ + " --" + name);
+    if (v < lo || v > hi) {
+        std::ostringstream os;
+        os << command_ << " --" << name << ": " << v << " is out of range [" << lo << ", " << hi << "]";
+        throw UsageError(os.str());
+    }
+    return v;
+}
+
+double Args::real(const std::string& name, double fallback, double lo, double hi) const {
+    if (!has(name)) return fallback;
+    const double v = parse_real(str(name, ""), command_ + " --" + name);
+    if (v < lo || v > hi) {
+        std::ostringstream os;
+        os << command_ << " --" << name << ": " << v << " is out of range [" << lo << ", " << hi << "]";
+        throw UsageError(os.str());
+    }
+    return v;
+}
+
+std::vector<int> Args::int_list(const std::string& name, const std::string& fallback) const {
+    const std::string text = str(name, fallback);
+    std::vector<int> out;
+    std::size_t start = 0;
+    while (start <= text.size()) {
+        const auto comma = text.find(',', start);
+        const std::string item =
+            text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+        const long long v = parse_int(item, command_ + " --" + name);
+        if (v < 1 || v > 1 << 20)
+            throw UsageError(command_ + " --" + name + ": '" + item + "' must be positive");
+        out.push_back(static_cast<int>(v));
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+    }
+    return out;
+}
+
+std::string Args::usage(const std::string& summary) const {
+    std::ostringstream os;
+    os << "usage: hsac " << command_ << " [options]\n\n" << summary << "\n\noptions:\n";
+    for (const auto& s : spec_) {
+        std::string left = "  --" + s.name + (s.value_name.empty() ? "" : " " + s.value_name);
+        if (left.size() < 28) left.resize(28, ' ');
+        os << left << " " << s.help;
+        if (!s.default_value.empty()) os << " (default " << s.default_value << ")";
+        if (s.repeatable) os << " (repeatable)";
+        os << "\n";
+    }
+    os << "  --help                       this text\n";
+    return os.str();
+}
+
+}  // namespace hsac::apps

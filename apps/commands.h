@@ -1,0 +1,9 @@
+// The `hsac` subcommands. Each takes the whole argv and the index of its first own argument, and
+// returns the process exit code; usage errors are thrown as UsageError (exit 2).
+#pragma once
+
+namespace hsac::apps {
+
+int cmd_bench(int argc, char** argv, int first);
+
+}  // namespace hsac::apps

@@ -1,0 +1,50 @@
+// `hsac`: one command, subcommands dispatched from a table (DESIGN.md §4).
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "apps/cli.h"
+#include "apps/commands.h"
+
+namespace {
+
+struct Command {
+    const char* name;
+    const char* summary;
+    int (*run)(int argc, char** argv, int first);
+};
+
+constexpr Command kCommands[] = {
+    {"bench", "measure throughput: dense kernels (bench dense), and later update, env, act",
+     hsac::apps::cmd_bench},
+};
+
+void print_help() {
+    std::printf("usage: hsac <command> [options]\n\nHybrid Soft Actor-Critic trainer.\n\ncommands:\n");
+    for (const auto& c : kCommands) std::printf("  %-10s %s\n", c.name, c.summary);
+    std::printf("\n'hsac <command> --help' describes each command's options.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
+        print_help();
+        return argc < 2 ? 2 : 0;
+    }
+    for (const auto& c : kCommands) {
+        if (std::strcmp(argv[1], c.name) != 0) continue;
+        try {
+            return c.run(argc, argv, 2);
+        } catch (const hsac::apps::UsageError& e) {
+            std::fprintf(stderr, "hsac: %s\n", e.what());
+            return 2;
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "hsac %s: error: %s\n", c.name, e.what());
+            return 1;
+        }
+    }
+    std::fprintf(stderr, "hsac: unknown command '%s' (see hsac --help)\n", argv[1]);
+    return 2;
+}

@@ -1,0 +1,46 @@
+// Dense (fully connected) layer with a fused activation: forward, backward, and their scalar twins.
+//
+// Layouts: x (B, I), y (B, O) and dy (B, O) are row-major with rows packed (leading dimension I or O);
+// W (O, I) is row-major, one row of weights per output feature, as in torch.nn.Linear; b has O entries.
+//
+// Flop model (for benchmarks): forward 2·B·I·O; backward 4·B·I·O with dx, 2·B·I·O without.
+#pragma once
+
+#include <cstddef>
+
+namespace hsac::kernels {
+
+// activation fused into the dense output; its derivative is taken from the output y
+enum class Act : int { Identity = 0, Relu = 1, LeakyRelu = 2, Tanh = 3 };
+
+// slope of LeakyRelu for negative inputs (the torch default)
+inline constexpr float kLeakySlope = 0.01f;
+
+// y = act(x · Wᵀ + b): y (B, O) is written; b may be null (no bias). Rows may be unaligned.
+// For B = 1 a matrix-vector path streams W once (the acting path).
+void dense_forward(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act);
+
+// Backward of dense_forward. dy (B, O) is the gradient with respect to y; y and x are the forward
+// output and input. Accumulates: dx (B, I) += dz · W (dx may be null when x is data),
+// dw (O, I) += dzᵀ · x, db (O) += Σ_b dz (db may be null), where dz = dy ⊙ act'(y).
+// dz (B, O) is caller scratch that receives dz; it may alias dy (dy is then overwritten), and it
+// may be null when act is Identity (dz = dy is used directly).
+void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
+                    const float* x, const float* w, int B, int I, int O, Act act);
+
+// scalar references (the specification); instantiated for float and double
+template <class T>
+void dense_forward_ref(T* y, const T* x, const T* w, const T* b, int B, int I, int O, Act act);
+
+template <class T>
+void dense_backward_ref(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, const T* x, const T* w, int B,
+                        int I, int O, Act act);
+
+// act applied to one value, and act'(z) expressed through y = act(z) (shared with nn/ and tests)
+template <class T>
+T act_apply(T z, Act act);
+
+template <class T>
+T act_grad_from_output(T y, Act act);
+
+}  // namespace hsac::kernels

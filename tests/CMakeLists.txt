@@ -1,0 +1,16 @@
+include(Catch)
+
+add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
+# the checker itself must catch an upward include (a test that cannot fail proves nothing)
+add_test(NAME layering_detects_violation
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering_fixture -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
+set_tests_properties(layering_detects_violation PROPERTIES PASS_REGULAR_EXPRESSION "kernels/bad.h: kernels may not include nn/")
+
+add_executable(test_kernels
+    support/main.cpp
+    kernels/test_dense.cpp
+    kernels/test_optim.cpp
+)
+target_link_libraries(test_kernels PRIVATE hsac::kernels Catch2::Catch2 hsac_tests_warnings)
+target_include_directories(test_kernels PRIVATE ${PROJECT_SOURCE_DIR})
+catch_discover_tests(test_kernels TEST_PREFIX "kernels/")

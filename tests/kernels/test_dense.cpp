@@ -1,0 +1,166 @@
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "kernels/dense.h"
+#include "tests/support/catch.h"
+#include "tests/support/numeric.h"
+
+using hsac::kernels::Act;
+namespace hk = hsac::kernels;
+namespace ht = hsac::test;
+
+namespace {
+
+constexpr Act kActs[] = {Act::Identity, Act::Relu, Act::LeakyRelu, Act::Tanh};
+
+// loss L = Σ c ⊙ dense(x, W, b): its gradient with respect to y is c
+double dense_loss(const std::vector<double>& x, const std::vector<double>& w, const std::vector<double>& b,
+                  const std::vector<double>& c, int B, int I, int O, Act act) {
+    std::vector<double> y(std::size_t(B) * O);
+    hk::dense_forward_ref(y.data(), x.data(), w.data(), b.data(), B, I, O, act);
+    double L = 0;
+    for (std::size_t k = 0; k < y.size(); k++) L += c[k] * y[k];
+    return L;
+}
+
+// smallest |pre-activation|: finite differences are only meaningful away from the ReLU kink
+double min_abs_preact(const std::vector<double>& x, const std::vector<double>& w,
+                      const std::vector<double>& b, int B, int I, int O) {
+    std::vector<double> z(std::size_t(B) * O);
+    hk::dense_forward_ref(z.data(), x.data(), w.data(), b.data(), B, I, O, Act::Identity);
+    double m = 1e300;
+    for (double e : z) m = std::min(m, std::fabs(e));
+    return m;
+}
+
+}  // namespace
+
+TEST_CASE("dense backward matches central finite differences in double", "[dense][fd]") {
+    struct Shape {
+        int B, I, O;
+    };
+
+    for (Shape s : {Shape{3, 5, 4}, Shape{1, 7, 2}, Shape{4, 1, 3}, Shape{2, 3, 1}}) {
+        for (Act act : kActs) {
+            const int B = s.B, I = s.I, O = s.O;
+            CAPTURE(B, I, O, static_cast<int>(act));
+            auto x = ht::random_vec<double>(std::size_t(B) * I, 11);
+            auto w = ht::random_vec<double>(std::size_t(O) * I, 12);
+            auto b = ht::random_vec<double>(std::size_t(O), 13);
+            auto c = ht::random_vec<double>(std::size_t(B) * O, 14);
+            // keep pre-activations clear of the kink so the central difference sees one branch
+            for (unsigned seed = 15; min_abs_preact(x, w, b, B, I, O) < 1e-3; seed++)
+                b = ht::random_vec<double>(std::size_t(O), seed);
+            std::vector<double> y(std::size_t(B) * O), dz(y.size());
+            hk::dense_forward_ref(y.data(), x.data(), w.data(), b.data(), B, I, O, act);
+            std::vector<double> dx(x.size(), 0.0), dw(w.size(), 0.0), db(b.size(), 0.0);
+            hk::dense_backward_ref(dx.data(), dw.data(), db.data(), dz.data(), c.data(), y.data(), x.data(),
+                                   w.data(), B, I, O, act);
+            auto loss = [&] { return dense_loss(x, w, b, c, B, I, O, act); };
+            auto check = [&](std::vector<double>& param, const std::vector<double>& grad) {
+                double worst = 0, norm = 0;
+                for (std::size_t k = 0; k < param.size(); k++) {
+                    const double n = ht::fd_derivative(loss, param[k]);
+                    worst = std::max(worst, ht::fd_error(grad[k], n));
+                    norm += std::fabs(grad[k]);
+                }
+                CHECK(worst <= ht::kFdRelTol);
+                CHECK(norm > 0.0);  // a zero gradient would pass the comparison vacuously
+            };
+            check(x, dx);
+            check(w, dw);
+            check(b, db);
+
+            // backward adds: a second call doubles every accumulated gradient
+            auto dx2 = dx, dw2 = dw, db2 = db;
+            hk::dense_backward_ref(dx2.data(), dw2.data(), db2.data(), dz.data(), c.data(), y.data(),
+                                   x.data(), w.data(), B, I, O, act);
+            // (not bit-exact: the second call adds term by term onto the first result)
+            for (std::size_t k = 0; k < dw.size(); k++) REQUIRE(ht::fd_error(dw2[k], 2 * dw[k]) < 1e-12);
+            for (std::size_t k = 0; k < dx.size(); k++) REQUIRE(ht::fd_error(dx2[k], 2 * dx[k]) < 1e-12);
+            for (std::size_t k = 0; k < db.size(); k++) REQUIRE(ht::fd_error(db2[k], 2 * db[k]) < 1e-12);
+        }
+    }
+}
+
+namespace {
+
+// runs the float SIMD kernels on unaligned copies and compares with the double reference
+void compare_simd_to_ref(int B, int I, int O, Act act, bool bias, bool want_dx, std::size_t offset) {
+    CAPTURE(B, I, O, static_cast<int>(act), bias, want_dx, offset);
+    const auto xs = ht::random_vec<float>(std::size_t(B) * I, 21);
+    // fan-in scaled weights keep outputs O(1) so tanh is not saturated everywhere
+    const auto ws = ht::random_vec<float>(std::size_t(O) * I, 22, -1.0 / std::sqrt(I), 1.0 / std::sqrt(I));
+    const auto bs = ht::random_vec<float>(std::size_t(O), 23);
+    const auto dys = ht::random_vec<float>(std::size_t(B) * O, 24);
+    const auto dx0 = ht::random_vec<float>(std::size_t(B) * I, 25);  // backward adds onto these
+    const auto dw0 = ht::random_vec<float>(std::size_t(O) * I, 26);
+    const auto db0 = ht::random_vec<float>(std::size_t(O), 27);
+
+    ht::Unaligned x(xs, offset), w(ws, offset), b(bs, offset), dy(dys, offset), dx(dx0, offset),
+        dw(dw0, offset), db(db0, offset), y(std::vector<float>(std::size_t(B) * O, 0.0f), offset),
+        dz(std::vector<float>(std::size_t(B) * O, 0.0f), offset);
+    hk::dense_forward(y.data(), x.data(), w.data(), bias ? b.data() : nullptr, B, I, O, act);
+    hk::dense_backward(want_dx ? dx.data() : nullptr, dw.data(), bias ? db.data() : nullptr, dz.data(),
+                       dy.data(), y.data(), x.data(), w.data(), B, I, O, act);
+
+    // the double reference on the same (float-rounded) inputs
+    auto up = [](const std::vector<float>& v) { return std::vector<double>(v.begin(), v.end()); };
+    auto xd = up(xs), wd = up(ws), bd = up(bs), dyd = up(dys), dxd = up(dx0), dwd = up(dw0), dbd = up(db0);
+    std::vector<double> yd(std::size_t(B) * O), dzd(yd.size());
+    hk::dense_forward_ref(yd.data(), xd.data(), wd.data(), bias ? bd.data() : nullptr, B, I, O, act);
+    // the derivative is taken from the float output so both sides pick the same ReLU branch
+    std::vector<double> yf(y.data(), y.data() + yd.size());
+    hk::dense_backward_ref(want_dx ? dxd.data() : nullptr, dwd.data(), bias ? dbd.data() : nullptr,
+                           dzd.data(), dyd.data(), yf.data(), xd.data(), wd.data(), B, I, O, act);
+
+    REQUIRE(ht::max_scaled_error(y.data(), yd.data(), yd.size(), ht::simd_abs_tol(I), ht::kSimdRelTol) <=
+            1.0);
+    REQUIRE(ht::max_scaled_error(dw.data(), dwd.data(), dwd.size(), ht::simd_abs_tol(B), ht::kSimdRelTol) <=
+            1.0);
+    if (bias)
+        REQUIRE(ht::max_scaled_error(db.data(), dbd.data(), dbd.size(), ht::simd_abs_tol(B),
+                                     ht::kSimdRelTol) <= 1.0);
+    if (want_dx)
+        REQUIRE(ht::max_scaled_error(dx.data(), dxd.data(), dxd.size(), ht::simd_abs_tol(O),
+                                     ht::kSimdRelTol) <= 1.0);
+    // nothing written outside the buffers (guard values after the end)
+    REQUIRE(y.storage[y.offset + std::size_t(B) * O] == -7.0f);
+    REQUIRE(dw.storage[dw.offset + std::size_t(O) * I] == -7.0f);
+    REQUIRE(dx.storage[dx.offset + std::size_t(B) * I] == -7.0f);
+    if (offset > 0) REQUIRE(dx.storage[offset - 1] == -7.0f);  // and nothing before them
+}
+
+}  // namespace
+
+TEST_CASE("dense SIMD kernels agree with the double reference on awkward shapes", "[dense][simd]") {
+    constexpr int kSizes[] = {1, 15, 16, 17, 37, 256, 1000};  // 1, W−1, W, W+1 for 16 float lanes
+    for (int s : kSizes) {
+        for (Act act : kActs) {
+            compare_simd_to_ref(s, 37, 19, act, true, true, 1);
+            compare_simd_to_ref(7, s, 19, act, true, true, 1);
+            compare_simd_to_ref(7, 37, s, act, true, true, 1);
+        }
+        compare_simd_to_ref(s, 12, 3, Act::Tanh, false, false, 3);
+        compare_simd_to_ref(1, s, s, Act::Relu, true, true, 0);
+    }
+    for (int s : {8, 33, 64, 256}) compare_simd_to_ref(s, s, s, Act::LeakyRelu, true, true, 2);
+    compare_simd_to_ref(256, 256, 256, Act::Relu, true, true, 1);
+    compare_simd_to_ref(1024, 256, 256, Act::Relu, true, false, 0);
+    compare_simd_to_ref(256, 256, 3, Act::Identity, true, true, 1);
+    compare_simd_to_ref(256, 1000, 8, Act::Relu, true, true, 1);
+}
+
+TEST_CASE("dense identity backward without scratch uses dy directly", "[dense]") {
+    const int B = 5, I = 9, O = 17;
+    auto x = ht::random_vec<float>(B * I, 1), w = ht::random_vec<float>(O * I, 2),
+         dy = ht::random_vec<float>(B * O, 3);
+    std::vector<float> y(B * O), dw1(O * I, 0.0f), dw2(O * I, 0.0f), dz(B * O);
+    hk::dense_forward(y.data(), x.data(), w.data(), nullptr, B, I, O, Act::Identity);
+    hk::dense_backward(nullptr, dw1.data(), nullptr, nullptr, dy.data(), y.data(), x.data(), w.data(), B, I,
+                       O, Act::Identity);
+    hk::dense_backward(nullptr, dw2.data(), nullptr, dz.data(), dy.data(), y.data(), x.data(), w.data(), B, I,
+                       O, Act::Identity);
+    for (int k = 0; k < O * I; k++) REQUIRE(dw1[k] == dw2[k]);
+}

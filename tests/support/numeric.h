@@ -1,0 +1,64 @@
+// Helpers for numeric tests: seeded random buffers, unaligned views, finite-difference checks.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <functional>
+#include <random>
+#include <vector>
+
+#include "tests/support/tolerances.h"
+
+namespace hsac::test {
+
+// uniform values in [lo, hi), deterministic for a seed
+template <class T>
+std::vector<T> random_vec(std::size_t n, unsigned seed, double lo = -1.0, double hi = 1.0) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(lo, hi);
+    std::vector<T> v(n);
+    for (auto& e : v) e = static_cast<T>(u(rng));
+    return v;
+}
+
+// a float buffer whose data() is deliberately misaligned by `offset` floats (1 ⇒ 4-byte aligned only)
+struct Unaligned {
+    std::vector<float> storage;
+    std::size_t offset;
+
+    Unaligned(const std::vector<float>& v, std::size_t off)
+        : storage(v.size() + off + 16, -7.0f), offset(off) {
+        for (std::size_t k = 0; k < v.size(); k++) storage[off + k] = v[k];
+    }
+
+    float* data() { return storage.data() + offset; }
+};
+
+// error measure of STYLE.md rule 5
+inline double fd_error(double analytic, double numeric) {
+    return std::fabs(analytic - numeric) / std::max(std::fabs(analytic) + std::fabs(numeric), kFdFloor);
+}
+
+// central difference of f at x[k] with step h = 1e-6·max(1, |x|), rounded so x ± h is exact
+inline double fd_derivative(const std::function<double()>& f, double& xk) {
+    const double x0 = xk;
+    double h = 1e-6 * std::max(1.0, std::fabs(x0));
+    const volatile double xp = x0 + h;
+    h = xp - x0;
+    xk = x0 + h;
+    const double fp = f();
+    xk = x0 - h;
+    const double fm = f();
+    xk = x0;
+    return (fp - fm) / (2 * h);
+}
+
+// max over the entries of |a − d| / (atol + rtol·|d|); ≤ 1 means within tolerance
+inline double max_scaled_error(const float* a, const double* d, std::size_t n, double atol, double rtol) {
+    double worst = 0;
+    for (std::size_t k = 0; k < n; k++)
+        worst = std::max(worst, std::fabs(double(a[k]) - d[k]) / (atol + rtol * std::fabs(d[k])));
+    return worst;
+}
+
+}  // namespace hsac::test
