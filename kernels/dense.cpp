@@ -1,7 +1,406 @@
-// Dense layer kernels. HSAC_SIMD=0 routes to the scalar references.
+// Dense layer kernels: register-blocked AVX-512/AVX2 microkernels over xsimd batches.
+// HSAC_SIMD=0 routes to the scalar references.
+//
+// Forward, y = act(x · Wᵀ + b), two paths:
+//   packed  (B ≥ kDotMaxB and O > kDotMaxO): W is repacked per call, KC columns at a time, into
+//           k-major panels of NR = 2·kW outputs (zero-padded), so each step of the k loop loads two
+//           weight vectors and broadcasts MR = 12 inputs into 24 accumulators (the GEMM shape that
+//           keeps both FMA pipes busy). Packing costs O·I moves, amortised over B rows.
+//   dot     (acting batches, thin heads O ≤ 8): rows of x against rows of W along I, RB rows by OB
+//           outputs of vector accumulators, one horizontal sum per output. No packing: W streams once.
+// Every loop over a tile dimension carries `#pragma GCC unroll`: without it gcc 12 keeps the
+// accumulator arrays on the stack and stores all 24 of them each iteration (store-bound, half speed).
+// Backward never packs: dW += dzᵀ·x broadcasts dz[b][o] against rows of x; dx += dz·W broadcasts
+// dz[b][o] against rows of W. Both are 6 × 4-vector register tiles (24 accumulators).
 #include "kernels/dense.h"
 
+#if HSAC_SIMD
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <utility>
+
+#include "kernels/simd.h"
+#endif
+
 namespace hsac::kernels {
+
+#if HSAC_SIMD
+
+namespace {
+
+using simd::fbatch;
+using simd::kW;
+
+constexpr int kNV = 2;         // vectors per packed panel
+constexpr int kNR = kNV * kW;  // outputs per packed panel
+constexpr int kMR = 12;        // rows per packed microkernel
+constexpr int kKC = 256;       // k-block: a panel is kNR·kKC floats (32 KiB with avx512)
+constexpr int kDotMaxO = 8;    // thin heads use the dot path
+constexpr int kDotMaxB = 4;    // acting batches use the dot path
+constexpr int kTileV = 4;      // backward tiles: 4 vectors along I
+constexpr int kTileR = 6;      // backward tiles: 6 rows of dW (outputs) or dx (batch rows)
+
+inline std::ptrdiff_t off(int a, int lda) {
+    return static_cast<std::ptrdiff_t>(a) * lda;
+}
+
+inline fbatch act_vec(fbatch v, Act act) {
+    switch (act) {
+        case Act::Identity:
+            return v;
+        case Act::Relu:
+            return xsimd::max(v, fbatch(0.0f));
+        case Act::LeakyRelu:
+            return xsimd::select(v > fbatch(0.0f), v, v * fbatch(kLeakySlope));
+        case Act::Tanh:
+            return xsimd::tanh(v);
+    }
+    return v;
+}
+
+inline fbatch act_grad_vec(fbatch y, Act act) {
+    switch (act) {
+        case Act::Identity:
+            return fbatch(1.0f);
+        case Act::Relu:
+            return xsimd::select(y > fbatch(0.0f), fbatch(1.0f), fbatch(0.0f));
+        case Act::LeakyRelu:
+            return xsimd::select(y > fbatch(0.0f), fbatch(1.0f), fbatch(kLeakySlope));
+        case Act::Tanh:
+            return fbatch(1.0f) - y * y;
+    }
+    return fbatch(1.0f);
+}
+
+// loads n ≤ kW lanes (full when n == kW) without touching memory past p + n
+inline fbatch load_n(const float* p, int n) {
+    return n == kW ? simd::load(p) : simd::load_partial(p, n);
+}
+
+inline void store_n(float* p, fbatch v, int n) {
+    if (n == kW) {
+        simd::store(p, v);
+    } else {
+        simd::store_partial(p, v, n);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// forward, packed path
+
+// packs W[o0 : o0+no, k0 : k0+kc] into dst[k·kNR + j] = W[o0+j][k0+k], zero for j ≥ no
+void pack_panel(float* dst, const float* w, int I, int o0, int no, int k0, int kc) {
+    for (int j = 0; j < no; j++) {
+        const float* src = w + off(o0 + j, I) + k0;
+        for (int k = 0; k < kc; k++) dst[k * kNR + j] = src[k];
+    }
+    for (int j = no; j < kNR; j++)
+        for (int k = 0; k < kc; k++) dst[k * kNR + j] = 0.0f;
+}
+
+// MR rows × kNR outputs over one k-block. first: start from the bias (or zero); else from y.
+// last: apply the activation. no: valid outputs in this panel (stores are masked past it).
+template <int MR>
+void fwd_packed_tile(float* y, int O, const float* x, int I, const float* panel, int kc, const float* bias,
+                     int no, bool first, bool last, Act act) {
+    fbatch acc[MR][kNV];
+    const int n0 = std::min(no, kW), n1 = std::max(0, no - kW);
+    if (first) {
+        fbatch b0(0.0f), b1(0.0f);
+        if (bias) {
+            b0 = load_n(bias, n0);
+            if (n1 > 0) b1 = load_n(bias + kW, n1);
+        }
+#pragma GCC unroll 16
+        for (int r = 0; r < MR; r++) {
+            acc[r][0] = b0;
+            acc[r][1] = b1;
+        }
+    } else {
+#pragma GCC unroll 16
+        for (int r = 0; r < MR; r++) {
+            acc[r][0] = load_n(y + off(r, O), n0);
+            acc[r][1] = n1 > 0 ? load_n(y + off(r, O) + kW, n1) : fbatch(0.0f);
+        }
+    }
+    const float* xr[MR];
+#pragma GCC unroll 16
+    for (int r = 0; r < MR; r++) xr[r] = x + off(r, I);
+    for (int k = 0; k < kc; k++) {
+        const fbatch w0 = simd::load(panel + k * kNR), w1 = simd::load(panel + k * kNR + kW);
+#pragma GCC unroll 16
+        for (int r = 0; r < MR; r++) {
+            const fbatch xv(xr[r][k]);
+            acc[r][0] = simd::fma(xv, w0, acc[r][0]);
+            acc[r][1] = simd::fma(xv, w1, acc[r][1]);
+        }
+    }
+#pragma GCC unroll 16
+    for (int r = 0; r < MR; r++) {
+        fbatch v0 = acc[r][0], v1 = acc[r][1];
+        if (last) {
+            v0 = act_vec(v0, act);
+            v1 = act_vec(v1, act);
+        }
+        store_n(y + off(r, O), v0, n0);
+        if (n1 > 0) store_n(y + off(r, O) + kW, v1, n1);
+    }
+}
+
+using FwdTile = void (*)(float*, int, const float*, int, const float*, int, const float*, int, bool, bool,
+                         Act);
+
+template <int... R>
+constexpr auto make_fwd_tiles(std::integer_sequence<int, R...>) {
+    return std::array<FwdTile, sizeof...(R)>{&fwd_packed_tile<R + 1>...};
+}
+
+constexpr auto kFwdTiles = make_fwd_tiles(std::make_integer_sequence<int, kMR>{});
+
+void forward_packed(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act) {
+    alignas(64) float panel[kNR * kKC];
+    for (int k0 = 0; k0 < I; k0 += kKC) {
+        const int kc = std::min(kKC, I - k0);
+        const bool first = k0 == 0, last = k0 + kc == I;
+        for (int o0 = 0; o0 < O; o0 += kNR) {
+            const int no = std::min(kNR, O - o0);
+            pack_panel(panel, w, I, o0, no, k0, kc);
+            const float* bias = b ? b + o0 : nullptr;
+            int r0 = 0;
+            for (; r0 + kMR <= B; r0 += kMR)
+                fwd_packed_tile<kMR>(y + off(r0, O) + o0, O, x + off(r0, I) + k0, I, panel, kc, bias, no,
+                                     first, last, act);
+            if (r0 < B)
+                kFwdTiles[B - r0 - 1](y + off(r0, O) + o0, O, x + off(r0, I) + k0, I, panel, kc, bias, no,
+                                      first, last, act);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// forward, dot path: RB rows × OB outputs, vector accumulators along I, one horizontal sum each
+
+template <int RB, int OB>
+void fwd_dot_tile(float* y, int O, const float* x, const float* w, const float* b, int I, Act act) {
+    fbatch acc[RB][OB];
+#pragma GCC unroll 16
+    for (int r = 0; r < RB; r++)
+#pragma GCC unroll 16
+        for (int o = 0; o < OB; o++) acc[r][o] = fbatch(0.0f);
+    int i = 0;
+    for (; i + kW <= I; i += kW) {
+        fbatch xv[RB];
+#pragma GCC unroll 16
+        for (int r = 0; r < RB; r++) xv[r] = simd::load(x + off(r, I) + i);
+#pragma GCC unroll 16
+        for (int o = 0; o < OB; o++) {
+            const fbatch wv = simd::load(w + off(o, I) + i);
+#pragma GCC unroll 16
+            for (int r = 0; r < RB; r++) acc[r][o] = simd::fma(xv[r], wv, acc[r][o]);
+        }
+    }
+    if (i < I) {
+        const int n = I - i;
+        fbatch xv[RB];
+#pragma GCC unroll 16
+        for (int r = 0; r < RB; r++) xv[r] = simd::load_partial(x + off(r, I) + i, n);
+#pragma GCC unroll 16
+        for (int o = 0; o < OB; o++) {
+            const fbatch wv = simd::load_partial(w + off(o, I) + i, n);
+#pragma GCC unroll 16
+            for (int r = 0; r < RB; r++) acc[r][o] = simd::fma(xv[r], wv, acc[r][o]);
+        }
+    }
+#pragma GCC unroll 16
+    for (int r = 0; r < RB; r++)
+#pragma GCC unroll 16
+        for (int o = 0; o < OB; o++)
+            y[off(r, O) + o] = act_apply(simd::hsum(acc[r][o]) + (b ? b[o] : 0.0f), act);
+}
+
+using DotTile = void (*)(float*, int, const float*, const float*, const float*, int, Act);
+
+template <int RB, int... O>
+constexpr auto make_dot_row(std::integer_sequence<int, O...>) {
+    return std::array<DotTile, sizeof...(O)>{&fwd_dot_tile<RB, O + 1>...};
+}
+
+constexpr std::array<std::array<DotTile, kDotMaxO>, kDotMaxB> kDotTiles = {
+    make_dot_row<1>(std::make_integer_sequence<int, kDotMaxO>{}),
+    make_dot_row<2>(std::make_integer_sequence<int, kDotMaxO>{}),
+    make_dot_row<3>(std::make_integer_sequence<int, kDotMaxO>{}),
+    make_dot_row<4>(std::make_integer_sequence<int, kDotMaxO>{}),
+};
+
+void forward_dot(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act) {
+    // two rows per tile when the head is thin keeps 2·OB ≤ 16 accumulators plus loads in registers;
+    // four rows when OB ≤ 4
+    for (int r0 = 0; r0 < B;) {
+        for (int o0 = 0; o0 < O; o0 += kDotMaxO) {
+            const int ob = std::min(kDotMaxO, O - o0);
+            const int rb = std::min(B - r0, ob <= 4 ? 4 : 2);
+            kDotTiles[rb - 1][ob - 1](y + off(r0, O) + o0, O, x + off(r0, I), w + off(o0, I),
+                                      b ? b + o0 : nullptr, I, act);
+        }
+        r0 += std::min(B - r0, O <= 4 ? 4 : 2);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// backward
+
+// dW[o0 : o0+OB][i0 : i0+IV·kW) += Σ_b dz[b][o] · x[b][i]; the last vector holds `nl` lanes
+template <int OB, int IV>
+void bwd_dw_tile(float* dw, int I, const float* dz, int O, const float* x, int B, int nl) {
+    fbatch acc[OB][IV];
+#pragma GCC unroll 16
+    for (int o = 0; o < OB; o++)
+#pragma GCC unroll 16
+        for (int v = 0; v < IV; v++) acc[o][v] = fbatch(0.0f);
+    for (int r = 0; r < B; r++) {
+        const float* xr = x + off(r, I);
+        const float* gr = dz + off(r, O);
+        fbatch xv[IV];
+#pragma GCC unroll 16
+        for (int v = 0; v < IV; v++) xv[v] = v + 1 < IV ? simd::load(xr + v * kW) : load_n(xr + v * kW, nl);
+#pragma GCC unroll 16
+        for (int o = 0; o < OB; o++) {
+            const fbatch g(gr[o]);
+#pragma GCC unroll 16
+            for (int v = 0; v < IV; v++) acc[o][v] = simd::fma(g, xv[v], acc[o][v]);
+        }
+    }
+#pragma GCC unroll 16
+    for (int o = 0; o < OB; o++) {
+        float* d = dw + off(o, I);
+#pragma GCC unroll 16
+        for (int v = 0; v < IV; v++) {
+            const int n = v + 1 < IV ? kW : nl;
+            store_n(d + v * kW, load_n(d + v * kW, n) + acc[o][v], n);
+        }
+    }
+}
+
+// dx[r0 : r0+RB][i0 : i0+IV·kW) += Σ_o dz[b][o] · W[o][i]
+template <int RB, int IV>
+void bwd_dx_tile(float* dx, int I, const float* dz, int O, const float* w, int nl) {
+    fbatch acc[RB][IV];
+#pragma GCC unroll 16
+    for (int r = 0; r < RB; r++)
+#pragma GCC unroll 16
+        for (int v = 0; v < IV; v++) acc[r][v] = fbatch(0.0f);
+    for (int o = 0; o < O; o++) {
+        const float* wo = w + off(o, I);
+        fbatch wv[IV];
+#pragma GCC unroll 16
+        for (int v = 0; v < IV; v++) wv[v] = v + 1 < IV ? simd::load(wo + v * kW) : load_n(wo + v * kW, nl);
+#pragma GCC unroll 16
+        for (int r = 0; r < RB; r++) {
+            const fbatch g(dz[off(r, O) + o]);
+#pragma GCC unroll 16
+            for (int v = 0; v < IV; v++) acc[r][v] = simd::fma(g, wv[v], acc[r][v]);
+        }
+    }
+#pragma GCC unroll 16
+    for (int r = 0; r < RB; r++) {
+        float* d = dx + off(r, I);
+#pragma GCC unroll 16
+        for (int v = 0; v < IV; v++) {
+            const int n = v + 1 < IV ? kW : nl;
+            store_n(d + v * kW, load_n(d + v * kW, n) + acc[r][v], n);
+        }
+    }
+}
+
+using DwTile = void (*)(float*, int, const float*, int, const float*, int, int);
+using DxTile = void (*)(float*, int, const float*, int, const float*, int);
+
+template <int R, int... V>
+constexpr auto make_dw_row(std::integer_sequence<int, V...>) {
+    return std::array<DwTile, sizeof...(V)>{&bwd_dw_tile<R, V + 1>...};
+}
+
+template <int R, int... V>
+constexpr auto make_dx_row(std::integer_sequence<int, V...>) {
+    return std::array<DxTile, sizeof...(V)>{&bwd_dx_tile<R, V + 1>...};
+}
+
+template <int... R>
+constexpr auto make_dw_table(std::integer_sequence<int, R...>) {
+    return std::array<std::array<DwTile, kTileV>, sizeof...(R)>{
+        make_dw_row<R + 1>(std::make_integer_sequence<int, kTileV>{})...};
+}
+
+template <int... R>
+constexpr auto make_dx_table(std::integer_sequence<int, R...>) {
+    return std::array<std::array<DxTile, kTileV>, sizeof...(R)>{
+        make_dx_row<R + 1>(std::make_integer_sequence<int, kTileV>{})...};
+}
+
+constexpr auto kDwTiles = make_dw_table(std::make_integer_sequence<int, kTileR>{});
+constexpr auto kDxTiles = make_dx_table(std::make_integer_sequence<int, kTileR>{});
+
+constexpr int kPanel = kTileV * kW;  // floats of I per backward tile
+
+}  // namespace
+
+void dense_forward(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act) {
+    if (B <= kDotMaxB || O <= kDotMaxO) {
+        forward_dot(y, x, w, b, B, I, O, act);
+    } else {
+        forward_packed(y, x, w, b, B, I, O, act);
+    }
+}
+
+void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
+                    const float* x, const float* w, int B, int I, int O, Act act) {
+    // dz = dy ⊙ act'(y)
+    const float* g = dy;
+    if (act != Act::Identity || dz) {
+        const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(B) * O;
+        std::ptrdiff_t k = 0;
+        for (; k + kW <= n; k += kW)
+            simd::store(dz + k, simd::load(dy + k) * act_grad_vec(simd::load(y + k), act));
+        if (k < n) {
+            const int r = static_cast<int>(n - k);
+            simd::store_partial(
+                dz + k, simd::load_partial(dy + k, r) * act_grad_vec(simd::load_partial(y + k, r), act), r);
+        }
+        g = dz;
+    }
+    // db += Σ_b dz[b]
+    if (db) {
+        for (int o0 = 0; o0 < O; o0 += kW) {
+            const int n = std::min(kW, O - o0);
+            fbatch acc(0.0f);
+            for (int r = 0; r < B; r++) acc += load_n(g + off(r, O) + o0, n);
+            store_n(db + o0, load_n(db + o0, n) + acc, n);
+        }
+    }
+    // dW += dzᵀ · x, tiles of kTileR outputs × kPanel inputs
+    for (int i0 = 0; i0 < I; i0 += kPanel) {
+        const int ni = std::min(kPanel, I - i0);
+        const int nv = (ni + kW - 1) / kW, nl = ni - (nv - 1) * kW;
+        for (int o0 = 0; o0 < O; o0 += kTileR) {
+            const int no = std::min(kTileR, O - o0);
+            kDwTiles[no - 1][nv - 1](dw + off(o0, I) + i0, I, g + o0, O, x + i0, B, nl);
+        }
+    }
+    // dx += dz · W, tiles of kTileR rows × kPanel inputs
+    if (dx) {
+        for (int i0 = 0; i0 < I; i0 += kPanel) {
+            const int ni = std::min(kPanel, I - i0);
+            const int nv = (ni + kW - 1) / kW, nl = ni - (nv - 1) * kW;
+            for (int r0 = 0; r0 < B; r0 += kTileR) {
+                const int nr = std::min(kTileR, B - r0);
+                kDxTiles[nr - 1][nv - 1](dx + off(r0, I) + i0, I, g + off(r0, O), O, w + i0, nl);
+            }
+        }
+    }
+}
+
+#else  // scalar build
 
 void dense_forward(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act) {
     dense_forward_ref(y, x, w, b, B, I, O, act);
@@ -11,5 +410,7 @@ void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy,
                     const float* x, const float* w, int B, int I, int O, Act act) {
     dense_backward_ref(dx, dw, db, dz, dy, y, x, w, B, I, O, act);
 }
+
+#endif
 
 }  // namespace hsac::kernels
