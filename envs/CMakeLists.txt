@@ -1,3 +1,14 @@
-# hsac::envs — batched environments (issue 5).
-add_library(hsac_envs INTERFACE)
+# hsac::envs — Platform, Goal and Pendulum behind one batched interface (issue 5).
+# No TBB here (the caller parallelises over step_range slices) and no kernels/nn/rl headers.
+find_package(OpenSSL REQUIRED)  # libcrypto's SHA-512 for gym's hash seeding
+add_library(hsac_envs STATIC
+    batch.cpp
+    goal.cpp
+    pendulum.cpp
+    platform.cpp
+    reference.cpp
+    rng.cpp
+)
 add_library(hsac::envs ALIAS hsac_envs)
+target_include_directories(hsac_envs PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(hsac_envs PRIVATE OpenSSL::Crypto hsac_warnings)

@@ -1,0 +1,315 @@
+#include "envs/goal.h"
+
+#include <cmath>
+
+#include "envs/rng.h"
+
+namespace hsac::envs {
+
+namespace {
+
+constexpr double kPi = 3.141592653589793, kTwoPi = 6.283185307179586;
+constexpr double kHalfLength = 40.0 / 2;  // the half pitch: x ∈ [0, 20]
+constexpr double kHalfWidth = 30.0 / 2;   // y ∈ [−15, 15]
+constexpr double kGoalHalf = 14.02 / 2;   // the goal mouth |y| ≤ 7.01
+constexpr double kGoalDepth = 2.44;
+constexpr double kGoalAreaLength = 5.5, kGoalAreaHalf = 18.32 / 2;
+constexpr double kKickable = 0.9 + 0.7;
+constexpr double kCatchable = 2.0, kCatchProbability = 1.0;
+constexpr double kInertia = 5.0;
+constexpr double kMinPower = -100, kMaxPower = 100;
+
+// per-entity configuration (§1)
+struct BodyConfig {
+    double power_rate, size, rand, accel_max, speed_max, decay;
+};
+
+constexpr BodyConfig kPlayerCfg = {0.006, 0.9, 0.1, 1.0, 1.0, 0.4};
+constexpr BodyConfig kBallCfg = {0.027, 0.4, 0.05, 2.7, 2.7, 0.94};
+
+inline double bound(double v, double lo, double hi) {
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+inline double norm2(double x, double y) {
+    return std::sqrt(x * x + y * y);
+}
+
+inline double dist(const GoalBody& a, const GoalBody& b) {
+    return norm2(a.x - b.x, a.y - b.y);
+}
+
+inline double ang(const GoalBody& a, double bx, double by) {
+    return std::atan2(by - a.y, bx - a.x);
+}
+
+inline double norm_angle(double t) {
+    while (t > kPi) t -= kTwoPi;
+    while (t < -kPi) t += kTwoPi;
+    return t;
+}
+
+inline bool close(double a, double b) {
+    return std::fabs(norm_angle(a - b)) < kPi / 8;
+}
+
+// §6.1: multiplicative angle noise, velocity-proportional acceleration noise, per-component clips
+template <class Rng>
+inline void accelerate(GoalBody& e, const BodyConfig& c, Rng& rng, double power, double theta) {
+    const double rr = rng.uniform(-c.rand, c.rand);
+    theta = (1 + rr) * theta;
+    const double rmax = c.rand * norm2(e.vx, e.vy);
+    const double n0 = rng.uniform(-rmax, rmax);
+    const double n1 = rng.uniform(-rmax, rmax);
+    const double rate = power * c.power_rate;
+    double ax = rate * std::cos(theta) + n0, ay = rate * std::sin(theta) + n1;
+    ax = bound(ax, -c.accel_max, c.accel_max);
+    ay = bound(ay, -c.accel_max, c.accel_max);
+    e.vx = e.vx + ax;
+    e.vy = e.vy + ay;
+    e.vx = bound(e.vx, -c.speed_max, c.speed_max);
+    e.vy = bound(e.vy, -c.speed_max, c.speed_max);
+}
+
+inline bool can_kick(const GoalState& s) {
+    return dist(s.p, s.b) <= kKickable;
+}
+
+inline double kick_power(const GoalState& s) {
+    const double a = ang(s.p, s.b.x, s.b.y);
+    const double dd = std::fabs(norm_angle(a - s.p.o));
+    const double d = dist(s.p, s.b);
+    return 1 - (0.25 * dd) / kPi - (0.25 * d) / kKickable;
+}
+
+// §6.2 to_ball: turn towards the ball, or dash when facing it but out of reach
+template <class Rng>
+inline void to_ball(GoalState& s, Rng& rng) {
+    const double a = ang(s.p, s.b.x, s.b.y);
+    if (!close(s.p.o, a)) {
+        const double m = norm_angle(a - s.p.o);
+        const double sp = norm2(s.p.vx, s.p.vy);
+        s.p.o = s.p.o + m / (1 + kInertia * sp);
+    } else if (!can_kick(s)) {
+        accelerate(s.p, kPlayerCfg, rng, 10, s.p.o);
+    }
+}
+
+// §6.3 kick_to(target): the offset is measured from the player, the kick angle is o_P + (θ − o_P)
+template <class Rng>
+inline void kick_to(GoalState& s, Rng& rng, double tx, double ty) {
+    if (!can_kick(s)) {
+        to_ball(s, rng);
+        return;
+    }
+    const double c = 1 - kBallCfg.decay;
+    const double ax = c * (tx - s.p.x) - s.b.vx, ay = c * (ty - s.p.y) - s.b.vy;
+    double power = norm2(ax, ay) / (kick_power(s) * kBallCfg.power_rate);
+    const double theta = std::atan2(ay, ax);
+    const double direction = theta - s.p.o;
+    if (can_kick(s)) {
+        power = bound(power, kMinPower, kMaxPower);
+        power = power * kick_power(s);
+        accelerate(s.b, kBallCfg, rng, power, s.p.o + direction);
+    }
+}
+
+// §6.4: intercept a ball heading for the goal, otherwise chase its predicted stop point
+template <class Rng>
+inline void goalie_move(GoalState& s, Rng& rng) {
+    const double c = 1 - kBallCfg.decay;
+    const double ex = s.b.x + s.b.vx / c, ey = s.b.y + s.b.vy / c;
+    const double dx = ex - s.b.x, dy = ey - s.b.y;
+    const double grad = dx != 0 ? dy / dx : 0.0;
+    const double yint = s.b.y - grad * s.b.x;
+    const double gy = (grad * 40) / 2 + yint;
+    if (ex > kHalfLength && -9.01 <= gy && gy <= 9.01 && grad != 0) {
+        const double g2 = -1 / grad;
+        const double yint2 = s.g.y - g2 * s.g.x;
+        const double bx = (yint2 - yint) / (grad - g2);
+        const double by = grad * bx + yint;
+        const double a = ang(s.g, bx, by);
+        accelerate(s.g, kPlayerCfg, rng, 20, a);
+        s.g.o = a;
+    } else {
+        const double a = ang(s.g, ex, ey);
+        s.g.o = a;
+        accelerate(s.g, kPlayerCfg, rng, 8, a);
+    }
+}
+
+inline void integrate(GoalBody& e, double decay) {
+    e.x = e.x + e.vx;
+    e.y = e.y + e.vy;
+    e.vx = e.vx * decay;
+    e.vy = e.vy * decay;
+}
+
+inline void collide(GoalBody& e1, double s1, GoalBody& e2, double s2) {
+    const double d = dist(e1, e2);
+    if (!(d < s1 + s2)) return;
+    const double overlap = (s1 + s2 - d) / 2;
+    const double t1 = ang(e1, e2.x, e2.y), t2 = ang(e2, e1.x, e1.y);
+    e1.x = e1.x + overlap * std::cos(t2);
+    e1.y = e1.y + overlap * std::sin(t2);
+    e2.x = e2.x + overlap * std::cos(t1);
+    e2.y = e2.y + overlap * std::sin(t1);
+    e1.vx = -e1.vx;
+    e1.vy = -e1.vy;
+    e2.vx = -e2.vx;
+    e2.vy = -e2.vy;
+}
+
+inline bool in_net(const GoalBody& b) {
+    return kHalfLength <= b.x && b.x <= kHalfLength + kGoalDepth && -kGoalHalf <= b.y && b.y <= kGoalHalf;
+}
+
+inline bool in_field(const GoalBody& b) {
+    return 0 <= b.x && b.x <= kHalfLength && -kHalfWidth <= b.y && b.y <= kHalfWidth;
+}
+
+// the keeper's target for ball position (bx, by) (§2 step 4)
+inline void keeper_target(double& xv, double& yv, double bx, double by) {
+    const double grad = -by / (kHalfLength - bx);
+    const double yint = by - grad * bx;
+    const double x_lo = kHalfLength - kGoalAreaLength;
+    if (bx < x_lo)
+        xv = bx;
+    else if (by < -kGoalAreaHalf)
+        xv = (-kGoalAreaHalf - yint) / grad;
+    else
+        xv = (kGoalAreaHalf - yint) / grad;
+    xv = bound(xv, x_lo, kHalfLength);
+    yv = bound(grad * xv + yint, -kGoalAreaHalf, kGoalAreaHalf);
+}
+
+}  // namespace
+
+void goal_reset_at(GoalState& s, double y0) {
+    s.p = {0.0, y0, 0.0, 0.0, std::atan2(0 - y0, kHalfLength - 0)};
+    const double r = kKickable - 1e-12;
+    s.b = {s.p.x + r * std::cos(s.p.o), s.p.y + r * std::sin(s.p.o), 0.0, 0.0, 0.0};
+    double gx, gy;
+    keeper_target(gx, gy, s.b.x, s.b.y);
+    s.g = {gx, gy, 0.0, 0.0, 0.0};
+    s.g.o = ang(s.g, s.b.x, s.b.y);
+    s.time = 0;
+}
+
+template <class Rng>
+void goal_reset(GoalState& s, Rng& rng) {
+    goal_reset_at(s, rng.uniform(-kHalfWidth, kHalfWidth));
+}
+
+double goal_distance(const GoalState& s) {
+    const double x = s.b.x, y = s.b.y;
+    if (x < kHalfLength) {
+        if (y < -kGoalHalf) return norm2(x - kHalfLength, y + kGoalHalf);
+        if (y > kGoalHalf) return norm2(x - kHalfLength, y - kGoalHalf);
+        return kHalfLength - x;
+    }
+    if (y < -kGoalHalf) return kGoalHalf - y;  // the original's sign bug: over-counts by 14.02
+    if (y > kGoalHalf) return y - kGoalHalf;
+    return 0;
+}
+
+template <class Rng>
+GoalFrame goal_frame(GoalState& s, Rng& rng, int k, double kick_x, double shoot_y) {
+    // 1 player: KICK_TO aims at (x, x) (the original's bug); a shot aims just past the goal line
+    if (k == 0)
+        kick_to(s, rng, kick_x, kick_x);
+    else
+        kick_to(s, rng, kHalfLength + kBallCfg.size, bound(shoot_y, -kGoalHalf, kGoalHalf));
+    // 2 keeper, 3 integrate, 4 one collision pass in a fixed pair order
+    goalie_move(s, rng);
+    integrate(s.p, kPlayerCfg.decay);
+    integrate(s.g, kPlayerCfg.decay);
+    integrate(s.b, kBallCfg.decay);
+    collide(s.p, kPlayerCfg.size, s.g, kPlayerCfg.size);
+    collide(s.p, kPlayerCfg.size, s.b, kBallCfg.size);
+    collide(s.g, kPlayerCfg.size, s.b, kBallCfg.size);
+    // 5 terminal test: the catch draw happens whenever the ball is not in the net
+    if (in_net(s.b)) return {50.0, true};
+    const double u = rng.random_sample();
+    const bool caught = u <= kCatchProbability && dist(s.g, s.b) < kCatchable;
+    if (caught || !in_field(s.b)) return {-goal_distance(s), true};
+    return {0.0, false};
+}
+
+template <class Rng>
+GoalStepResult goal_step(GoalState& s, Rng& rng, int k, const double* params) {
+    s.time = s.time + 1;
+    if (s.time == kGoalTimeLimit) return {-goal_distance(s), true, true, 0};
+    const double kick_x = bound(params[0], 0.0, 40.0);
+    const double shoot_y = bound(params[k == 2 ? 3 : 2], -kGoalHalf, kGoalHalf);
+    GoalStepResult r{0.0, false, false, 0};
+    for (;;) {
+        r.frames++;
+        const GoalFrame f = goal_frame(s, rng, k, kick_x, shoot_y);
+        r.reward = f.reward;
+        r.terminal = f.end;
+        if (f.end) break;
+        // KICK_TO ends once the ball has (nearly) stopped within reach; a shot runs to the episode's end
+        if (k == 0 && !(norm2(s.b.vx, s.b.vy) > 0.1 || !can_kick(s))) break;
+    }
+    return r;
+}
+
+void goal_observe(double* obs, const GoalState& s) {
+    const double v[kGoalRawObsDim] = {s.p.x,  s.p.y,  s.p.vx, s.p.vy, s.p.o, s.g.x,  s.g.y,
+                                      s.g.vx, s.g.vy, s.g.o,  s.b.x,  s.b.y, s.b.vx, s.b.vy};
+    for (int i = 0; i < kGoalRawObsDim; i++) obs[i] = v[i];
+}
+
+void goal_observe_mpdqn(double* obs, const GoalState& s) {
+    double raw[kGoalObsDim];
+    goal_observe(raw, s);
+    // GoalObservationWrapper: unit vector keeper→ball, keeper's projection on the goal line
+    const double dx = s.b.x - s.g.x, dy = s.b.y - s.g.y;
+    // numpy.linalg.norm is sqrt(dot(v, v)); its BLAS ddot accumulates with a fused multiply-add
+    const double n = std::sqrt(std::fma(dy, dy, dx * dx));
+    raw[14] = dx / n;
+    raw[15] = dy / n;
+    if (s.g.x == s.b.x) {
+        raw[16] = s.g.y < s.b.y ? -kGoalHalf : kGoalHalf;
+    } else {
+        const double grad = (s.g.y - s.b.y) / (s.g.x - s.b.x);
+        const double y_int = s.b.y - grad * s.b.x;
+        raw[16] = bound((grad * 40) / 2 + y_int, -kGoalHalf, 14.02);
+    }
+    // ScaledStateWrapper: float32 bounds, float32 range, double arithmetic
+    constexpr float kPiF = static_cast<float>(kPi);
+    static constexpr float kLow[kGoalObsDim] = {0,     -15, -1,  -1, -kPiF, 0,  -15, -1,    -1,
+                                                -kPiF, 0,   -15, -3, -3,    -1, -1,  -7.01f};
+    static constexpr float kHigh[kGoalObsDim] = {20,   15, 1,  1, kPiF, 20, 15, 1,     1,
+                                                 kPiF, 20, 15, 3, 3,    1,  1,  14.02f};
+    for (int i = 0; i < kGoalObsDim; i++) {
+        const float range = kHigh[i] - kLow[i];
+        obs[i] = 2.0 * (raw[i] - static_cast<double>(kLow[i])) / static_cast<double>(range) - 1.0;
+    }
+}
+
+void goal_observe_mpdqn(float* obs, const GoalState& s) {
+    double o[kGoalObsDim];
+    goal_observe_mpdqn(o, s);
+    for (int i = 0; i < kGoalObsDim; i++) obs[i] = static_cast<float>(o[i]);
+}
+
+void goal_unscale_params(double* params, const float* scaled) {
+    static constexpr float kLow[4] = {0, -15, -7.01f, -7.01f}, kHigh[4] = {40, 15, 7.01f, 7.01f};
+    for (int i = 0; i < 4; i++) {
+        const float range = kHigh[i] - kLow[i];
+        params[i] = static_cast<double>(range * (scaled[i] + 1.0f) / 2.0f + kLow[i]);
+    }
+}
+
+#define HSAC_GOAL_INSTANTIATE(R)                                           \
+    template void goal_reset<R>(GoalState&, R&);                           \
+    template GoalFrame goal_frame<R>(GoalState&, R&, int, double, double); \
+    template GoalStepResult goal_step<R>(GoalState&, R&, int, const double*);
+HSAC_GOAL_INSTANTIATE(NumpyRng)
+HSAC_GOAL_INSTANTIATE(StreamRng)
+HSAC_GOAL_INSTANTIATE(ReplayRng)
+#undef HSAC_GOAL_INSTANTIATE
+
+}  // namespace hsac::envs

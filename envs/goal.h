@@ -1,0 +1,96 @@
+// Goal-v0, robot soccer (cycraig/gym-goal 8e142be, as used by MP-DQN and Hybrid SAC): a faithful
+// double precision port of ../shared/specs/goal.md, quirks included (the KICK_TO (x, x) bug, the
+// no-op 100th step, the 14.02 over-count of goal_distance, ...). It reproduces the Python environment
+// bit for bit given the same random draws and glibc's cos, sin and atan2 (tests/envs/test_goal.cpp).
+//
+// Conventions for the learner (MP-DQN's wrappers, specs/evaluation.md §1, goal.md §7):
+//   observation  17 features: the 14 raw values (goal.md §7) plus GoalObservationWrapper's unit vector
+//                keeper→ball and the keeper's projection on the goal line, each scaled by
+//                ScaledStateWrapper to 2·(s − low)/(high − low) − 1 with float32 bounds and a float32
+//                range (high − low); about [−1, 1] (o_P is never wrapped, so feature 4 can leave it)
+//   actions      K = 3: KICK_TO with 2 parameters (x ∈ [0, 40], y ∈ [−15, 15]; y has no effect),
+//                SHOOT ("left") and SHOOT ("right") with one parameter each, y ∈ [−7.01, 7.01]; both
+//                shots are the same action. The learner's parameters live in [−1, 1] and map to
+//                range·(p + 1)/2 + low in float32; the environment clips in double.
+//   reward       50 for a goal, −goal_distance on a catch, leaving the field or the time limit, else 0.
+//                MP-DQN learns from reward/50 (kGoalRewardScale); returns are reported unscaled.
+//   time limit   the environment's own: the 100th step simulates nothing and ends the episode with
+//                −goal_distance. The batch reports it as `truncated` (a time limit, not a terminal
+//                state of the task); the Python environment calls it done.
+#pragma once
+
+#include "envs/spec.h"
+
+namespace hsac::envs {
+
+// one entity: position, velocity, orientation (the ball's o is unused)
+struct GoalBody {
+    double x, y, vx, vy, o;
+};  // 40 B
+
+// full internal state: the 14 raw observation values and the step counter
+struct GoalState {
+    GoalBody p, g, b;  // player, goalie (keeper), ball
+    int time;
+};
+
+inline constexpr int kGoalRawObsDim = 14;
+inline constexpr int kGoalObsDim = 17;
+inline constexpr int kGoalTimeLimit = 100;
+inline constexpr double kGoalRewardScale = 1.0 / 50.0;
+
+inline constexpr EnvSpec kGoalSpec = {
+    "goal",
+    kGoalObsDim,
+    3,
+    {2, 1, 1, 0},
+    {0, 2, 3, 4},
+    4,
+    {0, -15, -7.01f, -7.01f},
+    {40, 15, 7.01f, 7.01f},
+    kGoalTimeLimit,
+};
+
+struct GoalFrame {
+    double reward;
+    bool end;
+};
+
+struct GoalStepResult {
+    double reward;
+    bool terminal;    // the episode ended (goal, catch, out of the field, or the time limit)
+    bool time_limit;  // it ended through the 100-step limit (a step that simulated nothing)
+    int frames;
+};
+
+// §2 reset: one uniform(−15, 15) draw for the player's y; time = 0
+template <class Rng>
+void goal_reset(GoalState& s, Rng& rng);
+
+// the reset of §2 for a given player y (what goal_reset does after its draw)
+void goal_reset_at(GoalState& s, double y0);
+
+// one frame (§5) of action k with clipped parameters (target x for KICK_TO, y for the shots)
+template <class Rng>
+GoalFrame goal_frame(GoalState& s, Rng& rng, int k, double kick_x, double shoot_y);
+
+// one step (§4); params = (kickto_x, kickto_y, shoot1_y, shoot2_y), clipped here; k ∈ {0, 1, 2}
+template <class Rng>
+GoalStepResult goal_step(GoalState& s, Rng& rng, int k, const double* params);
+
+// goal_distance(B) of §6.5, quirk included
+double goal_distance(const GoalState& s);
+
+// the 14 raw values of §7: obs[0..14) =
+void goal_observe(double* obs, const GoalState& s);
+
+// MP-DQN's 17 scaled features in double: obs[0..17) = (goal.md §7)
+void goal_observe_mpdqn(double* obs, const GoalState& s);
+
+// the learner's observation: float of goal_observe_mpdqn
+void goal_observe_mpdqn(float* obs, const GoalState& s);
+
+// learner parameters in [−1, 1] → environment units (float32, as MP-DQN); params[0..4) =
+void goal_unscale_params(double* params, const float* scaled);
+
+}  // namespace hsac::envs

@@ -1,0 +1,60 @@
+#include "envs/pendulum.h"
+
+#include <cmath>
+
+#include "envs/rng.h"
+
+namespace hsac::envs {
+
+namespace {
+
+constexpr double kPi = 3.141592653589793;
+constexpr double kG = 10.0, kM = 1.0, kL = 1.0, kDt = 0.05;
+
+inline double clip(double v, double lo, double hi) {
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+}  // namespace
+
+double pendulum_angle_normalize(double x) {
+    const double m = 2 * kPi;
+    double r = std::fmod(x + kPi, m);
+    if (r != 0 && r < 0) r += m;  // Python's % takes the sign of the divisor
+    return r - kPi;
+}
+
+template <class Rng>
+void pendulum_reset(PendulumState& s, Rng& rng) {
+    s.th = rng.uniform(-kPi, kPi);
+    s.thdot = rng.uniform(-1.0, 1.0);
+}
+
+PendulumStepResult pendulum_step(PendulumState& s, double u) {
+    u = clip(u, -kPendulumMaxTorque, kPendulumMaxTorque);
+    const double an = pendulum_angle_normalize(s.th);
+    const double costs = an * an + 0.1 * (s.thdot * s.thdot) + 0.001 * (u * u);
+    double thdot = s.thdot + (3 * kG / (2 * kL) * std::sin(s.th) + 3.0 / (kM * kL * kL) * u) * kDt;
+    thdot = clip(thdot, -kPendulumMaxSpeed, kPendulumMaxSpeed);
+    s.th = s.th + thdot * kDt;
+    s.thdot = thdot;
+    return {-costs};
+}
+
+void pendulum_observe(float* obs, const PendulumState& s) {
+    obs[0] = static_cast<float>(std::cos(s.th));
+    obs[1] = static_cast<float>(std::sin(s.th));
+    obs[2] = static_cast<float>(s.thdot);
+}
+
+void pendulum_unscale_params(double* params, const float* scaled) {
+    const float range = 2 * static_cast<float>(kPendulumMaxTorque),
+                low = -static_cast<float>(kPendulumMaxTorque);
+    params[0] = static_cast<double>(range * (scaled[0] + 1.0f) / 2.0f + low);
+}
+
+template void pendulum_reset<NumpyRng>(PendulumState&, NumpyRng&);
+template void pendulum_reset<StreamRng>(PendulumState&, StreamRng&);
+template void pendulum_reset<ReplayRng>(PendulumState&, ReplayRng&);
+
+}  // namespace hsac::envs

@@ -1,0 +1,152 @@
+// Random sources for the environments. Every physics core is a template on its random source, so
+// the hot step dispatches statically (no per-row virtual call). A source provides three calls, in
+// the vocabulary of numpy's legacy RandomState, which the original environments use:
+//
+//   double normal(double sigma)           0 + sigma·z, z standard normal
+//   double uniform(double lo, double hi)  lo + (hi − lo)·u, u in [0, 1)
+//   double random_sample()                u in [0, 1)
+//
+// Three sources implement it:
+//   NumpyRng   the original gym 0.10.5 / numpy-legacy stream: MT19937 seeded by init_by_array(mt_key),
+//              53-bit doubles, Marsaglia's polar normals with numpy's one-value cache. With the key of
+//              gym's hash seeding it reproduces the Python environments from a seed, bit for bit.
+//   StreamRng  the training source: counter-based, one independent stream per (seed, env id), so a
+//              batch gives the same bits whatever the slicing or thread count. Same algorithms on top
+//              (53-bit doubles, polar normals), a different bit source.
+//   ReplayRng  returns values recorded from the Python environment, checking the kind of each draw;
+//              reports draws requested past the end (exhausted) or of the wrong kind (kind_error).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace hsac::envs {
+
+// MT19937 exactly as numpy's mt19937.c (624-word state, init_by_array seeding)
+struct Mt19937 {
+    std::array<std::uint32_t, 624> mt;  // 2496 B
+    int pos = 624;
+};
+
+// init_genrand(19650218) followed by the two mixing loops of init_by_array and mt[0] = 2^31
+void mt_seed_by_array(Mt19937& m, const std::uint32_t* key, std::size_t n);
+
+// the next raw 32-bit output
+std::uint32_t mt_next(Mt19937& m);
+
+// gym 0.10.5 hash seeding: SHA-512 of the decimal string of seed (mod 2^64), first 8 bytes as two
+// little-endian uint32 words [w0, w1], w1 dropped if 0 ([0] if both are). Returns the key length (1 or 2)
+// and writes the words to key[0..1]. Uses OpenSSL's libcrypto for SHA-512.
+int gym_mt_key(std::uint64_t seed, std::uint32_t key[2]);
+
+// numpy legacy RandomState over MT19937
+struct NumpyRng {
+    Mt19937 mt;
+    double gauss = 0;  // cached second polar value
+    bool has_gauss = false;
+    std::uint64_t draws = 0;  // values returned so far (normal, uniform and random_sample calls)
+
+    double random_sample() {
+        draws++;
+        return next_double();
+    }
+
+    double uniform(double lo, double hi) {
+        draws++;
+        return lo + (hi - lo) * next_double();
+    }
+
+    double normal(double sigma) {
+        draws++;
+        return 0.0 + sigma * gauss_draw();
+    }
+
+    // numpy's legacy_double: ((a >> 5)·2^26 + (b >> 6)) / 2^53 from two consecutive outputs
+    double next_double() {
+        const std::uint32_t a = mt_next(mt) >> 5, b = mt_next(mt) >> 6;
+        return (a * 67108864.0 + b) / 9007199254740992.0;
+    }
+
+    // numpy's legacy_gauss (polar method, returns f·x2 and caches f·x1)
+    double gauss_draw();
+};
+
+// a stream seeded like numpy's RandomState(key) (cache cleared)
+NumpyRng numpy_rng_from_key(const std::uint32_t* key, std::size_t n);
+// the stream gym's seeding.np_random(seed) gives (gym_mt_key then numpy_rng_from_key)
+NumpyRng numpy_rng_from_seed(std::uint64_t seed);
+
+// counter-based generator: output n of stream (seed, id) is a keyed hash of n, so streams never share
+// state and a stream can be restarted anywhere. The hash is two rounds of the SplitMix64 finaliser
+// keyed by two words derived from (seed, id).
+struct StreamRng {
+    std::uint64_t k0 = 0, k1 = 0;  // key
+    std::uint64_t counter = 0;     // outputs taken
+    double gauss = 0;
+    bool has_gauss = false;
+
+    std::uint64_t next_u64() {
+        std::uint64_t z = (counter++ + 1) * 0x9E3779B97F4A7C15ull ^ k0;
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        z = (z ^ (z >> 31)) + k1;
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+
+    double next_double() { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
+
+    double random_sample() { return next_double(); }
+
+    double uniform(double lo, double hi) { return lo + (hi - lo) * next_double(); }
+
+    double normal(double sigma) { return 0.0 + sigma * gauss_draw(); }
+
+    double gauss_draw();
+};
+
+// stream `id` of `seed` (e.g. id = env index), with its counter at 0
+StreamRng stream_rng(std::uint64_t seed, std::uint64_t id);
+
+// one recorded draw: kind 'N' (normal), 'U' (uniform) or 'R' (random_sample) and its returned value
+struct Draw {
+    char kind;
+    double value;
+};
+
+// plays back recorded draws in order; never reads past n
+struct ReplayRng {
+    const Draw* draws = nullptr;
+    std::size_t n = 0;
+    std::size_t pos = 0;
+    std::size_t exhausted = 0;    // draws requested after the end (each returned 0)
+    std::size_t kind_errors = 0;  // draws whose recorded kind differs from the requested one
+
+    double take(char kind) {
+        if (pos >= n) {
+            exhausted++;
+            return 0.0;
+        }
+        const Draw& d = draws[pos++];
+        if (d.kind != kind) kind_errors++;
+        return d.value;
+    }
+
+    double normal(double) { return take('N'); }
+
+    double uniform(double, double) { return take('U'); }
+
+    double random_sample() { return take('R'); }
+
+    // every recorded draw consumed, none requested beyond them, all of the right kind
+    bool all_consumed_cleanly() const { return pos == n && exhausted == 0 && kind_errors == 0; }
+};
+
+inline ReplayRng replay_rng(const std::vector<Draw>& d) {
+    return ReplayRng{d.data(), d.size()};
+}
+
+}  // namespace hsac::envs
