@@ -1,4 +1,9 @@
-# hsac::rl — Hybrid SAC learner, replay ring, trainer graph (issues 4, 6).
-add_library(hsac_rl INTERFACE)
+# hsac::rl — Hybrid SAC learner, replay ring, policy snapshot, trainer graph (issues 4, 6).
+# rl never includes envs/ headers (the layering test checks it).
+add_library(hsac_rl STATIC
+    policy_snapshot.cpp
+    replay_ring.cpp
+)
 add_library(hsac::rl ALIAS hsac_rl)
-target_link_libraries(hsac_rl INTERFACE hsac::nn)
+target_include_directories(hsac_rl PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(hsac_rl PUBLIC hsac::nn TBB::tbb PRIVATE hsac_warnings)

@@ -1,0 +1,195 @@
+// ReplayRing: fixed-capacity transition store, one writer, any number of concurrent samplers.
+//
+// Design note
+// -----------
+// Memory. One allocation at construction holds every column as a structure of arrays over
+// P = capacity + guard physical slots (guard = spec.max_insert): obs and next_obs (P × obs_dim f32),
+// action_d (P × n_discrete i32), action_c (P × cont_dim f32), reward, logp_d, logp_c (P f32),
+// terminated, truncated (P u8), episode (P i64), plus one u64 stamp per slot. Transition number
+// `seq` (0, 1, 2, … over the ring's lifetime) lives in slot seq mod P.
+//
+// Protocol (a per-slot seqlock under a published prefix):
+//   writer, row seq in slot i:   stamp[i] = 2·seq+1 (relaxed)      "being written"
+//                                every field of the row = value (release stores)
+//                                stamp[i] = 2·seq+2 (release)       "holds seq"
+//   writer, after ≤ guard rows:  committed = seq+1 (release)
+//   sampler, per row:            end = committed (acquire); n = min(end, capacity)
+//                                seq = end − n + uniform_below(n)   (drawn from the caller's RngStream)
+//                                s1 = stamp[seq mod P] (acquire); s1 must equal 2·seq+2
+//                                copy every field (acquire loads) into the caller's row
+//                                s2 = stamp[seq mod P] (relaxed); s2 must equal s1
+//                                on any mismatch: reload committed and redraw that row (concurrent
+//                                mode) or fail (sample_at, deterministic mode)
+//
+//          oldest sampleable                 committed (published)
+//                 │◄──────── capacity ────────►│◄─ guard ─►│
+//   seq:  ... ────┼────────────────────────────┼───────────┼──── ...
+//                 │  samplers draw from here   │ the writer │
+//                 │  (every stamp = 2·seq+2)   │ fills these│  (their slots last held seqs that
+//                                                              are older than the window)
+//
+// Invariants. (1) A sampler draws only seqs below a committed value it acquired, so every drawn row
+// was completely written before the draw. (2) The writer publishes at most `guard` rows at a time,
+// so the rows it is writing (committed … committed+guard−1) overwrite slots of seqs below
+// committed − capacity: a sampler that finishes its row before the writer's next publication can
+// never meet a slot being written. (3) A sampler that stalls longer than that is caught by the stamp
+// check: if any field load saw a value of a later write, that load synchronises with the writer's
+// release store, which is sequenced after the odd stamp, so s2 ≥ 2·seq'+1 ≠ s1. A returned row
+// therefore always carries every field of exactly transition `seq`; a mixed row cannot escape.
+//
+// Why per-element release/acquire atomics (std::atomic_ref) and no fences. The classic seqlock
+// needs an acquire fence before the re-check; ThreadSanitizer does not model fences and would
+// report the data copy as a race. Release stores and acquire loads of aligned words are plain
+// `mov`s on x86-64 (TSO), so the protocol is formally race-free and TSan-clean at the cost of
+// element-by-element copies (no SIMD memcpy): ~1 ns per row field, far below a learner update.
+// The writer never waits (wait-free insert); samplers are lock-free (a redraw happens only when the
+// writer made progress). A redraw re-selects uniformly from the newer window, which biases a lapped
+// sampler slightly toward newer rows; with guard ≥ one insert batch it needs a sampler stalled
+// across a whole publication and the sample stats count it.
+//
+// Determinism. Indices are a pure function of the caller's RngStream and the window end: sample_at()
+// takes the end explicitly (the trainer passes the count it knows was inserted at that logical time),
+// never redraws, and so gives the same rows for the same (stream position, end), whatever the
+// thread timing. It reports failure instead if the writer has lapped a drawn row (committed − end
+// > guard while sampling).
+//
+// Hot path. insert(), sample() and sample_at() allocate nothing, take no lock and make no virtual
+// call; per row they do one modulo, one or two RNG draws and straight column copies.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "rl/rng.h"
+
+namespace hsac::rl {
+
+// shape of a ring; dims may be 0 (then the column is absent and its pointers may be null)
+struct ReplaySpec {
+    std::size_t capacity = 0;      // transitions kept and sampleable (1 … 2³² − 1 − max_insert)
+    int obs_dim = 0;               // floats per observation (and per next observation), ≥ 1
+    int n_discrete = 0;            // discrete action components per transition (int32 each)
+    int cont_dim = 0;              // continuous parameters per transition, all flattened (f32)
+    std::size_t max_insert = 256;  // guard rows: the writer publishes after at most this many rows
+};
+
+// Caller-owned rows to append, SoA and row-major within each column. Every pointer is required
+// (non-null) except action_d when n_discrete = 0 and action_c when cont_dim = 0.
+struct TransitionView {
+    std::size_t rows = 0;
+    const float* obs = nullptr;                // (rows, obs_dim) state s
+    const float* next_obs = nullptr;           // (rows, obs_dim) state s'
+    const std::int32_t* action_d = nullptr;    // (rows, n_discrete) discrete choices a^d
+    const float* action_c = nullptr;           // (rows, cont_dim) continuous parameters a^c
+    const float* reward = nullptr;             // (rows)
+    const std::uint8_t* terminated = nullptr;  // (rows) 1 if s' is terminal (no bootstrap)
+    const std::uint8_t* truncated = nullptr;   // (rows) 1 if the episode was cut at s' (bootstrap)
+    const float* logp_d = nullptr;             // (rows) behaviour log-probability of a^d
+    const float* logp_c = nullptr;             // (rows) behaviour log-density of a^c
+    const std::int64_t* episode = nullptr;     // (rows) episode id
+};
+
+// Caller-owned sample destination with room for at least `batch` rows, same layout as
+// TransitionView. Any pointer may be null: that column is not copied (a learner that never reads
+// episode ids skips them). seq receives the transition numbers drawn.
+struct BatchView {
+    float* obs = nullptr;                // (batch, obs_dim)
+    float* next_obs = nullptr;           // (batch, obs_dim)
+    std::int32_t* action_d = nullptr;    // (batch, n_discrete)
+    float* action_c = nullptr;           // (batch, cont_dim)
+    float* reward = nullptr;             // (batch)
+    std::uint8_t* terminated = nullptr;  // (batch)
+    std::uint8_t* truncated = nullptr;   // (batch)
+    float* logp_d = nullptr;             // (batch)
+    float* logp_c = nullptr;             // (batch)
+    std::int64_t* episode = nullptr;     // (batch)
+    std::uint64_t* seq = nullptr;        // (batch) transition numbers (0-based insertion order)
+};
+
+// Owning buffers for a BatchView, allocated once in setup code (learner, tests).
+struct BatchStorage {
+    BatchStorage(const ReplaySpec& spec, std::size_t max_batch);
+
+    // a view over every column of this storage
+    BatchView view();
+
+    std::size_t max_batch;
+    std::vector<float> obs, next_obs, action_c, reward, logp_d, logp_c;
+    std::vector<std::int32_t> action_d;
+    std::vector<std::uint8_t> terminated, truncated;
+    std::vector<std::int64_t> episode;
+    std::vector<std::uint64_t> seq;
+};
+
+// what one sample call saw
+struct SampleInfo {
+    std::uint64_t window_end = 0;  // committed count the last row was drawn against
+    std::uint32_t redraws = 0;     // rows redrawn because the writer lapped them (0 when quiescent)
+};
+
+class ReplayRing {
+public:
+    // Allocates every column once. Throws std::invalid_argument for a spec outside the ranges above.
+    explicit ReplayRing(const ReplaySpec& spec);
+
+    ReplayRing(const ReplayRing&) = delete;
+    ReplayRing& operator=(const ReplayRing&) = delete;
+
+    // Appends in.rows transitions (any count; published in chunks of at most spec.max_insert rows).
+    // Single writer: at most one thread may call insert at a time. O(rows · row width), wait-free.
+    void insert(const TransitionView& in);
+
+    // Draws `batch` rows uniformly from the newest min(total_inserted, capacity) transitions with
+    // replacement and writes them into out (=); a lapped row is redrawn against the newer window.
+    // Returns false, writing nothing, if nothing has been inserted yet. Safe concurrently with
+    // insert and with other samplers (each with its own rng). info may be null.
+    bool sample(const BatchView& out, std::size_t batch, RngStream& rng, SampleInfo* info = nullptr) const;
+
+    // Deterministic variant: draws from the window of the first `end` transitions (1 ≤ end ≤
+    // total_inserted()), never redraws, so the rows are a pure function of (rng position, end).
+    // Returns false if end is out of range or a drawn row was already overwritten (the writer ran
+    // more than max_insert rows past end); out is then partly written and rng still advanced.
+    bool sample_at(const BatchView& out, std::size_t batch, RngStream& rng, std::uint64_t end) const;
+
+    // transitions a sampler may draw now: min(total_inserted, capacity)
+    std::size_t size() const;
+
+    std::size_t capacity() const { return spec_.capacity; }
+
+    // transitions published since construction (acquire)
+    std::uint64_t total_inserted() const { return committed_.load(std::memory_order_acquire); }
+
+    const ReplaySpec& spec() const { return spec_; }
+
+private:
+    struct AlignedFree {
+        void operator()(std::byte* p) const;
+    };
+
+    void write_row(std::size_t slot, std::uint64_t seq, const TransitionView& in, std::size_t row);
+    bool read_row(const BatchView& out, std::size_t row, std::uint64_t seq) const;
+
+    ReplaySpec spec_;
+    std::size_t slots_;  // P = capacity + max_insert
+    std::unique_ptr<std::byte[], AlignedFree> block_;
+    // columns carved from block_ (64-byte aligned each); all access goes through std::atomic_ref
+    std::uint64_t* stamp_;
+    float* obs_;
+    float* next_obs_;
+    std::int32_t* action_d_;
+    float* action_c_;
+    float* reward_;
+    float* logp_d_;
+    float* logp_c_;
+    std::uint8_t* terminated_;
+    std::uint8_t* truncated_;
+    std::int64_t* episode_;
+    std::size_t write_slot_ = 0;  // writer-private: slot of the next row
+    // samplers hammer this line with loads; keep the writer-private fields above off it
+    alignas(64) std::atomic<std::uint64_t> committed_{0};
+};
+
+}  // namespace hsac::rl
