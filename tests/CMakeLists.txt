@@ -10,8 +10,11 @@ add_executable(test_kernels
     support/main.cpp
     kernels/test_dense.cpp
     kernels/test_optim.cpp
+    kernels/test_categorical.cpp
+    kernels/test_squashed_gaussian.cpp
+    kernels/test_radial_flow.cpp
 )
-target_link_libraries(test_kernels PRIVATE hsac::kernels Catch2::Catch2 hsac_tests_warnings)
+target_link_libraries(test_kernels PRIVATE hsac::kernels Catch2::Catch2 Eigen3::Eigen hsac_tests_warnings)
 target_include_directories(test_kernels PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_kernels TEST_PREFIX "kernels/")
 
@@ -28,3 +31,15 @@ target_include_directories(test_rl PRIVATE ${PROJECT_SOURCE_DIR})
 # the multi-threaded stress tests carry the tsan label (`ctest --preset tsan` runs only those)
 catch_discover_tests(test_rl TEST_PREFIX "rl/" TEST_SPEC "~[threads]~[.]")
 catch_discover_tests(test_rl TEST_PREFIX "rl/" TEST_SPEC "[threads]" PROPERTIES LABELS tsan)
+
+add_executable(test_envs
+    support/main.cpp
+    envs/test_goal.cpp
+    envs/test_platform.cpp
+    envs/test_rng.cpp
+)
+target_link_libraries(test_envs PRIVATE hsac::envs Catch2::Catch2 hsac_tests_warnings)
+target_include_directories(test_envs PRIVATE ${PROJECT_SOURCE_DIR})
+# the reference trajectories travel with the repository (a copy of ../shared/reference/*.csv)
+target_compile_definitions(test_envs PRIVATE HSAC_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/reference")
+catch_discover_tests(test_envs TEST_PREFIX "envs/")
