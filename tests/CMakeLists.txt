@@ -31,7 +31,9 @@ catch_discover_tests(test_rl TEST_PREFIX "rl/" TEST_SPEC "[threads]" PROPERTIES 
 
 add_executable(test_envs
     support/main.cpp
+    envs/test_batch.cpp
     envs/test_goal.cpp
+    envs/test_pendulum.cpp
     envs/test_platform.cpp
     envs/test_rng.cpp
 )

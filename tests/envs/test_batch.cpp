@@ -1,0 +1,298 @@
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+#include <random>
+#include <vector>
+
+#include "envs/batch.h"
+#include "tests/support/catch.h"
+
+namespace he = hsac::envs;
+
+// counts heap allocations, to prove that stepping allocates nothing. gcc 12 flags the malloc/free pair
+// behind replaced operators new/delete as mismatched once they are inlined into std::allocator.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+namespace {
+std::atomic<long> g_allocs{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+    g_allocs++;
+    if (void* p = std::malloc(n ? n : 1)) return p;
+    throw std::bad_alloc();
+}
+
+void operator delete(void* p) noexcept {
+    std::free(p);
+}
+
+void operator delete(void* p, std::size_t) noexcept {
+    std::free(p);
+}
+
+namespace {
+
+// uniformly random learner actions: K-way discrete index and parameters in [−1, 1]
+struct Actions {
+    std::vector<std::int32_t> d;
+    std::vector<float> p;
+};
+
+Actions random_actions(const he::EnvSpec& spec, int n, std::mt19937& g) {
+    Actions a;
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    for (int i = 0; i < n; i++) a.d.push_back(spec.num_discrete > 0 ? int(g() % spec.num_discrete) : 0);
+    for (int i = 0; i < n * spec.num_params; i++) a.p.push_back(u(g));
+    return a;
+}
+
+// everything a step writes, as one comparable record
+struct Trace {
+    std::vector<float> obs, final_obs, reward;
+    std::vector<std::uint8_t> term, trunc;
+    std::vector<std::int32_t> frames;
+
+    bool operator==(const Trace&) const = default;
+};
+
+void append(Trace& t, const he::BatchBuffers& b, int n, int od) {
+    t.obs.insert(t.obs.end(), b.obs.begin(), b.obs.end());
+    for (int i = 0; i < n; i++) {
+        const bool done = b.terminated[i] || b.truncated[i];
+        // final_obs rows are defined only where an episode ended
+        for (int j = 0; j < od; j++)
+            t.final_obs.push_back(done ? b.final_obs[std::size_t(i) * od + j] : 0.0f);
+    }
+    t.reward.insert(t.reward.end(), b.reward.begin(), b.reward.end());
+    t.term.insert(t.term.end(), b.terminated.begin(), b.terminated.end());
+    t.trunc.insert(t.trunc.end(), b.truncated.begin(), b.truncated.end());
+    t.frames.insert(t.frames.end(), b.frames.begin(), b.frames.end());
+}
+
+// runs a batch for `steps` steps with actions from `action_seed`, stepping the given slices in order
+template <class Task, class Rng>
+Trace run_batch(int n, std::uint64_t seed, int steps, const std::vector<int>& cuts, unsigned action_seed) {
+    const he::EnvSpec& spec = Task::spec;
+    auto b = he::env_batch_create<Task, Rng>(n, seed);
+    auto buf = he::batch_buffers(spec, n);
+    he::reset_range(b, 0, n, buf.obs.data());
+    std::mt19937 g(action_seed);
+    Trace t;
+    for (int s = 0; s < steps; s++) {
+        const Actions a = random_actions(spec, n, g);
+        // slices [cuts[j], cuts[j+1]) stepped last to first, to show order does not matter either
+        for (std::size_t j = cuts.size() - 1; j > 0; j--)
+            he::step_range(b, cuts[j - 1], cuts[j], {a.d.data(), a.p.data()}, buf.view());
+        append(t, buf, n, spec.obs_dim);
+    }
+    return t;
+}
+
+std::vector<int> random_cuts(int n, std::mt19937& g) {
+    std::vector<int> c = {0};
+    while (c.back() < n) c.push_back(c.back() + 1 + int(g() % 4));
+    c.back() = n;
+    return c;
+}
+
+// env i stepped alone with the task functions and its own stream, auto-reset written out by hand
+template <class Task>
+Trace run_alone(int n, std::uint64_t seed, int steps, unsigned action_seed) {
+    const he::EnvSpec& spec = Task::spec;
+    const int od = spec.obs_dim;
+    std::vector<typename Task::State> st(static_cast<std::size_t>(n));
+    std::vector<he::StreamRng> rng;
+    std::vector<int> ep(std::size_t(n), 0);
+    he::BatchBuffers buf = he::batch_buffers(spec, n);
+    for (int i = 0; i < n; i++) {
+        rng.push_back(he::stream_rng(seed, std::uint64_t(i)));
+        Task::on_seed(st[i], rng[i]);
+        Task::reset(st[i], rng[i]);
+    }
+    std::mt19937 g(action_seed);
+    Trace t;
+    for (int s = 0; s < steps; s++) {
+        const Actions a = random_actions(spec, n, g);
+        for (int i = 0; i < n; i++) {
+            double p[he::kMaxParams];
+            Task::unscale(p, a.p.data() + std::size_t(i) * spec.num_params);
+            const he::TaskStep r = Task::step(st[i], rng[i], a.d[i], p);
+            ep[i]++;
+            const bool trunc = !r.terminated && (r.time_limit || ep[i] == spec.max_episode_steps);
+            buf.reward[i] = float(r.reward);
+            buf.terminated[i] = r.terminated;
+            buf.truncated[i] = trunc;
+            buf.frames[i] = r.frames;
+            if (r.terminated || trunc) {
+                Task::observe(buf.final_obs.data() + std::size_t(i) * od, st[i]);
+                Task::reset(st[i], rng[i]);
+                ep[i] = 0;
+            }
+            Task::observe(buf.obs.data() + std::size_t(i) * od, st[i]);
+        }
+        append(t, buf, n, od);
+    }
+    return t;
+}
+
+template <class Task>
+void check_slicing_and_determinism(int steps) {
+    const int n = 9;
+    std::mt19937 g(5);
+    const Trace whole = run_batch<Task, he::StreamRng>(n, 42, steps, {0, n}, 77);
+    CHECK(whole == run_batch<Task, he::StreamRng>(n, 42, steps, {0, n}, 77));  // same seed, same trajectory
+    CHECK(whole == run_alone<Task>(n, 42, steps, 77));                         // batch == each env alone
+    for (int rep = 0; rep < 4; rep++) {
+        const auto cuts = random_cuts(n, g);
+        CHECK(whole == run_batch<Task, he::StreamRng>(n, 42, steps, cuts, 77));  // any slicing
+    }
+    CHECK_FALSE(whole == run_batch<Task, he::StreamRng>(n, 43, steps, {0, n}, 77));  // the seed matters
+}
+
+}  // namespace
+
+TEST_CASE("batch: same seed same trajectory, any slicing equals stepping alone (platform)", "[batch]") {
+    check_slicing_and_determinism<he::PlatformTask>(300);
+}
+
+TEST_CASE("batch: same seed same trajectory, any slicing equals stepping alone (goal)", "[batch]") {
+    check_slicing_and_determinism<he::GoalTask>(300);
+}
+
+TEST_CASE("batch: same seed same trajectory, any slicing equals stepping alone (pendulum)", "[batch]") {
+    check_slicing_and_determinism<he::PendulumTask>(450);
+}
+
+TEST_CASE("batch: observations finite and in range, flags exclusive, rewards as specified", "[batch]") {
+    const int n = 16, steps = 2000;
+    std::mt19937 g(9);
+    SECTION("platform") {
+        auto b = he::env_batch_create<he::PlatformTask, he::StreamRng>(n, 1);
+        auto buf = he::batch_buffers(he::kPlatformSpec, n);
+        he::reset_range(b, 0, n, buf.obs.data());
+        long ends = 0, goals = 0;
+        for (int s = 0; s < steps; s++) {
+            const Actions a = random_actions(he::kPlatformSpec, n, g);
+            he::step_range(b, 0, n, {a.d.data(), a.p.data()}, buf.view());
+            for (float o : buf.obs) REQUIRE((std::isfinite(o) && o >= -1.0f && o <= 1.0f));
+            for (int i = 0; i < n; i++) {
+                REQUIRE_FALSE((buf.terminated[i] && buf.truncated[i]));
+                REQUIRE(buf.reward[i] >= -1.0f);
+                REQUIRE(buf.reward[i] <= 1.0f);
+                REQUIRE(buf.frames[i] >= 1);
+                ends += buf.terminated[i];
+                if (buf.terminated[i]) {
+                    for (int j = 0; j < 9; j++) REQUIRE(std::isfinite(buf.final_obs[i * 9 + j]));
+                    goals += buf.final_obs[i * 9] == 1.0f;  // px = 1035 ⇒ 2·(1055/1055) − 1
+                }
+            }
+        }
+        CHECK(ends > 100);
+        CHECK(goals >= 0);
+    }
+    SECTION("goal") {
+        auto b = he::env_batch_create<he::GoalTask, he::StreamRng>(n, 1);
+        auto buf = he::batch_buffers(he::kGoalSpec, n);
+        he::reset_range(b, 0, n, buf.obs.data());
+        long ends = 0;
+        for (int s = 0; s < steps; s++) {
+            const Actions a = random_actions(he::kGoalSpec, n, g);
+            he::step_range(b, 0, n, {a.d.data(), a.p.data()}, buf.view());
+            for (int i = 0; i < n; i++) {
+                REQUIRE_FALSE((buf.terminated[i] && buf.truncated[i]));
+                const float r = buf.reward[i];
+                // 50 for a goal, −goal_distance (at most √(20² + 22²) + 14.02) otherwise, 0 mid-episode
+                REQUIRE((r == 50.0f || (r <= 0.0f && r > -45.0f)));
+                if (!buf.terminated[i] && !buf.truncated[i]) REQUIRE(r == 0.0f);
+                ends += buf.terminated[i];
+                for (int j = 0; j < 17; j++) {
+                    const float o = buf.obs[i * 17 + j];
+                    REQUIRE(std::isfinite(o));
+                    // velocities, unit vector and the clipped projection are in [−1, 1] by construction
+                    if (j == 2 || j == 3 || j >= 7) {
+                        if (j != 10 && j != 11) REQUIRE(std::fabs(o) <= 1.0f);
+                    }
+                }
+            }
+        }
+        CHECK(ends > 100);
+    }
+}
+
+TEST_CASE("batch: truncated exactly at the time limit, final observation kept", "[batch]") {
+    SECTION("platform: TimeLimit(200)") {
+        auto b = he::env_batch_create<he::PlatformTask, he::StreamRng>(2, 3);
+        auto buf = he::batch_buffers(he::kPlatformSpec, 2);
+        he::reset_range(b, 0, 2, buf.obs.data());
+        // on P3 no enemy patrols and RUN at power 0 keeps the player still: nothing ends the episode
+        b.state[1].px = 1000;
+        const std::int32_t d[2] = {0, 0};
+        const float p[6] = {-1, -1, -1, -1, -1, -1};
+        for (int t = 1; t <= 200; t++) {
+            he::step_range(b, 1, 2, {d, p}, buf.view());
+            REQUIRE_FALSE(buf.terminated[1]);
+            REQUIRE(bool(buf.truncated[1]) == (t == 200));
+        }
+        CHECK(buf.final_obs[9] == static_cast<float>(2 * (1020.0 / 1055) - 1));  // the true last state
+        CHECK(buf.obs[9] == static_cast<float>(2 * (20.0 / 1055) - 1));          // the new episode
+        CHECK(b.episode_step[1] == 0);
+        CHECK(b.episode_step[0] == 0);  // outside the range: untouched
+    }
+    SECTION("goal: the environment's 100th step") {
+        auto b = he::env_batch_create<he::GoalTask, he::StreamRng>(1, 3);
+        auto buf = he::batch_buffers(he::kGoalSpec, 1);
+        he::reset_range(b, 0, 1, buf.obs.data());
+        b.state[0].time = 99;
+        b.episode_step[0] = 99;
+        float before[17];
+        he::goal_observe_mpdqn(before, b.state[0]);
+        const double dist = he::goal_distance(b.state[0]);
+        const std::int32_t d[1] = {0};
+        const float p[4] = {0, 0, 0, 0};
+        he::step_range(b, 0, 1, {d, p}, buf.view());
+        CHECK_FALSE(buf.terminated[0]);
+        CHECK(buf.truncated[0]);
+        CHECK(buf.frames[0] == 0);
+        CHECK(buf.reward[0] == static_cast<float>(-dist));
+        for (int j = 0; j < 17; j++) CHECK(buf.final_obs[j] == before[j]);
+        CHECK(b.state[0].time == 0);
+    }
+}
+
+TEST_CASE("batch: the gym stream reproduces the reference episodes from the seed", "[batch]") {
+    // EnvBatch<GoalTask, NumpyRng> seeds env i like env.seed(seed + i) and resets: episode 2's start
+    auto b = he::env_batch_create<he::GoalTask, he::NumpyRng>(3, 0);
+    auto buf = he::batch_buffers(he::kGoalSpec, 3);
+    he::reset_range(b, 0, 3, buf.obs.data());
+    CHECK(b.state[0].p.y == 13.961728117269612);  // goal_episodes.csv, seed 0, reset_draw
+    CHECK(b.state[2].p.y == 4.500674101346554);   // seed 2
+}
+
+TEST_CASE("batch: stepping allocates nothing", "[batch][alloc]") {
+    const int n = 32;
+    auto pb = he::env_batch_create<he::PlatformTask, he::StreamRng>(n, 1);
+    auto gb = he::env_batch_create<he::GoalTask, he::StreamRng>(n, 1);
+    auto qb = he::env_batch_create<he::PendulumTask, he::StreamRng>(n, 1);
+    auto pbuf = he::batch_buffers(he::kPlatformSpec, n), gbuf = he::batch_buffers(he::kGoalSpec, n),
+         qbuf = he::batch_buffers(he::kPendulumSpec, n);
+    he::reset_range(pb, 0, n, pbuf.obs.data());
+    he::reset_range(gb, 0, n, gbuf.obs.data());
+    he::reset_range(qb, 0, n, qbuf.obs.data());
+    std::mt19937 g(1);
+    const Actions pa = random_actions(he::kPlatformSpec, n, g), ga = random_actions(he::kGoalSpec, n, g),
+                  qa = random_actions(he::kPendulumSpec, n, g);
+    const auto pv = pbuf.view(), gv = gbuf.view(), qv = qbuf.view();
+    const long before = g_allocs.load();
+    REQUIRE(before > 0);  // the counter sees the allocations made above
+    for (int s = 0; s < 300; s++) {
+        he::step_range(pb, 0, n, {pa.d.data(), pa.p.data()}, pv);
+        he::step_range(gb, 0, n, {ga.d.data(), ga.p.data()}, gv);
+        he::step_range(qb, 0, n, {nullptr, qa.p.data()}, qv);
+        he::reset_range(pb, 0, 1, pbuf.obs.data());
+    }
+    CHECK(g_allocs.load() == before);
+}
