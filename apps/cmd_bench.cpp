@@ -18,6 +18,8 @@ struct Bench {
 
 constexpr Bench kBenches[] = {
     {"dense", "dense layer forward/backward: ours vs Eigen, OpenBLAS, libxsmm (GFLOP/s)", bench_dense},
+    {"env", "environment steps/s with random actions: platform, goal, pendulum (batched, threaded)",
+     bench_env},
 };
 
 }  // namespace

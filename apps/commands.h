@@ -5,5 +5,6 @@
 namespace hsac::apps {
 
 int cmd_bench(int argc, char** argv, int first);
+int cmd_replay(int argc, char** argv, int first);
 
 }  // namespace hsac::apps

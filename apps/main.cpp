@@ -18,6 +18,8 @@ struct Command {
 constexpr Command kCommands[] = {
     {"bench", "measure throughput: dense kernels (bench dense), and later update, env, act",
      hsac::apps::cmd_bench},
+    {"replay", "replay recorded Platform/Goal trajectories through the ports, bit for bit",
+     hsac::apps::cmd_replay},
 };
 
 void print_help() {

@@ -1,0 +1,162 @@
+// `hsac bench env`: environment steps per second with uniformly random actions, for one env or a
+// batch, on one thread or sliced across TBB workers (the envs never thread themselves).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/parallel_for.h>
+
+#include "apps/bench.h"
+#include "apps/cli.h"
+#include "envs/batch.h"
+#include "perf/baselines/timing.h"
+
+#include <nlohmann/json.hpp>
+
+namespace hsac::apps {
+
+namespace {
+
+struct EnvBenchConfig {
+    int n, threads, reps, pool;
+    double rep_s;
+    std::uint64_t seed;
+};
+
+// a pool of uniformly random action sets, cycled through while timing (drawn outside the timed loop)
+struct ActionPool {
+    std::vector<std::int32_t> d;
+    std::vector<float> p;
+};
+
+ActionPool make_pool(const envs::EnvSpec& spec, int n, int sets, std::uint64_t seed) {
+    std::mt19937_64 g(seed);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    ActionPool a;
+    a.d.resize(std::size_t(sets) * n);
+    a.p.resize(std::size_t(sets) * n * spec.num_params);
+    for (auto& k : a.d) k = spec.num_discrete > 0 ? std::int32_t(g() % std::uint64_t(spec.num_discrete)) : 0;
+    for (auto& x : a.p) x = u(g);
+    return a;
+}
+
+// steps the whole batch once, serially or over TBB slices
+template <class Task>
+void step_all(envs::EnvBatch<Task>& b, const envs::BatchActions& a, const envs::BatchOutputs& out,
+              int threads, int grain) {
+    if (threads == 1) return envs::step_range(b, 0, b.n, a, out);
+    tbb::parallel_for(tbb::blocked_range<int>(0, b.n, grain), [&](const tbb::blocked_range<int>& r) {
+        envs::step_range(b, r.begin(), r.end(), a, out);
+    });
+}
+
+template <class Task>
+int run_bench(const EnvBenchConfig& c, bool json) {
+    const envs::EnvSpec& spec = Task::spec;
+    const int n = c.n;
+    const int grain = std::max(1, n / (4 * c.threads));
+    const ActionPool pool = make_pool(spec, n, c.pool, c.seed + 1);
+    auto actions = [&](long call) {
+        const std::size_t s = std::size_t(call % c.pool);
+        return envs::BatchActions{pool.d.data() + s * n, pool.p.data() + s * n * spec.num_params};
+    };
+
+    // validate first: the sliced parallel batch gives the same bits as the serial one, observations finite
+    {
+        auto serial = envs::env_batch_create<Task, envs::StreamRng>(n, c.seed);
+        auto parallel = envs::env_batch_create<Task, envs::StreamRng>(n, c.seed);
+        auto bs = envs::batch_buffers(spec, n), bp = envs::batch_buffers(spec, n);
+        envs::reset_range(serial, 0, n, bs.obs.data());
+        envs::reset_range(parallel, 0, n, bp.obs.data());
+        for (long k = 0; k < 200; k++) {
+            step_all(serial, actions(k), bs.view(), 1, grain);
+            step_all(parallel, actions(k), bp.view(), c.threads, grain);
+            if (bs.obs != bp.obs || bs.reward != bp.reward || bs.terminated != bp.terminated ||
+                bs.truncated != bp.truncated)
+                throw std::runtime_error("validation failed: sliced batch differs from the serial batch");
+            for (float o : bs.obs)
+                if (!std::isfinite(o)) throw std::runtime_error("validation failed: non-finite observation");
+        }
+    }
+
+    auto b = envs::env_batch_create<Task, envs::StreamRng>(n, c.seed);
+    auto buf = envs::batch_buffers(spec, n);
+    envs::reset_range(b, 0, n, buf.obs.data());
+    const envs::BatchOutputs out = buf.view();
+    long call = 0, frames = 0, steps = 0, episodes = 0;
+    auto fn = [&] { step_all(b, actions(call++), out, c.threads, grain); };
+    const perf::TimingStats t = perf::time_calls(fn, c.reps, c.rep_s);
+    // frames and episode ends per step, from an untimed run of the same batch
+    for (int k = 0; k < 2000; k++) {
+        step_all(b, actions(call++), out, c.threads, grain);
+        for (int i = 0; i < n; i++) {
+            frames += buf.frames[i];
+            episodes += buf.terminated[i] || buf.truncated[i];
+        }
+        steps += n;
+    }
+    const double sps = n / t.median_s, lo = n / t.max_s, hi = n / t.min_s;
+    std::printf(
+        "env %s, %d envs, %d threads: %.0f steps/s [%.0f, %.0f] (median of %d), %.1f frames/step, "
+        "%.2f steps/episode, %.3f us per batch step\n",
+        spec.name, n, c.threads, sps, lo, hi, c.reps, double(frames) / double(steps),
+        double(steps) / double(std::max(1L, episodes)), t.median_s * 1e6);
+    if (json) {
+        nlohmann::json j = {{"env", spec.name},
+                            {"envs", n},
+                            {"threads", c.threads},
+                            {"reps", c.reps},
+                            {"steps_per_s", sps},
+                            {"steps_per_s_range", {lo, hi}},
+                            {"frames_per_step", double(frames) / double(steps)},
+                            {"steps_per_episode", double(steps) / double(std::max(1L, episodes))},
+                            {"batch_step_us", t.median_s * 1e6}};
+        std::printf("%s\n", j.dump().c_str());
+    }
+    return 0;
+}
+
+}  // namespace
+
+int bench_env(int argc, char** argv, int first) {
+    Args args("bench env",
+              {{"env", "NAME", "platform, goal or pendulum", "platform"},
+               {"envs", "N", "environments in the batch", "1"},
+               {"threads", "T", "TBB threads stepping slices of the batch", "1"},
+               {"reps", "N", "timed repetitions (median and range reported)", "5"},
+               {"rep-seconds", "S", "length of one repetition", "0.2"},
+               {"seed", "S", "environment and action seed", "1"},
+               {"json", "", "print one JSON object as the last line"}},
+              argc, argv, first);
+    if (args.help()) {
+        std::printf("%s",
+                    args.usage("Environment steps per second (one step = one decision; a step runs many\n"
+                               "physics frames) with uniformly random actions drawn beforehand, on the\n"
+                               "training random stream. Validates first that the threaded batch gives\n"
+                               "the same bits as the serial one.")
+                        .c_str());
+        return 0;
+    }
+    const std::string env = args.str("env", "platform");
+    EnvBenchConfig c;
+    c.n = int(args.integer("envs", 1, 1, 1 << 20));
+    c.threads = int(args.integer("threads", 1, 1, 256));
+    c.reps = int(args.integer("reps", 5, 1, 1000));
+    c.rep_s = args.real("rep-seconds", 0.2, 1e-3, 60.0);
+    c.seed = std::uint64_t(args.integer("seed", 1, 0, 1LL << 62));
+    c.pool = std::max(16, 4096 / c.n);
+    const bool json = args.flag("json");
+    tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(c.threads));
+    if (env == "platform") return run_bench<envs::PlatformTask>(c, json);
+    if (env == "goal") return run_bench<envs::GoalTask>(c, json);
+    if (env == "pendulum") return run_bench<envs::PendulumTask>(c, json);
+    throw UsageError("bench env: --env must be platform, goal or pendulum");
+}
+
+}  // namespace hsac::apps
