@@ -9,6 +9,7 @@
 #include "apps/bench.h"
 #include "apps/cli.h"
 #include "kernels/dense.h"
+#include "perf/baselines/aligned.h"
 #include "perf/baselines/dense_baselines.h"
 #include "perf/baselines/peak.h"
 #include "perf/baselines/timing.h"
@@ -44,11 +45,11 @@ int bench_dense(int argc, char** argv, int first) {
 
     std::mt19937 rng(7);
     std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-    auto fill = [&](std::vector<float>& v, std::size_t n) {
+    auto fill = [&](perf::AlignedVec<float>& v, std::size_t n) {
         v.resize(n);
         for (auto& e : v) e = u(rng);
     };
-    std::vector<float> x, w, b, y, dy, dx, dw, db, dz;
+    perf::AlignedVec<float> x, w, b, y, dy, dx, dw, db, dz;  // 64-byte aligned, as arenas are
     fill(x, std::size_t(B) * I);
     fill(w, std::size_t(O) * I);
     fill(b, std::size_t(O));
@@ -91,7 +92,25 @@ int bench_dense(int argc, char** argv, int first) {
                         bwd_flops / g.min_s * 1e-9, f.median_s * 1e6});
     };
     ours_fwd();
-    record("ours", perf::time_calls(ours_fwd, reps, rep_s), perf::time_calls(ours_bwd, reps, rep_s));
+    const auto ours_bwd_stats = perf::time_calls(ours_bwd, reps, rep_s);
+    record("ours", perf::time_calls(ours_fwd, reps, rep_s), ours_bwd_stats);
+    // pre-packed weights (one dense_pack per optimiser step), the fair peer of libxsmm, whose
+    // transposed weight copy is also made outside the timed loop; backward is the same kernel
+    perf::AlignedVec<float> wp(kernels::dense_packed_size(I, O));
+    auto ours_pack = [&] { kernels::dense_pack(wp.data(), w.data(), I, O); };
+    const auto pack_stats = perf::time_calls(ours_pack, reps, rep_s);
+    auto ours_fwd_packed = [&] {
+        if (T == 1)
+            return kernels::dense_forward_packed(y.data(), x.data(), wp.data(), b.data(), B, I, O,
+                                                 kernels::Act::Relu);
+        tbb::parallel_for(0, (B + grain - 1) / grain, [&](int s) {
+            const int r0 = s * grain, n = std::min(grain, B - r0);
+            kernels::dense_forward_packed(y.data() + std::size_t(r0) * O, x.data() + std::size_t(r0) * I,
+                                          wp.data(), b.data(), n, I, O, kernels::Act::Relu);
+        });
+    };
+    record("ours_prepacked", perf::time_calls(ours_fwd_packed, reps, rep_s), ours_bwd_stats);
+    out["ours_pack_us"] = pack_stats.median_s * 1e6;
     for (auto which : {perf::Baseline::Eigen, perf::Baseline::OpenBlas, perf::Baseline::Libxsmm}) {
         perf::DenseBaseline base(which, B, I, O);
         if (!base.available()) continue;
@@ -109,10 +128,10 @@ int bench_dense(int argc, char** argv, int first) {
     out["peak_gflops"] = peak;
     std::printf("dense B=%d I=%d O=%d threads=%d, median of %d (range), measured peak %.1f GFLOP/s/core\n", B,
                 I, O, T, reps, peak);
-    std::printf("%-9s %22s %22s %10s %8s %8s\n", "impl", "fwd GFLOP/s", "bwd GFLOP/s", "fwd us", "fwd/us",
+    std::printf("%-15s %22s %22s %10s %8s %8s\n", "impl", "fwd GFLOP/s", "bwd GFLOP/s", "fwd us", "fwd/us",
                 "%peak");
     for (const auto& r : rows) {
-        std::printf("%-9s %8.1f [%5.1f,%5.1f] %8.1f [%5.1f,%5.1f] %10.3f %7.2fx %7.1f%%\n", r.name.c_str(),
+        std::printf("%-15s %8.1f [%5.1f,%5.1f] %8.1f [%5.1f,%5.1f] %10.3f %7.2fx %7.1f%%\n", r.name.c_str(),
                     r.fwd, r.fwd_lo, r.fwd_hi, r.bwd, r.bwd_lo, r.bwd_hi, r.fwd_us, rows[0].fwd / r.fwd,
                     100.0 * r.fwd / (peak * T));
         out[r.name + "_fwd_gflops"] = r.fwd;

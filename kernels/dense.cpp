@@ -32,14 +32,16 @@ namespace {
 using simd::fbatch;
 using simd::kW;
 
-constexpr int kNV = 2;         // vectors per packed panel
-constexpr int kNR = kNV * kW;  // outputs per packed panel
-constexpr int kMR = 12;        // rows per packed microkernel
-constexpr int kKC = 256;       // k-block: a panel is kNR·kKC floats (32 KiB with avx512)
-constexpr int kDotMaxO = 8;    // thin heads use the dot path
-constexpr int kDotMaxB = 4;    // acting batches use the dot path
-constexpr int kTileV = 4;      // backward tiles: 4 vectors along I
-constexpr int kTileR = 6;      // backward tiles: 6 rows of dW (outputs) or dx (batch rows)
+constexpr int kNR = kDensePackNR;          // outputs per packed panel
+constexpr int kNV = kNR / kW;              // vectors per packed panel
+constexpr int kMR = kW >= 16 ? 12 : 3;     // rows per packed tile: kMR·kNV accumulators
+constexpr int kKC = 256;                   // k-block of the per-call pack: kNR·kKC floats (32 KiB)
+constexpr int kDotMaxO = kDensePackThinO;  // thin heads use the dot path (and keep W unpacked)
+constexpr int kDotMaxB = 4;                // acting batches use the dot path
+constexpr int kTileV = 4;                  // backward tiles: 4 vectors along I
+constexpr int kTileR = 6;                  // backward tiles: 6 rows of dW (outputs) or dx (batch rows)
+
+static_assert(kNR % kW == 0, "a packed panel holds whole vectors");
 
 inline std::ptrdiff_t off(int a, int lda) {
     return static_cast<std::ptrdiff_t>(a) * lda;
@@ -86,6 +88,11 @@ inline void store_n(float* p, fbatch v, int n) {
     }
 }
 
+// lanes of vector v in a panel holding no outputs
+inline int lanes(int no, int v) {
+    return std::clamp(no - v * kW, 0, kW);
+}
+
 // ---------------------------------------------------------------------------------------------
 // forward, packed path
 
@@ -99,82 +106,118 @@ void pack_panel(float* dst, const float* w, int I, int o0, int no, int k0, int k
         for (int k = 0; k < kc; k++) dst[k * kNR + j] = 0.0f;
 }
 
-// MR rows × kNR outputs over one k-block. first: start from the bias (or zero); else from y.
-// last: apply the activation. no: valid outputs in this panel (stores are masked past it).
-template <int MR>
+// MR rows × kNR outputs over one k-block of a panel (entries k·kNR + j). first: start from the
+// bias (or zero), else from y; last: apply the activation; no: valid outputs (stores masked past
+// it). KU independent partial sums along k keep ≥ 8 FMA chains in flight when MR is small.
+template <int MR, int KU>
 void fwd_packed_tile(float* y, int O, const float* x, int I, const float* panel, int kc, const float* bias,
                      int no, bool first, bool last, Act act) {
-    fbatch acc[MR][kNV];
-    const int n0 = std::min(no, kW), n1 = std::max(0, no - kW);
-    if (first) {
-        fbatch b0(0.0f), b1(0.0f);
-        if (bias) {
-            b0 = load_n(bias, n0);
-            if (n1 > 0) b1 = load_n(bias + kW, n1);
-        }
+    fbatch acc[KU][MR][kNV];
 #pragma GCC unroll 16
-        for (int r = 0; r < MR; r++) {
-            acc[r][0] = b0;
-            acc[r][1] = b1;
-        }
-    } else {
+    for (int u = 0; u < KU; u++)
 #pragma GCC unroll 16
-        for (int r = 0; r < MR; r++) {
-            acc[r][0] = load_n(y + off(r, O), n0);
-            acc[r][1] = n1 > 0 ? load_n(y + off(r, O) + kW, n1) : fbatch(0.0f);
-        }
-    }
+        for (int r = 0; r < MR; r++)
+#pragma GCC unroll 16
+            for (int v = 0; v < kNV; v++) acc[u][r][v] = fbatch(0.0f);
     const float* xr[MR];
 #pragma GCC unroll 16
     for (int r = 0; r < MR; r++) xr[r] = x + off(r, I);
-    for (int k = 0; k < kc; k++) {
-        const fbatch w0 = simd::load(panel + k * kNR), w1 = simd::load(panel + k * kNR + kW);
+    int k = 0;
+    for (; k + KU <= kc; k += KU) {
+#pragma GCC unroll 16
+        for (int u = 0; u < KU; u++) {
+            fbatch wv[kNV];
+#pragma GCC unroll 16
+            for (int v = 0; v < kNV; v++) wv[v] = simd::load(panel + (k + u) * kNR + v * kW);
+#pragma GCC unroll 16
+            for (int r = 0; r < MR; r++) {
+                const fbatch xv(xr[r][k + u]);
+#pragma GCC unroll 16
+                for (int v = 0; v < kNV; v++) acc[u][r][v] = simd::fma(xv, wv[v], acc[u][r][v]);
+            }
+        }
+    }
+    for (; k < kc; k++) {
+        fbatch wv[kNV];
+#pragma GCC unroll 16
+        for (int v = 0; v < kNV; v++) wv[v] = simd::load(panel + k * kNR + v * kW);
 #pragma GCC unroll 16
         for (int r = 0; r < MR; r++) {
             const fbatch xv(xr[r][k]);
-            acc[r][0] = simd::fma(xv, w0, acc[r][0]);
-            acc[r][1] = simd::fma(xv, w1, acc[r][1]);
+#pragma GCC unroll 16
+            for (int v = 0; v < kNV; v++) acc[0][r][v] = simd::fma(xv, wv[v], acc[0][r][v]);
         }
     }
 #pragma GCC unroll 16
     for (int r = 0; r < MR; r++) {
-        fbatch v0 = acc[r][0], v1 = acc[r][1];
-        if (last) {
-            v0 = act_vec(v0, act);
-            v1 = act_vec(v1, act);
+        float* yr = y + off(r, O);
+#pragma GCC unroll 16
+        for (int v = 0; v < kNV; v++) {
+            const int n = lanes(no, v);
+            if (n == 0) continue;
+            fbatch sum = acc[0][r][v];
+#pragma GCC unroll 16
+            for (int u = 1; u < KU; u++) sum += acc[u][r][v];
+            if (first) {
+                if (bias) sum += load_n(bias + v * kW, n);
+            } else {
+                sum += load_n(yr + v * kW, n);
+            }
+            if (last) sum = act_vec(sum, act);
+            store_n(yr + v * kW, sum, n);
         }
-        store_n(y + off(r, O), v0, n0);
-        if (n1 > 0) store_n(y + off(r, O) + kW, v1, n1);
     }
 }
 
 using FwdTile = void (*)(float*, int, const float*, int, const float*, int, const float*, int, bool, bool,
                          Act);
 
+// partial sums along k for short tiles: MR·kNV·KU ≥ 8 chains hide the FMA latency
+constexpr int ku_for(int mr) {
+    return mr * kNV >= 8 ? 1 : (8 + mr * kNV - 1) / (mr * kNV);
+}
+
 template <int... R>
 constexpr auto make_fwd_tiles(std::integer_sequence<int, R...>) {
-    return std::array<FwdTile, sizeof...(R)>{&fwd_packed_tile<R + 1>...};
+    return std::array<FwdTile, sizeof...(R)>{&fwd_packed_tile<R + 1, ku_for(R + 1)>...};
 }
 
 constexpr auto kFwdTiles = make_fwd_tiles(std::make_integer_sequence<int, kMR>{});
 
-void forward_packed(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act) {
+// runs the tiles of one panel k-block over all B rows
+inline void forward_panel(float* y, const float* x, const float* panel, const float* b, int B, int I, int O,
+                          int o0, int k0, int kc, Act act) {
+    const int no = std::min(kNR, O - o0);
+    const bool first = k0 == 0, last = k0 + kc == I;
+    const float* bias = b ? b + o0 : nullptr;
+    int r0 = 0;
+    for (; r0 + kMR <= B; r0 += kMR)
+        kFwdTiles[kMR - 1](y + off(r0, O) + o0, O, x + off(r0, I) + k0, I, panel, kc, bias, no, first, last,
+                           act);
+    if (r0 < B)
+        kFwdTiles[B - r0 - 1](y + off(r0, O) + o0, O, x + off(r0, I) + k0, I, panel, kc, bias, no, first,
+                              last, act);
+}
+
+void forward_packed_from_w(float* y, const float* x, const float* w, const float* b, int B, int I, int O,
+                           Act act) {
     alignas(64) float panel[kNR * kKC];
     for (int k0 = 0; k0 < I; k0 += kKC) {
         const int kc = std::min(kKC, I - k0);
-        const bool first = k0 == 0, last = k0 + kc == I;
         for (int o0 = 0; o0 < O; o0 += kNR) {
-            const int no = std::min(kNR, O - o0);
-            pack_panel(panel, w, I, o0, no, k0, kc);
-            const float* bias = b ? b + o0 : nullptr;
-            int r0 = 0;
-            for (; r0 + kMR <= B; r0 += kMR)
-                fwd_packed_tile<kMR>(y + off(r0, O) + o0, O, x + off(r0, I) + k0, I, panel, kc, bias, no,
-                                     first, last, act);
-            if (r0 < B)
-                kFwdTiles[B - r0 - 1](y + off(r0, O) + o0, O, x + off(r0, I) + k0, I, panel, kc, bias, no,
-                                      first, last, act);
+            pack_panel(panel, w, I, o0, std::min(kNR, O - o0), k0, kc);
+            forward_panel(y, x, panel, b, B, I, O, o0, k0, kc, act);
         }
+    }
+}
+
+void forward_prepacked(float* y, const float* x, const float* wp, const float* b, int B, int I, int O,
+                       Act act) {
+    // k-blocks keep one panel slice and the rows' x slices in L1, as in the per-call pack
+    for (int k0 = 0; k0 < I; k0 += kKC) {
+        const int kc = std::min(kKC, I - k0);
+        for (int o0 = 0; o0 < O; o0 += kNR)
+            forward_panel(y, x, wp + off(o0 / kNR, I) * kNR + off(k0, kNR), b, B, I, O, o0, k0, kc, act);
     }
 }
 
@@ -349,7 +392,26 @@ void dense_forward(float* y, const float* x, const float* w, const float* b, int
     if (B <= kDotMaxB || O <= kDotMaxO) {
         forward_dot(y, x, w, b, B, I, O, act);
     } else {
-        forward_packed(y, x, w, b, B, I, O, act);
+        forward_packed_from_w(y, x, w, b, B, I, O, act);
+    }
+}
+
+void dense_pack(float* wp, const float* w, int I, int O) {
+    // thin heads keep the (O, I) layout: their dot path reads it directly
+    if (O <= kDotMaxO) {
+        std::copy(w, w + off(O, I), wp);
+        return;
+    }
+    for (int o0 = 0; o0 < O; o0 += kNR)
+        pack_panel(wp + off(o0 / kNR, I) * kNR, w, I, o0, std::min(kNR, O - o0), 0, I);
+}
+
+void dense_forward_packed(float* y, const float* x, const float* wp, const float* b, int B, int I, int O,
+                          Act act) {
+    if (O <= kDotMaxO) {
+        forward_dot(y, x, wp, b, B, I, O, act);
+    } else {
+        forward_prepacked(y, x, wp, b, B, I, O, act);
     }
 }
 
@@ -409,6 +471,15 @@ void dense_forward(float* y, const float* x, const float* w, const float* b, int
 void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
                     const float* x, const float* w, int B, int I, int O, Act act) {
     dense_backward_ref(dx, dw, db, dz, dy, y, x, w, B, I, O, act);
+}
+
+void dense_pack(float* wp, const float* w, int I, int O) {
+    dense_pack_ref(wp, w, I, O);
+}
+
+void dense_forward_packed(float* y, const float* x, const float* wp, const float* b, int B, int I, int O,
+                          Act act) {
+    dense_forward_packed_ref(y, x, wp, b, B, I, O, act);
 }
 
 #endif

@@ -28,9 +28,37 @@ void dense_forward(float* y, const float* x, const float* w, const float* b, int
 void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
                     const float* x, const float* w, int B, int I, int O, Act act);
 
+// Pre-packed weights, for a W that is read by several forwards before it changes (one pack per
+// optimiser step instead of one per call, and the acting path): panels of kDensePackNR outputs,
+// each panel I rows of kDensePackNR floats, panel p at wp + p·I·kDensePackNR, entry
+// wp[p·I·NR + i·NR + j] = W[p·NR + j][i], zero past O. Thin heads (O ≤ kDensePackThinO) keep the
+// plain (O, I) layout, which their dot-product path reads. The layout is the same in every build.
+inline constexpr int kDensePackNR = 32;
+inline constexpr int kDensePackThinO = 8;
+
+// floats needed by dense_pack for an (O, I) weight matrix
+inline std::size_t dense_packed_size(int I, int O) {
+    if (O <= kDensePackThinO) return static_cast<std::size_t>(O) * static_cast<std::size_t>(I);
+    return static_cast<std::size_t>((O + kDensePackNR - 1) / kDensePackNR) * kDensePackNR *
+           static_cast<std::size_t>(I);
+}
+
+// wp (dense_packed_size(I, O) floats) = W (O, I) in the packed layout above
+void dense_pack(float* wp, const float* w, int I, int O);
+
+// y = act(x · Wᵀ + b) with W given pre-packed by dense_pack; same contract as dense_forward
+void dense_forward_packed(float* y, const float* x, const float* wp, const float* b, int B, int I, int O,
+                          Act act);
+
 // scalar references (the specification); instantiated for float and double
 template <class T>
 void dense_forward_ref(T* y, const T* x, const T* w, const T* b, int B, int I, int O, Act act);
+
+template <class T>
+void dense_pack_ref(T* wp, const T* w, int I, int O);
+
+template <class T>
+void dense_forward_packed_ref(T* y, const T* x, const T* wp, const T* b, int B, int I, int O, Act act);
 
 template <class T>
 void dense_backward_ref(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, const T* x, const T* w, int B,

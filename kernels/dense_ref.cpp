@@ -78,6 +78,38 @@ void dense_backward_ref(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, con
     }
 }
 
+template <class T>
+void dense_pack_ref(T* wp, const T* w, int I, int O) {
+    constexpr int NR = kDensePackNR;
+    if (O <= kDensePackThinO) {
+        for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(O) * I; k++) wp[k] = w[k];
+        return;
+    }
+    const int panels = (O + NR - 1) / NR;
+    for (int p = 0; p < panels; p++)
+        for (int i = 0; i < I; i++)
+            for (int j = 0; j < NR; j++) {
+                const int o = p * NR + j;
+                wp[(static_cast<std::ptrdiff_t>(p) * I + i) * NR + j] =
+                    o < O ? w[static_cast<std::ptrdiff_t>(o) * I + i] : T(0);
+            }
+}
+
+template <class T>
+void dense_forward_packed_ref(T* y, const T* x, const T* wp, const T* b, int B, int I, int O, Act act) {
+    constexpr int NR = kDensePackNR;
+    if (O <= kDensePackThinO) return dense_forward_ref(y, x, wp, b, B, I, O, act);
+    for (int r = 0; r < B; r++) {
+        const T* xr = x + static_cast<std::ptrdiff_t>(r) * I;
+        for (int o = 0; o < O; o++) {
+            const T* col = wp + static_cast<std::ptrdiff_t>(o / NR) * I * NR + o % NR;
+            T acc = b ? b[o] : T(0);
+            for (int i = 0; i < I; i++) acc += xr[i] * col[static_cast<std::ptrdiff_t>(i) * NR];
+            y[static_cast<std::ptrdiff_t>(r) * O + o] = act_apply(acc, act);
+        }
+    }
+}
+
 template float act_apply<float>(float, Act);
 template double act_apply<double>(double, Act);
 template float act_grad_from_output<float>(float, Act);
@@ -85,6 +117,12 @@ template double act_grad_from_output<double>(double, Act);
 template void dense_forward_ref<float>(float*, const float*, const float*, const float*, int, int, int, Act);
 template void dense_forward_ref<double>(double*, const double*, const double*, const double*, int, int, int,
                                         Act);
+template void dense_pack_ref<float>(float*, const float*, int, int);
+template void dense_pack_ref<double>(double*, const double*, int, int);
+template void dense_forward_packed_ref<float>(float*, const float*, const float*, const float*, int, int, int,
+                                              Act);
+template void dense_forward_packed_ref<double>(double*, const double*, const double*, const double*, int, int,
+                                               int, Act);
 template void dense_backward_ref<float>(float*, float*, float*, float*, const float*, const float*,
                                         const float*, const float*, int, int, int, Act);
 template void dense_backward_ref<double>(double*, double*, double*, double*, const double*, const double*,

@@ -3,7 +3,7 @@
 // kernels::dense_forward / dense_backward (ReLU activation, W (O, I) row-major).
 #pragma once
 
-#include <vector>
+#include "perf/baselines/aligned.h"
 
 namespace hsac::perf {
 
@@ -34,7 +34,7 @@ private:
     Baseline which_;
     int B_, I_, O_;
     bool ok_ = true;
-    std::vector<float> wt_, dzt_;
+    AlignedVec<float> wt_, dzt_;
     void* fwd_ = nullptr;
     void* bwd_dx_ = nullptr;
     void* bwd_dw_ = nullptr;

@@ -117,6 +117,25 @@ void compare_simd_to_ref(int B, int I, int O, Act act, bool bias, bool want_dx, 
 
     REQUIRE(ht::max_scaled_error(y.data(), yd.data(), yd.size(), ht::simd_abs_tol(I), ht::kSimdRelTol) <=
             1.0);
+
+    // the pre-packed path: same layout as the reference pack (bit for bit), same outputs
+    const std::size_t np = hk::dense_packed_size(I, O);
+    ht::Unaligned wp(std::vector<float>(np, 0.0f), offset),
+        yp(std::vector<float>(std::size_t(B) * O, 0.0f), offset);
+    std::vector<float> wp_ref(np);
+    hk::dense_pack(wp.data(), w.data(), I, O);
+    hk::dense_pack_ref(wp_ref.data(), ws.data(), I, O);
+    for (std::size_t k = 0; k < np; k++) REQUIRE(wp.data()[k] == wp_ref[k]);
+    REQUIRE(wp.storage[offset + np] == -7.0f);
+    hk::dense_forward_packed(yp.data(), x.data(), wp.data(), bias ? b.data() : nullptr, B, I, O, act);
+    REQUIRE(ht::max_scaled_error(yp.data(), yd.data(), yd.size(), ht::simd_abs_tol(I), ht::kSimdRelTol) <=
+            1.0);
+    REQUIRE(yp.storage[offset + std::size_t(B) * O] == -7.0f);
+    std::vector<double> wpd(np), ypd(yd.size());
+    hk::dense_pack_ref(wpd.data(), wd.data(), I, O);
+    hk::dense_forward_packed_ref(ypd.data(), xd.data(), wpd.data(), bias ? bd.data() : nullptr, B, I, O, act);
+    for (std::size_t k = 0; k < yd.size(); k++)
+        REQUIRE(std::fabs(ypd[k] - yd[k]) <= 1e-12 * (1 + std::fabs(yd[k])));
     REQUIRE(ht::max_scaled_error(dw.data(), dwd.data(), dwd.size(), ht::simd_abs_tol(B), ht::kSimdRelTol) <=
             1.0);
     if (bias)
