@@ -1,4 +1,5 @@
 // `hsac bench dense`: one dense-layer shape, ours against Eigen, OpenBLAS and libxsmm in one process.
+#include <algorithm>
 #include <cstdio>
 #include <random>
 #include <vector>
@@ -41,6 +42,9 @@ int bench_dense(int argc, char** argv, int first) {
     const int reps = static_cast<int>(args.integer("reps", 5, 1, 1000));
     const double rep_s = args.real("rep-seconds", 0.1, 1e-3, 60.0);
     const bool json = args.flag("json");
+    // the peak is a machine constant that load can only lower: the larger of a measurement before
+    // and after the timed runs
+    const double peak_before = perf::measure_peak_gflops();
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(T));
 
     std::mt19937 rng(7);
@@ -124,7 +128,7 @@ int bench_dense(int argc, char** argv, int first) {
         record(perf::baseline_name(which), perf::time_calls(f, reps, rep_s),
                perf::time_calls(g, reps, rep_s));
     }
-    const double peak = perf::measure_peak_gflops();
+    const double peak = std::max(peak_before, perf::measure_peak_gflops());
     out["peak_gflops"] = peak;
     std::printf("dense B=%d I=%d O=%d threads=%d, median of %d (range), measured peak %.1f GFLOP/s/core\n", B,
                 I, O, T, reps, peak);
