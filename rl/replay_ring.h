@@ -41,7 +41,14 @@
 // needs an acquire fence before the re-check; ThreadSanitizer does not model fences and would
 // report the data copy as a race. Release stores and acquire loads of aligned words are plain
 // `mov`s on x86-64 (TSO), so the protocol is formally race-free and TSan-clean at the cost of
-// element-by-element copies (no SIMD memcpy): ~1 ns per row field, far below a learner update.
+// element-by-element copies (no SIMD memcpy). Measured on the 2-core dev machine (obs 17, batch
+// 256, tests/rl/test_rl_perf.cpp): ~3·10⁷ inserted rows/s, and ~2·10⁶ sampled rows/s from a 2²⁰-row
+// ring, where a random row costs a cache/TLB miss in each of its ~11 columns (that, not the atomic
+// copies, dominates: a cache-resident ring samples ~9·10⁶ rows/s; software prefetch of 16 rows
+// ahead gave no measurable gain, so the loop stays simple). A 256-row minibatch thus costs ~30 µs
+// (cache-resident) to ~130 µs (2²⁰ rows): small beside a 2×256 update, but a visible share of a
+// 2×64 update's budget (the rltools preset has ~100 µs per update); wider copies or a row-major
+// hot block would be the next step if a profile says so.
 // The writer never waits (wait-free insert); samplers are lock-free (a redraw happens only when the
 // writer made progress). A redraw re-selects uniformly from the newer window, which biases a lapped
 // sampler slightly toward newer rows; with guard ≥ one insert batch it needs a sampler stalled
