@@ -12,3 +12,5 @@ add_library(hsac_envs STATIC
 add_library(hsac::envs ALIAS hsac_envs)
 target_include_directories(hsac_envs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hsac_envs PRIVATE OpenSSL::Crypto hsac_warnings)
+# errno from libm is never read: sqrt becomes one instruction; IEEE results are unchanged (no fast-math)
+target_compile_options(hsac_envs PRIVATE -fno-math-errno)

@@ -39,6 +39,27 @@ inline double dist(const GoalBody& a, const GoalBody& b) {
     return norm2(a.x - b.x, a.y - b.y);
 }
 
+inline double dist_sq(const GoalBody& a, const GoalBody& b) {
+    const double x = a.x - b.x, y = a.y - b.y;
+    return x * x + y * y;
+}
+
+// sqrt(q) < c and sqrt(q) <= c, skipping the square root when q is clearly away from c²: the margin
+// (1e-9 relative) dwarfs every rounding involved, so the answer is always the exact comparison's
+inline bool sqrt_less(double q, double c) {
+    const double c2 = c * c;
+    if (q < c2 * (1 - 1e-9)) return true;
+    if (q > c2 * (1 + 1e-9)) return false;
+    return std::sqrt(q) < c;
+}
+
+inline bool sqrt_less_equal(double q, double c) {
+    const double c2 = c * c;
+    if (q < c2 * (1 - 1e-9)) return true;
+    if (q > c2 * (1 + 1e-9)) return false;
+    return std::sqrt(q) <= c;
+}
+
 inline double ang(const GoalBody& a, double bx, double by) {
     return std::atan2(by - a.y, bx - a.x);
 }
@@ -72,13 +93,13 @@ inline void accelerate(GoalBody& e, const BodyConfig& c, Rng& rng, double power,
 }
 
 inline bool can_kick(const GoalState& s) {
-    return dist(s.p, s.b) <= kKickable;
+    return sqrt_less_equal(dist_sq(s.p, s.b), kKickable);
 }
 
-inline double kick_power(const GoalState& s) {
+// kick_power given the player-ball distance d (the original recomputes it; the value is the same)
+inline double kick_power(const GoalState& s, double d) {
     const double a = ang(s.p, s.b.x, s.b.y);
     const double dd = std::fabs(norm_angle(a - s.p.o));
-    const double d = dist(s.p, s.b);
     return 1 - (0.25 * dd) / kPi - (0.25 * d) / kKickable;
 }
 
@@ -98,20 +119,21 @@ inline void to_ball(GoalState& s, Rng& rng) {
 // §6.3 kick_to(target): the offset is measured from the player, the kick angle is o_P + (θ − o_P)
 template <class Rng>
 inline void kick_to(GoalState& s, Rng& rng, double tx, double ty) {
+    // can_kick and kick_power are pure functions of the unchanged state: evaluated once each, where the
+    // original evaluates them twice (before the kick and again inside it) with the same results
     if (!can_kick(s)) {
         to_ball(s, rng);
         return;
     }
+    const double kp = kick_power(s, dist(s.p, s.b));
     const double c = 1 - kBallCfg.decay;
     const double ax = c * (tx - s.p.x) - s.b.vx, ay = c * (ty - s.p.y) - s.b.vy;
-    double power = norm2(ax, ay) / (kick_power(s) * kBallCfg.power_rate);
+    double power = norm2(ax, ay) / (kp * kBallCfg.power_rate);
     const double theta = std::atan2(ay, ax);
     const double direction = theta - s.p.o;
-    if (can_kick(s)) {
-        power = bound(power, kMinPower, kMaxPower);
-        power = power * kick_power(s);
-        accelerate(s.b, kBallCfg, rng, power, s.p.o + direction);
-    }
+    power = bound(power, kMinPower, kMaxPower);
+    power = power * kp;
+    accelerate(s.b, kBallCfg, rng, power, s.p.o + direction);
 }
 
 // §6.4: intercept a ball heading for the goal, otherwise chase its predicted stop point
@@ -146,8 +168,8 @@ inline void integrate(GoalBody& e, double decay) {
 }
 
 inline void collide(GoalBody& e1, double s1, GoalBody& e2, double s2) {
+    if (!sqrt_less(dist_sq(e1, e2), s1 + s2)) return;
     const double d = dist(e1, e2);
-    if (!(d < s1 + s2)) return;
     const double overlap = (s1 + s2 - d) / 2;
     const double t1 = ang(e1, e2.x, e2.y), t2 = ang(e2, e1.x, e1.y);
     e1.x = e1.x + overlap * std::cos(t2);
@@ -213,8 +235,12 @@ double goal_distance(const GoalState& s) {
     return 0;
 }
 
+namespace {
+
+// one frame, forced inline into the step loop so the state stays in registers
 template <class Rng>
-GoalFrame goal_frame(GoalState& s, Rng& rng, int k, double kick_x, double shoot_y) {
+[[gnu::always_inline]] inline GoalFrame frame_impl(GoalState& s, Rng& rng, int k, double kick_x,
+                                                   double shoot_y) {
     // 1 player: KICK_TO aims at (x, x) (the original's bug); a shot aims just past the goal line
     if (k == 0)
         kick_to(s, rng, kick_x, kick_x);
@@ -231,27 +257,37 @@ GoalFrame goal_frame(GoalState& s, Rng& rng, int k, double kick_x, double shoot_
     // 5 terminal test: the catch draw happens whenever the ball is not in the net
     if (in_net(s.b)) return {50.0, true};
     const double u = rng.random_sample();
-    const bool caught = u <= kCatchProbability && dist(s.g, s.b) < kCatchable;
+    const bool caught = u <= kCatchProbability && sqrt_less(dist_sq(s.g, s.b), kCatchable);
     if (caught || !in_field(s.b)) return {-goal_distance(s), true};
     return {0.0, false};
 }
 
+}  // namespace
+
 template <class Rng>
-GoalStepResult goal_step(GoalState& s, Rng& rng, int k, const double* params) {
-    s.time = s.time + 1;
-    if (s.time == kGoalTimeLimit) return {-goal_distance(s), true, true, 0};
+GoalFrame goal_frame(GoalState& s, Rng& rng, int k, double kick_x, double shoot_y) {
+    return frame_impl(s, rng, k, kick_x, shoot_y);
+}
+
+template <class Rng>
+GoalStepResult goal_step(GoalState& state, Rng& rng, int k, const double* params) {
+    state.time = state.time + 1;
+    if (state.time == kGoalTimeLimit) return {-goal_distance(state), true, true, 0};
+    // a local copy the compiler can keep in registers across libm calls
+    GoalState s = state;
     const double kick_x = bound(params[0], 0.0, 40.0);
     const double shoot_y = bound(params[k == 2 ? 3 : 2], -kGoalHalf, kGoalHalf);
     GoalStepResult r{0.0, false, false, 0};
     for (;;) {
         r.frames++;
-        const GoalFrame f = goal_frame(s, rng, k, kick_x, shoot_y);
+        const GoalFrame f = frame_impl(s, rng, k, kick_x, shoot_y);
         r.reward = f.reward;
         r.terminal = f.end;
         if (f.end) break;
         // KICK_TO ends once the ball has (nearly) stopped within reach; a shot runs to the episode's end
-        if (k == 0 && !(norm2(s.b.vx, s.b.vy) > 0.1 || !can_kick(s))) break;
+        if (k == 0 && sqrt_less_equal(s.b.vx * s.b.vx + s.b.vy * s.b.vy, 0.1) && can_kick(s)) break;
     }
+    state = s;
     return r;
 }
 

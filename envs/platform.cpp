@@ -145,8 +145,12 @@ void platform_unscale_params(double* params, const float* scaled) {
     }
 }
 
+namespace {
+
+// one frame, forced inline into the step loop so the state stays in registers
 template <class Rng>
-PlatformFrame platform_frame(PlatformState& s, Rng& rng, int k, double p, double x_start) {
+[[gnu::always_inline]] inline PlatformFrame frame_impl(PlatformState& s, Rng& rng, int k, double p,
+                                                       double x_start) {
     // 6.1 the action, or gravity in the air
     if (on_any_platform(s)) {
         if (k == 0)
@@ -191,14 +195,23 @@ PlatformFrame platform_frame(PlatformState& s, Rng& rng, int k, double p, double
     return f;
 }
 
+}  // namespace
+
 template <class Rng>
-PlatformStepResult platform_step(PlatformState& s, Rng& rng, int k, const double* params) {
+PlatformFrame platform_frame(PlatformState& s, Rng& rng, int k, double p, double x_start) {
+    return frame_impl(s, rng, k, p, x_start);
+}
+
+template <class Rng>
+PlatformStepResult platform_step(PlatformState& state, Rng& rng, int k, const double* params) {
     const double p = clip(params[k], kParamLow[k], kParamHigh[k]);
+    // a local copy the compiler can keep in registers across the frames
+    PlatformState s = state;
     const double x_start = s.px;
     PlatformStepResult r{0.0, false, 0};
     double t_left = 1.0;
     for (;;) {
-        const PlatformFrame f = platform_frame(s, rng, k, p, x_start);
+        const PlatformFrame f = frame_impl(s, rng, k, p, x_start);
         r.frames++;
         r.reward = f.reward;
         r.terminal = f.terminal;
@@ -211,6 +224,7 @@ PlatformStepResult platform_step(PlatformState& s, Rng& rng, int k, const double
             break;
         }
     }
+    state = s;
     return r;
 }
 

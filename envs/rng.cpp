@@ -126,17 +126,66 @@ NumpyRng numpy_rng_from_seed(std::uint64_t seed) {
     return numpy_rng_from_key(key, std::size_t(n));
 }
 
-double StreamRng::gauss_draw() {
-    return polar_gauss(*this);
+namespace {
+
+// Marsaglia and Tsang's ziggurat with 256 layers of equal area v and 52-bit magnitudes (the layout of
+// numpy's Generator); r is the base layer's right edge
+constexpr double kZigR = 3.6541528853610088, kZigV = 0.00492867323399;
+
+ZigguratTables make_ziggurat() {
+    ZigguratTables z;
+    const double m = 4503599627370496.0;  // 2^52
+    double dn = kZigR, tn = kZigR;
+    const double q = kZigV / std::exp(-0.5 * dn * dn);
+    z.k[0] = static_cast<std::uint64_t>((dn / q) * m);
+    z.k[1] = 0;
+    z.w[0] = q / m;
+    z.w[255] = dn / m;
+    z.f[0] = 1.0;
+    z.f[255] = std::exp(-0.5 * dn * dn);
+    for (int i = 254; i >= 1; i--) {
+        dn = std::sqrt(-2.0 * std::log(kZigV / dn + std::exp(-0.5 * dn * dn)));
+        z.k[i + 1] = static_cast<std::uint64_t>((dn / tn) * m);
+        tn = dn;
+        z.f[i] = std::exp(-0.5 * dn * dn);
+        z.w[i] = dn / m;
+    }
+    return z;
+}
+
+}  // namespace
+
+const ZigguratTables kZiggurat = make_ziggurat();
+
+double stream_gauss_slow(StreamRng& g, std::uint64_t u) {
+    for (;;) {
+        const int i = static_cast<int>(u & 0xff);
+        const bool negative = (u >> 8) & 1;
+        const std::uint64_t a = (u >> 9) & 0x000fffffffffffffull;
+        double x = static_cast<double>(a) * kZiggurat.w[i];
+        if (negative) x = -x;
+        if (a < kZiggurat.k[i]) return x;
+        if (i == 0) {
+            // the tail beyond r (Marsaglia's exponential method)
+            for (;;) {
+                const double xx = -std::log1p(-g.next_double()) / kZigR;
+                const double yy = -std::log1p(-g.next_double());
+                if (yy + yy > xx * xx) return negative ? -(kZigR + xx) : kZigR + xx;
+            }
+        }
+        // the wedge: accept under the density, otherwise start over with a fresh draw
+        if ((kZiggurat.f[i - 1] - kZiggurat.f[i]) * g.next_double() + kZiggurat.f[i] < std::exp(-0.5 * x * x))
+            return x;
+        u = g.next_u64();
+    }
 }
 
 StreamRng stream_rng(std::uint64_t seed, std::uint64_t id) {
     std::uint64_t s = seed ^ 0x6A09E667F3BCC909ull;
     StreamRng r;
-    r.k0 = splitmix64(s);
+    r.key = splitmix64(s);
     s ^= id * 0xD1B54A32D192ED03ull;
-    r.k0 ^= splitmix64(s);
-    r.k1 = splitmix64(s);
+    r.key ^= splitmix64(s) * 0xBB67AE8584CAA73Bull;
     return r;
 }
 

@@ -78,20 +78,16 @@ NumpyRng numpy_rng_from_key(const std::uint32_t* key, std::size_t n);
 // the stream gym's seeding.np_random(seed) gives (gym_mt_key then numpy_rng_from_key)
 NumpyRng numpy_rng_from_seed(std::uint64_t seed);
 
-// counter-based generator: output n of stream (seed, id) is a keyed hash of n, so streams never share
-// state and a stream can be restarted anywhere. The hash is two rounds of the SplitMix64 finaliser
-// keyed by two words derived from (seed, id).
+// counter-based generator: output n of stream (seed, id) is mix(key + n·γ), SplitMix64's finaliser over
+// a Weyl sequence started at a key derived from (seed, id). Streams share no state, and a stream can
+// be restarted anywhere. Normals use a 256-layer ziggurat (one 64-bit output 99% of the time), not
+// numpy's polar method: this source is for training, where only the distribution matters.
 struct StreamRng {
-    std::uint64_t k0 = 0, k1 = 0;  // key
-    std::uint64_t counter = 0;     // outputs taken
-    double gauss = 0;
-    bool has_gauss = false;
+    std::uint64_t key = 0;
+    std::uint64_t counter = 0;  // outputs taken
 
     std::uint64_t next_u64() {
-        std::uint64_t z = (counter++ + 1) * 0x9E3779B97F4A7C15ull ^ k0;
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        z = (z ^ (z >> 31)) + k1;
+        std::uint64_t z = key + ++counter * 0x9E3779B97F4A7C15ull;
         z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
         z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
         return z ^ (z >> 31);
@@ -105,8 +101,33 @@ struct StreamRng {
 
     double normal(double sigma) { return 0.0 + sigma * gauss_draw(); }
 
+    // standard normal (ziggurat): the rectangle test inline, the rare wedge and tail out of line
     double gauss_draw();
 };
+
+// the 256-layer ziggurat tables (rng.cpp), immutable after static initialisation
+struct ZigguratTables {
+    std::uint64_t k[256];  // rectangle acceptance bounds on the 52-bit magnitude
+    double w[256];         // magnitude → x scale per layer
+    double f[256];         // density at each layer's edge
+};
+
+extern const ZigguratTables kZiggurat;
+
+// the wedge and tail of layer i for the rejected draw u
+double stream_gauss_slow(StreamRng& g, std::uint64_t u);
+
+inline double StreamRng::gauss_draw() {
+    const std::uint64_t u = next_u64();
+    const int i = static_cast<int>(u & 0xff);
+    const std::uint64_t a = (u >> 9) & 0x000fffffffffffffull;
+    if (a < kZiggurat.k[i]) {
+        // inside the layer's rectangle: about 99% of draws
+        const double x = static_cast<double>(a) * kZiggurat.w[i];
+        return (u >> 8) & 1 ? -x : x;
+    }
+    return stream_gauss_slow(*this, u);
+}
 
 // stream `id` of `seed` (e.g. id = env index), with its counter at 0
 StreamRng stream_rng(std::uint64_t seed, std::uint64_t id);

@@ -1,3 +1,4 @@
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <set>
@@ -110,4 +111,30 @@ TEST_CASE("replay source counts unconsumed, exhausted and wrong-kind draws", "[r
     CHECK(r.uniform(0, 1) == 0.0);  // past the end
     CHECK(r.exhausted == 1);
     CHECK_FALSE(r.all_consumed_cleanly());
+}
+
+TEST_CASE("stream generator: ziggurat normals have the standard normal's moments and CDF", "[rng]") {
+    he::StreamRng g = he::stream_rng(2024, 0);
+    const int n = 1000000;
+    double m1 = 0, m2 = 0, m4 = 0;
+    // CDF at a few points, the tail beyond the base layer's edge r = 3.654 included
+    const double pts[] = {-3.8, -2.0, -1.0, -0.3, 0.0, 0.5, 1.5, 2.5, 3.7};
+    long below[9] = {};
+    for (int i = 0; i < n; i++) {
+        const double z = g.gauss_draw();
+        m1 += z;
+        m2 += z * z;
+        m4 += z * z * z * z;
+        for (int j = 0; j < 9; j++) below[j] += z < pts[j];
+    }
+    m1 /= n, m2 /= n, m4 /= n;
+    // 5 standard errors: sd(z) = 1, sd(z²) = √2, sd(z⁴) = √96
+    CHECK(std::abs(m1) < 5 / std::sqrt(double(n)));
+    CHECK(std::abs(m2 - 1) < 5 * std::sqrt(2.0 / n));
+    CHECK(std::abs(m4 - 3) < 5 * std::sqrt(96.0 / n));
+    for (int j = 0; j < 9; j++) {
+        const double p = 0.5 * std::erfc(-pts[j] / std::sqrt(2.0));
+        INFO("P(z < " << pts[j] << ")");
+        CHECK(std::abs(double(below[j]) / n - p) < 5 * std::sqrt(p * (1 - p) / n) + 1e-7);
+    }
 }
