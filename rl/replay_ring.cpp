@@ -123,7 +123,7 @@ ReplayRing::ReplayRing(const ReplaySpec& spec) : spec_(spec) {
 }
 
 std::size_t ReplayRing::size() const {
-    return static_cast<std::size_t>(std::min<std::uint64_t>(total_inserted(), spec_.capacity));
+    return static_cast<std::size_t>(std::min<std::uint64_t>(total_inserted() - origin_, spec_.capacity));
 }
 
 void ReplayRing::write_row(std::size_t slot, std::uint64_t seq, const TransitionView& in, std::size_t row) {
@@ -187,10 +187,10 @@ bool ReplayRing::read_row(const BatchView& out, std::size_t row, std::uint64_t s
 
 bool ReplayRing::sample(const BatchView& out, std::size_t batch, RngStream& rng, SampleInfo* info) const {
     std::uint64_t end = committed_.load(std::memory_order_acquire);
-    if (end == 0) return false;
+    if (end == origin_) return false;
     std::uint32_t redraws = 0;
     for (std::size_t i = 0; i < batch;) {
-        const std::uint64_t n = std::min<std::uint64_t>(end, spec_.capacity);
+        const std::uint64_t n = std::min<std::uint64_t>(end - origin_, spec_.capacity);
         const std::uint64_t seq = end - n + rng.uniform_below(static_cast<std::uint32_t>(n));
         if (read_row(out, i, seq)) {
             i++;
@@ -205,8 +205,8 @@ bool ReplayRing::sample(const BatchView& out, std::size_t batch, RngStream& rng,
 }
 
 bool ReplayRing::sample_at(const BatchView& out, std::size_t batch, RngStream& rng, std::uint64_t end) const {
-    if (end == 0 || end > committed_.load(std::memory_order_acquire)) return false;
-    const std::uint64_t n = std::min<std::uint64_t>(end, spec_.capacity);
+    if (end <= origin_ || end > committed_.load(std::memory_order_acquire)) return false;
+    const std::uint64_t n = std::min<std::uint64_t>(end - origin_, spec_.capacity);
     bool ok = true;
     for (std::size_t i = 0; i < batch; i++) {
         // keep drawing after a failure so the rng advances by the same amount either way
@@ -214,6 +214,21 @@ bool ReplayRing::sample_at(const BatchView& out, std::size_t batch, RngStream& r
         if (ok && !read_row(out, i, seq)) ok = false;
     }
     return ok;
+}
+
+bool ReplayRing::read_range(const BatchView& out, std::uint64_t first, std::size_t rows) const {
+    if (first < origin_ || first + rows > committed_.load(std::memory_order_acquire)) return false;
+    for (std::size_t i = 0; i < rows; i++)
+        if (!read_row(out, i, first + i)) return false;
+    return true;
+}
+
+void ReplayRing::restore_start(std::uint64_t first) {
+    if (committed_.load(std::memory_order_relaxed) != origin_)
+        throw std::logic_error("ReplayRing::restore_start: the ring already holds transitions");
+    origin_ = first;
+    write_slot_ = static_cast<std::size_t>(first % slots_);
+    committed_.store(first, std::memory_order_release);
 }
 
 }  // namespace hsac::rl

@@ -6,7 +6,7 @@
 // P = capacity + guard physical slots (guard = spec.max_insert): obs and next_obs (P × obs_dim f32),
 // action_d (P × n_discrete i32), action_c (P × cont_dim f32), reward, logp_d, logp_c (P f32),
 // terminated, truncated (P u8), episode (P i64), plus one u64 stamp per slot. Transition number
-// `seq` (0, 1, 2, … over the ring's lifetime) lives in slot seq mod P.
+// `seq` (0, 1, 2, … over the ring's lifetime, or from start() after restore_start) lives in slot seq mod P.
 //
 // Protocol (a per-slot seqlock under a published prefix):
 //   writer, row seq in slot i:   stamp[i] = 2·seq+1 (relaxed)      "being written"
@@ -149,24 +149,40 @@ public:
     // Single writer: at most one thread may call insert at a time. O(rows · row width), wait-free.
     void insert(const TransitionView& in);
 
-    // Draws `batch` rows uniformly from the newest min(total_inserted, capacity) transitions with
+    // Draws `batch` rows uniformly from the newest size() transitions with
     // replacement and writes them into out (=); a lapped row is redrawn against the newer window.
     // Returns false, writing nothing, if nothing has been inserted yet. Safe concurrently with
     // insert and with other samplers (each with its own rng). info may be null.
     bool sample(const BatchView& out, std::size_t batch, RngStream& rng, SampleInfo* info = nullptr) const;
 
-    // Deterministic variant: draws from the window of the first `end` transitions (1 ≤ end ≤
-    // total_inserted()), never redraws, so the rows are a pure function of (rng position, end).
+    // Deterministic variant: draws from the window as it was when `end` transitions had been published
+    // (start() < end ≤ total_inserted()), never redraws, so the rows are a pure function of
+    // (rng position, end).
     // Returns false if end is out of range or a drawn row was already overwritten (the writer ran
     // more than max_insert rows past end); out is then partly written and rng still advanced.
     bool sample_at(const BatchView& out, std::size_t batch, RngStream& rng, std::uint64_t end) const;
 
-    // transitions a sampler may draw now: min(total_inserted, capacity)
+    // Copies transitions first … first+rows−1 in order into out (=), validated like sample_at; for
+    // checkpoints (export [total_inserted() − size(), total_inserted())). Returns false if any of them
+    // is not held (never published, or already overwritten). Safe concurrently with insert.
+    bool read_range(const BatchView& out, std::uint64_t first, std::size_t rows) const;
+
+    // Resume support: numbers the next inserted transition `first` instead of 0, so a ring refilled
+    // from a checkpoint export holds the same transitions under the same numbers and sample_at gives
+    // the same rows as before the checkpoint. Only on a ring that has never been inserted into, and
+    // before it is shared with samplers; throws std::logic_error otherwise.
+    void restore_start(std::uint64_t first);
+
+    // transitions a sampler may draw now: min(total_inserted − start, capacity)
     std::size_t size() const;
+
+    // number of the first transition this ring was given (0 unless restore_start was called)
+    std::uint64_t start() const { return origin_; }
 
     std::size_t capacity() const { return spec_.capacity; }
 
-    // transitions published since construction (acquire)
+    // number one past the newest published transition (acquire): the count since construction, plus
+    // start()
     std::uint64_t total_inserted() const { return committed_.load(std::memory_order_acquire); }
 
     const ReplaySpec& spec() const { return spec_; }
@@ -195,6 +211,7 @@ private:
     std::uint8_t* truncated_;
     std::int64_t* episode_;
     std::size_t write_slot_ = 0;  // writer-private: slot of the next row
+    std::uint64_t origin_ = 0;    // first transition number; fixed before the ring is shared
     // samplers hammer this line with loads; keep the writer-private fields above off it
     alignas(64) std::atomic<std::uint64_t> committed_{0};
 };

@@ -227,3 +227,66 @@ TEST_CASE("columns stay aligned with absent dims and skipped outputs", "[rl][rep
     // skipped columns are untouched
     CHECK(std::all_of(out.next_obs.begin(), out.next_obs.end(), [](float x) { return x == -1.0f; }));
 }
+
+TEST_CASE("a ring exported with read_range and refilled after restore_start samples identically",
+          "[rl][replay][determinism]") {
+    const auto spec = small_spec(50, 8);
+    hr::ReplayRing a(spec);
+    ht::StampedRows rows(spec, 173);
+    a.insert(rows.make(0, 173));
+
+    // export the held window, oldest first
+    const std::uint64_t first = a.total_inserted() - a.size();
+    CHECK(first == 123);
+    hr::BatchStorage ex(spec, 50);
+    REQUIRE(a.read_range(ex.view(), first, 50));
+    for (std::size_t r = 0; r < 50; r++) {
+        CHECK(ex.seq[r] == first + r);
+        CHECK(ht::check_row(ex.view(), spec, r));
+    }
+    // ranges that are not held are refused
+    CHECK_FALSE(a.read_range(ex.view(), 0, 10));   // long overwritten
+    CHECK_FALSE(a.read_range(ex.view(), 170, 4));  // past the newest
+    hr::BatchStorage scratch(spec, 50);
+    CHECK_FALSE(a.read_range(scratch.view(), 110, 20));  // straddles the overwritten edge
+
+    hr::ReplayRing b(spec);
+    b.restore_start(first);
+    CHECK(b.start() == first);
+    CHECK(b.size() == 0);
+    CHECK(b.total_inserted() == first);
+    hr::RngStream r0(1, 1);
+    CHECK_FALSE(b.sample(scratch.view(), 4, r0));
+    CHECK_FALSE(b.sample_at(scratch.view(), 4, r0, first));
+    CHECK_FALSE(b.read_range(scratch.view(), first - 1, 1));
+    b.insert(hr::TransitionView{50, ex.obs.data(), ex.next_obs.data(), ex.action_d.data(), ex.action_c.data(),
+                                ex.reward.data(), ex.terminated.data(), ex.truncated.data(), ex.logp_d.data(),
+                                ex.logp_c.data(), ex.episode.data()});
+    CHECK(b.total_inserted() == 173);
+    CHECK(b.size() == 50);
+    CHECK_THROWS_AS(b.restore_start(0), std::logic_error);
+
+    // same stream, same window: same rows, in both the concurrent and the deterministic path
+    for (bool at : {false, true}) {
+        hr::BatchStorage sa(spec, 64), sb(spec, 64);
+        hr::RngStream ra(77, 3), rb(77, 3);
+        REQUIRE((at ? a.sample_at(sa.view(), 64, ra, 173) : a.sample(sa.view(), 64, ra)));
+        REQUIRE((at ? b.sample_at(sb.view(), 64, rb, 173) : b.sample(sb.view(), 64, rb)));
+        CHECK(sa.seq == sb.seq);
+        CHECK(sa.obs == sb.obs);
+        CHECK(sa.action_d == sb.action_d);
+        CHECK(sa.episode == sb.episode);
+        for (std::size_t r = 0; r < 64; r++) CHECK(ht::check_row(sb.view(), spec, r));
+    }
+    // and both continue identically
+    a.insert(rows.make(173, 0));
+    ht::StampedRows more(spec, 9);
+    a.insert(more.make(173, 9));
+    b.insert(more.make(173, 9));
+    hr::BatchStorage sa(spec, 64), sb(spec, 64);
+    hr::RngStream ra(78, 3), rb(78, 3);
+    REQUIRE(a.sample(sa.view(), 64, ra));
+    REQUIRE(b.sample(sb.view(), 64, rb));
+    CHECK(sa.seq == sb.seq);
+    CHECK(sa.reward == sb.reward);
+}
