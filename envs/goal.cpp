@@ -1,6 +1,7 @@
 #include "envs/goal.h"
 
 #include <cmath>
+#include <limits>
 
 #include "envs/rng.h"
 
@@ -103,9 +104,36 @@ inline double kick_power(const GoalState& s, double d) {
     return 1 - (0.25 * dd) / kPi - (0.25 * d) / kKickable;
 }
 
-// §6.2 to_ball: turn towards the ball, or dash when facing it but out of reach
+// cos and sin of the player's orientation, kept across the frames of a step (o changes only on turns)
+struct Facing {
+    double o = std::numeric_limits<double>::quiet_NaN();
+    double c = 0, s = 0;
+};
+
+constexpr double kTanPi8 = 0.41421356237309503;  // tan(π/8) = √2 − 1
+
+// true only when the ball direction (dx, dy) is within π/8 of orientation o by a margin (about 4e-9
+// rad) far larger than the rounding of close()'s atan2 and norm_angle path (below 1e-10 for |o| < 1000),
+// so close() would certainly say true; false means "unknown, ask close()"
+inline bool surely_close(Facing& f, double o, double dx, double dy) {
+    if (!(std::fabs(o) < 1000)) return false;
+    if (!(f.o == o)) {
+        f.o = o;
+        f.c = std::cos(o);
+        f.s = std::sin(o);
+    }
+    const double dot = f.c * dx + f.s * dy, cross = f.c * dy - f.s * dx;
+    return dot > 0 && std::fabs(cross) < (kTanPi8 * (1 - 1e-8)) * dot;
+}
+
+// §6.2 to_ball: turn towards the ball, or dash when facing it but out of reach. Facing the ball, the
+// angle to it is only compared, so the atan2 is skipped when the comparison is certain
 template <class Rng>
-inline void to_ball(GoalState& s, Rng& rng) {
+inline void to_ball(GoalState& s, Rng& rng, Facing& facing) {
+    if (surely_close(facing, s.p.o, s.b.x - s.p.x, s.b.y - s.p.y)) {
+        if (!can_kick(s)) accelerate(s.p, kPlayerCfg, rng, 10, s.p.o);
+        return;
+    }
     const double a = ang(s.p, s.b.x, s.b.y);
     if (!close(s.p.o, a)) {
         const double m = norm_angle(a - s.p.o);
@@ -118,11 +146,11 @@ inline void to_ball(GoalState& s, Rng& rng) {
 
 // §6.3 kick_to(target): the offset is measured from the player, the kick angle is o_P + (θ − o_P)
 template <class Rng>
-inline void kick_to(GoalState& s, Rng& rng, double tx, double ty) {
+inline void kick_to(GoalState& s, Rng& rng, Facing& facing, double tx, double ty) {
     // can_kick and kick_power are pure functions of the unchanged state: evaluated once each, where the
     // original evaluates them twice (before the kick and again inside it) with the same results
     if (!can_kick(s)) {
-        to_ball(s, rng);
+        to_ball(s, rng, facing);
         return;
     }
     const double kp = kick_power(s, dist(s.p, s.b));
@@ -239,13 +267,13 @@ namespace {
 
 // one frame, forced inline into the step loop so the state stays in registers
 template <class Rng>
-[[gnu::always_inline]] inline GoalFrame frame_impl(GoalState& s, Rng& rng, int k, double kick_x,
-                                                   double shoot_y) {
+[[gnu::always_inline]] inline GoalFrame frame_impl(GoalState& s, Rng& rng, Facing& facing, int k,
+                                                   double kick_x, double shoot_y) {
     // 1 player: KICK_TO aims at (x, x) (the original's bug); a shot aims just past the goal line
     if (k == 0)
-        kick_to(s, rng, kick_x, kick_x);
+        kick_to(s, rng, facing, kick_x, kick_x);
     else
-        kick_to(s, rng, kHalfLength + kBallCfg.size, bound(shoot_y, -kGoalHalf, kGoalHalf));
+        kick_to(s, rng, facing, kHalfLength + kBallCfg.size, bound(shoot_y, -kGoalHalf, kGoalHalf));
     // 2 keeper, 3 integrate, 4 one collision pass in a fixed pair order
     goalie_move(s, rng);
     integrate(s.p, kPlayerCfg.decay);
@@ -266,7 +294,8 @@ template <class Rng>
 
 template <class Rng>
 GoalFrame goal_frame(GoalState& s, Rng& rng, int k, double kick_x, double shoot_y) {
-    return frame_impl(s, rng, k, kick_x, shoot_y);
+    Facing facing;
+    return frame_impl(s, rng, facing, k, kick_x, shoot_y);
 }
 
 template <class Rng>
@@ -278,9 +307,10 @@ GoalStepResult goal_step(GoalState& state, Rng& rng, int k, const double* params
     const double kick_x = bound(params[0], 0.0, 40.0);
     const double shoot_y = bound(params[k == 2 ? 3 : 2], -kGoalHalf, kGoalHalf);
     GoalStepResult r{0.0, false, false, 0};
+    Facing facing;
     for (;;) {
         r.frames++;
-        const GoalFrame f = frame_impl(s, rng, k, kick_x, shoot_y);
+        const GoalFrame f = frame_impl(s, rng, facing, k, kick_x, shoot_y);
         r.reward = f.reward;
         r.terminal = f.end;
         if (f.end) break;
@@ -289,6 +319,15 @@ GoalStepResult goal_step(GoalState& state, Rng& rng, int k, const double* params
     }
     state = s;
     return r;
+}
+
+bool goal_surely_close(double o, double dx, double dy) {
+    Facing f;
+    return surely_close(f, o, dx, dy);
+}
+
+bool goal_close(double o, double dx, double dy) {
+    return close(o, std::atan2(dy, dx));
 }
 
 void goal_observe(double* obs, const GoalState& s) {

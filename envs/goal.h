@@ -81,6 +81,12 @@ GoalStepResult goal_step(GoalState& s, Rng& rng, int k, const double* params);
 // goal_distance(B) of §6.5, quirk included
 double goal_distance(const GoalState& s);
 
+// close(o, atan2(dy, dx)) of §1, as the original computes it
+bool goal_close(double o, double dx, double dy);
+
+// the step's shortcut for it: true only when goal_close is certainly true (tested against goal_close)
+bool goal_surely_close(double o, double dx, double dy);
+
 // the 14 raw values of §7: obs[0..14) =
 void goal_observe(double* obs, const GoalState& s);
 

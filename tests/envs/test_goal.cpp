@@ -1,5 +1,7 @@
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <random>
 #include <string>
 
 #include "envs/goal.h"
@@ -115,4 +117,25 @@ TEST_CASE("goal: the seeding quirk, the time-limit step and the parameter scalin
     CHECK((p[0] == 0 && p[1] == -15 && p[2] == double(-7.01f) && p[3] == double(-7.01f)));
     he::goal_unscale_params(p, hi);
     CHECK((p[0] == 40 && p[1] == 15 && p[2] == double(7.01f) && p[3] == double(7.01f)));
+}
+
+TEST_CASE("goal: the atan2-free facing test never contradicts close()", "[goal]") {
+    // directions concentrated around the ±π/8 boundary, orientations up to |o| = 1000 (never wrapped)
+    std::mt19937_64 g(12);
+    std::uniform_real_distribution<double> u(-1, 1);
+    long sure = 0, agree_close = 0;
+    for (int i = 0; i < 400000; i++) {
+        const double o = i % 4 == 0 ? 1000 * u(g) : 4 * u(g);
+        const double off = (i % 2 ? 3.141592653589793 / 8 : -3.141592653589793 / 8) + 1e-6 * u(g) * (i % 3);
+        const double r = 0.01 + 20 * std::fabs(u(g));
+        const double dx = r * std::cos(o + off), dy = r * std::sin(o + off);
+        const bool exact = he::goal_close(o, dx, dy);
+        if (he::goal_surely_close(o, dx, dy)) {
+            sure++;
+            REQUIRE(exact);
+        }
+        agree_close += exact;
+    }
+    CHECK(sure > 10000);  // the shortcut does fire, also near the boundary
+    CHECK(agree_close > sure);
 }
