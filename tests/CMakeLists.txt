@@ -10,14 +10,18 @@ add_executable(test_kernels
     support/main.cpp
     kernels/test_dense.cpp
     kernels/test_optim.cpp
+    kernels/test_categorical.cpp
+    kernels/test_squashed_gaussian.cpp
+    kernels/test_radial_flow.cpp
 )
-target_link_libraries(test_kernels PRIVATE hsac::kernels Catch2::Catch2 hsac_tests_warnings)
+target_link_libraries(test_kernels PRIVATE hsac::kernels Catch2::Catch2 Eigen3::Eigen hsac_tests_warnings)
 target_include_directories(test_kernels PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_kernels TEST_PREFIX "kernels/")
 
 add_executable(test_rl
     support/main.cpp
     rl/test_concurrency.cpp
+    rl/test_losses.cpp
     rl/test_policy_snapshot.cpp
     rl/test_replay_ring.cpp
     rl/test_rl_perf.cpp

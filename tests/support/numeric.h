@@ -62,3 +62,47 @@ inline double max_scaled_error(const float* a, const double* d, std::size_t n, d
 }
 
 }  // namespace hsac::test
+
+namespace hsac::test {
+
+// worst coordinate of a finite-difference check (STYLE.md B.9: report name, index, a, n and err)
+struct FdReport {
+    double worst = 0;       // max fd_error over the checked coordinates
+    std::size_t index = 0;  // where it occurred
+    double analytic = 0, numeric = 0;
+    double analytic_abs_sum = 0;  // guard: a zero gradient would pass vacuously
+    bool identical = true;        // guard: every numeric value bit-equal to its analytic one
+};
+
+// compares grad[k] with the central difference of loss at x[k], for at most max_coords coordinates
+// (a deterministic stride through x when it is longer)
+inline FdReport fd_check(const std::function<double()>& loss, double* x, const double* grad, std::size_t n,
+                         std::size_t max_coords = 2000) {
+    FdReport r;
+    const std::size_t stride = n > max_coords ? (n + max_coords - 1) / max_coords : 1;
+    for (std::size_t k = 0; k < n; k += stride) {
+        const double num = fd_derivative(loss, x[k]);
+        const double e = fd_error(grad[k], num);
+        r.analytic_abs_sum += std::fabs(grad[k]);
+        if (num != grad[k]) r.identical = false;
+        if (e >= r.worst) {
+            r.worst = e;
+            r.index = k;
+            r.analytic = grad[k];
+            r.numeric = num;
+        }
+    }
+    return r;
+}
+
+inline FdReport fd_check(const std::function<double()>& loss, std::vector<double>& x,
+                         const std::vector<double>& grad, std::size_t max_coords = 2000) {
+    return fd_check(loss, x.data(), grad.data(), x.size(), max_coords);
+}
+
+// widens a float vector to double
+inline std::vector<double> to_double(const std::vector<float>& v) {
+    return std::vector<double>(v.begin(), v.end());
+}
+
+}  // namespace hsac::test

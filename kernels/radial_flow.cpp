@@ -1,0 +1,137 @@
+// SIMD radial flows: one lane per batch row, so the kernels vectorise for any dimension m (m is 1–3 in
+// the paper's tasks, where row-wise SIMD would waste most lanes). HSAC_SIMD=0 routes to the references.
+#include "kernels/radial_flow.h"
+
+#include <cmath>
+#include <cstddef>
+
+#include "kernels/simd.h"
+
+namespace hsac::kernels {
+
+#if HSAC_SIMD
+using simd::fbatch;
+using simd::kW;
+
+namespace {
+
+inline fbatch ld(const float* p, int r) {
+    return r == kW ? simd::load(p) : simd::load_partial(p, r);
+}
+
+inline void st(float* p, fbatch v, int r) {
+    if (r == kW)
+        simd::store(p, v);
+    else
+        simd::store_partial(p, v, r);
+}
+
+}  // namespace
+
+void radial_flows_forward(float* zs, float* logdet, const float* params, int N, int B, int m) {
+    const std::size_t S = std::size_t(m) * B;
+    const fbatch eps(static_cast<float>(kRadialEps)), m1(static_cast<float>(m - 1));
+    // rows outer, flows inner: the running log-det of a chunk stays in a register
+    for (int k = 0; k < B; k += kW) {
+        const int r = B - k < kW ? B - k : kW;
+        fbatch acc(0.0f);
+        for (int t = 0; t < N; t++) {
+            const float* p = params + std::size_t(t) * (m + 2);
+            const float alpha = std::exp(p[m]);
+            const float beta = -alpha + std::exp(p[m + 1]);
+            const float* zin = zs + std::size_t(t) * S + k;
+            float* zout = zs + std::size_t(t + 1) * S + k;
+            fbatch r2(0.0f);
+            for (int d = 0; d < m; d++) {
+                const fbatch v = ld(zin + std::size_t(d) * B, r) - fbatch(p[d]);
+                r2 = simd::fma(v, v, r2);
+            }
+            const fbatch h = fbatch(1.0f) / (fbatch(alpha) + xsimd::sqrt(r2 + eps));
+            const fbatch bh = fbatch(beta) * h;
+            for (int d = 0; d < m; d++) {
+                const fbatch z = ld(zin + std::size_t(d) * B, r);
+                st(zout + std::size_t(d) * B, simd::fma(bh, z - fbatch(p[d]), z), r);
+            }
+            // log1p keeps L exactly 0 at beta = 0 and accurate near it
+            acc = acc + simd::fma(m1, xsimd::log1p(bh), xsimd::log1p(fbatch(alpha) * bh * h));
+        }
+        st(logdet + k, acc, r);
+    }
+}
+
+void radial_flows_backward(float* dz, float* dparams, float* g, const float* dzN, const float* dlogdet,
+                           const float* zs, const float* params, int N, int B, int m) {
+    const std::size_t S = std::size_t(m) * B;
+    float* bh_row = g + S;
+    float* cv_row = g + S + B;
+    for (std::size_t k = 0; k < S; k++) g[k] = dzN ? dzN[k] : 0.0f;
+    const fbatch eps(static_cast<float>(kRadialEps)), m1(static_cast<float>(m - 1)), one(1.0f), two(2.0f);
+    for (int t = N - 1; t >= 0; t--) {
+        const float* p = params + std::size_t(t) * (m + 2);
+        float* dp = dparams + std::size_t(t) * (m + 2);
+        const float alpha_s = std::exp(p[m]);
+        const float ey = std::exp(p[m + 1]);
+        const fbatch alpha(alpha_s), beta(-alpha_s + ey);
+        const float* zin = zs + std::size_t(t) * S;
+        // pass 1, per row: the two coefficients of dz and the alpha/beta gradients (padded lanes add 0)
+        double dalpha = 0, dbeta = 0;
+        for (int k = 0; k < B; k += kW) {
+            const int r = B - k < kW ? B - k : kW;
+            fbatch r2(0.0f), vg(0.0f);
+            for (int d = 0; d < m; d++) {
+                const fbatch v = ld(zin + std::size_t(d) * B + k, r) - fbatch(p[d]);
+                r2 = simd::fma(v, v, r2);
+                vg = simd::fma(v, ld(g + std::size_t(d) * B + k, r), vg);
+            }
+            const fbatch rr = xsimd::sqrt(r2 + eps);
+            const fbatch h = one / (alpha + rr);
+            const fbatch bh = beta * h;
+            const fbatch A = one + bh;
+            const fbatch bh2 = bh * h;
+            const fbatch Bq = simd::fma(alpha, bh2, one);
+            const fbatch gL = dlogdet ? ld(dlogdet + k, r) : fbatch(0.0f);
+            const fbatch dLdr = m1 * (-bh2) / A - two * alpha * bh2 * h / Bq;
+            st(bh_row + k, bh, r);
+            st(cv_row + k, (gL * dLdr - bh2 * vg) / rr, r);
+            const fbatch da = gL * (m1 * (-bh2) / A + bh2 * (one - two * alpha * h) / Bq) - bh2 * vg;
+            const fbatch db = h * vg + gL * (m1 * h / A + alpha * h * h / Bq);
+            dalpha += double(simd::hsum(da));
+            dbeta += double(simd::hsum(db));
+        }
+        // pass 2, per dimension: dz = (1 + beta h) g + cv·v, and dz0 = −Σ_rows (dz − g)
+        for (int d = 0; d < m; d++) {
+            double dz0 = 0;
+            const fbatch z0(p[d]);
+            for (int k = 0; k < B; k += kW) {
+                const int r = B - k < kW ? B - k : kW;
+                float* gk = g + std::size_t(d) * B + k;
+                const fbatch gv = ld(gk, r);
+                const fbatch delta = simd::fma(
+                    ld(bh_row + k, r), gv, ld(cv_row + k, r) * (ld(zin + std::size_t(d) * B + k, r) - z0));
+                dz0 -= double(simd::hsum(delta));
+                st(gk, gv + delta, r);
+            }
+            dp[d] += static_cast<float>(dz0);
+        }
+        // beta depends on both x and y
+        dp[m] += static_cast<float>(double(alpha_s) * (dalpha - dbeta));
+        dp[m + 1] += static_cast<float>(double(ey) * dbeta);
+    }
+    if (dz)
+        for (std::size_t k = 0; k < S; k++) dz[k] += g[k];
+}
+
+#else  // scalar build
+
+void radial_flows_forward(float* zs, float* logdet, const float* params, int N, int B, int m) {
+    radial_flows_forward_ref(zs, logdet, params, N, B, m);
+}
+
+void radial_flows_backward(float* dz, float* dparams, float* g, const float* dzN, const float* dlogdet,
+                           const float* zs, const float* params, int N, int B, int m) {
+    radial_flows_backward_ref(dz, dparams, g, dzN, dlogdet, zs, params, N, B, m);
+}
+
+#endif
+
+}  // namespace hsac::kernels
