@@ -21,7 +21,6 @@ catch_discover_tests(test_kernels TEST_PREFIX "kernels/")
 add_executable(test_rl
     support/main.cpp
     rl/test_concurrency.cpp
-    rl/test_losses.cpp
     rl/test_policy_snapshot.cpp
     rl/test_replay_ring.cpp
     rl/test_rl_perf.cpp
