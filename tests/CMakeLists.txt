@@ -45,3 +45,16 @@ target_include_directories(test_envs PRIVATE ${PROJECT_SOURCE_DIR})
 # the reference trajectories travel with the repository (a copy of ../shared/reference/*.csv)
 target_compile_definitions(test_envs PRIVATE HSAC_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/reference")
 catch_discover_tests(test_envs TEST_PREFIX "envs/")
+# the same bit-for-bit replays through the command line, and its refusal of a truncated file (exit 2)
+set(HSAC_REF ${CMAKE_CURRENT_SOURCE_DIR}/data/reference)
+foreach(env platform goal)
+    add_test(NAME envs/hsac_replay_${env}
+             COMMAND hsac replay --env ${env} --traj ${HSAC_REF}/${env}_traj.csv
+                     --episodes ${HSAC_REF}/${env}_episodes.csv --source both --json)  # exit 0 iff all match
+endforeach()
+add_test(NAME envs/hsac_replay_rejects_truncated_file
+         COMMAND hsac replay --env platform --traj ${CMAKE_CURRENT_SOURCE_DIR}/data/bad/platform_traj_truncated.csv
+                 --episodes ${HSAC_REF}/platform_episodes.csv)
+# the message names the file and line (exit 2; PASS_REGULAR_EXPRESSION checks the text, not the code)
+set_tests_properties(envs/hsac_replay_rejects_truncated_file PROPERTIES
+                     PASS_REGULAR_EXPRESSION "platform_traj_truncated.csv:[0-9]+: .*truncated")
