@@ -13,7 +13,7 @@
 //                                every field of the row = value (release stores)
 //                                stamp[i] = 2·seq+2 (release)       "holds seq"
 //   writer, after ≤ guard rows:  committed = seq+1 (release)
-//   sampler, per row:            end = committed (acquire); n = min(end, capacity)
+//   sampler, per row:            end = committed (acquire); n = min(end − start, capacity)
 //                                seq = end − n + uniform_below(n)   (drawn from the caller's RngStream)
 //                                s1 = stamp[seq mod P] (acquire); s1 must equal 2·seq+2
 //                                copy every field (acquire loads) into the caller's row
@@ -52,7 +52,7 @@
 // The writer never waits (wait-free insert); samplers are lock-free (a redraw happens only when the
 // writer made progress). A redraw re-selects uniformly from the newer window, which biases a lapped
 // sampler slightly toward newer rows; with guard ≥ one insert batch it needs a sampler stalled
-// across a whole publication and the sample stats count it.
+// across a whole publication, and SampleInfo::redraws counts it.
 //
 // Determinism. Indices are a pure function of the caller's RngStream and the window end: sample_at()
 // takes the end explicitly (the trainer passes the count it knows was inserted at that logical time),
