@@ -286,11 +286,17 @@ template <class Rng>
     if (in_net(s.b)) return {50.0, true};
     const double u = rng.random_sample();
     const bool caught = u <= kCatchProbability && sqrt_less(dist_sq(s.g, s.b), kCatchable);
-    if (caught || !in_field(s.b)) return {-goal_distance(s), true};
+    if (caught || !in_field(s.b)) return {goal_penalty(s), true};
     return {0.0, false};
 }
 
 }  // namespace
+
+double goal_penalty(const GoalState& s) {
+    // the original negates the distance, which is the integer 0 in the goal mouth past the line: the
+    // reward is then +0, never −0.0 (0.0 − d equals −d bit for bit for every d > 0)
+    return 0.0 - goal_distance(s);
+}
 
 template <class Rng>
 GoalFrame goal_frame(GoalState& s, Rng& rng, int k, double kick_x, double shoot_y) {
@@ -301,7 +307,7 @@ GoalFrame goal_frame(GoalState& s, Rng& rng, int k, double kick_x, double shoot_
 template <class Rng>
 GoalStepResult goal_step(GoalState& state, Rng& rng, int k, const double* params) {
     state.time = state.time + 1;
-    if (state.time == kGoalTimeLimit) return {-goal_distance(state), true, true, 0};
+    if (state.time == kGoalTimeLimit) return {goal_penalty(state), true, true, 0};
     // a local copy the compiler can keep in registers across libm calls
     GoalState s = state;
     const double kick_x = bound(params[0], 0.0, 40.0);

@@ -87,6 +87,10 @@ bool goal_close(double o, double dx, double dy);
 // the step's shortcut for it: true only when goal_close is certainly true (tested against goal_close)
 bool goal_surely_close(double o, double dx, double dy);
 
+// the reward on a catch, leaving the field or the time limit: −goal_distance, and +0 (not −0.0) where
+// the distance is the original's integer 0
+double goal_penalty(const GoalState& s);
+
 // the 14 raw values of §7: obs[0..14) =
 void goal_observe(double* obs, const GoalState& s);
 

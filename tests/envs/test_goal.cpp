@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "envs/goal.h"
 #include "envs/reference.h"
@@ -138,4 +139,21 @@ TEST_CASE("goal: the atan2-free facing test never contradicts close()", "[goal]"
     }
     CHECK(sure > 10000);  // the shortcut does fire, also near the boundary
     CHECK(agree_close > sure);
+}
+
+TEST_CASE("goal: a ball past the net inside the mouth ends the episode with reward +0, not -0", "[goal]") {
+    // the original's goal_distance is the integer 0 there, so −goal_distance is 0 (its files write "0")
+    he::GoalState s;
+    he::goal_reset_at(s, 0.0);
+    s.b = {22.6, 1.0, 0.0, 0.0, 0.0};  // beyond the 2.44-deep net, |y| ≤ 7.01: out of the field
+    // facing the ball but out of reach: a dash (3 uniforms), the keeper's move (3), the catch draw
+    const std::vector<he::Draw> d = {{'U', 0.0}, {'U', 0.0}, {'U', 0.0}, {'U', 0.0},
+                                     {'U', 0.0}, {'U', 0.0}, {'R', 0.5}};
+    he::ReplayRng rng = he::replay_rng(d);
+    const he::GoalFrame f = he::goal_frame(s, rng, 1, 0.0, 0.0);
+    CHECK(f.end);
+    CHECK(f.reward == 0.0);
+    CHECK_FALSE(std::signbit(f.reward));
+    CHECK(rng.all_consumed_cleanly());
+    CHECK(he::goal_penalty(s) == -he::goal_distance(s));
 }
