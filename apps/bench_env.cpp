@@ -1,11 +1,13 @@
 // `hsac bench env`: environment steps per second with uniformly random actions, for one env or a
 // batch, on one thread or sliced across TBB workers (the envs never thread themselves).
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <random>
 #include <string>
+#include <time.h>
 #include <vector>
 
 #include <oneapi/tbb/blocked_range.h>
@@ -28,6 +30,12 @@ struct EnvBenchConfig {
     double rep_s;
     std::uint64_t seed;
 };
+
+double process_cpu_s() {
+    timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
 
 // a pool of uniformly random action sets, cycled through while timing (drawn outside the timed loop)
 struct ActionPool {
@@ -92,6 +100,15 @@ int run_bench(const EnvBenchConfig& c, bool json) {
     long call = 0, frames = 0, steps = 0, episodes = 0;
     auto fn = [&] { step_all(b, actions(call++), out, c.threads, grain); };
     const perf::TimingStats t = perf::time_calls(fn, c.reps, c.rep_s);
+    // the same number of calls again, timed in process CPU seconds: on a shared machine this is the
+    // throughput per core actually used, which time-sharing with other processes does not dilute
+    const long cpu_calls = t.calls_per_rep * c.reps;
+    const double cpu0 = process_cpu_s();
+    const auto w0 = std::chrono::steady_clock::now();
+    for (long k = 0; k < cpu_calls; k++) fn();
+    const double cpu_s = process_cpu_s() - cpu0;
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    const double cpu_sps = double(cpu_calls) * n / cpu_s;
     // frames and episode ends per step, from an untimed run of the same batch
     for (int k = 0; k < 2000; k++) {
         step_all(b, actions(call++), out, c.threads, grain);
@@ -107,6 +124,9 @@ int run_bench(const EnvBenchConfig& c, bool json) {
         "%.2f steps/episode, %.3f us per batch step\n",
         spec.name, n, c.threads, sps, lo, hi, c.reps, double(frames) / double(steps),
         double(steps) / double(std::max(1L, episodes)), t.median_s * 1e6);
+    std::printf(
+        "  per CPU-second of this process: %.0f steps/s (%.2f CPU-s per wall-s over %ld batch steps)\n",
+        cpu_sps, cpu_s / wall_s, cpu_calls);
     if (json) {
         nlohmann::json j = {{"env", spec.name},
                             {"envs", n},
@@ -116,7 +136,9 @@ int run_bench(const EnvBenchConfig& c, bool json) {
                             {"steps_per_s_range", {lo, hi}},
                             {"frames_per_step", double(frames) / double(steps)},
                             {"steps_per_episode", double(steps) / double(std::max(1L, episodes))},
-                            {"batch_step_us", t.median_s * 1e6}};
+                            {"batch_step_us", t.median_s * 1e6},
+                            {"steps_per_cpu_s", cpu_sps},
+                            {"cpu_per_wall", cpu_s / wall_s}};
         std::printf("%s\n", j.dump().c_str());
     }
     return 0;

@@ -18,6 +18,18 @@ target_link_libraries(test_kernels PRIVATE hsac::kernels Catch2::Catch2 Eigen3::
 target_include_directories(test_kernels PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_kernels TEST_PREFIX "kernels/")
 
+add_executable(test_nn
+    support/main.cpp
+    nn/test_arena.cpp
+    nn/test_mlp.cpp
+    nn/test_action_space.cpp
+    nn/test_policy.cpp
+    nn/test_critic.cpp
+)
+target_link_libraries(test_nn PRIVATE hsac::nn Catch2::Catch2 hsac_tests_warnings)
+target_include_directories(test_nn PRIVATE ${PROJECT_SOURCE_DIR})
+catch_discover_tests(test_nn TEST_PREFIX "nn/")
+
 add_executable(test_rl
     support/main.cpp
     rl/test_concurrency.cpp

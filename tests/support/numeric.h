@@ -76,13 +76,21 @@ struct FdReport {
 
 // compares grad[k] with the central difference of loss at x[k], for at most max_coords coordinates
 // (a deterministic stride through x when it is longer)
+//
+// scale_floor > 0 judges components far below the gradient's scale absolutely: the error's floor
+// becomes max(kFdFloor, scale_floor·max_k |grad_k|). Central differences in double carry an absolute
+// noise of about ε·|L|/h ≈ 1e-10·|L| whatever the component, so a weight whose true gradient is
+// 1e-7 (a leaky-ReLU negative branch, a saturated softmax) cannot be checked relatively.
 inline FdReport fd_check(const std::function<double()>& loss, double* x, const double* grad, std::size_t n,
-                         std::size_t max_coords = 2000) {
+                         std::size_t max_coords = 2000, double scale_floor = 0.0) {
     FdReport r;
+    double gmax = 0;
+    for (std::size_t k = 0; k < n; k++) gmax = std::max(gmax, std::fabs(grad[k]));
+    const double floor = std::max(kFdFloor, scale_floor * gmax);
     const std::size_t stride = n > max_coords ? (n + max_coords - 1) / max_coords : 1;
     for (std::size_t k = 0; k < n; k += stride) {
         const double num = fd_derivative(loss, x[k]);
-        const double e = fd_error(grad[k], num);
+        const double e = std::fabs(grad[k] - num) / std::max(std::fabs(grad[k]) + std::fabs(num), floor);
         r.analytic_abs_sum += std::fabs(grad[k]);
         if (num != grad[k]) r.identical = false;
         if (e >= r.worst) {
@@ -96,8 +104,9 @@ inline FdReport fd_check(const std::function<double()>& loss, double* x, const d
 }
 
 inline FdReport fd_check(const std::function<double()>& loss, std::vector<double>& x,
-                         const std::vector<double>& grad, std::size_t max_coords = 2000) {
-    return fd_check(loss, x.data(), grad.data(), x.size(), max_coords);
+                         const std::vector<double>& grad, std::size_t max_coords = 2000,
+                         double scale_floor = 0.0) {
+    return fd_check(loss, x.data(), grad.data(), x.size(), max_coords, scale_floor);
 }
 
 // widens a float vector to double

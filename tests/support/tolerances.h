@@ -17,3 +17,17 @@ inline double simd_abs_tol(int terms) {
 }
 
 }  // namespace hsac::test
+
+namespace hsac::test {
+
+// a whole float network (several dense layers, softmax, tanh, exp, flows) against the same network
+// in double: each stage adds a few ulps of relative error on O(1) values; 1e-4 is about a thousand
+// float ulps, so it allows for the stages compounding while still catching any wrong formula
+inline constexpr double kNetFloatTol = 1e-4;
+
+// whole-network FD checks: components below 1e-4 of the largest gradient entry are judged against
+// that scale (fd_check's scale_floor), because the central difference's absolute noise ε·|L|/h is
+// the same for every component; a real error in any sizeable component still fails at 1e-6
+inline constexpr double kFdNetScaleFloor = 1e-4;
+
+}  // namespace hsac::test

@@ -1,0 +1,233 @@
+#include "nn/critic.h"
+
+#include <stdexcept>
+#include <string>
+
+namespace hsac::nn {
+
+namespace {
+
+template <class T>
+void zero(T* x, std::size_t n) {
+    for (std::size_t k = 0; k < n; k++) x[k] = T(0);
+}
+
+// does pass k of a multi-pass critic put head h's sample in its slot? (every head, single-pass)
+inline bool pass_uses(const ActionHead& h, int k, bool multipass) {
+    return !multipass || h.action < 0 || h.action == k;
+}
+
+}  // namespace
+
+Critic critic_layout(ParamLayout& layout, const CriticSpec& spec, const ActionSpace& space) {
+    if (spec.obs < 1)
+        throw std::invalid_argument("critic: observation size must be ≥ 1, got " + std::to_string(spec.obs));
+    Critic cr;
+    cr.spec = spec;
+    cr.lay = action_layout(space);
+    const ActionLayout& L = cr.lay;
+    if (L.has_conditioned && !spec.multipass)
+        throw std::invalid_argument(
+            "critic: a continuous component conditioned on the discrete action needs a multi-pass critic "
+            "(one pass per discrete action, algorithm.md §3.4)");
+    if (spec.multipass && L.D != 1)
+        throw std::invalid_argument(
+            "critic: multi-pass needs exactly one discrete component, the space has " + std::to_string(L.D));
+    if (spec.multipass && !L.depends_on_discrete)
+        throw std::invalid_argument(
+            "critic: multi-pass needs continuous components that depend on the discrete action (per-action "
+            "or "
+            "conditioned); with independent ones every pass would be the same");
+    if (L.D == 0) {
+        cr.n_out = 1;
+    } else if (L.D == 1 || spec.heads == CriticHeads::Factored) {
+        cr.n_out = L.n_logits;
+    } else {
+        long long prod = 1;
+        for (int k : L.K) prod *= k;
+        if (prod > 65536)
+            throw std::invalid_argument("critic: joint heads would need " + std::to_string(prod) +
+                                        " outputs; use factored heads");
+        cr.n_out = static_cast<int>(prod);
+    }
+    cr.passes = spec.multipass ? L.Kc : 1;
+    cr.sel = spec.multipass ? L.Kc : cr.n_out;
+    cr.in = spec.obs + L.critic_cont;
+    MlpSpec ms;
+    ms.in = cr.in;
+    ms.hidden = spec.hidden;
+    ms.out = cr.n_out;
+    ms.act = spec.act;
+    ms.out_act = kernels::Act::Identity;
+    ms.init = spec.init;
+    ms.out_gain = 1.0f;
+    cr.begin = layout.size;
+    cr.q[0] = mlp_layout(layout, ms);
+    cr.q[1] = mlp_layout(layout, ms);
+    cr.end = layout.size;
+    return cr;
+}
+
+template <class T>
+void critic_init(T* params, const Critic& cr, std::uint64_t seed) {
+    mlp_init(params, cr.q[0], seed * 2 + 1);
+    mlp_init(params, cr.q[1], seed * 2 + 2);
+}
+
+int critic_joint_index(const Critic& cr, const std::int32_t* a) {
+    int j = 0;
+    for (int i = 0; i < cr.lay.D; i++) j = j * cr.lay.K[std::size_t(i)] + a[i];
+    return j;
+}
+
+template <class T>
+CriticCache<T> critic_cache_create(const Critic& cr, int max_batch) {
+    CriticCache<T> c;
+    c.max_batch = max_batch;
+    const int rows = max_batch * cr.passes;
+    c.mlp[0] = mlp_cache_create<T>(cr.q[0], rows);
+    c.mlp[1] = mlp_cache_create<T>(cr.q[1], rows);
+    auto carve = [&](Workspace<T>& ws) {
+        c.in = workspace_alloc(ws, std::size_t(rows) * cr.in);
+        c.din = workspace_alloc(ws, std::size_t(rows) * cr.in);
+        c.dq = workspace_alloc(ws, std::size_t(rows) * cr.n_out);
+        c.qsel[0] = workspace_alloc(ws, std::size_t(max_batch) * cr.sel);
+        c.qsel[1] = workspace_alloc(ws, std::size_t(max_batch) * cr.sel);
+    };
+    Workspace<T> counter;
+    carve(counter);
+    workspace_reserve(c.mem, counter.top);
+    carve(c.mem);
+    return c;
+}
+
+template <class T>
+void critic_forward(CriticCache<T>& c, const T* obs, const T* ac, const std::int32_t* pass, const T* params,
+                    const Critic& cr, int B) {
+    const ActionLayout& L = cr.lay;
+    const int O = cr.spec.obs, A = L.critic_cont;
+    for (int r = 0; r < B; r++) {
+        T* row = c.in + std::size_t(r) * cr.in;
+        for (int j = 0; j < O; j++) row[j] = obs[std::size_t(r) * O + j];
+        for (int j = 0; j < A; j++) row[O + j] = ac[std::size_t(r) * A + j];
+        // a multi-pass row sees only the taken action's parameter vector
+        if (cr.spec.multipass && pass)
+            for (const ActionHead& h : L.heads)
+                if (h.copy < 0 && h.action >= 0 && h.action != pass[r])
+                    for (int d = 0; d < h.dims; d++) row[O + h.slot + d] = T(0);
+    }
+    for (int i = 0; i < 2; i++) c.q[i] = mlp_forward(c.mlp[i], c.in, params, cr.q[i], B);
+    c.rows = B;
+    c.B = B;
+    c.actions = false;
+    c.pass = pass;
+}
+
+template <class T>
+void critic_backward(T* grads, T* dac, CriticCache<T>& c, const T* dq1, const T* dq2, const T* params,
+                     const Critic& cr) {
+    const ActionLayout& L = cr.lay;
+    const int B = c.rows, O = cr.spec.obs, A = L.critic_cont;
+    const bool want_dx = dac && A > 0;
+    if (want_dx) zero(c.din, std::size_t(B) * cr.in);
+    const T* dq[2] = {dq1, dq2};
+    for (int i = 0; i < 2; i++)
+        if (dq[i]) mlp_backward(want_dx ? c.din : nullptr, grads, c.mlp[i], dq[i], c.in, params, cr.q[i], B);
+    if (!want_dx) return;
+    // each slot once (a Conditioned component's copies share one); a multi-pass row's zeroed slots
+    // were constants, not the stored action, and receive nothing
+    for (int r = 0; r < B; r++) {
+        const T* drow = c.din + std::size_t(r) * cr.in;
+        for (const ActionHead& h : L.heads) {
+            if (h.copy > 0) continue;
+            if (cr.spec.multipass && c.pass && h.copy < 0 && h.action >= 0 && h.action != c.pass[r]) continue;
+            for (int d = 0; d < h.dims; d++) dac[std::size_t(r) * A + h.slot + d] += drow[O + h.slot + d];
+        }
+    }
+}
+
+template <class T>
+void critic_forward_actions(CriticCache<T>& c, const T* obs, const T* sample, const T* params,
+                            const Critic& cr, int B) {
+    const ActionLayout& L = cr.lay;
+    const int O = cr.spec.obs, P = cr.passes;
+    const bool mp = cr.spec.multipass;
+    for (int r = 0; r < B; r++) {
+        for (int k = 0; k < P; k++) {
+            T* row = c.in + (std::size_t(r) * P + k) * cr.in;
+            for (int j = 0; j < O; j++) row[j] = obs[std::size_t(r) * O + j];
+            zero(row + O, std::size_t(L.critic_cont));
+            for (const ActionHead& h : L.heads)
+                if (pass_uses(h, k, mp))
+                    for (int d = 0; d < h.dims; d++)
+                        row[O + h.slot + d] = sample[std::size_t(r) * L.C + h.col + d];
+        }
+    }
+    const int rows = B * P;
+    for (int i = 0; i < 2; i++) {
+        c.q[i] = mlp_forward(c.mlp[i], c.in, params, cr.q[i], rows);
+        for (int r = 0; r < B; r++)
+            for (int k = 0; k < cr.sel; k++)
+                c.qsel[i][std::size_t(r) * cr.sel + k] = mp ? c.q[i][(std::size_t(r) * P + k) * cr.n_out + k]
+                                                            : c.q[i][std::size_t(r) * cr.n_out + k];
+    }
+    c.rows = rows;
+    c.B = B;
+    c.actions = true;
+}
+
+template <class T>
+void critic_backward_actions(T* dsample, T* grads, CriticCache<T>& c, const T* dqsel1, const T* dqsel2,
+                             const T* params, const Critic& cr) {
+    const ActionLayout& L = cr.lay;
+    const int B = c.B, P = cr.passes, rows = c.rows, O = cr.spec.obs;
+    const bool mp = cr.spec.multipass;
+    const bool want_dx = dsample && L.C > 0;
+    if (want_dx) zero(c.din, std::size_t(rows) * cr.in);
+    const T* dsel[2] = {dqsel1, dqsel2};
+    for (int i = 0; i < 2; i++) {
+        if (!dsel[i]) continue;
+        const T* dq = dsel[i];
+        if (mp) {
+            // only output k of pass k carries gradient
+            zero(c.dq, std::size_t(rows) * cr.n_out);
+            for (int r = 0; r < B; r++)
+                for (int k = 0; k < P; k++)
+                    c.dq[(std::size_t(r) * P + k) * cr.n_out + k] = dsel[i][std::size_t(r) * P + k];
+            dq = c.dq;
+        }
+        mlp_backward(want_dx ? c.din : nullptr, grads, c.mlp[i], dq, c.in, params, cr.q[i], rows);
+    }
+    if (!want_dx) return;
+    for (int r = 0; r < B; r++)
+        for (int k = 0; k < P; k++) {
+            const T* drow = c.din + (std::size_t(r) * P + k) * cr.in;
+            for (const ActionHead& h : L.heads)
+                if (pass_uses(h, k, mp))
+                    for (int d = 0; d < h.dims; d++)
+                        dsample[std::size_t(r) * L.C + h.col + d] += drow[O + h.slot + d];
+        }
+}
+
+template void critic_init<float>(float*, const Critic&, std::uint64_t);
+template void critic_init<double>(double*, const Critic&, std::uint64_t);
+template CriticCache<float> critic_cache_create<float>(const Critic&, int);
+template CriticCache<double> critic_cache_create<double>(const Critic&, int);
+template void critic_forward<float>(CriticCache<float>&, const float*, const float*, const std::int32_t*,
+                                    const float*, const Critic&, int);
+template void critic_forward<double>(CriticCache<double>&, const double*, const double*, const std::int32_t*,
+                                     const double*, const Critic&, int);
+template void critic_backward<float>(float*, float*, CriticCache<float>&, const float*, const float*,
+                                     const float*, const Critic&);
+template void critic_backward<double>(double*, double*, CriticCache<double>&, const double*, const double*,
+                                      const double*, const Critic&);
+template void critic_forward_actions<float>(CriticCache<float>&, const float*, const float*, const float*,
+                                            const Critic&, int);
+template void critic_forward_actions<double>(CriticCache<double>&, const double*, const double*,
+                                             const double*, const Critic&, int);
+template void critic_backward_actions<float>(float*, float*, CriticCache<float>&, const float*, const float*,
+                                             const float*, const Critic&);
+template void critic_backward_actions<double>(double*, double*, CriticCache<double>&, const double*,
+                                              const double*, const double*, const Critic&);
+
+}  // namespace hsac::nn

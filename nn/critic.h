@@ -1,0 +1,122 @@
+// Twin Q critics: two MLPs over [obs | continuous action] returning Q for every discrete action
+// (algorithm.md §1, §3), single-pass or multi-pass (MP-DQN, Bester et al. 2019), with joint or
+// factored heads for several discrete components (§3.6), and input gradients for the actor step.
+//
+// Continuous input: the ActionLayout's critic slots (each continuous component once, normalised
+// units). Outputs per row, n_out of them:
+//   D = 0: 1;  D = 1: K;  D > 1: Joint Π K_i (index critic_joint_index) or Factored Σ K_i
+//   (component i's block at the action layout's logit_off[i]).
+// Multi-pass (needs D = 1 and continuous components that depend on the discrete action): pass k
+// sees in its slots the independent components, head k of each Conditioned component and action
+// k's own parameter vector, zeros in every other PerAction slot; only output k of pass k is used.
+//
+// Two ways in:
+// - critic_forward/critic_backward on stored transitions (obs, a^c in slot layout): one row per
+//   transition; for a multi-pass critic the row's pass is the taken action (other actions' slots are
+//   zeroed, so only x_{a^d} matters, as MP-DQN's loss does);
+// - critic_forward_actions/critic_backward_actions on the policy's samples (B, C): single-pass
+//   returns Q (B, n_out); multi-pass runs B·K rows (row b·K + k is pass k of state b) and returns
+//   qsel (B, K) with qsel[b, k] = Q_pass k[k]. The backward scatters dQ/da back to the samples of
+//   the heads each pass used.
+// Functions are templates over float (SIMD kernels) and double (references, for tests).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "kernels/dense.h"
+#include "nn/action_space.h"
+#include "nn/arena.h"
+#include "nn/mlp.h"
+
+namespace hsac::nn {
+
+enum class CriticHeads : int {
+    Joint = 0,     // one output per joint discrete action (exact; Π K_i outputs)
+    Factored = 1,  // one K_i block per component (branching heads; Σ K_i outputs)
+};
+
+struct CriticSpec {
+    int obs = 0;
+    std::vector<int> hidden = {256, 256};
+    kernels::Act act = kernels::Act::Relu;
+    Init init = Init::Orthogonal;
+    bool multipass = false;
+    CriticHeads heads = CriticHeads::Joint;
+};
+
+struct Critic {
+    CriticSpec spec;
+    ActionLayout lay;
+    Mlp q[2];        // the twins, adjacent in the block
+    int in = 0;      // obs + lay.critic_cont
+    int n_out = 0;   // outputs per row
+    int passes = 1;  // K for a multi-pass critic
+    int sel = 0;     // width of critic_forward_actions' output: n_out, or K when multi-pass
+    std::size_t begin = 0, end = 0;
+};
+
+// validates the spec against the action space (std::invalid_argument names the problem: Conditioned
+// components need a multi-pass critic, multi-pass needs one discrete component and dependent
+// continuous components) and reserves both twins in layout
+Critic critic_layout(ParamLayout& layout, const CriticSpec& spec, const ActionSpace& space);
+
+// seeded initialisation of both twins (different streams)
+template <class T>
+void critic_init(T* params, const Critic& cr, std::uint64_t seed);
+
+// output index of the joint discrete action a (D entries) for Joint heads: mixed radix with the
+// last component fastest, Σ_i a_i Π_{j>i} K_j
+int critic_joint_index(const Critic& cr, const std::int32_t* a);
+
+template <class T>
+struct CriticCache {
+    int max_batch = 0;
+    int rows = 0;  // rows of the last forward
+    int B = 0;
+    bool actions = false;  // the last forward was critic_forward_actions
+    const std::int32_t* pass =
+        nullptr;  // the pass array of the last critic_forward (kept alive by the caller)
+    MlpCache<T> mlp[2];
+    T* in = nullptr;                     // (rows, in) assembled inputs
+    const T* q[2] = {nullptr, nullptr};  // (rows, n_out) outputs of the last forward
+    T* qsel[2] = {nullptr, nullptr};     // (B, sel) outputs of critic_forward_actions
+    T* dq = nullptr;                     // (rows, n_out) scratch
+    T* din = nullptr;                    // (rows, in) scratch
+    Workspace<T> mem;
+};
+
+// a cache for up to max_batch states (multi-pass critics hold max_batch·K rows)
+template <class T>
+CriticCache<T> critic_cache_create(const Critic& cr, int max_batch);
+
+// Q of stored transitions: obs (B, obs), ac (B, critic_cont) in slot layout (ignored when there is
+// no continuous input), pass (B) the taken discrete action for a multi-pass critic (null otherwise:
+// all slots as given). Writes cache.q[0], cache.q[1], each (B, n_out).
+template <class T>
+void critic_forward(CriticCache<T>& cache, const T* obs, const T* ac, const std::int32_t* pass,
+                    const T* params, const Critic& cr, int B);
+
+// Backward of the last critic_forward: dq1, dq2 (B, n_out) upstream (either may be null: that twin is
+// skipped). Accumulates grads (both twins' offsets) and dac (B, critic_cont) += dLoss/da^c (null:
+// skipped; for a multi-pass critic only the slots the row's pass used receive gradient).
+template <class T>
+void critic_backward(T* grads, T* dac, CriticCache<T>& cache, const T* dq1, const T* dq2, const T* params,
+                     const Critic& cr);
+
+// Q at the policy's samples: obs (B, obs), sample (B, C) the policy's normalised actions (head
+// layout; ignored without continuous heads). Writes cache.qsel[0], cache.qsel[1], each (B, sel).
+template <class T>
+void critic_forward_actions(CriticCache<T>& cache, const T* obs, const T* sample, const T* params,
+                            const Critic& cr, int B);
+
+// Backward of the last critic_forward_actions for dqsel1, dqsel2 (B, sel) (either may be null).
+// Accumulates dsample (B, C) += dLoss/dsample (null: skipped) and, because the dense backward always
+// forms weight gradients, grads += the twins' parameter gradients (pass the critic arena's grads and
+// zero them before the next critic step, or a scratch block).
+template <class T>
+void critic_backward_actions(T* dsample, T* grads, CriticCache<T>& cache, const T* dqsel1, const T* dqsel2,
+                             const T* params, const Critic& cr);
+
+}  // namespace hsac::nn

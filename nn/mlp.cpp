@@ -1,0 +1,173 @@
+#include "nn/mlp.h"
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Dense>
+
+#include "nn/kern.h"
+
+namespace hsac::nn {
+
+namespace {
+
+// gain of a hidden layer for its activation (torch.nn.init.calculate_gain)
+double hidden_gain(kernels::Act act) {
+    switch (act) {
+        case kernels::Act::Relu:
+            return std::sqrt(2.0);
+        case kernels::Act::LeakyRelu:
+            return std::sqrt(2.0 / (1.0 + double(kernels::kLeakySlope) * double(kernels::kLeakySlope)));
+        case kernels::Act::Tanh:
+            return 5.0 / 3.0;
+        case kernels::Act::Identity:
+            return 1.0;
+    }
+    return 1.0;
+}
+
+// orthogonal (O, I) matrix with orthonormal rows or columns, signs fixed by R's diagonal (Saxe et al.)
+Eigen::MatrixXd orthogonal(int O, int I, std::mt19937_64& rng) {
+    std::normal_distribution<double> n01(0.0, 1.0);
+    const int rows = O > I ? O : I, cols = O > I ? I : O;
+    Eigen::MatrixXd a(rows, cols);
+    for (int j = 0; j < cols; j++)
+        for (int i = 0; i < rows; i++) a(i, j) = n01(rng);
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
+    Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(rows, cols);
+    const Eigen::MatrixXd r = qr.matrixQR().topRows(cols).triangularView<Eigen::Upper>();
+    for (int j = 0; j < cols; j++)
+        if (r(j, j) < 0) q.col(j) = -q.col(j);
+    if (O >= I) return q;  // (O, I), orthonormal columns
+    return q.transpose();  // (O, I), orthonormal rows
+}
+
+}  // namespace
+
+std::size_t mlp_param_count(const MlpSpec& spec) {
+    std::size_t n = 0;
+    int prev = spec.in;
+    for (int h : spec.hidden) {
+        n += std::size_t(prev) * h + h;
+        prev = h;
+    }
+    return n + std::size_t(prev) * spec.out + spec.out;
+}
+
+Mlp mlp_layout(ParamLayout& layout, const MlpSpec& spec) {
+    if (spec.in < 1)
+        throw std::invalid_argument("mlp: input width must be ≥ 1, got " + std::to_string(spec.in));
+    if (spec.out < 1)
+        throw std::invalid_argument("mlp: output width must be ≥ 1, got " + std::to_string(spec.out));
+    for (int h : spec.hidden)
+        if (h < 1) throw std::invalid_argument("mlp: hidden widths must be ≥ 1, got " + std::to_string(h));
+    Mlp net;
+    net.spec = spec;
+    net.dims.push_back(spec.in);
+    for (int h : spec.hidden) net.dims.push_back(h);
+    net.dims.push_back(spec.out);
+    net.begin = layout.size;
+    for (std::size_t l = 0; l + 1 < net.dims.size(); l++) {
+        net.w.push_back(layout_reserve(layout, std::size_t(net.dims[l]) * net.dims[l + 1]));
+        net.b.push_back(layout_reserve(layout, std::size_t(net.dims[l + 1])));
+    }
+    net.end = layout.size;
+    for (int d : net.dims) net.max_width = d > net.max_width ? d : net.max_width;
+    return net;
+}
+
+template <class T>
+void mlp_init(T* params, const Mlp& net, std::uint64_t seed) {
+    std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull);
+    for (int l = 0; l < net.layers(); l++) {
+        const int I = net.dims[std::size_t(l)], O = net.dims[std::size_t(l) + 1];
+        T* w = params + net.w[std::size_t(l)];
+        T* b = params + net.b[std::size_t(l)];
+        const bool last = l + 1 == net.layers();
+        if (net.spec.init == Init::Orthogonal) {
+            const double gain = last ? double(net.spec.out_gain) : hidden_gain(net.spec.act);
+            const Eigen::MatrixXd q = orthogonal(O, I, rng);
+            for (int o = 0; o < O; o++)
+                for (int i = 0; i < I; i++) w[std::size_t(o) * I + i] = T(gain * q(o, i));
+            for (int o = 0; o < O; o++) b[o] = T(0);
+        } else {
+            const double bound = 1.0 / std::sqrt(double(I));
+            std::uniform_real_distribution<double> u(-bound, bound);
+            for (std::size_t k = 0; k < std::size_t(O) * I; k++) w[k] = T(u(rng));
+            for (int o = 0; o < O; o++) b[o] = T(u(rng));
+        }
+    }
+}
+
+template <class T>
+MlpCache<T> mlp_cache_create(const Mlp& net, int max_batch) {
+    MlpCache<T> c;
+    c.max_batch = max_batch;
+    auto carve = [&](Workspace<T>& ws) {
+        c.act.assign(std::size_t(net.layers()), nullptr);
+        for (int l = 0; l < net.layers(); l++)
+            c.act[std::size_t(l)] =
+                workspace_alloc(ws, std::size_t(max_batch) * net.dims[std::size_t(l) + 1]);
+        const std::size_t wide = std::size_t(max_batch) * net.max_width;
+        c.dz = workspace_alloc(ws, wide);
+        c.g0 = workspace_alloc(ws, wide);
+        c.g1 = workspace_alloc(ws, wide);
+    };
+    Workspace<T> counter;
+    carve(counter);
+    workspace_reserve(c.mem, counter.top);
+    carve(c.mem);
+    return c;
+}
+
+template <class T>
+const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B) {
+    const T* in = x;
+    for (int l = 0; l < net.layers(); l++) {
+        const auto L = std::size_t(l);
+        const kernels::Act act = l + 1 == net.layers() ? net.spec.out_act : net.spec.act;
+        kern::dense_forward(cache.act[L], in, params + net.w[L], params + net.b[L], B, net.dims[L],
+                            net.dims[L + 1], act);
+        in = cache.act[L];
+    }
+    return in;
+}
+
+template <class T>
+void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, const T* params,
+                  const Mlp& net, int B) {
+    const T* g = dy;
+    T* gown = nullptr;  // g when it is our scratch (then dz may overwrite it in place)
+    for (int l = net.layers() - 1; l >= 0; l--) {
+        const auto L = std::size_t(l);
+        const int I = net.dims[L], O = net.dims[L + 1];
+        const kernels::Act act = l + 1 == net.layers() ? net.spec.out_act : net.spec.act;
+        // the layer below receives its gradient in the free ping-pong buffer (zeroed: backward adds)
+        T* gin = dx;
+        if (l > 0) {
+            gin = gown == cache.g0 ? cache.g1 : cache.g0;
+            for (std::size_t k = 0; k < std::size_t(B) * I; k++) gin[k] = T(0);
+        }
+        // dz never overwrites the caller's dy
+        T* dz = gown ? gown : cache.dz;
+        kern::dense_backward(gin, grads + net.w[L], grads + net.b[L], dz, g, cache.act[L],
+                             l > 0 ? cache.act[L - 1] : x, params + net.w[L], B, I, O, act);
+        g = gin;
+        gown = gin;
+    }
+}
+
+template void mlp_init<float>(float*, const Mlp&, std::uint64_t);
+template void mlp_init<double>(double*, const Mlp&, std::uint64_t);
+template MlpCache<float> mlp_cache_create<float>(const Mlp&, int);
+template MlpCache<double> mlp_cache_create<double>(const Mlp&, int);
+template const float* mlp_forward<float>(MlpCache<float>&, const float*, const float*, const Mlp&, int);
+template const double* mlp_forward<double>(MlpCache<double>&, const double*, const double*, const Mlp&, int);
+template void mlp_backward<float>(float*, float*, MlpCache<float>&, const float*, const float*, const float*,
+                                  const Mlp&, int);
+template void mlp_backward<double>(double*, double*, MlpCache<double>&, const double*, const double*,
+                                   const double*, const Mlp&, int);
+
+}  // namespace hsac::nn

@@ -1,0 +1,215 @@
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <vector>
+
+#include "nn/critic.h"
+#include "tests/support/catch.h"
+#include "tests/support/gradcheck.h"
+#include "tests/support/numeric.h"
+
+namespace hn = hsac::nn;
+namespace ht = hsac::test;
+using hsac::kernels::Act;
+using Mode = hn::ContinuousMode;
+
+namespace {
+
+constexpr int kObs = 3;
+
+hn::CriticSpec tiny(bool multipass, hn::CriticHeads heads = hn::CriticHeads::Joint) {
+    hn::CriticSpec cs;
+    cs.obs = kObs;
+    cs.hidden = {6, 5};
+    cs.act = Act::Tanh;
+    cs.init = hn::Init::FanIn;
+    cs.multipass = multipass;
+    cs.heads = heads;
+    return cs;
+}
+
+hn::ContinuousComponent conditioned(int dims) {
+    hn::ContinuousComponent c;
+    c.dims = dims;
+    c.mode = Mode::Conditioned;
+    return c;
+}
+
+}  // namespace
+
+TEST_CASE("critic input and parameter gradients on stored transitions match finite differences",
+          "[nn][critic][fd]") {
+    struct Case {
+        const char* name;
+        hn::ActionSpace space;
+        bool multipass;
+    };
+
+    const Case cases[] = {
+        {"P-DQN, parameters (2, 1, 1)", hn::action_space_parameterised({2, 1, 1}), false},
+        {"MP-DQN, parameters (2, 1, 1)", hn::action_space_parameterised({2, 1, 1}), true},
+        {"conditioned 2-D on 3 actions", {{3}, {conditioned(2)}}, true},
+        {"independent continuous, no discrete", {{}, {hn::ContinuousComponent{}}}, false},
+    };
+    for (const Case& k : cases) {
+        INFO(k.name);
+        hn::ParamLayout lay;
+        const hn::Critic cr = hn::critic_layout(lay, tiny(k.multipass), k.space);
+        std::vector<double> params(lay.size, 0.0);
+        hn::critic_init(params.data(), cr, 5);
+        const int B = 4, A = cr.lay.critic_cont;
+        const auto obs = ht::random_vec<double>(std::size_t(B) * kObs, 6);
+        auto ac = ht::random_vec<double>(std::size_t(B) * A, 7);
+        const std::vector<std::int32_t> pass = {0, 2, 1, 2};
+        const auto c1 = ht::random_vec<double>(std::size_t(B) * cr.n_out, 8),
+                   c2 = ht::random_vec<double>(std::size_t(B) * cr.n_out, 9);
+        auto cache = hn::critic_cache_create<double>(cr, B);
+        const std::int32_t* pp = cr.lay.D ? pass.data() : nullptr;
+        auto loss = [&] {
+            hn::critic_forward(cache, obs.data(), ac.data(), pp, params.data(), cr, B);
+            double L = 0;
+            for (std::size_t j = 0; j < c1.size(); j++) L += c1[j] * cache.q[0][j] + c2[j] * cache.q[1][j];
+            return L;
+        };
+        loss();
+        std::vector<double> grads(params.size(), 0.0), dac(ac.size(), 0.0);
+        hn::critic_backward(grads.data(), dac.data(), cache, c1.data(), c2.data(), params.data(), cr);
+        ht::require_fd(ht::fd_check(loss, params, grads, 2000, ht::kFdNetScaleFloor), "critic params");
+        ht::require_fd(ht::fd_check(loss, ac, dac, 2000, ht::kFdNetScaleFloor), "dQ/da^c");
+        if (k.multipass && cr.lay.heads.size() == 3 && cr.lay.heads[0].copy < 0) {
+            // MP-DQN: a row's loss sees only the taken action's parameter vector
+            for (int r = 0; r < B; r++)
+                for (const auto& h : cr.lay.heads)
+                    if (h.action != pass[std::size_t(r)])
+                        for (int d = 0; d < h.dims; d++) REQUIRE(dac[std::size_t(r) * A + h.slot + d] == 0.0);
+        }
+        // only one twin: the other's parameters receive nothing
+        loss();
+        std::vector<double> g1(params.size(), 0.0);
+        hn::critic_backward<double>(g1.data(), nullptr, cache, c1.data(), nullptr, params.data(), cr);
+        for (std::size_t j = cr.q[1].begin; j < cr.q[1].end; j++) REQUIRE(g1[j] == 0.0);
+        double s = 0;
+        for (std::size_t j = cr.q[0].begin; j < cr.q[0].end; j++) s += std::fabs(g1[j]);
+        REQUIRE(s > 0.0);
+    }
+}
+
+TEST_CASE("critic gradients at the policy's samples match finite differences", "[nn][critic][fd]") {
+    struct Case {
+        const char* name;
+        hn::ActionSpace space;
+        bool multipass;
+        hn::CriticHeads heads;
+    };
+
+    const Case cases[] = {
+        {"P-DQN", hn::action_space_parameterised({2, 1, 1}), false, hn::CriticHeads::Joint},
+        {"MP-DQN", hn::action_space_parameterised({1, 2, 1}), true, hn::CriticHeads::Joint},
+        {"conditioned", {{3}, {conditioned(2)}}, true, hn::CriticHeads::Joint},
+        {"mixed, factored", {{2, 3}, {hn::ContinuousComponent{}}}, false, hn::CriticHeads::Factored},
+        {"mixed, joint", {{2, 3}, {hn::ContinuousComponent{}}}, false, hn::CriticHeads::Joint},
+    };
+    for (const Case& k : cases) {
+        INFO(k.name);
+        hn::ParamLayout lay;
+        const hn::Critic cr = hn::critic_layout(lay, tiny(k.multipass, k.heads), k.space);
+        std::vector<double> params(lay.size, 0.0);
+        hn::critic_init(params.data(), cr, 15);
+        const int B = 3;
+        const auto obs = ht::random_vec<double>(std::size_t(B) * kObs, 16);
+        auto sample = ht::random_vec<double>(std::size_t(B) * cr.lay.C, 17);
+        const auto c1 = ht::random_vec<double>(std::size_t(B) * cr.sel, 18),
+                   c2 = ht::random_vec<double>(std::size_t(B) * cr.sel, 19);
+        auto cache = hn::critic_cache_create<double>(cr, B);
+        auto loss = [&] {
+            hn::critic_forward_actions(cache, obs.data(), sample.data(), params.data(), cr, B);
+            double L = 0;
+            for (std::size_t j = 0; j < c1.size(); j++)
+                L += c1[j] * cache.qsel[0][j] + c2[j] * cache.qsel[1][j];
+            return L;
+        };
+        loss();
+        std::vector<double> grads(params.size(), 0.0), ds(sample.size(), 0.0);
+        hn::critic_backward_actions(ds.data(), grads.data(), cache, c1.data(), c2.data(), params.data(), cr);
+        ht::require_fd(ht::fd_check(loss, sample, ds, 2000, ht::kFdNetScaleFloor), "dQ/dsample");
+        ht::require_fd(ht::fd_check(loss, params, grads, 2000, ht::kFdNetScaleFloor), "critic params");
+    }
+}
+
+TEST_CASE("multi-pass Q[k] ignores other actions' parameters; single-pass does not", "[nn][critic]") {
+    const auto space = hn::action_space_parameterised({1, 1, 1});
+    for (bool mp : {true, false}) {
+        hn::ParamLayout lay;
+        const hn::Critic cr = hn::critic_layout(lay, tiny(mp), space);
+        std::vector<float> params(lay.size);
+        hn::critic_init(params.data(), cr, 1);
+        const auto obs = ht::random_vec<float>(kObs, 2);
+        auto sample = ht::random_vec<float>(3, 3);
+        auto cache = hn::critic_cache_create<float>(cr, 1);
+        hn::critic_forward_actions(cache, obs.data(), sample.data(), params.data(), cr, 1);
+        const std::vector<float> before(cache.qsel[0], cache.qsel[0] + 3);
+        sample[1] += 0.5f;  // action 1's parameter
+        hn::critic_forward_actions(cache, obs.data(), sample.data(), params.data(), cr, 1);
+        if (mp) {
+            REQUIRE(cache.qsel[0][0] == before[0]);
+            REQUIRE(cache.qsel[0][2] == before[2]);
+        } else {
+            REQUIRE(cache.qsel[0][0] != before[0]);  // P-DQN cross-talk (algorithm.md §3.5)
+        }
+        REQUIRE(cache.qsel[0][1] != before[1]);
+    }
+}
+
+TEST_CASE("critic outputs: joint and factored heads, validation", "[nn][critic]") {
+    hn::ParamLayout lay;
+    const hn::Critic joint = hn::critic_layout(lay, tiny(false), {{2, 3, 4}, {}});
+    REQUIRE(joint.n_out == 24);
+    const std::int32_t a[] = {1, 2, 3};
+    REQUIRE(hn::critic_joint_index(joint, a) == 1 * 12 + 2 * 4 + 3);
+    const hn::Critic fact = hn::critic_layout(lay, tiny(false, hn::CriticHeads::Factored), {{2, 3, 4}, {}});
+    REQUIRE(fact.n_out == 9);
+    REQUIRE(hn::critic_layout(lay, tiny(false), {{}, {hn::ContinuousComponent{}}}).n_out == 1);
+    const hn::Critic mp = hn::critic_layout(lay, tiny(true), hn::action_space_parameterised({2, 1, 1}));
+    REQUIRE(mp.passes == 3);
+    REQUIRE(mp.sel == 3);
+    REQUIRE(mp.in == kObs + 4);
+    using Catch::Contains;
+    REQUIRE_THROWS_WITH(hn::critic_layout(lay, tiny(false), {{3}, {conditioned(2)}}),
+                        Contains("multi-pass critic"));
+    REQUIRE_THROWS_WITH(hn::critic_layout(lay, tiny(true), {{3}, {hn::ContinuousComponent{}}}),
+                        Contains("depend on the discrete action"));
+    REQUIRE_THROWS_WITH(hn::critic_layout(lay, tiny(true), {{3, 2}, {}}),
+                        Contains("exactly one discrete component"));
+    REQUIRE_THROWS_WITH(hn::critic_layout(lay, tiny(false), {{64, 64, 64}, {}}), Contains("factored"));
+}
+
+TEST_CASE("float critic (SIMD kernels) agrees with the double critic", "[nn][critic][simd]") {
+    const auto space = hn::action_space_parameterised({2, 1, 1});
+    for (bool mp : {false, true}) {
+        hn::ParamLayout lay;
+        auto spec = tiny(mp);
+        spec.hidden = {64, 33};
+        spec.act = Act::Relu;
+        const hn::Critic cr = hn::critic_layout(lay, spec, space);
+        std::vector<double> pd(lay.size);
+        hn::critic_init(pd.data(), cr, 21);
+        std::vector<float> pf(pd.begin(), pd.end());
+        const int B = 37;
+        const auto of = ht::random_vec<float>(std::size_t(B) * kObs, 22),
+                   sf = ht::random_vec<float>(std::size_t(B) * 4, 23),
+                   cf = ht::random_vec<float>(std::size_t(B) * 3, 24);
+        const auto od = ht::to_double(of), sd = ht::to_double(sf), cd = ht::to_double(cf);
+        auto kf = hn::critic_cache_create<float>(cr, B);
+        auto kd = hn::critic_cache_create<double>(cr, B);
+        hn::critic_forward_actions(kf, of.data(), sf.data(), pf.data(), cr, B);
+        hn::critic_forward_actions(kd, od.data(), sd.data(), pd.data(), cr, B);
+        const double t = ht::kNetFloatTol;
+        REQUIRE(ht::max_scaled_error(kf.qsel[1], kd.qsel[1], std::size_t(B) * 3, t, t) <= 1.0);
+        std::vector<float> dsf(sf.size(), 0.0f), gf(pf.size(), 0.0f);
+        std::vector<double> dsd(sd.size(), 0.0), gd(pd.size(), 0.0);
+        hn::critic_backward_actions(dsf.data(), gf.data(), kf, cf.data(), cf.data(), pf.data(), cr);
+        hn::critic_backward_actions(dsd.data(), gd.data(), kd, cd.data(), cd.data(), pd.data(), cr);
+        REQUIRE(ht::max_scaled_error(dsf.data(), dsd.data(), dsd.size(), t, t) <= 1.0);
+        REQUIRE(ht::max_scaled_error(gf.data(), gd.data(), gd.size(), t * B, t) <= 1.0);
+    }
+}
