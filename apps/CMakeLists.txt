@@ -1,10 +1,16 @@
-add_executable(hsac
-    main.cpp
+# everything but main() is a library, so tests can link the apps' file, config and plot code
+add_library(hsac_app STATIC
     cli.cpp
+    run_files.cpp
+    svg_plot.cpp
     cmd_bench.cpp
     bench_dense.cpp
     bench_env.cpp
     cmd_replay.cpp
 )
-target_include_directories(hsac PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(hsac PRIVATE hsac::rl hsac::envs hsac_baselines TBB::tbb nlohmann_json::nlohmann_json hsac_warnings)
+target_include_directories(hsac_app PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(hsac_app PUBLIC hsac::rl hsac::envs hsac_baselines TBB::tbb nlohmann_json::nlohmann_json
+                      PRIVATE hsac_warnings)
+
+add_executable(hsac main.cpp)
+target_link_libraries(hsac PRIVATE hsac_app hsac_warnings)

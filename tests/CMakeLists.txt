@@ -33,6 +33,8 @@ catch_discover_tests(test_nn TEST_PREFIX "nn/")
 add_executable(test_rl
     support/main.cpp
     rl/test_concurrency.cpp
+    rl/test_learner.cpp
+    rl/test_losses.cpp
     rl/test_policy_snapshot.cpp
     rl/test_replay_ring.cpp
     rl/test_rl_perf.cpp
@@ -57,6 +59,14 @@ target_include_directories(test_envs PRIVATE ${PROJECT_SOURCE_DIR})
 # the reference trajectories travel with the repository (a copy of ../shared/reference/*.csv)
 target_compile_definitions(test_envs PRIVATE HSAC_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/reference")
 catch_discover_tests(test_envs TEST_PREFIX "envs/")
+
+add_executable(test_apps
+    support/main.cpp
+    apps/test_run_files.cpp
+)
+target_link_libraries(test_apps PRIVATE hsac_app Catch2::Catch2 hsac_tests_warnings)
+target_include_directories(test_apps PRIVATE ${PROJECT_SOURCE_DIR})
+catch_discover_tests(test_apps TEST_PREFIX "apps/")
 # the same bit-for-bit replays through the command line, and its refusal of a truncated file (exit 2)
 set(HSAC_REF ${CMAKE_CURRENT_SOURCE_DIR}/data/reference)
 foreach(env platform goal)

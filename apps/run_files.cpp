@@ -1,0 +1,99 @@
+#include "apps/run_files.h"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fcntl.h>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <unistd.h>
+
+#include <sys/stat.h>
+
+namespace hsac::apps {
+
+namespace {
+
+[[noreturn]] void fail(const std::string& what, const std::string& path, int err) {
+    throw std::runtime_error(what + " '" + path + "': " + std::strerror(err));
+}
+
+std::string parent_of(const std::string& path) {
+    const auto slash = path.rfind('/');
+    if (slash == std::string::npos) return ".";
+    return slash == 0 ? "/" : path.substr(0, slash);
+}
+
+}  // namespace
+
+void atomic_write(const std::string& path, std::string_view bytes) {
+    // HSAC_FAULT_WRITE_AFTER=N simulates a full disk after N bytes of any atomic write (for tests)
+    std::size_t limit = bytes.size() + 1;
+    if (const char* f = std::getenv("HSAC_FAULT_WRITE_AFTER")) limit = std::strtoull(f, nullptr, 10);
+    const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0) fail("cannot create", tmp, errno);
+    std::size_t done = 0;
+    while (done < bytes.size()) {
+        if (done >= limit) {
+            ::close(fd);
+            ::unlink(tmp.c_str());
+            fail("cannot write", path, ENOSPC);
+        }
+        const std::size_t chunk = std::min(bytes.size() - done, limit > done ? limit - done : std::size_t(0));
+        const ssize_t n = ::write(fd, bytes.data() + done, chunk);
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            const int err = errno;
+            ::close(fd);
+            ::unlink(tmp.c_str());
+            fail("cannot write", path, err);
+        }
+        done += static_cast<std::size_t>(n);
+    }
+    if (::fsync(fd) != 0 || ::close(fd) != 0) {
+        const int err = errno;
+        ::unlink(tmp.c_str());
+        fail("cannot flush", path, err);
+    }
+    if (::rename(tmp.c_str(), path.c_str()) != 0) {
+        const int err = errno;
+        ::unlink(tmp.c_str());
+        fail("cannot rename into", path, err);
+    }
+    // make the rename itself durable
+    const int dfd = ::open(parent_of(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dfd >= 0) {
+        ::fsync(dfd);
+        ::close(dfd);
+    }
+}
+
+std::string read_file(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) fail("cannot open", path, errno ? errno : ENOENT);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    if (in.bad()) fail("cannot read", path, errno ? errno : EIO);
+    return ss.str();
+}
+
+void make_dirs(const std::string& dir) {
+    if (dir.empty()) return;
+    std::string cur;
+    std::size_t pos = 0;
+    while (pos != std::string::npos) {
+        pos = dir.find('/', pos + 1);
+        cur = dir.substr(0, pos);
+        if (cur.empty()) continue;
+        if (::mkdir(cur.c_str(), 0755) != 0 && errno != EEXIST) fail("cannot create directory", cur, errno);
+    }
+
+    struct stat st {};
+
+    if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) fail("not a directory:", dir, ENOTDIR);
+}
+
+}  // namespace hsac::apps

@@ -1,0 +1,21 @@
+// Files of a run directory, written so that a crash or a full disk never leaves a half-written
+// file behind: write to a temporary sibling, fsync, rename over the target, fsync the directory.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+namespace hsac::apps {
+
+// writes bytes to path atomically; throws std::runtime_error naming the path and the OS error.
+// On failure the previous file at path (if any) is untouched and the temporary is removed.
+void atomic_write(const std::string& path, std::string_view bytes);
+
+// the whole file; throws std::runtime_error naming the path when it cannot be read
+std::string read_file(const std::string& path);
+
+// creates dir and its parents (mode 0755); throws on failure
+void make_dirs(const std::string& dir);
+
+}  // namespace hsac::apps

@@ -1,0 +1,161 @@
+// The Hybrid SAC learner: twin critics with targets, the hybrid policy, two temperatures, and the
+// update step of algorithm.md §2.3 for one discrete component (cases 1–5 and their mixes with
+// independent continuous actions). Design:
+//
+//   batch (s, a^d, a^c, r, s', terminated)
+//     │  critic step: y = r·scale + γ(1 − terminated)·V̄(s'), V̄ from the current actor at s' and the
+//     │  target critics (one multi-pass batch of Kc·B rows when the parameters depend on a^d);
+//     │  ½(Q_i(s, a^c)[a^d] − y)² on the taken action only
+//     │  actor step: fresh eps, Q̂_k = min_i Q_i(s, a_k)[k] on the (just-updated) online critics,
+//     │  J = Σ_k p_k (α_d logp_k + α_c ℓ_k − Q̂_k): logits through categorical_backward, parameters
+//     │  pathwise through the critics' input gradients (weighted per ContWeighting)
+//     │  temperature step: log α_d against H̄_d (ε-greedy entropy), log α_c against H̄_c
+//     ▼  Polyak: target ← (1 − τ)·target + τ·online, every update
+//
+// Memory: every parameter block, Adam moment, cache and scratch buffer is allocated in the
+// constructor, sized for cfg.max_batch; update() and act() allocate nothing. The class is a
+// template over T = float (training, SIMD kernels) and double (finite-difference tests of the full
+// losses through the same code).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "nn/arena.h"
+#include "nn/critic.h"
+#include "nn/policy.h"
+#include "rl/learner_config.h"
+#include "rl/rng.h"
+
+namespace hsac::rl {
+
+// a minibatch, row-major (B rows); action_c holds every head's normalised sample (B, C)
+template <class T>
+struct LearnerBatch {
+    const T* obs = nullptr;                    // (B, obs_dim)
+    const T* next_obs = nullptr;               // (B, obs_dim)
+    const std::int32_t* action_d = nullptr;    // (B) (unused without a discrete component)
+    const T* action_c = nullptr;               // (B, C) (unused without continuous heads)
+    const T* reward = nullptr;                 // (B)
+    const std::uint8_t* terminated = nullptr;  // (B)
+};
+
+struct UpdateStats {
+    double critic_loss = 0;           // mean over both critics
+    double actor_loss = 0;            // J of the last actor step
+    double q_mean = 0;                // mean Q_1(s, a)[a^d] of the batch
+    double alpha_d = 0, alpha_c = 0;  // after the step (alpha_c: mean over per-action alphas)
+    double entropy_d = 0;             // mean discrete entropy
+    double entropy_c = 0;             // mean Σ_k p_k (−ℓ_k)
+    double critic_grad_norm = 0, actor_grad_norm = 0;
+    bool actor_stepped = false;
+};
+
+template <class T>
+class LearnerT {
+public:
+    explicit LearnerT(const LearnerConfig& cfg);
+    LearnerT(const LearnerT&) = delete;
+    LearnerT& operator=(const LearnerT&) = delete;
+
+    // one full update (critic, actor and temperatures every policy_delay-th call, Polyak), drawing
+    // its noise from the learner's own stream: deterministic for a seed
+    UpdateStats update(const LearnerBatch<T>& batch, int B);
+
+    // The pieces, with the noise supplied (tests). Each zeroes and fills its gradient block and
+    // returns the loss: critic_grads the sum of both critics' losses (each twin descends its own) (eps_next
+    // (B, C) for the sample at s'); actor_grads the actor objective J at eps (B, C), the critics held fixed;
+    // the temperature gradients use the policy quantities of the last actor_grads.
+    double critic_grads(const LearnerBatch<T>& batch, int B, const T* eps_next);
+    double actor_grads(const LearnerBatch<T>& batch, int B, const T* eps);
+    void alpha_grads(int B);
+
+    // Action selection for B ≤ max_batch states (no allocation): a_d (B) and the normalised
+    // continuous actions b (B, C) (what the replay stores) and a_env (B, C) in environment units;
+    // any of the three may be null. Stochastic mode draws from rng. Shares its caches with update():
+    // never call both at once on one learner (the trainer acts through its own PolicySnapshot copy).
+    void act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, ActMode mode, RngStream& rng);
+
+    // parameter blocks (params, grads) and their sizes
+    T* actor_params() { return actor_.p; }
+
+    T* actor_grad() { return actor_.g; }
+
+    std::size_t actor_size() const { return actor_.n; }
+
+    T* critic_params() { return critic_.p; }
+
+    const nn::Critic& critic() const { return critic_net_; }
+
+    T* critic_grad() { return critic_.g; }
+
+    std::size_t critic_size() const { return critic_.n; }
+
+    T* target_params() { return target_.data(); }
+
+    const nn::Policy& policy() const { return policy_; }
+
+    const nn::ActionLayout& layout() const { return policy_.lay; }
+
+    const LearnerConfig& config() const { return cfg_; }
+
+    double alpha_d() const;
+    double alpha_c() const;  // mean over the per-action temperatures
+    double alpha_c(int k) const;
+
+    // temperature gradients of the last alpha_grads: [log α_d, log α_c (1 or Kc)]
+    const std::vector<double>& alpha_grad() const { return alpha_g_; }
+
+    std::uint64_t updates() const { return updates_; }
+
+    // every piece of state (parameters, targets, Adam moments and steps, temperatures, counters,
+    // RNG position) as one versioned blob with a checksum, and back. load_state throws
+    // std::runtime_error naming the problem (wrong magic, version, shape or checksum) and leaves
+    // the learner unchanged on failure.
+    std::string save_state() const;
+    void load_state(std::string_view blob);
+
+private:
+    // a parameter block with its gradient and Adam moments
+    struct Block {
+        std::size_t n = 0;
+        T *p = nullptr, *g = nullptr, *m = nullptr, *v = nullptr;
+        std::int64_t t = 0;
+        nn::Workspace<T> mem;
+    };
+
+    void block_create(Block& blk, std::size_t n);
+    void adam(Block& blk, float lr, std::size_t begin, std::size_t end);
+    // the critic's slot layout (B, critic_cont) of stored samples b (B, C): every head's columns,
+    // except that a Conditioned component's slot takes the head of the taken action
+    void to_slots(T* dst, const T* b, const std::int32_t* taken, int B) const;
+    void normals(T* dst, std::size_t n);
+
+    LearnerConfig cfg_;
+    nn::Policy policy_;
+    nn::Critic critic_net_;
+    int Kc_ = 1, C_ = 0, obs_ = 0, cc_ = 0;
+    Block actor_, critic_;
+    std::vector<T> target_;
+    std::vector<double> log_alpha_, alpha_m_, alpha_v_, alpha_g_;
+    std::int64_t alpha_t_ = 0;
+    double target_d_ = 0;
+    std::vector<double> target_c_;
+    std::uint64_t updates_ = 0;
+    double q_mean_ = 0;
+    RngStream rng_;
+
+    // caches and scratch (sized for max_batch)
+    nn::PolicyCache<T> pc_;
+    nn::CriticCache<T> ccache_;
+    nn::Workspace<T> scratch_;
+    T *slots_, *dq1_, *dq2_, *qmin_, *v_, *y_, *eps_a_, *eps_b_, *dsample_;
+    T *dp_, *dlogp_, *dellk_, *alpha_ck_, *cgrad_scratch_, *tmp_p_, *tmp_logp_;
+    std::vector<std::int32_t> tmp_ad_, cand_;
+};
+
+using Learner = LearnerT<float>;
+
+}  // namespace hsac::rl

@@ -1,0 +1,67 @@
+// Every knob of the Hybrid SAC learner (algorithm.md §2–§4, §7, §9), with the defaults the spec
+// recommends for parameterised-action tasks. Plain data; learner_config_validate checks ranges.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "kernels/dense.h"
+#include "nn/action_space.h"
+#include "rl/losses.h"
+
+namespace hsac::rl {
+
+enum class UpdateOrder : int {
+    Sequential = 0,    // critic step, then actor and temperatures on the just-updated critics (cleanRL)
+    Simultaneous = 1,  // every loss from the same pre-update parameters (the original SAC code)
+};
+
+enum class ActMode : int {
+    Stochastic = 0,     // sample the discrete action and the parameters (training)
+    Deterministic = 1,  // argmax, then tanh of the mean through the flows (evaluation)
+    BestOfN = 2,        // N stochastic candidates, the one with the largest min-Q
+};
+
+struct LearnerConfig {
+    nn::ActionSpace space;
+    int obs_dim = 0;
+    std::vector<int> actor_hidden{256, 256};
+    std::vector<int> critic_hidden{256, 256};
+    kernels::Act hidden_act = kernels::Act::Relu;  // hidden layers of actor and critics
+    int max_batch = 256;                           // largest update batch (workspaces are sized once for it)
+
+    double gamma = 0.99;
+    double tau = 0.005;  // Polyak rate of the target critics, every update
+    double reward_scale = 1.0;
+    float lr_actor = 3e-4f;
+    float lr_critic = 3e-4f;
+    float lr_alpha = 3e-4f;
+    float adam_eps = 1e-8f;
+    float grad_clip = 0.0f;  // global-norm clip per network; 0 disables
+
+    // temperatures: learned in log space against target entropies, or fixed
+    bool learn_alpha_d = true;
+    bool learn_alpha_c = true;
+    double init_alpha_d = 0.2;
+    double init_alpha_c = 0.2;
+    double target_entropy_d_eps = 0.1;  // discrete target: entropy of eps-greedy (per component)
+    double target_entropy_c = 1.0;      // continuous target = −target_entropy_c × mean head dims
+
+    float log_std_min = -5.0f;
+    float log_std_max = 2.0f;
+
+    bool multipass = true;  // MP-DQN critic: pass k sees only action k's parameters
+    bool discrete_target_includes_cont_entropy = false;
+    ContWeightingConfig weighting;
+    UpdateOrder order = UpdateOrder::Sequential;
+    int policy_delay = 1;  // actor and temperature steps every N critic steps
+    int best_of_n = 8;     // candidates for ActMode::BestOfN
+
+    std::uint64_t seed = 0;
+};
+
+// throws std::invalid_argument naming the first bad field
+void learner_config_validate(const LearnerConfig& cfg);
+
+}  // namespace hsac::rl

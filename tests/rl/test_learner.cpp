@@ -1,0 +1,362 @@
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "rl/learner.h"
+#include "tests/support/catch.h"
+#include "tests/support/gradcheck.h"
+#include "tests/support/numeric.h"
+
+namespace hr = hsac::rl;
+namespace hn = hsac::nn;
+namespace ht = hsac::test;
+
+// counting allocator hooks: the steady-state update must not allocate (malloc-backed, so gcc's
+// new/free pairing warning does not apply)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+namespace {
+thread_local long g_allocs = 0;
+thread_local bool g_counting = false;
+}  // namespace
+
+void* operator new(std::size_t n) {
+    if (g_counting) g_allocs++;
+    if (void* p = std::malloc(n ? n : 1)) return p;
+    throw std::bad_alloc();
+}
+
+void operator delete(void* p) noexcept {
+    std::free(p);
+}
+
+void operator delete(void* p, std::size_t) noexcept {
+    std::free(p);
+}
+
+namespace {
+
+struct Rep {
+    const char* name;
+    hn::ActionSpace space;
+    bool multipass;
+};
+
+std::vector<Rep> representations() {
+    std::vector<Rep> reps;
+    hn::ActionSpace s1;  // case 1: discrete SAC
+    s1.discrete = {3};
+    reps.push_back({"1 discrete", s1, false});
+    hn::ActionSpace s2;  // case 2: independent continuous
+    s2.continuous.push_back(hn::ContinuousComponent{});
+    s2.continuous[0].dims = 2;
+    reps.push_back({"2 continuous", s2, false});
+    hn::ActionSpace s3 = s2;  // case 3: correlated through radial flows
+    s3.continuous[0].flows = 3;
+    reps.push_back({"3 flows", s3, false});
+    hn::ActionSpace s4;  // case 4: continuous conditioned on the discrete action
+    s4.discrete = {3};
+    hn::ContinuousComponent c4;
+    c4.dims = 2;
+    c4.mode = hn::ContinuousMode::Conditioned;
+    s4.continuous.push_back(c4);
+    reps.push_back({"4 conditioned", s4, true});
+    const auto s5 = hn::action_space_parameterised({1, 2, 1});  // case 5: parameterised (Goal-like)
+    reps.push_back({"5 parameterised, multi-pass", s5, true});
+    reps.push_back({"5 parameterised, P-DQN", s5, false});
+    hn::ActionSpace sm;  // mixed: discrete plus an independent continuous component
+    sm.discrete = {3};
+    sm.continuous.push_back(hn::ContinuousComponent{});
+    reps.push_back({"mixed", sm, false});
+    return reps;
+}
+
+hr::LearnerConfig tiny_config(const Rep& rep) {
+    hr::LearnerConfig cfg;
+    cfg.space = rep.space;
+    cfg.obs_dim = 3;
+    cfg.actor_hidden = {5};
+    cfg.critic_hidden = {4};
+    cfg.hidden_act = hsac::kernels::Act::Tanh;  // smooth: no kinks under the finite difference
+    cfg.max_batch = 4;
+    cfg.multipass = rep.multipass;
+    cfg.discrete_target_includes_cont_entropy = true;  // the joint objective, exactly
+    cfg.init_alpha_d = 0.3;
+    cfg.init_alpha_c = 0.4;
+    cfg.gamma = 0.9;
+    cfg.seed = 5;
+    return cfg;
+}
+
+template <class T>
+struct BatchData {
+    std::vector<T> obs, next_obs, action_c, reward;
+    std::vector<std::int32_t> action_d;
+    std::vector<std::uint8_t> terminated;
+
+    hr::LearnerBatch<T> view() const {
+        return {obs.data(),      next_obs.data(), action_d.data(),
+                action_c.data(), reward.data(),   terminated.data()};
+    }
+};
+
+template <class T>
+BatchData<T> random_batch(int B, int obs, int C, int K, unsigned seed) {
+    BatchData<T> d;
+    d.obs = ht::random_vec<T>(std::size_t(B) * obs, seed);
+    d.next_obs = ht::random_vec<T>(std::size_t(B) * obs, seed + 1);
+    d.action_c = ht::random_vec<T>(std::size_t(B) * std::max(C, 1), seed + 2, -0.9, 0.9);
+    d.reward = ht::random_vec<T>(std::size_t(B), seed + 3);
+    for (int b = 0; b < B; b++) {
+        d.action_d.push_back(b % std::max(K, 1));
+        d.terminated.push_back(b == 1 ? 1 : 0);
+    }
+    return d;
+}
+
+// finite differences of a composite loss of magnitude ~1: the central difference carries about
+// 1e-10 to 1e-9 of rounding noise, so gradients below kSmall are judged absolutely
+// (|a − n| ≤ 1e-9; algorithm.md §6.5 asks only |a − n| ≤ 1e-6·max(1, |n|))
+void require_fd_composite(const std::function<double()>& loss, double* x, const double* grad, std::size_t n,
+                          const char* name) {
+    constexpr double kSmall = 1e-3;
+    double worst = 0, sum = 0;
+    std::size_t where = 0;
+    for (std::size_t k = 0; k < n; k++) {
+        const double num = ht::fd_derivative(loss, x[k]);
+        const double e = std::fabs(grad[k] - num) / std::max(std::fabs(grad[k]) + std::fabs(num), kSmall);
+        sum += std::fabs(grad[k]);
+        if (e > worst) worst = e, where = k;
+    }
+    INFO(name << ": worst error " << worst << " at " << where << " (analytic " << grad[where] << ")");
+    CHECK(worst <= ht::kFdRelTol);
+    CHECK(sum > 0.0);
+}
+
+}  // namespace
+
+TEST_CASE("full critic and actor losses match finite differences for every representation", "[learner][fd]") {
+    for (const Rep& rep : representations()) {
+        INFO("representation " << rep.name);
+        hr::LearnerT<double> L(tiny_config(rep));
+        const int B = 3, C = L.layout().C, K = L.layout().Kc;
+        // train a few steps in double first, so the check is not only at the initialisation
+        const auto warm = random_batch<double>(B, 3, C, K, 100);
+        for (int k = 0; k < 3; k++) L.update(warm.view(), B);
+        const auto batch = random_batch<double>(B, 3, C, K, 200);
+        const auto eps = ht::random_vec<double>(std::size_t(B) * std::max(C, 1), 300);
+        const auto eps2 = ht::random_vec<double>(std::size_t(B) * std::max(C, 1), 301);
+
+        L.critic_grads(batch.view(), B, eps.data());
+        std::vector<double> gc(L.critic_grad(), L.critic_grad() + L.critic_size());
+        double* cp = L.critic_params();
+        auto critic_loss = [&] { return L.critic_grads(batch.view(), B, eps.data()); };
+        require_fd_composite(critic_loss, cp, gc.data(), L.critic_size(), "critic loss");
+
+        L.actor_grads(batch.view(), B, eps2.data());
+        std::vector<double> ga(L.actor_grad(), L.actor_grad() + L.actor_size());
+        double* ap = L.actor_params();
+        auto actor_loss = [&] { return L.actor_grads(batch.view(), B, eps2.data()); };
+        require_fd_composite(actor_loss, ap, ga.data(), L.actor_size(), "actor loss");
+
+        // temperature: dL/dlog α_d = mean entropy − target, sign so that descent lowers α above target
+        L.actor_grads(batch.view(), B, eps2.data());
+        L.alpha_grads(B);
+        if (L.layout().D > 0) {
+            const double target = hr::epsgreedy_entropy(3, 0.1);
+            std::vector<double> logits(std::size_t(B) * 3);
+            REQUIRE(std::isfinite(L.alpha_grad()[0]));
+            CHECK(std::fabs(L.alpha_grad()[0] + target) <= std::log(3.0) + 1e-9);
+        }
+    }
+}
+
+TEST_CASE("the paper's discrete variant and every weighting variant train without non-finite values",
+          "[learner]") {
+    for (const Rep& rep : representations()) {
+        for (auto mode : {hr::ContWeighting::Paper, hr::ContWeighting::Floor, hr::ContWeighting::Mixture,
+                          hr::ContWeighting::Uniform, hr::ContWeighting::PerActionAlpha}) {
+            INFO("representation " << rep.name << ", weighting " << static_cast<int>(mode));
+            auto cfg = tiny_config(rep);
+            cfg.discrete_target_includes_cont_entropy = false;
+            cfg.weighting.mode = mode;
+            cfg.order = mode == hr::ContWeighting::Floor ? hr::UpdateOrder::Simultaneous
+                                                         : hr::UpdateOrder::Sequential;
+            cfg.policy_delay = 2;
+            cfg.grad_clip = 1.0f;
+            hr::Learner L(cfg);
+            const auto batch = random_batch<float>(4, 3, L.layout().C, L.layout().Kc, 7);
+            for (int k = 0; k < 20; k++) {
+                const auto st = L.update(batch.view(), 4);
+                REQUIRE(std::isfinite(st.critic_loss));
+                REQUIRE(std::isfinite(st.actor_loss));
+                REQUIRE(st.actor_stepped == (k % 2 == 0));
+            }
+            REQUIRE(std::isfinite(L.alpha_d()));
+            REQUIRE(std::isfinite(L.alpha_c()));
+        }
+    }
+}
+
+namespace {
+
+// one-step hybrid bandit: action 1 with parameter x pays 1 − 4(x − 0.5)², the others pay 0.2;
+// every step is terminal, so Q is the reward and the optimum is (1, x = 0.5)
+struct Bandit {
+    static float reward(int a, float x) { return a == 1 ? 1.0f - 4.0f * (x - 0.5f) * (x - 0.5f) : 0.2f; }
+};
+
+hr::LearnerConfig bandit_config(std::uint64_t seed) {
+    hr::LearnerConfig cfg;
+    cfg.space = hn::action_space_parameterised({1, 1, 1});
+    cfg.obs_dim = 2;
+    cfg.actor_hidden = {32};
+    cfg.critic_hidden = {32};
+    cfg.max_batch = 64;
+    cfg.lr_actor = 3e-3f;
+    cfg.lr_critic = 3e-3f;
+    cfg.lr_alpha = 3e-3f;
+    cfg.gamma = 0.0;
+    cfg.seed = seed;
+    return cfg;
+}
+
+// runs the bandit for `updates` updates (one env step per update, 64-row batches from all data)
+struct BanditRun {
+    hr::Learner learner;
+    std::vector<float> entropy_d;
+
+    explicit BanditRun(std::uint64_t seed, int updates) : learner(bandit_config(seed)) {
+        const int B = 64, N = 4096;
+        std::vector<float> obs(std::size_t(N) * 2, 0.0f), ac(std::size_t(N) * 3), rew(N);
+        for (int i = 0; i < N; i++) obs[std::size_t(i) * 2] = 1.0f;
+        std::vector<std::int32_t> ad(N);
+        std::vector<std::uint8_t> term(N, 1);
+        hsac::rl::RngStream rng(seed, 9);
+        // fill the buffer with the learner's own stochastic actions, refreshed as it learns
+        BatchData<float> batch;
+        batch.obs.assign(std::size_t(B) * 2, 0.0f);
+        for (int b = 0; b < B; b++) batch.obs[std::size_t(b) * 2] = 1.0f;
+        batch.next_obs = batch.obs;
+        batch.action_c.assign(std::size_t(B) * 3, 0.0f);
+        batch.reward.assign(B, 0.0f);
+        batch.action_d.assign(B, 0);
+        batch.terminated.assign(B, 1);
+        int filled = 0;
+        for (int u = 0; u < updates; u++) {
+            // act on one row (the first slot of the acting buffer) and append it
+            std::int32_t a;
+            float b[3];
+            learner.act(&a, b, nullptr, obs.data(), 1, hr::ActMode::Stochastic, rng);
+            const int i = filled % N;
+            ad[i] = a;
+            std::copy(b, b + 3, ac.begin() + std::ptrdiff_t(i) * 3);
+            rew[i] = Bandit::reward(a, b[a]);
+            filled++;
+            const int have = std::min(filled, N);
+            for (int r = 0; r < B; r++) {
+                const int j = static_cast<int>(rng.uniform_below(std::uint32_t(have)));
+                batch.action_d[r] = ad[j];
+                std::copy(ac.begin() + std::ptrdiff_t(j) * 3, ac.begin() + std::ptrdiff_t(j) * 3 + 3,
+                          batch.action_c.begin() + std::ptrdiff_t(r) * 3);
+                batch.reward[r] = rew[j];
+            }
+            const auto st = learner.update(batch.view(), B);
+            entropy_d.push_back(float(st.entropy_d));
+        }
+    }
+};
+
+}  // namespace
+
+TEST_CASE("a one-step hybrid bandit: the policy finds the right action and its parameter",
+          "[learner][behaviour]") {
+    for (std::uint64_t seed : {1, 2}) {
+        CAPTURE(seed);
+        BanditRun run(seed, 3000);
+        std::int32_t a;
+        float b[3], obs[2] = {1.0f, 0.0f};
+        hsac::rl::RngStream rng(0, 0);
+        run.learner.act(&a, b, nullptr, obs, 1, hr::ActMode::Deterministic, rng);
+        CHECK(a == 1);
+        CHECK(std::fabs(b[1] - 0.5f) < 0.1f);
+        // the discrete temperature holds the entropy near its target (ε-greedy, ε = 0.1)
+        double h = 0;
+        for (std::size_t k = run.entropy_d.size() - 500; k < run.entropy_d.size(); k++) h += run.entropy_d[k];
+        h /= 500;
+        CHECK(std::fabs(h - hr::epsgreedy_entropy(3, 0.1)) < 0.1);
+    }
+}
+
+TEST_CASE("same seed, same bits; state save and load resume bit-identically", "[learner][determinism]") {
+    auto cfg = tiny_config(representations()[4]);
+    cfg.hidden_act = hsac::kernels::Act::Relu;
+    hr::Learner a(cfg), b(cfg);
+    const auto batch = random_batch<float>(4, 3, a.layout().C, a.layout().Kc, 11);
+    for (int k = 0; k < 10; k++) {
+        a.update(batch.view(), 4);
+        b.update(batch.view(), 4);
+    }
+    REQUIRE(std::memcmp(a.actor_params(), b.actor_params(), a.actor_size() * sizeof(float)) == 0);
+    REQUIRE(std::memcmp(a.critic_params(), b.critic_params(), a.critic_size() * sizeof(float)) == 0);
+
+    const std::string blob = a.save_state();
+    hr::Learner c(cfg);
+    c.load_state(blob);
+    for (int k = 0; k < 5; k++) {
+        a.update(batch.view(), 4);
+        c.update(batch.view(), 4);
+    }
+    REQUIRE(std::memcmp(a.actor_params(), c.actor_params(), a.actor_size() * sizeof(float)) == 0);
+    REQUIRE(std::memcmp(a.target_params(), c.target_params(), a.critic_size() * sizeof(float)) == 0);
+    REQUIRE(a.alpha_d() == c.alpha_d());
+
+    // a corrupted or foreign blob is refused and changes nothing
+    std::string bad = blob;
+    bad[bad.size() / 2] ^= 0x40;
+    const std::vector<float> before(c.actor_params(), c.actor_params() + c.actor_size());
+    REQUIRE_THROWS_WITH(c.load_state(bad), Catch::Matchers::Contains("checksum"));
+    REQUIRE_THROWS_WITH(c.load_state(blob.substr(0, 40)), Catch::Matchers::Contains("learner state"));
+    auto other = cfg;
+    other.space = hn::action_space_parameterised({1, 1, 1});
+    hr::Learner d(other);
+    REQUIRE_THROWS_WITH(d.load_state(blob), Catch::Matchers::Contains("continuous columns"));
+    REQUIRE(std::memcmp(before.data(), c.actor_params(), before.size() * sizeof(float)) == 0);
+}
+
+TEST_CASE("update and act allocate nothing after construction", "[learner][alloc]") {
+    for (const Rep& rep : representations()) {
+        INFO(rep.name);
+        auto cfg = tiny_config(rep);
+        cfg.weighting.mode = hr::ContWeighting::PerActionAlpha;
+        hr::Learner L(cfg);
+        const auto batch = random_batch<float>(4, 3, L.layout().C, L.layout().Kc, 3);
+        std::vector<std::int32_t> ad(4);
+        std::vector<float> b(std::size_t(4) * std::max(L.layout().C, 1)), env(b.size());
+        hsac::rl::RngStream rng(1, 1);
+        L.update(batch.view(), 4);
+        g_allocs = 0;
+        g_counting = true;
+        for (int k = 0; k < 5; k++) L.update(batch.view(), 4);
+        for (auto mode : {hr::ActMode::Stochastic, hr::ActMode::Deterministic, hr::ActMode::BestOfN})
+            L.act(ad.data(), b.data(), env.data(), batch.obs.data(), 4, mode, rng);
+        g_counting = false;
+        REQUIRE(g_allocs == 0);
+    }
+}
+
+TEST_CASE("learner config errors name the field", "[learner]") {
+    auto cfg = tiny_config(representations()[0]);
+    cfg.gamma = 1.5;
+    REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("gamma"));
+    cfg = tiny_config(representations()[0]);
+    cfg.log_std_min = 3.0f;
+    REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("log_std_min"));
+    cfg = tiny_config(representations()[0]);
+    cfg.space.discrete = {3, 2};
+    REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("several discrete components"));
+}
