@@ -7,6 +7,8 @@ add_library(hsac_app STATIC
     bench_dense.cpp
     bench_env.cpp
     cmd_replay.cpp
+    cmd_toy.cpp
+    svg.cpp
 )
 target_include_directories(hsac_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hsac_app PUBLIC hsac::rl hsac::envs hsac_baselines TBB::tbb nlohmann_json::nlohmann_json

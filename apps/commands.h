@@ -6,5 +6,6 @@ namespace hsac::apps {
 
 int cmd_bench(int argc, char** argv, int first);
 int cmd_replay(int argc, char** argv, int first);
+int cmd_toy(int argc, char** argv, int first);
 
 }  // namespace hsac::apps

@@ -20,6 +20,8 @@ constexpr Command kCommands[] = {
      hsac::apps::cmd_bench},
     {"replay", "replay recorded Platform/Goal trajectories through the ports, bit for bit",
      hsac::apps::cmd_replay},
+    {"toy", "fit Gaussian and radial-flow policies to a Gaussian mixture under RKL/FKL/JS (--grid: the figure)",
+     hsac::apps::cmd_toy},
 };
 
 void print_help() {

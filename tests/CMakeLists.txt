@@ -46,6 +46,15 @@ target_include_directories(test_rl PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_rl TEST_PREFIX "rl/" TEST_SPEC "~[threads]~[.]")
 catch_discover_tests(test_rl TEST_PREFIX "rl/" TEST_SPEC "[threads]" PROPERTIES LABELS tsan)
 
+# the distribution-matching toy (issue 8): its own binary, so the §8.5 fits run apart from test_rl
+add_executable(test_toy
+    support/main.cpp
+    rl/test_toy.cpp
+)
+target_link_libraries(test_toy PRIVATE hsac::rl Catch2::Catch2 hsac_tests_warnings)
+target_include_directories(test_toy PRIVATE ${PROJECT_SOURCE_DIR})
+catch_discover_tests(test_toy TEST_PREFIX "rl/")
+
 add_executable(test_envs
     support/main.cpp
     envs/test_batch.cpp
