@@ -20,6 +20,7 @@ constexpr Bench kBenches[] = {
     {"dense", "dense layer forward/backward: ours vs Eigen, OpenBLAS, libxsmm (GFLOP/s)", bench_dense},
     {"env", "environment steps/s with random actions: platform, goal, pendulum (batched, threaded)",
      bench_env},
+    {"act", "single-state action selection latency: deterministic and stochastic (us per call)", bench_act},
 };
 
 }  // namespace
