@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -94,6 +95,7 @@ nlohmann::json cell_json(const CellResult& r) {
                         {"sample_sd", r.eval.sample_sd},
                         {"final_loss", r.fit.final_loss},
                         {"fit_seconds", r.fit.seconds},
+                        {"fit_cpu_seconds", r.fit.cpu_seconds},
                         {"eval_seconds", r.eval_seconds},
                         {"params", r.fit.params}};
     if (c.objective == rl::ToyObjective::Switch) {
@@ -205,7 +207,7 @@ CellPlot cell_plot(const CellResult& r) {
     const std::vector<double> p(r.fit.params.begin(), r.fit.params.end());
     CellPlot out;
     if (c.dim == 1) {
-        const int n = 481;
+        const int n = 241;
         for (int i = 0; i < n; i++) out.xs.push_back(-6.0 + 12.0 * i / (n - 1));
         rl::ToyWorkspace<double> ws(l, n);
         std::vector<double> lq(n), lp(n);
@@ -325,6 +327,7 @@ void draw_panel(SvgDoc& svg, double x0, double y0, double w, double h, const Cel
 
 void write_grid(const std::string& dir, const ToyConfig& base, const std::vector<double>& alphas) {
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
     const std::vector<Figure> figs = grid_figures(base, alphas);
     std::map<std::string, CellResult> results;
     std::map<std::string, CellPlot> plots;
@@ -395,17 +398,16 @@ void write_grid(const std::string& dir, const ToyConfig& base, const std::vector
         y += 10;
     }
     const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
     std::ofstream(dir + "/toy_grid.svg") << svg.str();
-    nlohmann::json summary = {{"cells", cells},
-                              {"grid_seconds", total},
-                              {"fit_seconds", fit_total},
-                              {"alphas", alphas},
-                              {"command", "hsac toy --grid"}};
+    nlohmann::json summary = {{"cells", cells},          {"grid_seconds", total},
+                              {"grid_cpu_seconds", cpu}, {"fit_seconds", fit_total},
+                              {"alphas", alphas},        {"command", "hsac toy --grid"}};
     std::ofstream(dir + "/toy_summary.json") << summary.dump(1) << '\n';
     std::printf(
-        "grid: %zu cells in %.2f s (fits %.2f s); wrote %s/toy_grid.svg, toy_densities.csv, "
-        "toy_summary.json\n",
-        cells.size(), total, fit_total, dir.c_str());
+        "grid: %zu cells in %.2f s wall, %.2f s CPU (fits %.2f s wall); wrote %s/toy_grid.svg, "
+        "toy_densities.csv, toy_summary.json\n",
+        cells.size(), total, cpu, fit_total, dir.c_str());
 }
 
 std::vector<double> parse_reals(const std::string& text, const std::string& what) {

@@ -8,7 +8,7 @@ namespace {
 
 std::string num(double v) {
     char buf[32];
-    std::snprintf(buf, sizeof buf, "%.2f", v);
+    std::snprintf(buf, sizeof buf, "%.1f", v);
     return buf;
 }
 
