@@ -89,7 +89,7 @@ double uniform_open(RngStream& rng) {
 double mixture_log_density(double* dx1, double x1, double r2, const ToyTarget& t) {
     const int K = int(t.weights.size());
     const double inv_var = 1.0 / (t.sd * t.sd);
-    double lk[8] = {};
+    double lk[8] = {};  // K ≤ 8 (toy_target_make builds 2 components)
     int kmax = 0;
     for (int k = 0; k < K; k++) {
         const double d = x1 - t.centres[std::size_t(k)];
@@ -507,8 +507,8 @@ ToyLossWeights toy_loss_weights(const ToyConfig& cfg, int step) {
 template <class T>
 ToyWorkspace<T>::ToyWorkspace(const ToyLayout& layout, int batch) : m(layout.m), N(layout.N), B(batch) {
     const std::size_t S = std::size_t(m) * B;
-    for (auto* v : {&mean, &o, &u, &rho, &logp_gauss, &dlogp_target, &dx, &dlogp_gauss, &du, &dmean, &dout,
-                    &w, &du_scratch, &eps_t})
+    for (auto* v : {&mean, &o, &rho, &logp_gauss, &dlogp_target, &dx, &dlogp_gauss, &du, &dmean, &dout, &w,
+                    &du_scratch, &eps_t})
         v->assign(S, T(0));
     zs.assign(std::size_t(N + 1) * S, T(0));
     xt.assign(std::size_t(N + 1) * S, T(0));

@@ -27,9 +27,10 @@
 
 namespace hsac::rl {
 
+// Flow = the Gaussian followed by ToyConfig::flows (3) radial flows with global parameters
 enum class ToyPolicy { Gaussian, Flow };
 
-// Flow = Gaussian + 3 radial flows
+// rkl, fkl (policy-sample IS), fkl_target (target samples), js (policy-sample IS), switch
 enum class ToyObjective { ReverseKl, ForwardKl, ForwardKlTarget, Js, Switch };
 
 // the paper's switch goes from reverse KL at step 0 to forward KL at the last step
@@ -107,7 +108,8 @@ void toy_target_log_density(T* logp, T* dx, const T* x, const ToyTarget& target,
 template <class T>
 void toy_target_sample(T* x, RngStream& rng, const ToyTarget& target, int B);
 
-// n independent standard normals (Box–Muller on the stream's 64-bit draws)
+// n independent standard normals by Box–Muller (float: float math on 24-bit uniforms, the fit's
+// noise; double: double math on 53-bit uniforms)
 template <class T>
 void toy_normal_fill(T* x, RngStream& rng, std::size_t n);
 
@@ -144,7 +146,7 @@ ToyLossWeights toy_loss_weights(const ToyConfig& cfg, int step);
 template <class T>
 struct ToyWorkspace {
     int m = 1, N = 0, B = 0;
-    std::vector<T> mean, o, u, rho, logp_gauss, zs, logdet, logq, logp, dlogp_target;
+    std::vector<T> mean, o, rho, logp_gauss, zs, logdet, logq, logp, dlogp_target;
     std::vector<T> dx, dlogdet, dlogp_gauss, du, dmean, dout, g, w, du_scratch, dparams_scratch;
     std::vector<T> xt;  // inverse-path states ((N + 1), m, B) of the target samples
     std::vector<T> eps_t;
@@ -176,8 +178,8 @@ template <class T>
 double toy_policy_log_density(T* logq, ToyWorkspace<T>& ws, const T* params, const T* x,
                               const ToyConfig& cfg);
 
-// x (m, B) with the states of the inverse pass: zs[N] = x is read, zs[t − 1] = f_t⁻¹(zs[t]) written for
-// t = N..1 (zs holds (N + 1)·m·B). Closed form: algorithm.md §5.3.
+// The inverse pass of a stack of N flows: zs[N] (m, B) is read and zs[t − 1] = f_t⁻¹(zs[t]) written for
+// t = N..1 (zs holds (N + 1)·m·B), in closed form (algorithm.md §5.3).
 template <class T>
 void toy_flows_inverse(T* zs, const T* params, int N, int B, int m);
 
