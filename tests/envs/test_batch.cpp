@@ -12,8 +12,12 @@
 
 namespace he = hsac::envs;
 
-// counts heap allocations, to prove that stepping allocates nothing. gcc 12 flags the malloc/free pair
-// behind replaced operators new/delete as mismatched once they are inlined into std::allocator.
+// counts heap allocations, to prove that stepping allocates nothing. The sanitizers bring their own
+// operators new/delete, which the shared libstdc++ binds to, so the counter is compiled out there
+// (ASan would see our free() of its operator new's memory). gcc 12 flags the malloc/free pair behind
+// replaced operators new/delete as mismatched once they are inlined into std::allocator.
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#define HSAC_COUNT_ALLOCATIONS 1
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 
 namespace {
@@ -33,6 +37,7 @@ void operator delete(void* p) noexcept {
 void operator delete(void* p, std::size_t) noexcept {
     std::free(p);
 }
+#endif
 
 namespace {
 
@@ -272,6 +277,7 @@ TEST_CASE("batch: the gym stream reproduces the reference episodes from the seed
     CHECK(b.state[2].p.y == 4.500674101346554);   // seed 2
 }
 
+#if HSAC_COUNT_ALLOCATIONS
 TEST_CASE("batch: stepping allocates nothing", "[batch][alloc]") {
     const int n = 32;
     auto pb = he::env_batch_create<he::PlatformTask, he::StreamRng>(n, 1);
@@ -296,3 +302,4 @@ TEST_CASE("batch: stepping allocates nothing", "[batch][alloc]") {
     }
     CHECK(g_allocs.load() == before);
 }
+#endif
