@@ -59,6 +59,75 @@ void radial_flows_forward(float* zs, float* logdet, const float* params, int N, 
     }
 }
 
+void radial_flows_forward_grouped(float* zs, float* logdet, const float* const* params, int N, int B, int m,
+                                  int G) {
+    const int R = G * B;
+    const std::size_t S = std::size_t(m) * R;
+    const fbatch eps(static_cast<float>(kRadialEps)), m1(static_cast<float>(m - 1));
+    // alpha and beta of the stacks a chunk touches are packed densely and exponentiated together:
+    // at batch 1, three heads of three flows need 2 SIMD exps instead of 6 (they are off the
+    // per-flow latency chain, but not free). Flows go in blocks of kFlowBlock to bound the tables.
+    constexpr int kFlowBlock = 16;
+    alignas(64) float ta[kW * kFlowBlock], tb[kW * kFlowBlock];
+    alignas(64) float z0[kW] = {}, av[kW] = {}, bv[kW] = {};
+    const float* lane[kW];
+    int gl[kW];
+    for (int k = 0; k < R; k += kW) {
+        const int r = R - k < kW ? R - k : kW;
+        const int g_first = k / B, nd = (k + r - 1) / B - g_first + 1;
+        for (int j = 0; j < r; j++) {
+            gl[j] = (k + j) / B - g_first;
+            lane[j] = params[(k + j) / B];
+        }
+        fbatch acc(0.0f);
+        for (int t0 = 0; t0 < N; t0 += kFlowBlock) {
+            const int nt = N - t0 < kFlowBlock ? N - t0 : kFlowBlock;
+            // dense tables: entry q = g·nt + t for the chunk's distinct stacks g
+            const int nq = nd * nt;
+            for (int q = 0; q < nq; q++) {
+                const float* p = params[g_first + q / nt] + std::size_t(t0 + q % nt) * (m + 2);
+                ta[q] = p[m];
+                tb[q] = p[m + 1];
+            }
+            for (int q = nq; q % kW; q++) ta[q] = tb[q] = 0.0f;
+            for (int q = 0; q < nq; q += kW) {
+                const fbatch alpha = xsimd::exp(fbatch::load_aligned(ta + q));
+                (xsimd::exp(fbatch::load_aligned(tb + q)) - alpha).store_aligned(tb + q);
+                alpha.store_aligned(ta + q);
+            }
+            for (int tt = 0; tt < nt; tt++) {
+                const int t = t0 + tt;
+                const std::size_t off = std::size_t(t) * (m + 2);
+                for (int j = 0; j < r; j++) {
+                    av[j] = ta[gl[j] * nt + tt];
+                    bv[j] = tb[gl[j] * nt + tt];
+                }
+                // padded lanes keep alpha = beta = 0 from the zero init: h = 1/r, never stored
+                const fbatch alpha = fbatch::load_aligned(av), beta = fbatch::load_aligned(bv);
+                const float* zin = zs + std::size_t(t) * S + k;
+                float* zout = zs + std::size_t(t + 1) * S + k;
+                fbatch r2(0.0f);
+                for (int d = 0; d < m; d++) {
+                    for (int j = 0; j < r; j++) z0[j] = lane[j][off + d];
+                    const fbatch v = ld(zin + std::size_t(d) * R, r) - fbatch::load_aligned(z0);
+                    r2 = simd::fma(v, v, r2);
+                }
+                const fbatch h = fbatch(1.0f) / (alpha + xsimd::sqrt(r2 + eps));
+                const fbatch bh = beta * h;
+                for (int d = 0; d < m; d++) {
+                    for (int j = 0; j < r; j++) z0[j] = lane[j][off + d];
+                    const fbatch z = ld(zin + std::size_t(d) * R, r);
+                    st(zout + std::size_t(d) * R, simd::fma(bh, z - fbatch::load_aligned(z0), z), r);
+                }
+                // log1p keeps L exactly 0 at beta = 0; m = 1 has no (m − 1) term
+                const fbatch lb = xsimd::log1p(alpha * bh * h);
+                acc = acc + (m > 1 ? simd::fma(m1, xsimd::log1p(bh), lb) : lb);
+            }
+        }
+        st(logdet + k, acc, r);
+    }
+}
+
 void radial_flows_backward(float* dz, float* dparams, float* g, const float* dzN, const float* dlogdet,
                            const float* zs, const float* params, int N, int B, int m) {
     const std::size_t S = std::size_t(m) * B;
@@ -130,6 +199,11 @@ void radial_flows_forward(float* zs, float* logdet, const float* params, int N, 
 void radial_flows_backward(float* dz, float* dparams, float* g, const float* dzN, const float* dlogdet,
                            const float* zs, const float* params, int N, int B, int m) {
     radial_flows_backward_ref(dz, dparams, g, dzN, dlogdet, zs, params, N, B, m);
+}
+
+void radial_flows_forward_grouped(float* zs, float* logdet, const float* const* params, int N, int B, int m,
+                                  int G) {
+    radial_flows_forward_grouped_ref(zs, logdet, params, N, B, m, G);
 }
 
 #endif

@@ -35,9 +35,21 @@ void radial_flows_forward(float* zs, float* logdet, const float* params, int N, 
 void radial_flows_backward(float* dz, float* dparams, float* g, const float* dzN, const float* dlogdet,
                            const float* zs, const float* params, int N, int B, int m);
 
+// G independent stacks of N flows over m dimensions, evaluated together (forward only; the acting
+// path): stack g has its parameters at params[g] (N·(m + 2) floats) and its rows at [g·B, (g + 1)·B)
+// of every state, zs ((N + 1), m, G·B); logdet (G·B) is written, zs[1..N] too. One lane is one
+// (stack, row) pair, so at batch 1 the stacks of several flow heads share the SIMD lanes and their
+// latency chains overlap instead of running one after another. Same arithmetic per lane as
+// radial_flows_forward.
+void radial_flows_forward_grouped(float* zs, float* logdet, const float* const* params, int N, int B, int m,
+                                  int G);
+
 // scalar references (the specification); instantiated for float and double
 template <class T>
 void radial_flows_forward_ref(T* zs, T* logdet, const T* params, int N, int B, int m);
+
+template <class T>
+void radial_flows_forward_grouped_ref(T* zs, T* logdet, const T* const* params, int N, int B, int m, int G);
 
 template <class T>
 void radial_flows_backward_ref(T* dz, T* dparams, T* g, const T* dzN, const T* dlogdet, const T* zs,

@@ -93,8 +93,40 @@ void radial_flows_backward_ref(T* dz, T* dparams, T* g, const T* dzN, const T* d
         for (std::size_t k = 0; k < S; k++) dz[k] += g[k];
 }
 
+template <class T>
+void radial_flows_forward_grouped_ref(T* zs, T* logdet, const T* const* params, int N, int B, int m, int G) {
+    const int R = G * B;  // lanes: (stack, row) pairs
+    const std::size_t S = std::size_t(m) * R;
+    for (int l = 0; l < R; l++) logdet[l] = T(0);
+    for (int t = 0; t < N; t++) {
+        const T* zin = zs + std::size_t(t) * S;
+        T* zout = zs + std::size_t(t + 1) * S;
+        for (int l = 0; l < R; l++) {
+            const T* p = params[l / B] + std::size_t(t) * (m + 2);
+            const T alpha = std::exp(p[m]);
+            const T beta = -alpha + std::exp(p[m + 1]);
+            T r2 = 0;
+            for (int d = 0; d < m; d++) {
+                const T v = zin[std::size_t(d) * R + l] - p[d];
+                r2 += v * v;
+            }
+            const T h = T(1) / (alpha + std::sqrt(r2 + T(kRadialEps)));
+            const T bh = beta * h;
+            for (int d = 0; d < m; d++) {
+                const T z = zin[std::size_t(d) * R + l];
+                zout[std::size_t(d) * R + l] = z + bh * (z - p[d]);
+            }
+            logdet[l] += T(m - 1) * std::log1p(bh) + std::log1p(alpha * bh * h);
+        }
+    }
+}
+
 template void radial_flows_forward_ref<float>(float*, float*, const float*, int, int, int);
 template void radial_flows_forward_ref<double>(double*, double*, const double*, int, int, int);
+template void radial_flows_forward_grouped_ref<float>(float*, float*, const float* const*, int, int, int,
+                                                      int);
+template void radial_flows_forward_grouped_ref<double>(double*, double*, const double* const*, int, int, int,
+                                                       int);
 template void radial_flows_backward_ref<float>(float*, float*, float*, const float*, const float*,
                                                const float*, const float*, int, int, int);
 template void radial_flows_backward_ref<double>(double*, double*, double*, const double*, const double*,

@@ -93,6 +93,14 @@ void radial_flows_forward(T* zs, T* logdet, const T* params, int N, int B, int m
 }
 
 template <class T>
+void radial_flows_forward_grouped(T* zs, T* logdet, const T* const* params, int N, int B, int m, int G) {
+    if constexpr (kFast<T>)
+        kernels::radial_flows_forward_grouped(zs, logdet, params, N, B, m, G);
+    else
+        kernels::radial_flows_forward_grouped_ref(zs, logdet, params, N, B, m, G);
+}
+
+template <class T>
 void radial_flows_backward(T* dz, T* dparams, T* g, const T* dzN, const T* dlogdet, const T* zs,
                            const T* params, int N, int B, int m) {
     if constexpr (kFast<T>)

@@ -90,6 +90,13 @@ PolicyCache<T> policy_cache_create(const Policy& pol, int max_batch) {
         c.soa_a = workspace_alloc(ws, soa);
         c.soa_b = workspace_alloc(ws, soa);
         c.soa_c = workspace_alloc(ws, soa);
+        int nmax = 0, flow_heads = 0;
+        for (const ActionHead& hd : L.heads) {
+            nmax = hd.flows > nmax ? hd.flows : nmax;
+            flow_heads += hd.flows ? 1 : 0;
+        }
+        c.group_zs = workspace_alloc(ws, std::size_t(nmax + 1) * L.max_head_dims * flow_heads * Bm);
+        c.group_logdet = workspace_alloc(ws, std::size_t(flow_heads) * Bm);
     };
     Workspace<T> counter;
     carve(counter);
@@ -102,6 +109,19 @@ PolicyCache<T> policy_cache_create(const Policy& pol, int max_batch) {
     }
     c.pick_storage.assign(Bm, 0);
     c.pick = c.pick_storage.data();
+    // group the flow heads by shape, once
+    std::vector<char> taken(H, 0);
+    for (std::size_t h = 0; h < H; h++) {
+        if (!L.heads[h].flows || taken[h]) continue;
+        c.group_begin.push_back(static_cast<int>(c.group_heads.size()));
+        for (std::size_t h2 = h; h2 < H; h2++)
+            if (!taken[h2] && L.heads[h2].flows == L.heads[h].flows && L.heads[h2].dims == L.heads[h].dims) {
+                taken[h2] = 1;
+                c.group_heads.push_back(static_cast<int>(h2));
+            }
+    }
+    c.group_begin.push_back(static_cast<int>(c.group_heads.size()));
+    c.group_params.assign(c.group_heads.size(), nullptr);
     return c;
 }
 
@@ -146,9 +166,11 @@ inline bool head_used_by(const ActionHead& h, int k) {
 
 }  // namespace
 
+namespace {
+
 template <class T>
-void policy_forward(PolicyCache<T>& c, const T* obs, const T* eps, const T* params, const Policy& pol,
-                    int B) {
+void policy_forward_impl(PolicyCache<T>& c, const T* obs, const T* eps, const T* params, const Policy& pol,
+                         int B, bool grouped) {
     const ActionLayout& L = pol.lay;
     c.B = B;
     const T* head = mlp_forward(c.mlp, obs, params, pol.net, B);
@@ -173,12 +195,40 @@ void policy_forward(PolicyCache<T>& c, const T* obs, const T* eps, const T* para
     kern::gaussian_forward(c.u, c.rho, c.lg, c.mean, c.lsraw, c.eps, n, T(pol.spec.log_std_min),
                            T(pol.spec.log_std_max));
     for (int k = 0; k < n; k++) c.z[k] = c.u[k];
-    for (std::size_t h = 0; h < H; h++) {
-        const ActionHead& hd = L.heads[h];
-        if (!hd.flows) continue;
-        to_soa(c.zs[h], c.u, B, L.C, hd.col, hd.dims);
-        kern::radial_flows_forward(c.zs[h], c.logdet[h], params + pol.flow_off[h], hd.flows, B, hd.dims);
-        from_soa(c.z, c.zs[h] + std::size_t(hd.flows) * hd.dims * B, B, L.C, hd.col, hd.dims);
+    if (grouped) {
+        // heads of one shape share the lanes: rows of head g at [g·B, (g + 1)·B) of each state
+        for (std::size_t gi = 0; gi + 1 < c.group_begin.size(); gi++) {
+            const int g0 = c.group_begin[gi], G = c.group_begin[gi + 1] - g0;
+            const ActionHead& shape = L.heads[std::size_t(c.group_heads[std::size_t(g0)])];
+            const int m = shape.dims, N = shape.flows, R = G * B;
+            const std::size_t S = std::size_t(m) * R;
+            for (int g = 0; g < G; g++) {
+                const auto h = std::size_t(c.group_heads[std::size_t(g0 + g)]);
+                c.group_params[std::size_t(g0 + g)] = params + pol.flow_off[h];
+                for (int d = 0; d < m; d++)
+                    for (int r = 0; r < B; r++)
+                        c.group_zs[std::size_t(d) * R + std::size_t(g) * B + r] =
+                            c.u[std::size_t(r) * L.C + L.heads[h].col + d];
+            }
+            kern::radial_flows_forward_grouped(c.group_zs, c.group_logdet, c.group_params.data() + g0, N, B,
+                                               m, G);
+            for (int g = 0; g < G; g++) {
+                const auto h = std::size_t(c.group_heads[std::size_t(g0 + g)]);
+                for (int d = 0; d < m; d++)
+                    for (int r = 0; r < B; r++)
+                        c.z[std::size_t(r) * L.C + L.heads[h].col + d] =
+                            c.group_zs[std::size_t(N) * S + std::size_t(d) * R + std::size_t(g) * B + r];
+                for (int r = 0; r < B; r++) c.logdet[h][r] = c.group_logdet[std::size_t(g) * B + r];
+            }
+        }
+    } else {
+        for (std::size_t h = 0; h < H; h++) {
+            const ActionHead& hd = L.heads[h];
+            if (!hd.flows) continue;
+            to_soa(c.zs[h], c.u, B, L.C, hd.col, hd.dims);
+            kern::radial_flows_forward(c.zs[h], c.logdet[h], params + pol.flow_off[h], hd.flows, B, hd.dims);
+            from_soa(c.z, c.zs[h] + std::size_t(hd.flows) * hd.dims * B, B, L.C, hd.col, hd.dims);
+        }
     }
     kern::tanh_squash_forward(c.b, c.ls, c.z, n);
     if constexpr (kern::kFast<T>)
@@ -204,6 +254,14 @@ void policy_forward(PolicyCache<T>& c, const T* obs, const T* eps, const T* para
             c.ellk[std::size_t(r) * L.Kc + k] = s;
         }
     }
+}
+
+}  // namespace
+
+template <class T>
+void policy_forward(PolicyCache<T>& c, const T* obs, const T* eps, const T* params, const Policy& pol,
+                    int B) {
+    policy_forward_impl(c, obs, eps, params, pol, B, false);
 }
 
 template <class T>
@@ -267,7 +325,7 @@ void policy_backward(T* dobs, T* grads, PolicyCache<T>& c, const PolicyGrad<T>& 
 void policy_act(std::int32_t* a_d, float* a_env, PolicyCache<float>& c, const float* obs, const float* eps,
                 const float* u, const float* params, const Policy& pol, int B) {
     const ActionLayout& L = pol.lay;
-    policy_forward(c, obs, eps, params, pol, B);
+    policy_forward_impl(c, obs, eps, params, pol, B, true);
     for (int i = 0; i < L.D; i++) {
         const float* p = c.p + std::size_t(B) * L.logit_off[std::size_t(i)];
         if (u)

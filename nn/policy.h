@@ -96,6 +96,12 @@ struct PolicyCache {
     T* soa_a = nullptr;  // (max_head_dims + 2, B) flow gradient scratch
     T* soa_b = nullptr;
     T* soa_c = nullptr;
+    // acting: flow heads of equal (dims, flows) evaluated as one grouped stack (group g: heads
+    // group_heads[group_begin[g] .. group_begin[g + 1]))
+    std::vector<int> group_heads, group_begin;
+    std::vector<const T*> group_params;
+    T* group_zs = nullptr;
+    T* group_logdet = nullptr;
     Workspace<T> mem;
 };
 
@@ -127,7 +133,9 @@ template <class T>
 void policy_backward(T* dobs, T* grads, PolicyCache<T>& cache, const PolicyGrad<T>& up, const T* obs,
                      const T* params, const Policy& pol);
 
-// Action selection for B rows (float only; the acting path): a_d (B, D) row-major receives one
+// Action selection for B rows (float only; the acting path): the forward pass of policy_forward,
+// with flow heads of equal shape evaluated together (so the cache's per-head flow states are not
+// filled: do not call policy_backward after policy_act). a_d (B, D) row-major receives one
 // action per discrete component, sampled with the uniforms u (D, B) (component-major) or the argmax
 // when u is null; a_env (B, C) receives every head's continuous action in environment units (null:
 // skipped), from eps (B, C) or deterministic when eps is null. The normalised actions and all

@@ -197,3 +197,54 @@ TEST_CASE("radial flow SIMD kernels agree with the double reference", "[flow][si
         compare_flows(B, 3, 2, 3, false, true);
     }
 }
+
+TEST_CASE("grouped radial flows equal each stack run alone", "[flow][simd]") {
+    for (int m : {1, 2, 3}) {
+        for (int B : {1, 5, 17}) {
+            for (int G : {1, 3, 4}) {
+                CAPTURE(m, B, G);
+                const int N = 3, R = G * B;
+                const std::size_t S = std::size_t(m) * R;
+                std::vector<std::vector<double>> pd;
+                std::vector<const double*> pdp;
+                std::vector<std::vector<float>> pf;
+                std::vector<const float*> pfp;
+                for (int g = 0; g < G; g++) {
+                    pd.push_back(random_flow_params(N, m, 130 + unsigned(g)));
+                    pf.emplace_back(pd.back().begin(), pd.back().end());
+                }
+                for (int g = 0; g < G; g++) {
+                    pdp.push_back(pd[std::size_t(g)].data());
+                    pfp.push_back(pf[std::size_t(g)].data());
+                }
+                const auto z = ht::random_vec<float>(S, 140, -2, 2);
+                std::vector<double> zsd(S * (N + 1), 0.0), ldd(static_cast<std::size_t>(R));
+                std::vector<float> zsf(S * (N + 1), 0.0f), ldf(static_cast<std::size_t>(R));
+                for (std::size_t k = 0; k < S; k++) {
+                    zsd[k] = z[k];
+                    zsf[k] = z[k];
+                }
+                hk::radial_flows_forward_grouped_ref(zsd.data(), ldd.data(), pdp.data(), N, B, m, G);
+                hk::radial_flows_forward_grouped(zsf.data(), ldf.data(), pfp.data(), N, B, m, G);
+                REQUIRE(ht::max_scaled_error(zsf.data(), zsd.data(), zsd.size(), ht::kSimdAbsTol,
+                                             ht::kSimdRelTol) <= 1.0);
+                REQUIRE(ht::max_scaled_error(ldf.data(), ldd.data(), ldd.size(), ht::kSimdAbsTol,
+                                             ht::kSimdRelTol) <= 1.0);
+                // each stack alone through the plain reference gives the same bits
+                for (int g = 0; g < G; g++) {
+                    std::vector<double> zone(std::size_t(m) * B * (N + 1)), lone(static_cast<std::size_t>(B));
+                    for (int d = 0; d < m; d++)
+                        for (int b = 0; b < B; b++)
+                            zone[std::size_t(d) * B + b] = z[std::size_t(d) * R + g * B + b];
+                    hk::radial_flows_forward_ref(zone.data(), lone.data(), pdp[std::size_t(g)], N, B, m);
+                    for (int b = 0; b < B; b++) {
+                        REQUIRE(lone[std::size_t(b)] == ldd[std::size_t(g) * B + b]);
+                        for (int d = 0; d < m; d++)
+                            REQUIRE(zone[std::size_t(N) * m * B + std::size_t(d) * B + b] ==
+                                    zsd[S * N + std::size_t(d) * R + std::size_t(g) * B + b]);
+                    }
+                }
+            }
+        }
+    }
+}

@@ -302,3 +302,28 @@ TEST_CASE("policy layout rejects bad specs", "[nn][policy]") {
     spec.space.discrete = {0};
     REQUIRE_THROWS_WITH(hn::policy_layout(lay, spec), Catch::Contains("0 actions"));
 }
+
+TEST_CASE("acting with grouped flow heads gives what the training forward gives", "[nn][policy][flow]") {
+    hn::ParamLayout lay;
+    auto spec = tiny_policy(hn::action_space_parameterised({1, 2, 1}, -1.0f, 1.0f, 3));
+    spec.space.continuous.push_back(comp(2, Mode::Independent, -1, 2));  // a second shape
+    const hn::Policy pol = hn::policy_layout(lay, spec);
+    std::vector<float> p(lay.size);
+    hn::policy_init(p.data(), pol, 5);
+    bend_flows(p.data(), pol);
+    for (int B : {1, 6}) {
+        const auto obs = ht::random_vec<float>(std::size_t(B) * kObs, 6);
+        const auto eps = ht::random_vec<float>(std::size_t(B) * pol.lay.C, 7, -2, 2);
+        auto ca = hn::policy_cache_create<float>(pol, B);
+        auto cf = hn::policy_cache_create<float>(pol, B);
+        REQUIRE(ca.group_begin.size() == 4);  // (1, 3) × 2 heads, (2, 3), (2, 2)
+        std::vector<std::int32_t> ad(static_cast<std::size_t>(B));
+        std::vector<float> ac(std::size_t(B) * pol.lay.C);
+        hn::policy_act(ad.data(), ac.data(), ca, obs.data(), eps.data(), nullptr, p.data(), pol, B);
+        hn::policy_forward(cf, obs.data(), eps.data(), p.data(), pol, B);
+        std::vector<double> zf(cf.z, cf.z + B * pol.lay.C), ef(cf.ellk, cf.ellk + B * pol.lay.Kc);
+        REQUIRE(ht::max_scaled_error(ca.z, zf.data(), zf.size(), ht::kSimdAbsTol, ht::kSimdRelTol) <= 1.0);
+        REQUIRE(ht::max_scaled_error(ca.ellk, ef.data(), ef.size(), ht::kSimdAbsTol, ht::kSimdRelTol) <= 1.0);
+        for (int k = 0; k < B * pol.lay.C; k++) REQUIRE(ca.z[k] != ca.u[k]);  // the flows did act
+    }
+}
