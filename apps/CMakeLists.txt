@@ -6,6 +6,7 @@ add_library(hsac_app STATIC
     cmd_bench.cpp
     bench_dense.cpp
     bench_env.cpp
+    bench_update.cpp
     bench_act.cpp
     cmd_replay.cpp
     cmd_toy.cpp

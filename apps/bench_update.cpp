@@ -1,0 +1,151 @@
+// `hsac bench update`: learner updates per second (critic + actor + temperature steps + Polyak) on a
+// fixed random minibatch, with the flop model of every dense layer the update runs, GFLOP/s and %
+// of the measured single-core peak.
+#include <algorithm>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "apps/bench.h"
+#include "apps/cli.h"
+#include "nn/action_space.h"
+#include "perf/baselines/peak.h"
+#include "perf/baselines/timing.h"
+#include "rl/learner.h"
+
+#include <nlohmann/json.hpp>
+
+namespace hsac::apps {
+
+namespace {
+
+// 2·rows·Σ I·O for a forward; a backward adds 4·rows·Σ I·O, less the first layer's dx (2·rows·I·O)
+// when the input is data
+double mlp_flops(const nn::Mlp& net, double rows, bool fwd, bool bwd, bool first_dx) {
+    double io = 0;
+    for (int l = 0; l < net.layers(); l++)
+        io += double(net.dims[std::size_t(l)]) * net.dims[std::size_t(l) + 1];
+    const double first = double(net.dims[0]) * net.dims[1];
+    double f = 0;
+    if (fwd) f += 2 * rows * io;
+    if (bwd) f += 4 * rows * io - (first_dx ? 0 : 2 * rows * first);
+    return f;
+}
+
+}  // namespace
+
+// flops of one learner update (critic step + actor step), from the layer shapes
+double learner_update_flops(const rl::Learner& L, int B) {
+    const nn::Mlp& pol = L.policy().net;
+    const nn::Mlp& q = L.critic().q[0];
+    const double passes = L.critic().passes, b = B;
+    double f = 0;
+    // critic step: actor at s', both target twins on every pass, both online twins fwd + bwd
+    f += mlp_flops(pol, b, true, false, false);
+    f += 2 * mlp_flops(q, passes * b, true, false, false);
+    f += 2 * mlp_flops(q, b, true, true, false);
+    // actor step: actor fwd + bwd, both twins fwd + bwd (with input gradients) on every pass
+    f += mlp_flops(pol, b, true, true, false);
+    f += 2 * mlp_flops(q, passes * b, true, true, true);
+    return f;
+}
+
+int bench_update(int argc, char** argv, int first) {
+    Args args(
+        "bench update",
+        {{"obs", "N", "observation size", "9"},
+         {"discrete", "K", "discrete actions (0: continuous only)", "3"},
+         {"params", "LIST", "parameter dims per discrete action, e.g. 1,1,1 (K = 0: one entry)", "1,1,1"},
+         {"hidden", "LIST", "hidden widths of actor and critics", "256,256"},
+         {"batch", "B", "minibatch rows", "256"},
+         {"threads", "T", "threads (the update runs on one; T > 1 is refused until it is parallel)", "1"},
+         {"flows", "N", "radial flows per parameter head", "0"},
+         {"single-pass", "", "P-DQN critic (all parameters in one pass) instead of multi-pass"},
+         {"reps", "N", "timed repetitions (median reported)", "5"},
+         {"rep-seconds", "S", "length of one repetition", "0.5"},
+         {"json", "", "print one JSON object as the last line"}},
+        argc, argv, first);
+    if (args.help()) {
+        std::printf("%s",
+                    args.usage("Times Learner::update (critic, actor, temperatures, Polyak) on one fixed\n"
+                               "random minibatch. GFLOP/s count every dense layer's forward and backward.")
+                        .c_str());
+        return 0;
+    }
+    const int obs = static_cast<int>(args.integer("obs", 9, 1, 4096));
+    const int K = static_cast<int>(args.integer("discrete", 3, 0, 64));
+    const std::vector<int> params = args.int_list("params", "1,1,1");
+    const std::vector<int> hidden = args.int_list("hidden", "256,256");
+    const int B = static_cast<int>(args.integer("batch", 256, 1, 8192));
+    const int T = static_cast<int>(args.integer("threads", 1, 1, 256));
+    const int flows = static_cast<int>(args.integer("flows", 0, 0, 16));
+    const int reps = static_cast<int>(args.integer("reps", 5, 1, 1000));
+    const double rep_s = args.real("rep-seconds", 0.5, 1e-3, 60.0);
+    if (T != 1)
+        throw UsageError("bench update --threads: the learner update runs on one thread (T must be 1)");
+    if (K > 0 && int(params.size()) != K)
+        throw UsageError("bench update --params: " + std::to_string(params.size()) + " entries for " +
+                         std::to_string(K) + " discrete actions");
+
+    rl::LearnerConfig cfg;
+    if (K > 0) {
+        cfg.space = nn::action_space_parameterised(params, -1.0f, 1.0f, flows);
+    } else {
+        nn::ContinuousComponent c;
+        c.dims = params.at(0);
+        c.flows = flows;
+        cfg.space.continuous.push_back(c);
+    }
+    cfg.obs_dim = obs;
+    cfg.actor_hidden = hidden;
+    cfg.critic_hidden = hidden;
+    cfg.max_batch = B;
+    cfg.multipass = !args.flag("single-pass");
+    cfg.seed = 1;
+    rl::Learner L(cfg);
+    const int C = std::max(L.layout().C, 1), Kc = L.layout().Kc;
+
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    const std::size_t nb = static_cast<std::size_t>(B);
+    std::vector<float> s(nb * obs), s2(s.size()), ac(nb * C), r(nb);
+    std::vector<std::int32_t> ad(nb);
+    std::vector<std::uint8_t> term(nb);
+    for (auto* v : {&s, &s2, &ac, &r})
+        for (auto& e : *v) e = u(rng);
+    for (int b = 0; b < B; b++) {
+        ad[std::size_t(b)] = b % Kc;
+        term[std::size_t(b)] = b % 17 == 0;
+    }
+    const rl::LearnerBatch<float> batch{s.data(), s2.data(), ad.data(), ac.data(), r.data(), term.data()};
+    auto update = [&] { L.update(batch, B); };
+    const double peak_before = perf::measure_peak_gflops();
+    const perf::TimingStats st = perf::time_calls(update, reps, rep_s);
+    const double peak = std::max(peak_before, perf::measure_peak_gflops());
+    const double flops = learner_update_flops(L, B);
+    const double ups = 1.0 / st.median_s, gflops = flops / st.median_s * 1e-9;
+    std::printf("update: %s, hidden", nn::action_space_describe(cfg.space).c_str());
+    for (int h : hidden) std::printf(" %d", h);
+    std::printf(", batch %d, %s critic, 1 thread\n", B,
+                L.critic().spec.multipass ? "multi-pass" : "single-pass");
+    std::printf("  %.1f updates/s [%.1f, %.1f] (median of %d), %.3f ms each\n", ups, 1.0 / st.max_s,
+                1.0 / st.min_s, reps, st.median_s * 1e3);
+    std::printf("  %.2f GFLOP per update, %.1f GFLOP/s, %.1f%% of the measured %.1f GFLOP/s peak\n",
+                flops * 1e-9, gflops, 100 * gflops / peak, peak);
+    if (args.flag("json")) {
+        nlohmann::json j = {{"updates_per_s", ups},
+                            {"updates_per_s_range", {1.0 / st.max_s, 1.0 / st.min_s}},
+                            {"ms_per_update", st.median_s * 1e3},
+                            {"gflops", gflops},
+                            {"gflop_per_update", flops * 1e-9},
+                            {"pct_of_peak", 100 * gflops / peak},
+                            {"peak_gflops", peak},
+                            {"batch", B},
+                            {"threads", T},
+                            {"reps", reps}};
+        std::printf("%s\n", j.dump().c_str());
+    }
+    return 0;
+}
+
+}  // namespace hsac::apps
