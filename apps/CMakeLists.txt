@@ -1,13 +1,16 @@
 # everything but main() is a library, so tests can link the apps' file, config and plot code
 add_library(hsac_app STATIC
     cli.cpp
+    cmd_train.cpp
+    env_adapter.cpp
+    train_config.cpp
     run_files.cpp
     svg_plot.cpp
     cmd_bench.cpp
     bench_dense.cpp
     bench_env.cpp
-    bench_update.cpp
     bench_act.cpp
+    bench_update.cpp
     cmd_replay.cpp
     cmd_toy.cpp
     svg.cpp

@@ -5,6 +5,8 @@
 namespace hsac::apps {
 
 int cmd_bench(int argc, char** argv, int first);
+int cmd_train(int argc, char** argv, int first);
+int cmd_eval(int argc, char** argv, int first);
 int cmd_replay(int argc, char** argv, int first);
 int cmd_toy(int argc, char** argv, int first);
 

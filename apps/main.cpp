@@ -16,11 +16,15 @@ struct Command {
 };
 
 constexpr Command kCommands[] = {
-    {"bench", "measure throughput: dense kernels (bench dense), and later update, env, act",
-     hsac::apps::cmd_bench},
+    {"train", "train an agent: hsac train --env platform|goal|pendulum [--preset ...] [--set k=v ...]",
+     hsac::apps::cmd_train},
+    {"eval", "evaluate a checkpoint deterministically: hsac eval --checkpoint DIR/checkpoints/latest.bin",
+     hsac::apps::cmd_eval},
+    {"bench", "measure throughput: bench dense | update | env | act", hsac::apps::cmd_bench},
     {"replay", "replay recorded Platform/Goal trajectories through the ports, bit for bit",
      hsac::apps::cmd_replay},
-    {"toy", "fit Gaussian and radial-flow policies to a Gaussian mixture under RKL/FKL/JS (--grid: the figure)",
+    {"toy",
+     "fit Gaussian and radial-flow policies to a Gaussian mixture under RKL/FKL/JS (--grid: the figure)",
      hsac::apps::cmd_toy},
 };
 

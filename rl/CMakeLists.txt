@@ -6,6 +6,7 @@ add_library(hsac_rl STATIC
     losses.cpp
     policy_snapshot.cpp
     replay_ring.cpp
+    trainer.cpp
     toy.cpp
 )
 add_library(hsac::rl ALIAS hsac_rl)

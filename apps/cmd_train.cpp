@@ -1,0 +1,377 @@
+// `hsac train` and `hsac eval` (DESIGN.md §4): presets, config file and --set overrides, a run
+// directory (config.json, metrics.csv, curve.svg, checkpoints/, summary.json) written atomically,
+// a progress line, and resume from the last checkpoint.
+#include <algorithm>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "apps/cli.h"
+#include "apps/commands.h"
+#include "apps/env_adapter.h"
+#include "apps/run_files.h"
+#include "apps/svg_plot.h"
+#include "apps/train_config.h"
+#include "rl/blob.h"
+#include "rl/trainer.h"
+
+#include <nlohmann/json.hpp>
+#include <sys/stat.h>
+
+namespace hsac::apps {
+
+namespace {
+
+constexpr char kCkptMagic[] = "hsac-checkpoint";
+constexpr std::uint32_t kCkptVersion = 1;
+
+bool file_exists(const std::string& p) {
+    struct stat st {};
+
+    return ::stat(p.c_str(), &st) == 0;
+}
+
+std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state) {
+    rl::BlobWriter w(kCkptMagic, kCkptVersion);
+    w.put_string(config_to_json(cfg).dump());
+    w.put_string(trainer_state);
+    return w.finish();
+}
+
+// reads a checkpoint file: the run configuration and the trainer state
+void checkpoint_read(const std::string& path, RunConfig& cfg, std::string& trainer_state) {
+    std::string blob;
+    try {
+        blob = read_file(path);
+    } catch (const std::runtime_error& e) {
+        throw UsageError(e.what());
+    }
+    try {
+        rl::BlobReader rd(blob, kCkptMagic, kCkptVersion, "checkpoint '" + path + "'");
+        const nlohmann::json j = nlohmann::json::parse(rd.get_string());
+        trainer_state = rd.get_string();
+        rd.expect_end();
+        cfg = preset_config(j.at("env").get<std::string>(), j.at("preset").get<std::string>());
+        config_apply_json(cfg, j, "checkpoint '" + path + "' config");
+        config_finalise(cfg);
+    } catch (const UsageError&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw UsageError(e.what());
+    }
+}
+
+std::unique_ptr<rl::Trainer> make_trainer(const RunConfig& cfg) {
+    const std::string env = cfg.env;
+    return std::make_unique<rl::Trainer>(
+        cfg.learner, cfg.trainer, env_create(env, cfg.trainer.num_envs, cfg.seed),
+        [env](std::uint64_t seed, int n) { return env_create(env, n, seed); });
+}
+
+struct CurveRow {
+    double env_steps, ret, goal;
+};
+
+class RunDir {
+public:
+    RunDir(std::string dir, const RunConfig& cfg) : dir_(std::move(dir)), cfg_(cfg) {
+        goal_ = cfg.env == "goal";
+        header_ =
+            "env_steps,updates,wall_s,eval_return_mean,eval_return_std,eval_goal_rate,eval_length_mean,"
+            "train_return_mean,alpha_d,alpha_c,entropy_d,entropy_c,critic_loss,actor_loss,q_mean,"
+            "env_steps_per_s,updates_per_s";
+    }
+
+    const std::string& dir() const { return dir_; }
+
+    // keeps the rows of an earlier run (resume) up to the checkpoint's env steps
+    void load_metrics(std::int64_t up_to) {
+        const std::string path = dir_ + "/metrics.csv";
+        if (!file_exists(path)) return;
+        std::istringstream in(read_file(path));
+        std::string line;
+        std::getline(in, line);
+        while (std::getline(in, line)) {
+            if (line.empty()) continue;
+            const double steps = std::strtod(line.c_str(), nullptr);
+            if (steps > double(up_to)) continue;
+            rows_.push_back(line);
+            std::vector<double> f;
+            std::stringstream ss(line);
+            std::string cell;
+            while (std::getline(ss, cell, ',')) f.push_back(std::strtod(cell.c_str(), nullptr));
+            if (f.size() >= 6) curve_.push_back({f[0], f[3], f[5]});
+        }
+    }
+
+    void on_eval(const rl::TrainMetrics& m) {
+        char buf[1024];
+        const double w = std::max(m.wall_s, 1e-9);
+        std::snprintf(buf, sizeof buf,
+                      "%" PRId64 ",%" PRId64
+                      ",%.3f,%.6g,%.6g,%s,%.4g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.1f,%.1f",
+                      m.env_steps, m.updates, m.wall_s, m.eval.return_mean, m.eval.return_std,
+                      goal_ ? std::to_string(m.eval.success_rate).c_str() : "", m.eval.length_mean,
+                      m.train_return_mean, m.last.alpha_d, m.last.alpha_c, m.last.entropy_d, m.last.entropy_c,
+                      m.last.critic_loss, m.last.actor_loss, m.last.q_mean, double(m.env_steps) / w,
+                      double(m.updates) / w);
+        rows_.push_back(buf);
+        curve_.push_back({double(m.env_steps), m.eval.return_mean, m.eval.success_rate});
+        std::string csv = header_ + "\n";
+        for (const auto& r : rows_) csv += r + "\n";
+        atomic_write(dir_ + "/metrics.csv", csv);
+        write_curve();
+    }
+
+    void on_checkpoint(const std::string& state, std::int64_t steps) {
+        make_dirs(dir_ + "/checkpoints");
+        const std::string blob = checkpoint_blob(cfg_, state);
+        const std::string numbered = dir_ + "/checkpoints/ckpt-" + std::to_string(steps) + ".bin";
+        atomic_write(numbered, blob);
+        atomic_write(dir_ + "/checkpoints/latest.bin", blob);
+        // keep the three newest numbered checkpoints
+        written_.push_back(numbered);
+        while (written_.size() > 3) {
+            std::remove(written_.front().c_str());
+            written_.erase(written_.begin());
+        }
+    }
+
+private:
+    void write_curve() {
+        SvgPanel p;
+        p.title = cfg_.env + " (seed " + std::to_string(cfg_.seed) + ")";
+        p.xlabel = "env steps";
+        p.ylabel = goal_ ? "evaluation P(goal)" : "evaluation return";
+        SvgSeries s;
+        s.label = goal_ ? "P(goal)" : "return";
+        for (const auto& r : curve_) {
+            s.x.push_back(r.env_steps);
+            s.y.push_back(goal_ ? r.goal : r.ret);
+        }
+        p.series.push_back(s);
+        atomic_write(dir_ + "/curve.svg", svg_render({p}, 1, 560, 340));
+    }
+
+    std::string dir_;
+    RunConfig cfg_;
+    bool goal_ = false;
+    std::string header_;
+    std::vector<std::string> rows_, written_;
+    std::vector<CurveRow> curve_;
+};
+
+std::string fmt_eta(double s) {
+    char b[32];
+    if (!std::isfinite(s) || s < 0) return "?";
+    if (s >= 3600) {
+        std::snprintf(b, sizeof b, "%dh%02dm", int(s / 3600), int(std::fmod(s, 3600) / 60));
+    } else {
+        std::snprintf(b, sizeof b, "%dm%02ds", int(s / 60), int(std::fmod(s, 60)));
+    }
+    return b;
+}
+
+nlohmann::json summary_json(const RunConfig& cfg, const rl::TrainMetrics& m) {
+    const double w = std::max(m.wall_s, 1e-9);
+    nlohmann::json j = {{"env", cfg.env},
+                        {"preset", cfg.preset},
+                        {"seed", cfg.seed},
+                        {"env_steps", m.env_steps},
+                        {"episodes", m.episodes},
+                        {"updates", m.updates},
+                        {"wall_s", m.wall_s},
+                        {"env_steps_per_s", double(m.env_steps) / w},
+                        {"updates_per_s", double(m.updates) / w},
+                        {"eval_episodes", m.eval.episodes},
+                        {"eval_return_mean", m.eval.return_mean},
+                        {"eval_return_std", m.eval.return_std},
+                        {"eval_length_mean", m.eval.length_mean},
+                        {"train_return_mean", m.train_return_mean},
+                        {"alpha_d", m.last.alpha_d},
+                        {"alpha_c", m.last.alpha_c},
+                        {"overlap_ratio", (m.env_s + m.learn_s) / w}};
+    if (cfg.env == "goal") j["eval_goal_rate"] = m.eval.success_rate;
+    return j;
+}
+
+}  // namespace
+
+int cmd_train(int argc, char** argv, int first) {
+    Args args("train",
+              {{"env", "NAME", "platform, goal or pendulum", "platform"},
+               {"preset", "NAME",
+                "default (fastest known to reach the returns) or paper (MP-DQN-matched); pendulum: rltools",
+                "default"},
+               {"config", "FILE", "JSON object of config keys, applied after the preset"},
+               {"set", "KEY=VALUE", "override one config key (see --help-keys)", "", true},
+               {"seed", "N", "random seed", "0"},
+               {"out", "DIR", "run directory", "runs/<env>-s<seed>"},
+               {"resume", "DIR", "continue the run in DIR from its last checkpoint"},
+               {"stop-at", "N", "stop after N env steps (a partial run that --resume continues)"},
+               {"quiet", "", "no progress line"},
+               {"help-keys", "", "list every config key"},
+               {"json", "", "print the summary as one JSON object on the last line"}},
+              argc, argv, first);
+    if (args.help() || args.flag("help-keys")) {
+        if (args.flag("help-keys")) {
+            std::printf("config keys (--set KEY=VALUE or a --config JSON object):\n%s",
+                        config_keys_help().c_str());
+        } else {
+            std::printf(
+                "%s",
+                args.usage("Trains a Hybrid SAC agent. Writes DIR/config.json, metrics.csv, curve.svg,\n"
+                           "checkpoints/ and summary.json; --resume DIR continues a run bit-identically.")
+                    .c_str());
+        }
+        return 0;
+    }
+    RunConfig cfg;
+    std::string dir, resume_state;
+    if (args.has("resume")) {
+        dir = args.str("resume", "");
+        const std::string ckpt = dir + "/checkpoints/latest.bin";
+        if (!file_exists(ckpt)) throw UsageError("train --resume: no checkpoint at '" + ckpt + "'");
+        checkpoint_read(ckpt, cfg, resume_state);
+        for (const auto& s : args.all("set")) {
+            const auto eq = s.find('=');
+            if (eq == std::string::npos) throw UsageError("train --set: '" + s + "' is not KEY=VALUE");
+            config_set(cfg, s.substr(0, eq), s.substr(eq + 1));
+        }
+        config_finalise(cfg);
+    } else {
+        cfg = preset_config(args.str("env", "platform"), args.str("preset", "default"));
+        if (args.has("config")) {
+            const std::string path = args.str("config", "");
+            nlohmann::json j;
+            try {
+                j = nlohmann::json::parse(read_file(path));
+            } catch (const std::exception& e) {
+                throw UsageError("train --config '" + path + "': " + e.what());
+            }
+            if (j.contains("env") && j["env"] != cfg.env)
+                throw UsageError("train --config '" + path + "': written for env '" + j["env"].dump() +
+                                 "', not '" + cfg.env + "'");
+            config_apply_json(cfg, j, path);
+        }
+        for (const auto& s : args.all("set")) {
+            const auto eq = s.find('=');
+            if (eq == std::string::npos) throw UsageError("train --set: '" + s + "' is not KEY=VALUE");
+            config_set(cfg, s.substr(0, eq), s.substr(eq + 1));
+        }
+        cfg.seed = std::uint64_t(args.integer("seed", 0, 0, (1LL << 62)));
+        config_finalise(cfg);
+        dir = args.str("out", "runs/" + cfg.env + "-s" + std::to_string(cfg.seed));
+        if (file_exists(dir + "/checkpoints/latest.bin"))
+            throw UsageError("train: '" + dir + "' already holds a run (use --resume " + dir +
+                             " or another --out)");
+        make_dirs(dir);
+        atomic_write(dir + "/config.json", config_to_json(cfg).dump(2) + "\n");
+    }
+    const bool quiet = args.flag("quiet");
+    const std::int64_t stop_at = args.integer("stop-at", 0, 0, (1LL << 62));
+
+    auto trainer = make_trainer(cfg);
+    RunDir run(dir, cfg);
+    if (!resume_state.empty()) {
+        try {
+            trainer->load_state(resume_state);
+        } catch (const std::exception& e) {
+            throw UsageError(std::string("train --resume: ") + e.what());
+        }
+        run.load_metrics(trainer->env_steps());
+        if (!quiet)
+            std::fprintf(stderr, "resuming %s at %" PRId64 " env steps\n", dir.c_str(), trainer->env_steps());
+    }
+    const std::int64_t total = cfg.trainer.total_env_steps;
+    rl::TrainerHooks hooks;
+    hooks.on_eval = [&](const rl::TrainMetrics& m) { run.on_eval(m); };
+    hooks.on_checkpoint = [&](const std::string& s, std::int64_t steps) { run.on_checkpoint(s, steps); };
+    if (!quiet)
+        hooks.on_progress = [&](const rl::TrainMetrics& m) {
+            const double w = std::max(m.wall_s, 1e-9), sps = double(m.env_steps) / w;
+            std::string ev = "-";
+            if (m.eval.episodes > 0) {
+                char b[64];
+                std::snprintf(b, sizeof b, cfg.env == "goal" ? "P(goal) %.3f" : "return %.3f",
+                              cfg.env == "goal" ? m.eval.success_rate : m.eval.return_mean);
+                ev = b;
+            }
+            std::fprintf(stderr,
+                         "\r[%s] %" PRId64 "/%" PRId64
+                         " steps  %.0f steps/s  %.0f updates/s  eval %s  train %.3f  ETA %s   ",
+                         cfg.env.c_str(), m.env_steps, total, sps, double(m.updates) / w, ev.c_str(),
+                         m.train_return_mean,
+                         fmt_eta(double(total - m.env_steps) / std::max(sps, 1e-9)).c_str());
+            std::fflush(stderr);
+        };
+    const rl::TrainMetrics m = trainer->run(hooks, stop_at);
+    if (!quiet) std::fprintf(stderr, "\n");
+    const nlohmann::json summary = summary_json(cfg, m);
+    atomic_write(dir + "/summary.json", summary.dump(2) + "\n");
+    std::printf("%s: %" PRId64 " env steps, %" PRId64 " updates, %" PRId64
+                " episodes in %.1f s (%.0f steps/s, %.0f updates/s)\n",
+                cfg.env.c_str(), m.env_steps, m.updates, m.episodes, m.wall_s,
+                summary["env_steps_per_s"].get<double>(), summary["updates_per_s"].get<double>());
+    if (m.eval.episodes > 0) {
+        std::printf("evaluation over %d episodes (%s): return %.4f ± %.4f", m.eval.episodes,
+                    cfg.trainer.eval_mode == rl::ActMode::Stochastic ? "stochastic" : "deterministic",
+                    m.eval.return_mean, m.eval.return_std);
+        if (cfg.env == "goal") std::printf(", P(goal) %.4f", m.eval.success_rate);
+        std::printf("\n");
+    }
+    std::printf("run directory: %s (config.json, metrics.csv, curve.svg, checkpoints/, summary.json)\n",
+                dir.c_str());
+    if (args.flag("json")) std::printf("%s\n", summary.dump().c_str());
+    return 0;
+}
+
+int cmd_eval(int argc, char** argv, int first) {
+    Args args("eval",
+              {{"checkpoint", "PATH", "a checkpoint file (DIR/checkpoints/latest.bin)"},
+               {"episodes", "N", "evaluation episodes", "1000"},
+               {"seed", "N", "evaluation seed", "12345"},
+               {"stochastic", "", "sample actions instead of the deterministic policy"},
+               {"json", "", "print one JSON object as the last line"}},
+              argc, argv, first);
+    if (args.help()) {
+        std::printf("%s",
+                    args.usage("Evaluates a checkpoint: argmax discrete action, tanh of the mean parameters.")
+                        .c_str());
+        return 0;
+    }
+    if (!args.has("checkpoint")) throw UsageError("eval: --checkpoint PATH is required");
+    RunConfig cfg;
+    std::string state;
+    checkpoint_read(args.str("checkpoint", ""), cfg, state);
+    if (args.flag("stochastic")) cfg.trainer.eval_mode = rl::ActMode::Stochastic;
+    auto trainer = make_trainer(cfg);
+    try {
+        trainer->load_state(state);
+    } catch (const std::exception& e) {
+        throw UsageError(std::string("eval: ") + e.what());
+    }
+    const int episodes = static_cast<int>(args.integer("episodes", 1000, 1, 100000000));
+    const std::uint64_t seed = std::uint64_t(args.integer("seed", 12345, 0, (1LL << 62)));
+    const rl::EvalResult e = trainer->evaluate(episodes, seed);
+    std::printf("%s: %d episodes, return %.4f ± %.4f, length %.2f", cfg.env.c_str(), e.episodes,
+                e.return_mean, e.return_std, e.length_mean);
+    if (cfg.env == "goal") std::printf(", P(goal) %.4f", e.success_rate);
+    std::printf("\n");
+    if (args.flag("json")) {
+        nlohmann::json j = {{"env", cfg.env},
+                            {"episodes", e.episodes},
+                            {"eval_return_mean", e.return_mean},
+                            {"eval_return_std", e.return_std},
+                            {"eval_length_mean", e.length_mean},
+                            {"env_steps", trainer->env_steps()}};
+        if (cfg.env == "goal") j["eval_goal_rate"] = e.success_rate;
+        std::printf("%s\n", j.dump().c_str());
+    }
+    return 0;
+}
+
+}  // namespace hsac::apps

@@ -1,0 +1,449 @@
+#include "apps/train_config.h"
+
+#include <cmath>
+#include <functional>
+#include <sstream>
+#include <stdexcept>
+
+#include "apps/cli.h"
+#include "apps/env_adapter.h"
+
+namespace hsac::apps {
+
+namespace {
+
+enum class Kind { Int, Real, Bool, Enum, IntList };
+
+struct Key {
+    const char* name;
+    Kind kind;
+    double lo, hi;
+    std::vector<std::string> choices;  // Enum
+    const char* help;
+    std::function<nlohmann::json(const RunConfig&)> get;
+    std::function<void(RunConfig&, const nlohmann::json&)> set;
+};
+
+template <class F>
+Key real_key(const char* name, double lo, double hi, const char* help, F field) {
+    return {name,
+            Kind::Real,
+            lo,
+            hi,
+            {},
+            help,
+            [field](const RunConfig& c) { return nlohmann::json(double(*field(const_cast<RunConfig&>(c)))); },
+            [field](RunConfig& c, const nlohmann::json& v) {
+                using T = std::remove_reference_t<decltype(*field(c))>;
+                *field(c) = static_cast<T>(v.get<double>());
+            }};
+}
+
+template <class F>
+Key int_key(const char* name, double lo, double hi, const char* help, F field) {
+    return {name,
+            Kind::Int,
+            lo,
+            hi,
+            {},
+            help,
+            [field](const RunConfig& c) {
+                return nlohmann::json(static_cast<long long>(*field(const_cast<RunConfig&>(c))));
+            },
+            [field](RunConfig& c, const nlohmann::json& v) {
+                using T = std::remove_reference_t<decltype(*field(c))>;
+                *field(c) = static_cast<T>(v.get<long long>());
+            }};
+}
+
+template <class F>
+Key bool_key(const char* name, const char* help, F field) {
+    return {name,
+            Kind::Bool,
+            0,
+            1,
+            {},
+            help,
+            [field](const RunConfig& c) { return nlohmann::json(bool(*field(const_cast<RunConfig&>(c)))); },
+            [field](RunConfig& c, const nlohmann::json& v) { *field(c) = v.get<bool>(); }};
+}
+
+template <class E, class F>
+Key enum_key(const char* name, std::vector<std::string> choices, const char* help, F field) {
+    return {name,
+            Kind::Enum,
+            0,
+            0,
+            choices,
+            help,
+            [field, choices](const RunConfig& c) {
+                return nlohmann::json(
+                    choices.at(std::size_t(static_cast<int>(*field(const_cast<RunConfig&>(c))))));
+            },
+            [field, choices](RunConfig& c, const nlohmann::json& v) {
+                const std::string s = v.get<std::string>();
+                for (std::size_t k = 0; k < choices.size(); k++)
+                    if (choices[k] == s) *field(c) = static_cast<E>(k);
+            }};
+}
+
+template <class F>
+Key list_key(const char* name, const char* help, F field) {
+    return {name,
+            Kind::IntList,
+            1,
+            4096,
+            {},
+            help,
+            [field](const RunConfig& c) { return nlohmann::json(*field(const_cast<RunConfig&>(c))); },
+            [field](RunConfig& c, const nlohmann::json& v) { *field(c) = v.get<std::vector<int>>(); }};
+}
+
+const std::vector<Key>& keys() {
+    using L = RunConfig;
+    static const std::vector<Key> k = {
+        // learner
+        list_key("actor_hidden", "actor torso widths", [](L& c) { return &c.learner.actor_hidden; }),
+        list_key("critic_hidden", "critic widths", [](L& c) { return &c.learner.critic_hidden; }),
+        enum_key<kernels::Act>("hidden_act", {"identity", "relu", "leaky_relu", "tanh"}, "hidden activation",
+                               [](L& c) { return &c.learner.hidden_act; }),
+        int_key("flows", 0, 16, "radial flows per parameter head", [](L& c) { return &c.flows; }),
+        real_key("gamma", 0, 1, "discount", [](L& c) { return &c.learner.gamma; }),
+        real_key("tau", 1e-6, 1, "Polyak rate of the target critics", [](L& c) { return &c.learner.tau; }),
+        real_key("reward_scale", 1e-9, 1e9, "reward multiplier seen by the critic",
+                 [](L& c) { return &c.learner.reward_scale; }),
+        real_key("lr_actor", 1e-9, 1, "actor Adam learning rate", [](L& c) { return &c.learner.lr_actor; }),
+        real_key("lr_critic", 1e-9, 1, "critic Adam learning rate",
+                 [](L& c) { return &c.learner.lr_critic; }),
+        real_key("lr_alpha", 1e-9, 1, "temperature Adam learning rate",
+                 [](L& c) { return &c.learner.lr_alpha; }),
+        real_key("adam_eps", 1e-12, 1, "Adam epsilon", [](L& c) { return &c.learner.adam_eps; }),
+        real_key("grad_clip", 0, 1e9, "global gradient-norm clip per network (0: off)",
+                 [](L& c) { return &c.learner.grad_clip; }),
+        bool_key("learn_alpha_d", "learn the discrete temperature",
+                 [](L& c) { return &c.learner.learn_alpha_d; }),
+        bool_key("learn_alpha_c", "learn the continuous temperature",
+                 [](L& c) { return &c.learner.learn_alpha_c; }),
+        real_key("init_alpha_d", 1e-9, 1e6, "initial (or fixed) discrete temperature",
+                 [](L& c) { return &c.learner.init_alpha_d; }),
+        real_key("init_alpha_c", 1e-9, 1e6, "initial (or fixed) continuous temperature",
+                 [](L& c) { return &c.learner.init_alpha_c; }),
+        real_key("target_entropy_d_eps", 1e-6, 0.999,
+                 "discrete target entropy: that of eps-greedy with this eps",
+                 [](L& c) { return &c.learner.target_entropy_d_eps; }),
+        real_key("target_entropy_c", -100, 100, "continuous target entropy = -this x mean parameter dims",
+                 [](L& c) { return &c.learner.target_entropy_c; }),
+        real_key("log_std_min", -20, 20, "lower bound of the smooth log-std rescale",
+                 [](L& c) { return &c.learner.log_std_min; }),
+        real_key("log_std_max", -20, 20, "upper bound of the smooth log-std rescale",
+                 [](L& c) { return &c.learner.log_std_max; }),
+        bool_key("multipass", "MP-DQN critic: pass k sees only action k's parameters",
+                 [](L& c) { return &c.learner.multipass; }),
+        bool_key("discrete_target_includes_cont_entropy", "keep alpha_c*ell_k in the discrete step's target",
+                 [](L& c) { return &c.learner.discrete_target_includes_cont_entropy; }),
+        enum_key<rl::ContWeighting>("weighting", {"paper", "floor", "mixture", "uniform", "per_action_alpha"},
+                                    "continuous-entropy weighting (algorithm.md 7.7)",
+                                    [](L& c) { return &c.learner.weighting.mode; }),
+        real_key("weighting_floor", 0, 1, "floor weighting: w_min",
+                 [](L& c) { return &c.learner.weighting.floor; }),
+        real_key("weighting_mix", 0, 1, "mixture weighting: lambda",
+                 [](L& c) { return &c.learner.weighting.mix; }),
+        enum_key<rl::UpdateOrder>("update_order", {"sequential", "simultaneous"},
+                                  "critic then actor, or both from the same parameters",
+                                  [](L& c) { return &c.learner.order; }),
+        int_key("policy_delay", 1, 1000, "actor and temperature steps every N critic steps",
+                [](L& c) { return &c.learner.policy_delay; }),
+        // trainer
+        int_key("num_envs", 1, 4096, "training environments stepped per tick",
+                [](L& c) { return &c.trainer.num_envs; }),
+        int_key("total_env_steps", 1, 1e12, "training budget in env steps",
+                [](L& c) { return &c.trainer.total_env_steps; }),
+        int_key("warmup_steps", 0, 1e12, "uniformly random actions for the first N env steps",
+                [](L& c) { return &c.trainer.warmup_steps; }),
+        int_key("learning_starts", 0, 1e12, "no updates before the replay holds N transitions",
+                [](L& c) { return &c.trainer.learning_starts; }),
+        real_key("utd", 1e-6, 64, "updates per env step (held exactly)", [](L& c) { return &c.trainer.utd; }),
+        int_key("batch", 1, 8192, "minibatch rows", [](L& c) { return &c.trainer.batch; }),
+        int_key("buffer", 1, 1e9, "replay capacity (transitions)", [](L& c) { return &c.trainer.buffer; }),
+        int_key("eval_every", 0, 1e12, "env steps between evaluations (0: final only)",
+                [](L& c) { return &c.trainer.eval_every; }),
+        int_key("eval_episodes", 1, 1e7, "episodes per periodic evaluation",
+                [](L& c) { return &c.trainer.eval_episodes; }),
+        int_key("final_eval_episodes", 1, 1e7, "episodes of the final evaluation",
+                [](L& c) { return &c.trainer.final_eval_episodes; }),
+        int_key("eval_envs", 1, 4096, "environments stepped together during evaluation",
+                [](L& c) { return &c.trainer.eval_envs; }),
+        enum_key<rl::ActMode>("eval_mode", {"stochastic", "deterministic"}, "evaluation policy",
+                              [](L& c) { return &c.trainer.eval_mode; }),
+        int_key("checkpoint_every", 0, 1e12, "env steps between checkpoints (0: at the end)",
+                [](L& c) { return &c.trainer.checkpoint_every; }),
+        int_key("threads", 1, 256, "worker threads (results do not depend on it)",
+                [](L& c) { return &c.trainer.threads; }),
+    };
+    return k;
+}
+
+const Key& find_key(const std::string& name) {
+    for (const Key& k : keys())
+        if (name == k.name) return k;
+    throw UsageError("unknown config key '" + name + "' (see hsac train --help-keys)");
+}
+
+// checks a JSON value against the key's type and range, naming the key
+void check_value(const Key& k, const nlohmann::json& v, const std::string& source) {
+    auto fail = [&](const std::string& why) { throw UsageError(source + ": key '" + k.name + "' " + why); };
+    switch (k.kind) {
+        case Kind::Int: {
+            if (!v.is_number_integer() &&
+                !(v.is_number_float() && std::floor(v.get<double>()) == v.get<double>()))
+                fail("must be an integer");
+            const double d = v.get<double>();
+            if (d < k.lo || d > k.hi) {
+                std::ostringstream os;
+                os << "= " << d << " is out of range [" << k.lo << ", " << k.hi << "]";
+                fail(os.str());
+            }
+            break;
+        }
+        case Kind::Real: {
+            if (!v.is_number()) fail("must be a number");
+            const double d = v.get<double>();
+            if (!std::isfinite(d) || d < k.lo || d > k.hi) {
+                std::ostringstream os;
+                os << "= " << d << " is out of range [" << k.lo << ", " << k.hi << "]";
+                fail(os.str());
+            }
+            break;
+        }
+        case Kind::Bool:
+            if (!v.is_boolean()) fail("must be true or false");
+            break;
+        case Kind::Enum: {
+            if (!v.is_string()) fail("must be a string");
+            bool ok = false;
+            std::string all;
+            for (const auto& c : k.choices) {
+                ok = ok || c == v.get<std::string>();
+                all += (all.empty() ? "" : ", ") + c;
+            }
+            if (!ok) fail("= '" + v.get<std::string>() + "' is not one of: " + all);
+            break;
+        }
+        case Kind::IntList:
+            if (!v.is_array() || v.empty()) fail("must be a non-empty list of widths");
+            for (const auto& e : v)
+                if (!e.is_number_integer() || e.get<long long>() < 1 || e.get<long long>() > 4096)
+                    fail("widths must be integers in [1, 4096]");
+            break;
+    }
+}
+
+// text from --set to JSON by the key's type
+nlohmann::json parse_value(const Key& k, const std::string& text) {
+    const std::string what = "--set " + std::string(k.name);
+    switch (k.kind) {
+        case Kind::Int:
+            return nlohmann::json(parse_int(text, what));
+        case Kind::Real:
+            return nlohmann::json(parse_real(text, what));
+        case Kind::Bool:
+            if (text == "true" || text == "1") return true;
+            if (text == "false" || text == "0") return false;
+            throw UsageError(what + ": '" + text + "' is not true or false");
+        case Kind::Enum:
+            return nlohmann::json(text);
+        case Kind::IntList: {
+            nlohmann::json a = nlohmann::json::array();
+            std::size_t start = 0;
+            while (true) {
+                const auto comma = text.find(',', start);
+                a.push_back(parse_int(
+                    text.substr(start, comma == std::string::npos ? std::string::npos : comma - start),
+                    what));
+                if (comma == std::string::npos) break;
+                start = comma + 1;
+            }
+            return a;
+        }
+    }
+    return {};
+}
+
+}  // namespace
+
+std::vector<std::string> preset_names(const std::string& env) {
+    if (env == "pendulum") return {"default", "rltools"};
+    return {"default", "paper"};
+}
+
+RunConfig preset_config(const std::string& env, const std::string& preset) {
+    if (!env_known(env))
+        throw UsageError("unknown environment '" + env + "' (known: platform, goal, pendulum)");
+    const auto names = preset_names(env);
+    if (std::find(names.begin(), names.end(), preset) == names.end()) {
+        std::string all;
+        for (const auto& n : names) all += (all.empty() ? "" : ", ") + n;
+        throw UsageError("unknown preset '" + preset + "' for " + env + " (known: " + all + ")");
+    }
+    RunConfig c;
+    c.env = env;
+    c.preset = preset;
+    rl::LearnerConfig& L = c.learner;
+    rl::TrainerConfig& T = c.trainer;
+    L.reward_scale = env_reward_scale(env);
+    L.multipass = true;
+    L.grad_clip = 1.0f;
+    T.threads = 2;
+    if (env == "platform") {
+        // MP-DQN's task settings (specs/evaluation.md, algorithm.md §9.2)
+        L.gamma = 0.9;
+        T.buffer = 10000;
+        T.batch = 128;
+        if (preset == "paper") {
+            // the paper's protocol: 20,000 episodes of training then 1000 deterministic episodes
+            L.actor_hidden = {256, 256};
+            L.critic_hidden = {256, 256};
+            T.num_envs = 1;
+            T.total_env_steps = 200000;
+            T.warmup_steps = 1000;
+            T.learning_starts = 500;
+            T.eval_every = 20000;
+        } else {
+            L.actor_hidden = {128};
+            L.critic_hidden = {128};
+            L.lr_actor = 1e-3f;
+            L.lr_critic = 1e-3f;
+            L.lr_alpha = 1e-3f;
+            L.tau = 0.01;
+            T.num_envs = 8;
+            T.total_env_steps = 60000;
+            T.warmup_steps = 2000;
+            T.learning_starts = 1000;
+            T.eval_every = 10000;
+        }
+        T.eval_episodes = 100;
+        T.final_eval_episodes = 1000;
+    } else if (env == "goal") {
+        L.gamma = 0.95;
+        T.buffer = 20000;
+        T.batch = 128;
+        if (preset == "paper") {
+            L.actor_hidden = {256, 256};
+            L.critic_hidden = {256, 256};
+            T.num_envs = 1;
+            T.total_env_steps = 400000;
+            T.warmup_steps = 1000;
+            T.learning_starts = 128;
+        } else {
+            L.actor_hidden = {256};
+            L.critic_hidden = {256};
+            L.lr_actor = 1e-3f;
+            L.lr_critic = 1e-3f;
+            L.lr_alpha = 1e-3f;
+            L.tau = 0.01;
+            T.num_envs = 8;
+            T.total_env_steps = 300000;
+            T.warmup_steps = 2000;
+            T.learning_starts = 1000;
+        }
+        T.eval_every = 25000;
+        T.eval_episodes = 100;
+        T.final_eval_episodes = 1000;
+    } else {
+        // Pendulum-v1; "rltools" mirrors RLtools' SAC example: 10,000 steps, 100 random warm-up
+        // steps, one update per step, 2×64 networks, batch 100
+        L.gamma = 0.99;
+        L.grad_clip = 0.0f;
+        L.multipass = false;
+        L.actor_hidden = {64, 64};
+        L.critic_hidden = {64, 64};
+        L.lr_actor = 1e-3f;
+        L.lr_critic = 1e-3f;
+        L.lr_alpha = 1e-3f;
+        L.init_alpha_c = 1.0;
+        T.num_envs = 1;
+        T.total_env_steps = preset == "rltools" ? 10000 : 20000;
+        T.warmup_steps = 100;
+        T.learning_starts = 100;
+        T.batch = 100;
+        T.buffer = 20000;
+        T.eval_every = 0;
+        T.eval_episodes = 10;
+        T.final_eval_episodes = 10;
+        T.eval_envs = 10;
+    }
+    return c;
+}
+
+void config_set(RunConfig& cfg, const std::string& key, const std::string& value) {
+    const Key& k = find_key(key);
+    const nlohmann::json v = parse_value(k, value);
+    check_value(k, v, "--set");
+    k.set(cfg, v);
+}
+
+void config_apply_json(RunConfig& cfg, const nlohmann::json& j, const std::string& source) {
+    if (!j.is_object()) throw UsageError(source + ": the configuration must be a JSON object");
+    for (auto it = j.begin(); it != j.end(); ++it) {
+        if (it.key() == "env" || it.key() == "preset") continue;  // chosen on the command line
+        if (it.key() == "seed") {
+            if (!it.value().is_number_unsigned())
+                throw UsageError(source + ": key 'seed' must be a non-negative integer");
+            cfg.seed = it.value().get<std::uint64_t>();
+            continue;
+        }
+        const Key& k = find_key(it.key());
+        check_value(k, it.value(), source);
+        k.set(cfg, it.value());
+    }
+}
+
+nlohmann::json config_to_json(const RunConfig& cfg) {
+    nlohmann::json j = {{"env", cfg.env}, {"preset", cfg.preset}, {"seed", cfg.seed}};
+    for (const Key& k : keys()) j[k.name] = k.get(cfg);
+    return j;
+}
+
+void config_finalise(RunConfig& cfg) {
+    cfg.learner.space = env_action_space(cfg.env, cfg.flows);
+    cfg.learner.obs_dim = env_obs_dim(cfg.env);
+    cfg.learner.seed = cfg.seed;
+    cfg.trainer.seed = cfg.seed;
+    cfg.learner.max_batch = cfg.trainer.batch;
+    try {
+        rl::learner_config_validate(cfg.learner);
+        rl::trainer_config_validate(cfg.trainer);
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(e.what());
+    }
+}
+
+std::string config_keys_help() {
+    std::ostringstream os;
+    for (const Key& k : keys()) {
+        std::string type;
+        switch (k.kind) {
+            case Kind::Int:
+                type = "int";
+                break;
+            case Kind::Real:
+                type = "real";
+                break;
+            case Kind::Bool:
+                type = "bool";
+                break;
+            case Kind::IntList:
+                type = "widths";
+                break;
+            case Kind::Enum:
+                for (const auto& c : k.choices) type += (type.empty() ? "" : "|") + c;
+                break;
+        }
+        std::string left = "  " + std::string(k.name) + " (" + type + ")";
+        if (left.size() < 52) left.resize(52, ' ');
+        os << left << " " << k.help << "\n";
+    }
+    return os.str();
+}
+
+}  // namespace hsac::apps
