@@ -316,10 +316,10 @@ RunConfig preset_config(const std::string& env, const std::string& preset) {
             L.lr_alpha = 1e-3f;
             L.tau = 0.01;
             T.num_envs = 8;
-            T.total_env_steps = 60000;
+            T.total_env_steps = 20000;
             T.warmup_steps = 2000;
             T.learning_starts = 1000;
-            T.eval_every = 10000;
+            T.eval_every = 5000;
         }
         T.eval_episodes = 100;
         T.final_eval_episodes = 1000;
@@ -342,7 +342,7 @@ RunConfig preset_config(const std::string& env, const std::string& preset) {
             L.lr_alpha = 1e-3f;
             L.tau = 0.01;
             T.num_envs = 8;
-            T.total_env_steps = 300000;
+            T.total_env_steps = 150000;
             T.warmup_steps = 2000;
             T.learning_starts = 1000;
         }

@@ -15,8 +15,9 @@
 // - Overlap: act_step and learn are independent within a tick, so on two threads the env work of
 //   tick t runs beside the gradient work on data up to tick t − 1 (one tick of policy lag, as in
 //   any asynchronous actor–learner).
-// - Exact update-to-data ratio: U_t = floor(utd·N·(t + 1) − updates so far) once learning has
-//   started, so updates / env steps → utd exactly, whatever the scheduling.
+// - Exact update-to-data ratio: once learning has started, learn(t) brings the update count to
+//   floor(utd · env steps committed before tick t), so updates / env steps → utd exactly, whatever
+//   the scheduling (the first learning tick catches up on the warm-up's share).
 // - Bounded in-flight work: one tick at a time (commit starts the next).
 // - Determinism: every random draw comes from counter-based streams keyed by (seed, purpose), the
 //   envs from (seed, env id); act_step's slices touch disjoint rows; learn samples with

@@ -39,6 +39,7 @@ add_executable(test_rl
     rl/test_replay_ring.cpp
     rl/test_rl_perf.cpp
     rl/test_rng.cpp
+    rl/test_trainer.cpp
 )
 target_link_libraries(test_rl PRIVATE hsac::rl Catch2::Catch2 Threads::Threads hsac_tests_warnings)
 target_include_directories(test_rl PRIVATE ${PROJECT_SOURCE_DIR})

@@ -1,0 +1,208 @@
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rl/blob.h"
+#include "rl/trainer.h"
+#include "tests/support/catch.h"
+
+namespace hr = hsac::rl;
+namespace hn = hsac::nn;
+
+namespace {
+
+// A closed-form hybrid task (rl never includes envs): position x in [0, 1], goal at 1. Action 0
+// moves by 0.25·(1 + p0), action 1 by 0.1·(1 + p1) plus a small noise from the env's own stream;
+// reward = progress − 0.05 per step, terminal at the goal, truncated after 20 steps.
+class LineEnv final : public hr::BatchEnv {
+public:
+    LineEnv(int n, std::uint64_t seed) : x_(std::size_t(n), 0.0), t_(std::size_t(n), 0) {
+        for (int i = 0; i < n; i++) rng_.emplace_back(seed, std::uint64_t(i));
+    }
+
+    int num_envs() const override { return static_cast<int>(x_.size()); }
+
+    int obs_dim() const override { return 2; }
+
+    void reset_range(int b, int e, float* obs) override {
+        for (int i = b; i < e; i++) {
+            x_[std::size_t(i)] = 0.0;
+            t_[std::size_t(i)] = 0;
+            observe(obs, i);
+        }
+    }
+
+    void step_range(int b, int e, const std::int32_t* ad, const float* ac, const hr::EnvStepIO& io) override {
+        for (int i = b; i < e; i++) {
+            const std::size_t r = std::size_t(i);
+            const double before = x_[r];
+            const double step = ad[r] == 0 ? 0.25 * (1.0 + ac[r * 2]) : 0.1 * (1.0 + ac[r * 2 + 1]);
+            x_[r] = std::min(1.0, x_[r] + step + 0.01 * (double(rng_[r].uniform_float()) - 0.5));
+            t_[r]++;
+            io.reward[r] = static_cast<float>(x_[r] - before - 0.05);
+            io.terminated[r] = x_[r] >= 1.0;
+            io.truncated[r] = !io.terminated[r] && t_[r] >= 20;
+            io.success[r] = io.terminated[r];
+            if (io.terminated[r] || io.truncated[r]) {
+                observe(io.final_obs, i);
+                x_[r] = 0.0;
+                t_[r] = 0;
+            }
+            observe(io.obs, i);
+        }
+    }
+
+    std::string save_state() const override {
+        hr::BlobWriter w("line-env", 1);
+        w.put_array(x_.data(), x_.size());
+        w.put_array(t_.data(), t_.size());
+        for (const auto& r : rng_) {
+            w.put<std::uint64_t>(r.seed());
+            w.put<std::uint64_t>(r.stream());
+            w.put<std::uint64_t>(r.position());
+        }
+        return w.finish();
+    }
+
+    void load_state(const std::string& blob) override {
+        hr::BlobReader rd(blob, "line-env", 1, "line env");
+        rd.get_array(x_.data(), x_.size(), "x");
+        rd.get_array(t_.data(), t_.size(), "t");
+        for (auto& r : rng_) {
+            const auto a = rd.get<std::uint64_t>(), b = rd.get<std::uint64_t>(), c = rd.get<std::uint64_t>();
+            r = hr::RngStream(a, b, c);
+        }
+    }
+
+private:
+    void observe(float* obs, int i) const {
+        obs[std::size_t(i) * 2] = static_cast<float>(2 * x_[std::size_t(i)] - 1);
+        obs[std::size_t(i) * 2 + 1] = static_cast<float>(t_[std::size_t(i)]) / 20.0f;
+    }
+
+    std::vector<double> x_;
+    std::vector<int> t_;
+    std::vector<hr::RngStream> rng_;
+};
+
+struct Setup {
+    hr::LearnerConfig l;
+    hr::TrainerConfig t;
+
+    Setup(int threads, std::int64_t steps) {
+        l.space = hn::action_space_parameterised({1, 1});
+        l.obs_dim = 2;
+        l.actor_hidden = {16};
+        l.critic_hidden = {16};
+        l.gamma = 0.9;
+        l.seed = 3;
+        t.num_envs = 6;
+        t.total_env_steps = steps;
+        t.warmup_steps = 60;
+        t.learning_starts = 60;
+        t.utd = 0.5;
+        t.batch = 16;
+        t.buffer = 300;  // small: the ring wraps during the run
+        t.eval_every = 0;
+        t.eval_episodes = 12;
+        t.final_eval_episodes = 12;
+        t.eval_envs = 4;
+        t.threads = threads;
+        t.seed = 3;
+    }
+
+    std::unique_ptr<hr::Trainer> make() const {
+        return std::make_unique<hr::Trainer>(
+            l, t, std::make_unique<LineEnv>(t.num_envs, t.seed),
+            [](std::uint64_t s, int n) { return std::make_unique<LineEnv>(n, s); });
+    }
+};
+
+}  // namespace
+
+TEST_CASE("the trainer gives the same bits at 1, 2 and 8 threads", "[trainer][determinism]") {
+    std::string reference;
+    hr::EvalResult ref_eval;
+    for (int threads : {1, 2, 8}) {
+        CAPTURE(threads);
+        auto tr = Setup(threads, 600).make();
+        const hr::TrainMetrics m = tr->run({});
+        REQUIRE(m.env_steps == 600);
+        const std::string state = tr->learner().save_state();
+        if (reference.empty()) {
+            reference = state;
+            ref_eval = m.eval;
+        } else {
+            REQUIRE(state == reference);
+            REQUIRE(m.eval.return_mean == ref_eval.return_mean);
+        }
+    }
+}
+
+TEST_CASE("the update-to-data ratio holds exactly and evaluation counts whole episodes", "[trainer]") {
+    Setup s(2, 600);
+    auto tr = s.make();
+    int evals = 0;
+    hr::TrainerHooks hooks;
+    hooks.on_eval = [&](const hr::TrainMetrics& m) {
+        evals++;
+        REQUIRE(m.eval.episodes == s.t.final_eval_episodes);
+    };
+    const hr::TrainMetrics m = tr->run(hooks);
+    REQUIRE(evals == 1);
+    // learn(t) runs beside act_step(t), on the env steps committed before tick t
+    REQUIRE(m.updates == static_cast<std::int64_t>(std::floor(s.t.utd * double(m.env_steps - s.t.num_envs))));
+    REQUIRE(m.episodes > 0);
+}
+
+TEST_CASE("a resumed run continues bit-identically, and a damaged checkpoint is refused",
+          "[trainer][resume]") {
+    Setup s(2, 600);
+    auto full = s.make();
+    full->run({});
+    std::string ckpt;
+    hr::TrainerHooks hooks;
+    hooks.on_checkpoint = [&](const std::string& blob, std::int64_t) { ckpt = blob; };
+    Setup half = s;
+    half.t.checkpoint_every = 300;
+    auto first = half.make();
+    first->run(hooks, 300);
+    REQUIRE(first->env_steps() == 300);
+    REQUIRE(!ckpt.empty());
+    auto resumed = half.make();
+    resumed->load_state(ckpt);
+    REQUIRE(resumed->env_steps() == 300);
+    resumed->run({});
+    REQUIRE(resumed->learner().save_state() == full->learner().save_state());
+
+    std::string bad = ckpt;
+    bad[bad.size() / 3] ^= 1;
+    auto victim = half.make();
+    const std::string before = victim->learner().save_state();
+    REQUIRE_THROWS_WITH(victim->load_state(bad), Catch::Matchers::Contains("checksum"));
+    REQUIRE_THROWS_WITH(victim->load_state(ckpt.substr(0, ckpt.size() / 2)),
+                        Catch::Matchers::Contains("checkpoint"));
+    REQUIRE(victim->learner().save_state() == before);
+}
+
+TEST_CASE("the trainer learns the line task", "[trainer][behaviour]") {
+    Setup s(2, 20000);
+    s.t.utd = 1.0;
+    s.t.buffer = 20000;
+    auto tr = s.make();
+    const hr::TrainMetrics m = tr->run({});
+    // the best policy reaches the goal in 2 steps (action 0 with p0 = 1); random play rarely does
+    CHECK(m.eval.success_rate > 0.9);
+    CHECK(m.eval.length_mean < 3.5);
+}
+
+TEST_CASE("trainer config errors name the field", "[trainer]") {
+    Setup s(2, 100);
+    s.t.utd = 0;
+    REQUIRE_THROWS_WITH(s.make(), Catch::Matchers::Contains("utd"));
+    Setup s2(2, 100);
+    s2.t.buffer = 4;
+    REQUIRE_THROWS_WITH(s2.make(), Catch::Matchers::Contains("buffer"));
+}
