@@ -21,7 +21,8 @@ constexpr Bench kBenches[] = {
     {"env", "environment steps/s with random actions: platform, goal, pendulum (batched, threaded)",
      bench_env},
     {"act", "single-state action selection latency: deterministic and stochastic (us per call)", bench_act},
-    {"update", "learner updates/s, GFLOP/s and % of peak (critic + actor + temperatures + Polyak)", bench_update},
+    {"update", "learner updates/s, GFLOP/s and % of peak (critic + actor + temperatures + Polyak)",
+     bench_update},
 };
 
 }  // namespace

@@ -122,7 +122,7 @@ struct Setup {
 
 }  // namespace
 
-TEST_CASE("the trainer gives the same bits at 1, 2 and 8 threads", "[trainer][determinism]") {
+TEST_CASE("the trainer gives the same bits at 1, 2 and 8 threads", "[trainer][determinism][threads]") {
     std::string reference;
     hr::EvalResult ref_eval;
     for (int threads : {1, 2, 8}) {
