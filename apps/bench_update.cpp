@@ -32,8 +32,6 @@ double mlp_flops(const nn::Mlp& net, double rows, bool fwd, bool bwd, bool first
     return f;
 }
 
-}  // namespace
-
 // flops of one learner update (critic step + actor step), from the layer shapes
 double learner_update_flops(const rl::Learner& L, int B) {
     const nn::Mlp& pol = L.policy().net;
@@ -49,6 +47,8 @@ double learner_update_flops(const rl::Learner& L, int B) {
     f += 2 * mlp_flops(q, passes * b, true, true, true);
     return f;
 }
+
+}  // namespace
 
 int bench_update(int argc, char** argv, int first) {
     Args args(
