@@ -215,13 +215,7 @@ double LearnerT<T>::alpha_c() const {
 
 template <class T>
 void LearnerT<T>::normals(T* dst, std::size_t n) {
-    // Box–Muller on the counter-based stream: deterministic for a seed
-    for (std::size_t k = 0; k < n; k += 2) {
-        const double u1 = 1.0 - double(rng_.uniform_float()), u2 = double(rng_.uniform_float());
-        const double r = std::sqrt(-2.0 * std::log(u1)), th = 6.283185307179586 * u2;
-        dst[k] = static_cast<T>(r * std::cos(th));
-        if (k + 1 < n) dst[k + 1] = static_cast<T>(r * std::sin(th));
-    }
+    rng_fill_normals(dst, n, rng_);
 }
 
 template <class T>
@@ -366,12 +360,7 @@ void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, Ac
     const std::size_t bc = std::size_t(B) * C_;
     auto sample_into = [&](std::int32_t* ad) {
         // fresh noise: eps for the parameters, one uniform per row for the discrete choice
-        for (std::size_t k = 0; k < bc; k += 2) {
-            const double u1 = 1.0 - double(rng.uniform_float()), u2 = double(rng.uniform_float());
-            const double r = std::sqrt(-2.0 * std::log(u1)), th = 6.283185307179586 * u2;
-            eps_a_[k] = static_cast<T>(r * std::cos(th));
-            if (k + 1 < bc) eps_a_[k + 1] = static_cast<T>(r * std::sin(th));
-        }
+        rng_fill_normals(eps_a_, bc, rng);
         nn::policy_forward(pc_, obs, C_ > 0 ? eps_a_ : nullptr, actor_.p, policy_, B);
         if (lay.D == 0) {
             std::fill(ad, ad + B, 0);

@@ -12,6 +12,8 @@
 #pragma once
 
 #include <array>
+#include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 namespace hsac::rl {
@@ -104,5 +106,17 @@ private:
     unsigned lane_;         // 4 B: next unread lane of buf_ (4 = exhausted)
     PhiloxCounter buf_{};   // 16 B
 };
+
+// n standard normals into dst (Box–Muller on pairs of uniforms, u1 in (0, 1] so the log is finite):
+// the noise of the policy's reparameterised samples, deterministic for the stream's position
+template <class T>
+void rng_fill_normals(T* dst, std::size_t n, RngStream& rng) {
+    for (std::size_t k = 0; k < n; k += 2) {
+        const double u1 = 1.0 - double(rng.uniform_float()), u2 = double(rng.uniform_float());
+        const double r = std::sqrt(-2.0 * std::log(u1)), th = 6.283185307179586 * u2;
+        dst[k] = static_cast<T>(r * std::cos(th));
+        if (k + 1 < n) dst[k + 1] = static_cast<T>(r * std::sin(th));
+    }
+}
 
 }  // namespace hsac::rl

@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <stdexcept>
 
 #include <oneapi/tbb/flow_graph.h>
@@ -26,16 +24,6 @@ constexpr std::uint64_t kStreamAct = 11, kStreamSample = 12;
 
 double now_s() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-// standard normals by Box–Muller from a counter-based stream
-void fill_normals(float* dst, std::size_t n, RngStream& rng) {
-    for (std::size_t k = 0; k < n; k += 2) {
-        const double u1 = 1.0 - double(rng.uniform_float()), u2 = double(rng.uniform_float());
-        const double r = std::sqrt(-2.0 * std::log(u1)), th = 6.283185307179586 * u2;
-        dst[k] = static_cast<float>(r * std::cos(th));
-        if (k + 1 < n) dst[k + 1] = static_cast<float>(r * std::sin(th));
-    }
 }
 
 // env slices for parallel_for: at least 4 envs per task so the scheduling cost stays small
@@ -132,7 +120,7 @@ void Trainer::act_step() {
         // the newest published actor (one tick behind the learner at most)
         SnapshotRead info;
         if (snapshot_->read_if_newer(act_params_.data(), act_version_, &info)) act_version_ = info.version;
-        if (C_ > 0) fill_normals(eps_.data(), std::size_t(N_) * std::size_t(C_), act_rng_);
+        if (C_ > 0) rng_fill_normals(eps_.data(), std::size_t(N_) * std::size_t(C_), act_rng_);
         for (int i = 0; i < N_; i++) uni_[std::size_t(i)] = act_rng_.uniform_float();
         nn::policy_act(ad_.data(), nullptr, act_cache_, obs_.data(), C_ > 0 ? eps_.data() : nullptr,
                        K_ > 0 ? uni_.data() : nullptr, act_params_.data(), learner_->policy(), N_);
@@ -326,7 +314,7 @@ EvalResult Trainer::evaluate(int episodes, std::uint64_t seed) {
     while (active > 0) {
         const bool stochastic = tcfg_.eval_mode == ActMode::Stochastic;
         if (stochastic) {
-            fill_normals(eps.data(), eps.size(), rng);
+            rng_fill_normals(eps.data(), eps.size(), rng);
             for (auto& u : uni) u = rng.uniform_float();
         }
         nn::policy_act(ad.data(), nullptr, cache, obs.data(), stochastic && C_ > 0 ? eps.data() : nullptr,
