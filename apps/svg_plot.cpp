@@ -38,7 +38,9 @@ std::string num(double v) {
 std::string tick_label(double v) {
     char buf[32];
     const double a = std::fabs(v);
-    if (a != 0 && (a >= 1e5 || a < 1e-2)) {
+    if (a >= 1e4 && a < 1e7) {
+        std::snprintf(buf, sizeof buf, "%gk", v / 1e3);  // env-step axes: 40k, not 4e+04
+    } else if (a != 0 && (a >= 1e7 || a < 1e-2)) {
         std::snprintf(buf, sizeof buf, "%.1e", v);
     } else {
         std::snprintf(buf, sizeof buf, "%.3g", v);
