@@ -90,3 +90,9 @@ add_test(NAME envs/hsac_replay_rejects_truncated_file
 # the message names the file and line (exit 2; PASS_REGULAR_EXPRESSION checks the text, not the code)
 set_tests_properties(envs/hsac_replay_rejects_truncated_file PROPERTIES
                      PASS_REGULAR_EXPRESSION "platform_traj_truncated.csv:[0-9]+: .*truncated")
+
+# the hsac command end to end: refused input (exit 2, nothing written), and a SIGKILLed run that
+# resumes to the same result as an uninterrupted one
+add_test(NAME apps/cli_errors COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/cli_errors.sh $<TARGET_FILE:hsac>)
+add_test(NAME apps/kill_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/kill_resume.sh $<TARGET_FILE:hsac>)
+set_tests_properties(apps/kill_resume PROPERTIES TIMEOUT 600)

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Bad input gets a message naming the problem and exit code 2, and writes nothing.
+# Usage: cli_errors.sh path/to/hsac
+set -uo pipefail
+hsac=$1
+dir=$(mktemp -d /tmp/hsac_cli_XXXXXX)
+trap 'rm -rf "$dir"' EXIT
+fail=0
+expect() {  # expect "what it must say" command...
+    local want=$1
+    shift
+    local out rc
+    out=$("$@" 2>&1)
+    rc=$?
+    if [ $rc -ne 2 ] || ! grep -q -- "$want" <<<"$out"; then
+        echo "FAIL (rc $rc): $* -> $out"
+        fail=1
+    fi
+}
+expect "unknown config key 'nope'" "$hsac" train --env platform --set nope=1 --out "$dir/a"
+expect "key 'gamma'" "$hsac" train --env platform --set gamma=2 --out "$dir/a"
+expect "not one of" "$hsac" train --env platform --set weighting=best --out "$dir/a"
+expect "unknown environment 'chess'" "$hsac" train --env chess --out "$dir/a"
+expect "unknown preset" "$hsac" train --env goal --preset fastest --out "$dir/a"
+expect "unknown option '--sed'" "$hsac" train --sed 3
+expect "is not an integer" "$hsac" train --seed x
+echo '{"gamma": 0.9, "batch": "big"}' > "$dir/bad.json"
+expect "key 'batch'" "$hsac" train --env platform --config "$dir/bad.json" --out "$dir/a"
+echo '{"gamma": 0.9,' > "$dir/broken.json"
+expect "broken.json" "$hsac" train --env platform --config "$dir/broken.json" --out "$dir/a"
+echo '{"env": "goal"}' > "$dir/other.json"
+expect "written for env" "$hsac" train --env platform --config "$dir/other.json" --out "$dir/a"
+expect "no checkpoint" "$hsac" train --resume "$dir/none"
+head -c 100 /dev/urandom > "$dir/garbage.bin"
+expect "wrong magic" "$hsac" eval --checkpoint "$dir/garbage.bin"
+expect "cannot open" "$hsac" eval --checkpoint "$dir/missing.bin"
+[ ! -e "$dir/a" ] || { echo "FAIL: a refused run created its directory"; fail=1; }
+exit $fail
