@@ -106,6 +106,7 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
 Trainer::~Trainer() = default;
 
 void Trainer::act_step() {
+    commit_done_.load(std::memory_order_acquire);
     const double t0 = now_s();
     const std::size_t cd = std::size_t(std::max(C_, 1));
     if (env_steps_ < tcfg_.warmup_steps) {
@@ -141,13 +142,20 @@ void Trainer::act_step() {
     tbb::parallel_for(0, slices, [&](int s) {
         const int b = s * kEnvGrain, e = std::min(N_, b + kEnvGrain);
         env_->step_range(b, e, ad_.data(), ac_.data(), io);
+        slices_done_.fetch_add(1, std::memory_order_release);
     });
+    slices_done_.load(std::memory_order_acquire);
     env_s_ += now_s() - t0;
+    act_done_.fetch_add(1, std::memory_order_release);
 }
 
 void Trainer::learn() {
+    commit_done_.load(std::memory_order_acquire);
     const double t0 = now_s();
-    if (committed_ < std::uint64_t(std::max<std::int64_t>(tcfg_.learning_starts, tcfg_.batch))) return;
+    if (committed_ < std::uint64_t(std::max<std::int64_t>(tcfg_.learning_starts, tcfg_.batch))) {
+        learn_done_.fetch_add(1, std::memory_order_release);
+        return;
+    }
     // updates due so that updates / env steps = utd exactly (counted from the first learning tick)
     const std::int64_t due = static_cast<std::int64_t>(std::floor(tcfg_.utd * double(env_steps_))) - updates_;
     const BatchView v = batch_->view();
@@ -159,9 +167,12 @@ void Trainer::learn() {
         updates_++;
     }
     learn_s_ += now_s() - t0;
+    learn_done_.fetch_add(1, std::memory_order_release);
 }
 
 void Trainer::commit(const TrainerHooks& hooks) {
+    act_done_.load(std::memory_order_acquire);
+    learn_done_.load(std::memory_order_acquire);
     const std::size_t od = std::size_t(obs_dim_);
     // the transition's s' is the true last observation when the episode ended
     for (int i = 0; i < N_; i++) {
@@ -242,6 +253,7 @@ void Trainer::commit(const TrainerHooks& hooks) {
         hooks.on_progress(m);
     }
     if (final || (stop_at_ > 0 && env_steps_ >= stop_at_)) stop_ = true;
+    commit_done_.fetch_add(1, std::memory_order_release);
 }
 
 TrainMetrics Trainer::run(const TrainerHooks& hooks, std::int64_t stop_at) {
@@ -274,8 +286,10 @@ TrainMetrics Trainer::run(const TrainerHooks& hooks, std::int64_t stop_at) {
         flow::make_edge(act, flow::input_port<0>(join));
         flow::make_edge(lrn, flow::input_port<1>(join));
         flow::make_edge(join, done);
+        commit_done_.fetch_add(1, std::memory_order_release);  // this thread's state → the first tick
         start.try_put(ticks_);
         g.wait_for_all();
+        commit_done_.load(std::memory_order_acquire);  // the last tick's state → this thread
     }
     wall_offset_ += now_s() - wall0_;
     wall0_ = now_s();

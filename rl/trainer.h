@@ -27,6 +27,7 @@
 //   once per slice).
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -176,6 +177,10 @@ private:
     double env_s_ = 0, learn_s_ = 0, wall0_ = 0, wall_offset_ = 0, last_progress_ = 0;
     TrainMetrics last_metrics_;
     bool stop_ = false;
+    // release/acquire stamps at every cross-thread handoff of a tick: oneTBB's own synchronisation
+    // lives in an uninstrumented library, and these make the order visible to ThreadSanitizer
+    // (a few atomics per tick; the handoffs themselves are the flow graph's)
+    std::atomic<std::int64_t> slices_done_{0}, act_done_{0}, learn_done_{0}, commit_done_{0};
     std::int64_t stop_at_ = 0;
 };
 
