@@ -139,11 +139,16 @@ void Trainer::act_step() {
     const EnvStepIO io{next_obs_.data(), final_obs_.data(), reward_.data(),
                        term_.data(),     trunc_.data(),     success_.data()};
     const int slices = (N_ + kEnvGrain - 1) / kEnvGrain;
-    tbb::parallel_for(0, slices, [&](int s) {
-        const int b = s * kEnvGrain, e = std::min(N_, b + kEnvGrain);
-        env_->step_range(b, e, ad_.data(), ac_.data(), io);
-        slices_done_.fetch_add(1, std::memory_order_release);
-    });
+    slices_done_.fetch_add(1, std::memory_order_release);  // this tick's actions → the slices
+    tbb::parallel_for(
+        0, slices,
+        [&](int s) {
+            slices_done_.load(std::memory_order_acquire);
+            const int b = s * kEnvGrain, e = std::min(N_, b + kEnvGrain);
+            env_->step_range(b, e, ad_.data(), ac_.data(), io);
+            slices_done_.fetch_add(1, std::memory_order_release);
+        },
+        tbb::static_partitioner());
     slices_done_.load(std::memory_order_acquire);
     env_s_ += now_s() - t0;
     act_done_.fetch_add(1, std::memory_order_release);
