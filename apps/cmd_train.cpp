@@ -193,6 +193,8 @@ nlohmann::json summary_json(const RunConfig& cfg, const rl::TrainMetrics& m) {
                         {"train_return_mean", m.train_return_mean},
                         {"alpha_d", m.last.alpha_d},
                         {"alpha_c", m.last.alpha_c},
+                        {"env_s", m.env_s},
+                        {"learn_s", m.learn_s},
                         {"overlap_ratio", (m.env_s + m.learn_s) / w}};
     if (cfg.env == "goal") j["eval_goal_rate"] = m.eval.success_rate;
     return j;

@@ -148,7 +148,7 @@ void Trainer::act_step() {
             env_->step_range(b, e, ad_.data(), ac_.data(), io);
             slices_done_.fetch_add(1, std::memory_order_release);
         },
-        tbb::static_partitioner());
+        tbb::auto_partitioner());
     slices_done_.load(std::memory_order_acquire);
     env_s_ += now_s() - t0;
     act_done_.fetch_add(1, std::memory_order_release);
