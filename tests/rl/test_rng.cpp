@@ -60,7 +60,7 @@ TEST_CASE("rng streams resume exactly from a saved position", "[rl][rng][determi
     CHECK(a.position() == b.position());
 }
 
-TEST_CASE("uniform_below stays in range and is flat, uniform_float stays in [0, 1)", "[rl][rng]") {
+TEST_CASE("uniform_below stays in range and is flat, uniform_float stays in 0 <= u < 1", "[rl][rng]") {
     RngStream r(2024, 0);
     CHECK(r.uniform_below(1) == 0);
     // n = 3·2³⁰ rejects a quarter of raw draws: the slow path is exercised and still in range
