@@ -105,7 +105,7 @@ TEST_CASE("the log-density is the change of variables, finite for pre-tanh value
     REQUIRE(lsf.back() == Approx(40.0 - 2 * std::log(2.0)).epsilon(1e-5));
 }
 
-TEST_CASE("log-std is bounded smoothly inside [rmin, rmax]", "[gaussian]") {
+TEST_CASE("log-std is bounded smoothly inside rmin..rmax", "[gaussian]") {
     const std::vector<double> o = {-50, -3, -0.5, 0, 0.5, 3, 50};
     const int n = int(o.size());
     const std::vector<double> mean(n, 0.1), eps(n, 0.0);
@@ -177,7 +177,7 @@ TEST_CASE("squashed Gaussian SIMD kernels agree with the double reference", "[ga
     }
 }
 
-TEST_CASE("scale_to_bounds maps [-1, 1] onto each column's bounds", "[gaussian]") {
+TEST_CASE("scale_to_bounds maps -1..1 onto each column's bounds", "[gaussian]") {
     const std::vector<float> lo = {-1.0f, 0.0f, 2.0f}, hi = {1.0f, 30.0f, 6.0f};
     const std::vector<float> b = {-1.0f, -1.0f, -1.0f, 1.0f, 1.0f, 1.0f, 0.0f, 0.5f, -0.5f};
     std::vector<float> a(9);
