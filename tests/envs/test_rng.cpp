@@ -78,7 +78,8 @@ TEST_CASE("the polar normal caches its second value across calls with different 
     CHECK(b.draws == 2);
 }
 
-TEST_CASE("stream generator: same (seed, id) same stream, different ids differ, doubles in 0 <= u < 1", "[rng]") {
+TEST_CASE("stream generator: same (seed, id) same stream, different ids differ, doubles in 0 <= u < 1",
+          "[rng]") {
     he::StreamRng a = he::stream_rng(7, 3), b = he::stream_rng(7, 3);
     for (int i = 0; i < 1000; i++) REQUIRE(a.next_u64() == b.next_u64());
     std::set<std::uint64_t> firsts;
