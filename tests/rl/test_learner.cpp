@@ -15,8 +15,11 @@ namespace hr = hsac::rl;
 namespace hn = hsac::nn;
 namespace ht = hsac::test;
 
-// counting allocator hooks: the steady-state update must not allocate (malloc-backed, so gcc's
-// new/free pairing warning does not apply)
+// counting allocator hooks: the steady-state update must not allocate. Sanitizer runtimes bring their
+// own operator new (and its nothrow forms), which a malloc-backed replacement would mismatch, so the
+// counter exists only in plain builds (the dev and nosimd presets run it).
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#define HSAC_COUNT_ALLOCATIONS 1
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 
 namespace {
@@ -37,6 +40,14 @@ void operator delete(void* p) noexcept {
 void operator delete(void* p, std::size_t) noexcept {
     std::free(p);
 }
+#else
+#define HSAC_COUNT_ALLOCATIONS 0
+
+namespace {
+long g_allocs = 0;
+bool g_counting = false;
+}  // namespace
+#endif
 
 namespace {
 
@@ -345,7 +356,7 @@ TEST_CASE("update and act allocate nothing after construction", "[learner][alloc
         for (auto mode : {hr::ActMode::Stochastic, hr::ActMode::Deterministic, hr::ActMode::BestOfN})
             L.act(ad.data(), b.data(), env.data(), batch.obs.data(), 4, mode, rng);
         g_counting = false;
-        REQUIRE(g_allocs == 0);
+        if (HSAC_COUNT_ALLOCATIONS) REQUIRE(g_allocs == 0);
     }
 }
 
