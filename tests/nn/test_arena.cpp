@@ -64,7 +64,7 @@ TEST_CASE("arena Adam, clip, zero and Polyak are the flat kernels over the block
     for (std::size_t k = 0; k < ar.n; k++) REQUIRE(tgt.params[k] == Approx(ar.params[k] - 0.75f));
 }
 
-TEST_CASE("a counting workspace sizes the real one; allocations are aligned and reset by mark",
+TEST_CASE("a counting workspace sizes the real one, allocations are aligned and reset by mark",
           "[nn][arena]") {
     auto carve = [](hn::Workspace<double>& ws, double** out) {
         out[0] = hn::workspace_alloc(ws, 3);

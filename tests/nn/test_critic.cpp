@@ -136,7 +136,7 @@ TEST_CASE("critic gradients at the policy's samples match finite differences", "
     }
 }
 
-TEST_CASE("multi-pass Q_k ignores other actions' parameters; single-pass does not", "[nn][critic]") {
+TEST_CASE("multi-pass Q_k ignores other actions' parameters, single-pass does not", "[nn][critic]") {
     const auto space = hn::action_space_parameterised({1, 1, 1});
     for (bool mp : {true, false}) {
         hn::ParamLayout lay;

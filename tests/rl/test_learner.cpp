@@ -303,7 +303,7 @@ TEST_CASE("a one-step hybrid bandit: the policy finds the right action and its p
     }
 }
 
-TEST_CASE("same seed, same bits; state save and load resume bit-identically", "[learner][determinism]") {
+TEST_CASE("same seed, same bits, and state save and load resume bit-identically", "[learner][determinism]") {
     auto cfg = tiny_config(representations()[4]);
     cfg.hidden_act = hsac::kernels::Act::Relu;
     hr::Learner a(cfg), b(cfg);
