@@ -25,6 +25,12 @@ endif()
 if(HSAC_SANITIZE)
     add_compile_options(-fsanitize=${HSAC_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
     add_link_options(-fsanitize=${HSAC_SANITIZE})
+    if(HSAC_SANITIZE MATCHES "undefined")
+        # oneTBB's flow graph keeps tasks in type-erased storage whose vtables live in libtbb, which
+        # UBSan's vptr check cannot see through (a false "invalid vptr" on every graph task)
+        add_compile_options(-fno-sanitize=vptr)
+        add_link_options(-fno-sanitize=vptr)
+    endif()
 endif()
 
 find_package(xtl REQUIRED)   # Debian's xsimd target links a bare xtl: find it first
