@@ -6,8 +6,9 @@ set -euo pipefail
 hsac=$1
 dir=$(mktemp -d /tmp/hsac_kill_XXXXXX)
 trap 'rm -rf "$dir"' EXIT
-args=(--env platform --seed 7 --quiet --set total_env_steps=8000 --set checkpoint_every=500 --set eval_every=0
-      --set final_eval_episodes=200 --set threads=2)
+# small enough for the sanitizer presets (ASan runs it about 30x slower than Release)
+args=(--env platform --seed 7 --quiet --set total_env_steps=3000 --set warmup_steps=500 --set learning_starts=500
+      --set checkpoint_every=250 --set eval_every=0 --set final_eval_episodes=50 --set threads=2)
 "$hsac" train "${args[@]}" --out "$dir/full" --json | tail -1 > "$dir/full.json"
 "$hsac" train "${args[@]}" --out "$dir/killed" > /dev/null 2>&1 &
 pid=$!
