@@ -211,7 +211,8 @@ int cmd_train(int argc, char** argv, int first) {
                {"config", "FILE", "JSON object of config keys, applied after the preset"},
                {"set", "KEY=VALUE", "override one config key (see --help-keys)", "", true},
                {"seed", "N", "random seed", "0"},
-               {"out", "DIR", "run directory", "runs/<env>-s<seed>"},
+               {"out", "DIR", "run directory (refused if it holds a run)",
+                "runs/<env>-s<seed>[-N], the first free"},
                {"resume", "DIR", "continue the run in DIR from its last checkpoint"},
                {"stop-at", "N", "stop after N env steps (a partial run that --resume continues)"},
                {"quiet", "", "no progress line"},
@@ -267,6 +268,10 @@ int cmd_train(int argc, char** argv, int first) {
         cfg.seed = std::uint64_t(args.integer("seed", 0, 0, (1LL << 62)));
         config_finalise(cfg);
         dir = args.str("out", "runs/" + cfg.env + "-s" + std::to_string(cfg.seed));
+        // the default directory never refuses: a second run takes the next free suffix
+        if (!args.has("out"))
+            for (int n = 2; file_exists(dir + "/checkpoints/latest.bin"); n++)
+                dir = "runs/" + cfg.env + "-s" + std::to_string(cfg.seed) + "-" + std::to_string(n);
         if (file_exists(dir + "/checkpoints/latest.bin"))
             throw UsageError("train: '" + dir + "' already holds a run (use --resume " + dir +
                              " or another --out)");
