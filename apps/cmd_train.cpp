@@ -200,6 +200,15 @@ nlohmann::json summary_json(const RunConfig& cfg, const rl::TrainMetrics& m) {
     return j;
 }
 
+// every --set KEY=VALUE, in order
+void apply_sets(RunConfig& cfg, const Args& args) {
+    for (const auto& s : args.all("set")) {
+        const auto eq = s.find('=');
+        if (eq == std::string::npos) throw UsageError("train --set: '" + s + "' is not KEY=VALUE");
+        config_set(cfg, s.substr(0, eq), s.substr(eq + 1));
+    }
+}
+
 }  // namespace
 
 int cmd_train(int argc, char** argv, int first) {
@@ -239,11 +248,7 @@ int cmd_train(int argc, char** argv, int first) {
         const std::string ckpt = dir + "/checkpoints/latest.bin";
         if (!file_exists(ckpt)) throw UsageError("train --resume: no checkpoint at '" + ckpt + "'");
         checkpoint_read(ckpt, cfg, resume_state);
-        for (const auto& s : args.all("set")) {
-            const auto eq = s.find('=');
-            if (eq == std::string::npos) throw UsageError("train --set: '" + s + "' is not KEY=VALUE");
-            config_set(cfg, s.substr(0, eq), s.substr(eq + 1));
-        }
+        apply_sets(cfg, args);
         config_finalise(cfg);
     } else {
         cfg = preset_config(args.str("env", "platform"), args.str("preset", "default"));
@@ -260,11 +265,7 @@ int cmd_train(int argc, char** argv, int first) {
                                  "', not '" + cfg.env + "'");
             config_apply_json(cfg, j, path);
         }
-        for (const auto& s : args.all("set")) {
-            const auto eq = s.find('=');
-            if (eq == std::string::npos) throw UsageError("train --set: '" + s + "' is not KEY=VALUE");
-            config_set(cfg, s.substr(0, eq), s.substr(eq + 1));
-        }
+        apply_sets(cfg, args);
         cfg.seed = std::uint64_t(args.integer("seed", 0, 0, (1LL << 62)));
         config_finalise(cfg);
         dir = args.str("out", "runs/" + cfg.env + "-s" + std::to_string(cfg.seed));

@@ -75,18 +75,8 @@ inline fbatch act_grad_vec(fbatch y, Act act) {
     return fbatch(1.0f);
 }
 
-// loads n ≤ kW lanes (full when n == kW) without touching memory past p + n
-inline fbatch load_n(const float* p, int n) {
-    return n == kW ? simd::load(p) : simd::load_partial(p, n);
-}
-
-inline void store_n(float* p, fbatch v, int n) {
-    if (n == kW) {
-        simd::store(p, v);
-    } else {
-        simd::store_partial(p, v, n);
-    }
-}
+using simd::load_n;
+using simd::store_n;
 
 // lanes of vector v in a panel holding no outputs
 inline int lanes(int no, int v) {

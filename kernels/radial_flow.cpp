@@ -13,20 +13,7 @@ namespace hsac::kernels {
 using simd::fbatch;
 using simd::kW;
 
-namespace {
-
-inline fbatch ld(const float* p, int r) {
-    return r == kW ? simd::load(p) : simd::load_partial(p, r);
-}
-
-inline void st(float* p, fbatch v, int r) {
-    if (r == kW)
-        simd::store(p, v);
-    else
-        simd::store_partial(p, v, r);
-}
-
-}  // namespace
+namespace {}  // namespace
 
 void radial_flows_forward(float* zs, float* logdet, const float* params, int N, int B, int m) {
     const std::size_t S = std::size_t(m) * B;
@@ -43,19 +30,19 @@ void radial_flows_forward(float* zs, float* logdet, const float* params, int N, 
             float* zout = zs + std::size_t(t + 1) * S + k;
             fbatch r2(0.0f);
             for (int d = 0; d < m; d++) {
-                const fbatch v = ld(zin + std::size_t(d) * B, r) - fbatch(p[d]);
+                const fbatch v = simd::load_n(zin + std::size_t(d) * B, r) - fbatch(p[d]);
                 r2 = simd::fma(v, v, r2);
             }
             const fbatch h = fbatch(1.0f) / (fbatch(alpha) + xsimd::sqrt(r2 + eps));
             const fbatch bh = fbatch(beta) * h;
             for (int d = 0; d < m; d++) {
-                const fbatch z = ld(zin + std::size_t(d) * B, r);
-                st(zout + std::size_t(d) * B, simd::fma(bh, z - fbatch(p[d]), z), r);
+                const fbatch z = simd::load_n(zin + std::size_t(d) * B, r);
+                simd::store_n(zout + std::size_t(d) * B, simd::fma(bh, z - fbatch(p[d]), z), r);
             }
             // log1p keeps L exactly 0 at beta = 0 and accurate near it
             acc = acc + simd::fma(m1, xsimd::log1p(bh), xsimd::log1p(fbatch(alpha) * bh * h));
         }
-        st(logdet + k, acc, r);
+        simd::store_n(logdet + k, acc, r);
     }
 }
 
@@ -109,22 +96,23 @@ void radial_flows_forward_grouped(float* zs, float* logdet, const float* const* 
                 fbatch r2(0.0f);
                 for (int d = 0; d < m; d++) {
                     for (int j = 0; j < r; j++) z0[j] = lane[j][off + d];
-                    const fbatch v = ld(zin + std::size_t(d) * R, r) - fbatch::load_aligned(z0);
+                    const fbatch v = simd::load_n(zin + std::size_t(d) * R, r) - fbatch::load_aligned(z0);
                     r2 = simd::fma(v, v, r2);
                 }
                 const fbatch h = fbatch(1.0f) / (alpha + xsimd::sqrt(r2 + eps));
                 const fbatch bh = beta * h;
                 for (int d = 0; d < m; d++) {
                     for (int j = 0; j < r; j++) z0[j] = lane[j][off + d];
-                    const fbatch z = ld(zin + std::size_t(d) * R, r);
-                    st(zout + std::size_t(d) * R, simd::fma(bh, z - fbatch::load_aligned(z0), z), r);
+                    const fbatch z = simd::load_n(zin + std::size_t(d) * R, r);
+                    simd::store_n(zout + std::size_t(d) * R, simd::fma(bh, z - fbatch::load_aligned(z0), z),
+                                  r);
                 }
                 // log1p keeps L exactly 0 at beta = 0; m = 1 has no (m − 1) term
                 const fbatch lb = xsimd::log1p(alpha * bh * h);
                 acc = acc + (m > 1 ? simd::fma(m1, xsimd::log1p(bh), lb) : lb);
             }
         }
-        st(logdet + k, acc, r);
+        simd::store_n(logdet + k, acc, r);
     }
 }
 
@@ -148,9 +136,9 @@ void radial_flows_backward(float* dz, float* dparams, float* g, const float* dzN
             const int r = B - k < kW ? B - k : kW;
             fbatch r2(0.0f), vg(0.0f);
             for (int d = 0; d < m; d++) {
-                const fbatch v = ld(zin + std::size_t(d) * B + k, r) - fbatch(p[d]);
+                const fbatch v = simd::load_n(zin + std::size_t(d) * B + k, r) - fbatch(p[d]);
                 r2 = simd::fma(v, v, r2);
-                vg = simd::fma(v, ld(g + std::size_t(d) * B + k, r), vg);
+                vg = simd::fma(v, simd::load_n(g + std::size_t(d) * B + k, r), vg);
             }
             const fbatch rr = xsimd::sqrt(r2 + eps);
             const fbatch h = one / (alpha + rr);
@@ -158,10 +146,10 @@ void radial_flows_backward(float* dz, float* dparams, float* g, const float* dzN
             const fbatch A = one + bh;
             const fbatch bh2 = bh * h;
             const fbatch Bq = simd::fma(alpha, bh2, one);
-            const fbatch gL = dlogdet ? ld(dlogdet + k, r) : fbatch(0.0f);
+            const fbatch gL = dlogdet ? simd::load_n(dlogdet + k, r) : fbatch(0.0f);
             const fbatch dLdr = m1 * (-bh2) / A - two * alpha * bh2 * h / Bq;
-            st(bh_row + k, bh, r);
-            st(cv_row + k, (gL * dLdr - bh2 * vg) / rr, r);
+            simd::store_n(bh_row + k, bh, r);
+            simd::store_n(cv_row + k, (gL * dLdr - bh2 * vg) / rr, r);
             const fbatch da = gL * (m1 * (-bh2) / A + bh2 * (one - two * alpha * h) / Bq) - bh2 * vg;
             const fbatch db = h * vg + gL * (m1 * h / A + alpha * h * h / Bq);
             dalpha += double(simd::hsum(da));
@@ -174,11 +162,12 @@ void radial_flows_backward(float* dz, float* dparams, float* g, const float* dzN
             for (int k = 0; k < B; k += kW) {
                 const int r = B - k < kW ? B - k : kW;
                 float* gk = g + std::size_t(d) * B + k;
-                const fbatch gv = ld(gk, r);
+                const fbatch gv = simd::load_n(gk, r);
                 const fbatch delta = simd::fma(
-                    ld(bh_row + k, r), gv, ld(cv_row + k, r) * (ld(zin + std::size_t(d) * B + k, r) - z0));
+                    simd::load_n(bh_row + k, r), gv,
+                    simd::load_n(cv_row + k, r) * (simd::load_n(zin + std::size_t(d) * B + k, r) - z0));
                 dz0 -= double(simd::hsum(delta));
-                st(gk, gv + delta, r);
+                simd::store_n(gk, gv + delta, r);
             }
             dp[d] += static_cast<float>(dz0);
         }

@@ -65,4 +65,17 @@ inline void store_partial(float* p, fbatch v, int n) {
     for (int k = 0; k < n; k++) p[k] = tmp[k];
 }
 
+// n ≤ kW lanes: a full load or store when n = kW, a masked one in the tail
+inline fbatch load_n(const float* p, int n) {
+    return n == kW ? load(p) : load_partial(p, n);
+}
+
+inline void store_n(float* p, fbatch v, int n) {
+    if (n == kW) {
+        store(p, v);
+    } else {
+        store_partial(p, v, n);
+    }
+}
+
 }  // namespace hsac::kernels::simd

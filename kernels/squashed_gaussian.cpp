@@ -14,18 +14,6 @@ using simd::kW;
 
 namespace {
 
-// lanes [0, r) of p: a full load when r = kW, a masked one in the tail
-inline fbatch ld(const float* p, int r) {
-    return r == kW ? simd::load(p) : simd::load_partial(p, r);
-}
-
-inline void st(float* p, fbatch v, int r) {
-    if (r == kW)
-        simd::store(p, v);
-    else
-        simd::store_partial(p, v, r);
-}
-
 // calls body(k, r) for every chunk of at most kW elements of [0, n)
 template <class F>
 inline void chunks(int n, F&& body) {
@@ -45,11 +33,11 @@ void gaussian_forward(float* u, float* rho, float* logp, const float* mean, cons
     const fbatch half_range((rmax - rmin) * 0.5f), lo(rmin), one(1.0f), half(0.5f);
     const fbatch half_log_2pi(0.918938533204672742f);
     chunks(n, [&](int k, int r) {
-        const fbatch e = ld(eps + k, r);
-        const fbatch rh = simd::fma(half_range, xsimd::tanh(ld(o + k, r)) + one, lo);
-        st(rho + k, rh, r);
-        st(u + k, simd::fma(xsimd::exp(rh), e, ld(mean + k, r)), r);
-        st(logp + k, -(half * e * e) - half_log_2pi - rh, r);
+        const fbatch e = simd::load_n(eps + k, r);
+        const fbatch rh = simd::fma(half_range, xsimd::tanh(simd::load_n(o + k, r)) + one, lo);
+        simd::store_n(rho + k, rh, r);
+        simd::store_n(u + k, simd::fma(xsimd::exp(rh), e, simd::load_n(mean + k, r)), r);
+        simd::store_n(logp + k, -(half * e * e) - half_log_2pi - rh, r);
     });
 }
 
@@ -57,31 +45,32 @@ void gaussian_backward(float* dmean, float* dout, const float* du, const float* 
                        const float* rho, const float* eps, int n, float rmin, float rmax) {
     const fbatch half_range((rmax - rmin) * 0.5f), one(1.0f), zero(0.0f);
     chunks(n, [&](int k, int r) {
-        const fbatch g = du ? ld(du + k, r) : zero;
-        const fbatch gl = dlogp ? ld(dlogp + k, r) : zero;
-        const fbatch t = xsimd::tanh(ld(o + k, r));
-        if (du) st(dmean + k, ld(dmean + k, r) + g, r);
-        const fbatch drho = g * xsimd::exp(ld(rho + k, r)) * ld(eps + k, r) - gl;
-        st(dout + k, simd::fma(drho * half_range, (one - t) * (one + t), ld(dout + k, r)), r);
+        const fbatch g = du ? simd::load_n(du + k, r) : zero;
+        const fbatch gl = dlogp ? simd::load_n(dlogp + k, r) : zero;
+        const fbatch t = xsimd::tanh(simd::load_n(o + k, r));
+        if (du) simd::store_n(dmean + k, simd::load_n(dmean + k, r) + g, r);
+        const fbatch drho = g * xsimd::exp(simd::load_n(rho + k, r)) * simd::load_n(eps + k, r) - gl;
+        simd::store_n(dout + k,
+                      simd::fma(drho * half_range, (one - t) * (one + t), simd::load_n(dout + k, r)), r);
     });
 }
 
 void tanh_squash_forward(float* b, float* logp, const float* z, int n) {
     const fbatch log2(0.693147180559945309f), m2(-2.0f);
     chunks(n, [&](int k, int r) {
-        const fbatch x = ld(z + k, r);
-        st(b + k, xsimd::tanh(x), r);
-        st(logp + k, m2 * (log2 - x - softplus(m2 * x)), r);
+        const fbatch x = simd::load_n(z + k, r);
+        simd::store_n(b + k, xsimd::tanh(x), r);
+        simd::store_n(logp + k, m2 * (log2 - x - softplus(m2 * x)), r);
     });
 }
 
 void tanh_squash_backward(float* dz, const float* db, const float* dlogp, const float* b, int n) {
     const fbatch one(1.0f), two(2.0f), zero(0.0f);
     chunks(n, [&](int k, int r) {
-        const fbatch bb = ld(b + k, r);
-        const fbatch g = db ? ld(db + k, r) * ((one - bb) * (one + bb)) : zero;
-        const fbatch gl = dlogp ? ld(dlogp + k, r) * (two * bb) : zero;
-        st(dz + k, ld(dz + k, r) + g + gl, r);
+        const fbatch bb = simd::load_n(b + k, r);
+        const fbatch g = db ? simd::load_n(db + k, r) * ((one - bb) * (one + bb)) : zero;
+        const fbatch gl = dlogp ? simd::load_n(dlogp + k, r) * (two * bb) : zero;
+        simd::store_n(dz + k, simd::load_n(dz + k, r) + g + gl, r);
     });
 }
 
