@@ -175,6 +175,14 @@ std::string fmt_eta(double s) {
     return b;
 }
 
+// time left at the current rate, to whichever budget (env steps or episodes) is met first
+double eta_s(const rl::TrainerConfig& t, const rl::TrainMetrics& m) {
+    double done = double(m.env_steps) / double(t.total_env_steps);
+    if (t.total_episodes > 0) done = std::max(done, double(m.episodes) / double(t.total_episodes));
+    if (done <= 0) return -1;
+    return m.wall_s * (1 - std::min(done, 1.0)) / done;
+}
+
 nlohmann::json summary_json(const RunConfig& cfg, const rl::TrainMetrics& m) {
     const double w = std::max(m.wall_s, 1e-9);
     nlohmann::json j = {{"env", cfg.env},
@@ -309,11 +317,10 @@ int cmd_train(int argc, char** argv, int first) {
                 ev = b;
             }
             std::fprintf(stderr,
-                         "\r[%s] %" PRId64 "/%" PRId64
-                         " steps  %.0f steps/s  %.0f updates/s  eval %s  train %.3f  ETA %s   ",
-                         cfg.env.c_str(), m.env_steps, total, sps, double(m.updates) / w, ev.c_str(),
-                         m.train_return_mean,
-                         fmt_eta(double(total - m.env_steps) / std::max(sps, 1e-9)).c_str());
+                         "\r[%s] %" PRId64 "/%" PRId64 " steps  %" PRId64
+                         " episodes  %.0f steps/s  %.0f updates/s  eval %s  train %.3f  ETA %s   ",
+                         cfg.env.c_str(), m.env_steps, total, m.episodes, sps, double(m.updates) / w,
+                         ev.c_str(), m.train_return_mean, fmt_eta(eta_s(cfg.trainer, m)).c_str());
             std::fflush(stderr);
         };
     const rl::TrainMetrics m = trainer->run(hooks, stop_at);

@@ -158,6 +158,8 @@ const std::vector<Key>& keys() {
                 [](L& c) { return &c.trainer.num_envs; }),
         int_key("total_env_steps", 1, 1e12, "training budget in env steps",
                 [](L& c) { return &c.trainer.total_env_steps; }),
+        int_key("total_episodes", 0, 1e12, "a second budget in training episodes (0: none; first met ends)",
+                [](L& c) { return &c.trainer.total_episodes; }),
         int_key("warmup_steps", 0, 1e12, "uniformly random actions for the first N env steps",
                 [](L& c) { return &c.trainer.warmup_steps; }),
         int_key("learning_starts", 0, 1e12, "no updates before the replay holds N transitions",

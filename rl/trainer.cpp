@@ -35,6 +35,7 @@ void trainer_config_validate(const TrainerConfig& c) {
     auto bad = [](const std::string& what) { throw std::invalid_argument("trainer config: " + what); };
     if (c.num_envs < 1 || c.num_envs > 4096) bad("num_envs must be in [1, 4096]");
     if (c.total_env_steps < 1) bad("total_env_steps must be positive");
+    if (c.total_episodes < 0) bad("total_episodes must be ≥ 0");
     if (c.warmup_steps < 0 || c.learning_starts < 0) bad("warmup_steps and learning_starts must be ≥ 0");
     if (!(c.utd > 0 && c.utd <= 64)) bad("utd must be in (0, 64]");
     if (c.batch < 1) bad("batch must be positive");
@@ -237,7 +238,7 @@ void Trainer::commit(const TrainerHooks& hooks) {
         m.eval = last_metrics_.eval;
         return m;
     };
-    const bool final = env_steps_ >= tcfg_.total_env_steps;
+    const bool final = finished();
     if (env_steps_ >= next_eval_ || final) {
         TrainMetrics m = metrics();
         m.eval = evaluate(final ? tcfg_.final_eval_episodes : tcfg_.eval_episodes,
@@ -261,13 +262,18 @@ void Trainer::commit(const TrainerHooks& hooks) {
     commit_done_.fetch_add(1, std::memory_order_release);
 }
 
+bool Trainer::finished() const {
+    return env_steps_ >= tcfg_.total_env_steps ||
+           (tcfg_.total_episodes > 0 && episodes_ >= tcfg_.total_episodes);
+}
+
 TrainMetrics Trainer::run(const TrainerHooks& hooks, std::int64_t stop_at) {
     namespace flow = tbb::flow;
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(tcfg_.threads));
     wall0_ = now_s();
     last_progress_ = wall0_;
     stop_at_ = stop_at;
-    stop_ = env_steps_ >= tcfg_.total_env_steps;
+    stop_ = finished();
     if (!stop_) {
         flow::graph g;
         flow::broadcast_node<std::int64_t> start(g);

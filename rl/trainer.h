@@ -72,6 +72,9 @@ public:
 struct TrainerConfig {
     int num_envs = 8;
     std::int64_t total_env_steps = 100000;
+    // a second budget in training episodes (0: none): training ends at the first tick after which
+    // either budget is met (MP-DQN's protocol counts episodes: specs/evaluation.md §2)
+    std::int64_t total_episodes = 0;
     std::int64_t warmup_steps = 1000;     // uniformly random actions before this many env steps
     std::int64_t learning_starts = 1000;  // no updates before the ring holds this many transitions
     double utd = 1.0;                     // updates per env step
@@ -122,7 +125,7 @@ public:
     Trainer(const Trainer&) = delete;
     Trainer& operator=(const Trainer&) = delete;
 
-    // trains until total_env_steps (or stop_at, if smaller and > 0), then runs the final evaluation
+    // trains until a budget is met (or stop_at, if smaller and > 0), then runs the final evaluation
     // when the budget is reached; returns the last metrics
     TrainMetrics run(const TrainerHooks& hooks, std::int64_t stop_at = 0);
 
@@ -136,6 +139,11 @@ public:
     Learner& learner() { return *learner_; }
 
     std::int64_t env_steps() const { return env_steps_; }
+
+    std::int64_t episodes() const { return episodes_; }
+
+    // a budget is met: the run is over (its final evaluation is done)
+    bool finished() const;
 
 private:
     void act_step();

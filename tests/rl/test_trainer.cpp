@@ -206,3 +206,26 @@ TEST_CASE("trainer config errors name the field", "[trainer]") {
     s2.t.buffer = 4;
     REQUIRE_THROWS_WITH(s2.make(), Catch::Matchers::Contains("buffer"));
 }
+
+TEST_CASE("an episode budget ends training at the first tick that meets it", "[trainer]") {
+    Setup s(2, 100000);
+    s.t.total_episodes = 40;
+    auto tr = s.make();
+    int evals = 0;
+    hr::TrainerHooks hooks;
+    hooks.on_eval = [&](const hr::TrainMetrics&) { evals++; };
+    const hr::TrainMetrics m = tr->run(hooks);
+    // each tick ends at most num_envs episodes, and the tick before did not reach the budget
+    REQUIRE(m.episodes >= 40);
+    REQUIRE(m.episodes < 40 + s.t.num_envs);
+    REQUIRE(m.env_steps < 100000);
+    REQUIRE(tr->finished());
+    REQUIRE(m.eval.episodes == s.t.final_eval_episodes);
+    REQUIRE(evals == 1);
+    // a finished run does not train further
+    const std::int64_t steps = m.env_steps;
+    tr->run({});
+    REQUIRE(tr->env_steps() == steps);
+    s.t.total_episodes = -1;
+    REQUIRE_THROWS_WITH(hr::trainer_config_validate(s.t), Catch::Contains("total_episodes"));
+}
