@@ -62,8 +62,13 @@ void zero_any(T* x, std::size_t n) {
 void learner_config_validate(const LearnerConfig& cfg) {
     auto bad = [](const std::string& what) { throw std::invalid_argument("learner config: " + what); };
     nn::action_space_validate(cfg.space);
-    if (cfg.space.discrete.size() > 1)
-        bad("several discrete components (case 6) are not supported by this learner; use one component");
+    if (cfg.space.discrete.size() > 1) {
+        if (cfg.space.discrete.size() > 64) bad("at most 64 discrete components");
+        for (const auto& c : cfg.space.continuous)
+            if (c.mode != nn::ContinuousMode::Independent)
+                bad("with several discrete components (case 6) continuous components must be independent "
+                    "of the discrete choice");
+    }
     if (cfg.obs_dim < 1) bad("obs_dim must be at least 1");
     if (cfg.max_batch < 1) bad("max_batch must be at least 1");
     for (int h : cfg.actor_hidden)
@@ -137,22 +142,36 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     cs.act = cfg_.hidden_act;
     cs.multipass =
         lay.depends_on_discrete && lay.D == 1 && Kc_ > 1 && (cfg_.multipass || lay.has_conditioned);
+    cs.heads = cfg_.critic_heads;
     nn::ParamLayout lc;
     critic_net_ = nn::critic_layout(lc, cs, cfg_.space);
     block_create(critic_, lc.size);
     nn::critic_init(critic_.p, critic_net_, cfg_.seed * 3 + 2);
     target_.assign(critic_.p, critic_.p + critic_.n);
+    D_ = lay.D;
+    nd_ = std::max(D_, 1);
+    md_k_ = lay.K;
+    md_off_ = lay.logit_off;
+    md_.D = D_;
+    md_.K = md_k_.data();
+    md_.off = md_off_.data();
+    md_.joint = cfg_.critic_heads == nn::CriticHeads::Joint;
+    md_.n_out = critic_net_.n_out;
 
     // temperatures and their targets: H̄_d = ε-greedy entropy, H̄_c = −scale · (dims an action uses)
-    const bool per_action = cfg_.weighting.mode == ContWeighting::PerActionAlpha;
+    // (one α_d per discrete component: a single joint constraint lets one component collapse while
+    // another stays uniform, §3.6)
+    const bool per_action = cfg_.weighting.mode == ContWeighting::PerActionAlpha && D_ <= 1;
     const int n_ac = per_action ? Kc_ : 1;
-    log_alpha_.assign(1 + std::size_t(n_ac), 0.0);
-    log_alpha_[0] = std::log(cfg_.init_alpha_d);
-    for (int k = 0; k < n_ac; k++) log_alpha_[1 + std::size_t(k)] = std::log(cfg_.init_alpha_c);
+    log_alpha_.assign(std::size_t(nd_ + n_ac), 0.0);
+    for (int i = 0; i < nd_; i++) log_alpha_[std::size_t(i)] = std::log(cfg_.init_alpha_d);
+    for (int k = 0; k < n_ac; k++) log_alpha_[std::size_t(nd_ + k)] = std::log(cfg_.init_alpha_c);
     alpha_m_.assign(log_alpha_.size(), 0.0);
     alpha_v_.assign(log_alpha_.size(), 0.0);
     alpha_g_.assign(log_alpha_.size(), 0.0);
-    target_d_ = lay.D > 0 ? epsgreedy_entropy(lay.K[0], cfg_.target_entropy_d_eps) : 0.0;
+    target_d_.assign(std::size_t(nd_), 0.0);
+    for (int i = 0; i < D_; i++)
+        target_d_[std::size_t(i)] = epsgreedy_entropy(lay.K[std::size_t(i)], cfg_.target_entropy_d_eps);
     std::vector<double> dims_k(std::size_t(Kc_), 0.0);
     for (const auto& h : lay.heads)
         for (int k = 0; k < Kc_; k++)
@@ -168,9 +187,11 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     const int B = cfg_.max_batch;
     pc_ = nn::policy_cache_create<T>(policy_, B);
     ccache_ = nn::critic_cache_create<T>(critic_net_, B);
-    const std::size_t sb = std::size_t(B), sc = std::size_t(std::max(C_, 1)), sk = std::size_t(Kc_);
-    const std::size_t need = sb * std::size_t(std::max(cc_, 1)) + sb * sk * 8 + sb * sc * 3 + sb * 2 + sk +
-                             critic_.n + 16 * nn::kArenaAlign;
+    // per-action scratch is (B, Kc), or for several components (B, n_out) and (B, n_logits)
+    const std::size_t sb = std::size_t(B), sc = std::size_t(std::max(C_, 1)),
+                      sk = std::size_t(std::max({Kc_, critic_net_.n_out, lay.n_logits}));
+    const std::size_t need = sb * std::size_t(std::max(cc_, 1)) + sb * sk * 8 + sb * sc * 3 + sb * 3 + sk +
+                             std::size_t(nd_) + critic_.n + 20 * nn::kArenaAlign;
     nn::workspace_reserve(scratch_, need);
     auto take = [&](std::size_t n) { return nn::workspace_alloc(scratch_, n); };
     slots_ = take(sb * std::size_t(std::max(cc_, 1)));
@@ -188,29 +209,112 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     v_ = take(sb);
     y_ = take(sb);
     alpha_ck_ = take(sk);
+    alpha_di_ = take(std::size_t(nd_));
+    ell_ = take(sb);
     cgrad_scratch_ = take(critic_.n);
-    tmp_ad_.assign(sb, 0);
-    cand_.assign(sb, 0);
+    tmp_ad_.assign(sb * std::size_t(nd_), 0);
+    cand_.assign(sb + sb * std::size_t(nd_), 0);
     // without a discrete component the policy has p = 1, logp = 0 for its single "action"
     std::fill(tmp_p_, tmp_p_ + sb * sk, T(1));
     std::fill(tmp_logp_, tmp_logp_ + sb * sk, T(0));
 }
 
 template <class T>
+double LearnerT<T>::alpha_d(int i) const {
+    return std::exp(log_alpha_[std::size_t(i)]);
+}
+
+template <class T>
 double LearnerT<T>::alpha_d() const {
-    return std::exp(log_alpha_[0]);
+    double s = 0;
+    for (int i = 0; i < nd_; i++) s += alpha_d(i);
+    return s / nd_;
 }
 
 template <class T>
 double LearnerT<T>::alpha_c(int k) const {
-    return std::exp(log_alpha_[log_alpha_.size() == 2 ? 1 : 1 + std::size_t(k)]);
+    const std::size_t n_ac = log_alpha_.size() - std::size_t(nd_);
+    return std::exp(log_alpha_[std::size_t(nd_) + (n_ac == 1 ? 0 : std::size_t(k))]);
 }
 
 template <class T>
 double LearnerT<T>::alpha_c() const {
     double s = 0;
-    for (std::size_t k = 1; k < log_alpha_.size(); k++) s += std::exp(log_alpha_[k]);
-    return s / double(log_alpha_.size() - 1);
+    for (std::size_t k = std::size_t(nd_); k < log_alpha_.size(); k++) s += std::exp(log_alpha_[k]);
+    return s / double(log_alpha_.size() - std::size_t(nd_));
+}
+
+template <class T>
+const T* LearnerT<T>::ell_column(int B) {
+    if (C_ == 0) return nullptr;
+    for (int b = 0; b < B; b++) ell_[b] = pc_.ellk[at(b, 0, Kc_)];
+    return ell_;
+}
+
+template <class T>
+double LearnerT<T>::entropy_sum(int b) const {
+    double h = 0;
+    for (int i = 0; i < D_; i++) h += double(pc_.entropy[std::ptrdiff_t(i) * pc_.B + b]);
+    return h;
+}
+
+template <class T>
+double LearnerT<T>::critic_grads_multi(const LearnerBatch<T>& batch, int B, const T* eps_next) {
+    const std::size_t nq = std::size_t(B) * std::size_t(md_.n_out);
+    nn::policy_forward(pc_, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B);
+    nn::critic_forward_actions(ccache_, batch.next_obs, pc_.b, target_.data(), critic_net_, B);
+    for (std::size_t i = 0; i < nq; i++) qmin_[i] = std::min(ccache_.qsel[0][i], ccache_.qsel[1][i]);
+    for (int i = 0; i < D_; i++) alpha_di_[i] = static_cast<T>(alpha_d(i));
+    multi_soft_value(v_, pc_.p, pc_.logp, qmin_, ell_column(B), alpha_di_, static_cast<T>(alpha_c(0)), md_,
+                     B);
+    td_targets(y_, batch.reward, batch.terminated, v_, static_cast<T>(cfg_.gamma),
+               static_cast<T>(cfg_.reward_scale), B);
+    if (cc_ > 0) to_slots(slots_, batch.action_c, tmp_ad_.data(), B);
+    zero_any(critic_.g, critic_.n);
+    nn::critic_forward(ccache_, batch.obs, cc_ > 0 ? slots_ : static_cast<const T*>(nullptr), nullptr,
+                       critic_.p, critic_net_, B);
+    const double loss = double(multi_critic_loss(dq1_, ccache_.q[0], batch.action_d, y_, md_, B)) +
+                        double(multi_critic_loss(dq2_, ccache_.q[1], batch.action_d, y_, md_, B));
+    double qs = 0;
+    for (int r = 0; r < B; r++) {
+        const std::int32_t* a = batch.action_d + at(r, 0, D_);
+        if (md_.joint) {
+            qs += double(ccache_.q[0][at(r, multi_joint_index(md_, a), md_.n_out)]);
+        } else {
+            for (int i = 0; i < D_; i++)
+                qs += double(ccache_.q[0][at(r, md_off_[std::size_t(i)] + a[i], md_.n_out)]) / D_;
+        }
+    }
+    q_mean_ = qs / B;
+    nn::critic_backward(critic_.g, static_cast<T*>(nullptr), ccache_, dq1_, dq2_, critic_.p, critic_net_);
+    return loss;
+}
+
+template <class T>
+double LearnerT<T>::actor_grads_multi(const LearnerBatch<T>& batch, int B, const T* eps) {
+    nn::policy_forward(pc_, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B);
+    nn::critic_forward_actions(ccache_, batch.obs, pc_.b, critic_.p, critic_net_, B);
+    for (int i = 0; i < D_; i++) alpha_di_[i] = static_cast<T>(alpha_d(i));
+    // dJ/dell goes to v_ (free in the actor step)
+    const double J = double(multi_actor_loss(dp_, dlogp_, C_ > 0 ? v_ : static_cast<T*>(nullptr), dq1_, dq2_,
+                                             pc_.p, pc_.logp, ell_column(B), ccache_.qsel[0], ccache_.qsel[1],
+                                             alpha_di_, static_cast<T>(alpha_c(0)), md_, B));
+    zero_any(actor_.g, actor_.n);
+    nn::PolicyGrad<T> up;
+    up.dp = dp_;
+    up.dlogp = dlogp_;
+    if (C_ > 0) {
+        // the independent heads read dJ/dell from column 0 of dellk
+        zero_any(dellk_, std::size_t(B) * std::size_t(Kc_));
+        for (int b = 0; b < B; b++) dellk_[at(b, 0, Kc_)] = v_[b];
+        zero_any(dsample_, std::size_t(B) * C_);
+        zero_any(cgrad_scratch_, critic_.n);
+        nn::critic_backward_actions(dsample_, cgrad_scratch_, ccache_, dq1_, dq2_, critic_.p, critic_net_);
+        up.dsample = dsample_;
+        up.dellk = dellk_;
+    }
+    nn::policy_backward(static_cast<T*>(nullptr), actor_.g, pc_, up, batch.obs, actor_.p, policy_);
+    return J;
 }
 
 template <class T>
@@ -232,6 +336,7 @@ void LearnerT<T>::to_slots(T* dst, const T* b, const std::int32_t* taken, int B)
 
 template <class T>
 double LearnerT<T>::critic_grads(const LearnerBatch<T>& batch, int B, const T* eps_next) {
+    if (D_ > 1) return critic_grads_multi(batch, B, eps_next);
     const nn::ActionLayout& lay = policy_.lay;
     const std::size_t nk = std::size_t(B) * Kc_;
     // target: the current actor at s', the target critics, exact over the discrete actions
@@ -263,6 +368,7 @@ double LearnerT<T>::critic_grads(const LearnerBatch<T>& batch, int B, const T* e
 
 template <class T>
 double LearnerT<T>::actor_grads(const LearnerBatch<T>& batch, int B, const T* eps) {
+    if (D_ > 1) return actor_grads_multi(batch, B, eps);
     const nn::ActionLayout& lay = policy_.lay;
     nn::policy_forward(pc_, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B);
     const T* p = lay.D > 0 ? pc_.p : tmp_p_;
@@ -298,10 +404,21 @@ template <class T>
 void LearnerT<T>::alpha_grads(int B) {
     const nn::ActionLayout& lay = policy_.lay;
     std::fill(alpha_g_.begin(), alpha_g_.end(), 0.0);
-    if (lay.D > 0 && cfg_.learn_alpha_d) alpha_g_[0] = alpha_d_grad(pc_.entropy, target_d_, B);
-    if (C_ > 0 && cfg_.learn_alpha_c)
-        alpha_c_grad(alpha_g_.data() + 1, lay.D > 0 ? pc_.p : tmp_p_, pc_.ellk, target_c_.data(),
-                     cfg_.weighting, B, Kc_);
+    if (cfg_.learn_alpha_d)
+        for (int i = 0; i < lay.D; i++)
+            alpha_g_[std::size_t(i)] =
+                alpha_d_grad(pc_.entropy + std::ptrdiff_t(i) * pc_.B, target_d_[std::size_t(i)], B);
+    if (C_ > 0 && cfg_.learn_alpha_c) {
+        if (D_ > 1) {
+            // one independent sample: L = log α_c · (mean_b(−ell) − H̄_c)
+            double acc = 0;
+            for (int b = 0; b < B; b++) acc -= double(pc_.ellk[at(b, 0, Kc_)]);
+            alpha_g_[std::size_t(nd_)] = acc / B - target_c_[0];
+        } else {
+            alpha_c_grad(alpha_g_.data() + nd_, lay.D > 0 ? pc_.p : tmp_p_, pc_.ellk, target_c_.data(),
+                         cfg_.weighting, B, Kc_);
+        }
+    }
 }
 
 template <class T>
@@ -329,8 +446,9 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
         double h = 0, hc = 0;
         const T* p = policy_.lay.D > 0 ? pc_.p : tmp_p_;
         for (int r = 0; r < B; r++) {
-            if (policy_.lay.D > 0) h += double(pc_.entropy[r]);
-            if (C_ > 0)
+            h += entropy_sum(r);
+            if (C_ > 0 && D_ > 1) hc -= double(pc_.ellk[at(r, 0, Kc_)]);
+            if (C_ > 0 && D_ <= 1)
                 for (int k = 0; k < Kc_; k++)
                     hc -= double(p[at(r, k, Kc_)]) * double(pc_.ellk[at(r, k, Kc_)]);
         }
@@ -358,50 +476,75 @@ template <class T>
 void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, ActMode mode, RngStream& rng) {
     const nn::ActionLayout& lay = policy_.lay;
     const std::size_t bc = std::size_t(B) * C_;
-    auto sample_into = [&](std::int32_t* ad) {
-        // fresh noise: eps for the parameters, one uniform per row for the discrete choice
-        rng_fill_normals(eps_a_, bc, rng);
-        nn::policy_forward(pc_, obs, C_ > 0 ? eps_a_ : nullptr, actor_.p, policy_, B);
+    // the discrete choice of every component from the policy cache: sampled with the uniforms in
+    // v_ (one per row and component, drawn per component) or the argmax; ad is (B, D)
+    auto pick = [&](std::int32_t* ad, bool sample) {
         if (lay.D == 0) {
             std::fill(ad, ad + B, 0);
             return;
         }
-        for (int r = 0; r < B; r++) v_[r] = static_cast<T>(rng.uniform_float());
-        if constexpr (kFast<T>)
-            kernels::categorical_sample(ad, pc_.p, v_, B, Kc_);
-        else
-            kernels::categorical_sample_ref(ad, pc_.p, v_, B, Kc_);
+        for (int i = 0; i < lay.D; i++) {
+            const int K = lay.K[std::size_t(i)];
+            const T* p = pc_.p + std::ptrdiff_t(B) * lay.logit_off[std::size_t(i)];
+            std::int32_t* out = lay.D == 1 ? ad : cand_.data();
+            if (sample) {
+                for (int r = 0; r < B; r++) v_[r] = static_cast<T>(rng.uniform_float());
+                if constexpr (kFast<T>)
+                    kernels::categorical_sample(out, p, v_, B, K);
+                else
+                    kernels::categorical_sample_ref(out, p, v_, B, K);
+            } else {
+                if constexpr (kFast<T>)
+                    kernels::categorical_argmax(out, p, B, K);
+                else
+                    kernels::categorical_argmax_ref(out, p, B, K);
+            }
+            if (lay.D > 1)
+                for (int r = 0; r < B; r++) ad[at(r, i, lay.D)] = out[std::size_t(r)];
+        }
+    };
+    auto sample_into = [&](std::int32_t* ad) {
+        // fresh noise: eps for the parameters, uniforms for the discrete choice
+        rng_fill_normals(eps_a_, bc, rng);
+        nn::policy_forward(pc_, obs, C_ > 0 ? eps_a_ : nullptr, actor_.p, policy_, B);
+        pick(ad, true);
     };
     std::int32_t* ad = a_d ? a_d : tmp_ad_.data();
     if (mode == ActMode::Deterministic) {
         nn::policy_forward(pc_, obs, static_cast<const T*>(nullptr), actor_.p, policy_, B);
-        if (lay.D > 0) {
-            if constexpr (kFast<T>)
-                kernels::categorical_argmax(ad, pc_.p, B, Kc_);
-            else
-                kernels::categorical_argmax_ref(ad, pc_.p, B, Kc_);
-        } else {
-            std::fill(ad, ad + B, 0);
-        }
+        pick(ad, false);
     } else if (mode == ActMode::Stochastic) {
         sample_into(ad);
     } else {
         // best of N: keep, per row, the candidate with the largest min-Q at its own discrete action
-        std::vector<std::int32_t>& cand = cand_;
+        // (several components: the joint entry, or the mean of the factored heads' entries)
+        std::int32_t* cand = tmp_ad_.data() == ad ? cand_.data() + std::size_t(B) : tmp_ad_.data();
+        const int nd = std::max(lay.D, 1), no = critic_net_.n_out;
         for (int r = 0; r < B; r++) y_[r] = -std::numeric_limits<T>::infinity();
         for (int n = 0; n < cfg_.best_of_n; n++) {
-            sample_into(cand.data());
-            if (cc_ > 0) to_slots(slots_, pc_.b, cand.data(), B);
+            sample_into(cand);
+            if (cc_ > 0) to_slots(slots_, pc_.b, cand, B);
             nn::critic_forward(ccache_, obs, cc_ > 0 ? slots_ : static_cast<const T*>(nullptr),
-                               critic_net_.spec.multipass ? cand.data() : nullptr, critic_.p, critic_net_, B);
+                               critic_net_.spec.multipass ? cand : nullptr, critic_.p, critic_net_, B);
             const T* o1 = ccache_.q[0];
             const T* o2 = ccache_.q[1];
             for (int r = 0; r < B; r++) {
-                const T q =
-                    std::min(o1[at(r, cand[std::size_t(r)], Kc_)], o2[at(r, cand[std::size_t(r)], Kc_)]);
+                const std::int32_t* c = cand + at(r, 0, nd);
+                T q;
+                if (lay.D <= 1 || md_.joint) {
+                    const int j = lay.D <= 1 ? c[0] : multi_joint_index(md_, c);
+                    q = std::min(o1[at(r, j, no)], o2[at(r, j, no)]);
+                } else {
+                    T s1 = 0, s2 = 0;
+                    for (int i = 0; i < lay.D; i++) {
+                        s1 += o1[at(r, lay.logit_off[std::size_t(i)] + c[i], no)];
+                        s2 += o2[at(r, lay.logit_off[std::size_t(i)] + c[i], no)];
+                    }
+                    q = std::min(s1, s2) / T(lay.D);
+                }
                 if (q <= y_[r]) continue;
                 y_[r] = q;
-                ad[r] = cand[std::size_t(r)];
+                std::copy(c, c + nd, ad + at(r, 0, nd));
                 if (b) std::copy(pc_.b + at(r, 0, C_), pc_.b + at(r + 1, 0, C_), b + at(r, 0, C_));
                 if (a_env)
                     std::copy(pc_.a_env + at(r, 0, C_), pc_.a_env + at(r + 1, 0, C_), a_env + at(r, 0, C_));

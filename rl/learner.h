@@ -1,6 +1,7 @@
 // The Hybrid SAC learner: twin critics with targets, the hybrid policy, two temperatures, and the
-// update step of algorithm.md §2.3 for one discrete component (cases 1–5 and their mixes with
-// independent continuous actions). Design:
+// update step of algorithm.md §2.3 for every representation: one discrete component (cases 1–5 and
+// their mixes with independent continuous actions) and several (case 6, §3.6: joint or factored
+// critic heads, one temperature per component, continuous components independent). Design:
 //
 //   batch (s, a^d, a^c, r, s', terminated)
 //     │  critic step: y = r·scale + γ(1 − terminated)·V̄(s'), V̄ from the current actor at s' and the
@@ -36,7 +37,7 @@ template <class T>
 struct LearnerBatch {
     const T* obs = nullptr;                    // (B, obs_dim)
     const T* next_obs = nullptr;               // (B, obs_dim)
-    const std::int32_t* action_d = nullptr;    // (B) (unused without a discrete component)
+    const std::int32_t* action_d = nullptr;    // (B, D) (unused without a discrete component)
     const T* action_c = nullptr;               // (B, C) (unused without continuous heads)
     const T* reward = nullptr;                 // (B)
     const std::uint8_t* terminated = nullptr;  // (B)
@@ -46,8 +47,8 @@ struct UpdateStats {
     double critic_loss = 0;           // mean over both critics
     double actor_loss = 0;            // J of the last actor step
     double q_mean = 0;                // mean Q_1(s, a)[a^d] of the batch
-    double alpha_d = 0, alpha_c = 0;  // after the step (alpha_c: mean over per-action alphas)
-    double entropy_d = 0;             // mean discrete entropy
+    double alpha_d = 0, alpha_c = 0;  // after the step (means over per-component / per-action alphas)
+    double entropy_d = 0;             // mean discrete entropy (Σ over components)
     double entropy_c = 0;             // mean Σ_k p_k (−ℓ_k)
     double critic_grad_norm = 0, actor_grad_norm = 0;
     bool actor_stepped = false;
@@ -72,7 +73,7 @@ public:
     double actor_grads(const LearnerBatch<T>& batch, int B, const T* eps);
     void alpha_grads(int B);
 
-    // Action selection for B ≤ max_batch states (no allocation): a_d (B) and the normalised
+    // Action selection for B ≤ max_batch states (no allocation): a_d (B, D) and the normalised
     // continuous actions b (B, C) (what the replay stores) and a_env (B, C) in environment units;
     // any of the three may be null. Stochastic mode draws from rng. Shares its caches with update():
     // never call both at once on one learner (the trainer acts through its own PolicySnapshot copy).
@@ -101,11 +102,12 @@ public:
 
     const LearnerConfig& config() const { return cfg_; }
 
-    double alpha_d() const;
+    double alpha_d() const;  // mean over the per-component temperatures
+    double alpha_d(int i) const;
     double alpha_c() const;  // mean over the per-action temperatures
     double alpha_c(int k) const;
 
-    // temperature gradients of the last alpha_grads: [log α_d, log α_c (1 or Kc)]
+    // temperature gradients of the last alpha_grads: [log α_d (1, or D per component), log α_c (1 or Kc)]
     const std::vector<double>& alpha_grad() const { return alpha_g_; }
 
     std::uint64_t updates() const { return updates_; }
@@ -132,16 +134,26 @@ private:
     // except that a Conditioned component's slot takes the head of the taken action
     void to_slots(T* dst, const T* b, const std::int32_t* taken, int B) const;
     void normals(T* dst, std::size_t n);
+    // case 6 (D ≥ 2): the same steps with multi-component losses
+    double critic_grads_multi(const LearnerBatch<T>& batch, int B, const T* eps_next);
+    double actor_grads_multi(const LearnerBatch<T>& batch, int B, const T* eps);
+    // ell (B) of the single independent continuous sample, gathered from the policy cache
+    const T* ell_column(int B);
+    // discrete entropies summed over components, per row: Σ_i H_i
+    double entropy_sum(int b) const;
 
     LearnerConfig cfg_;
     nn::Policy policy_;
     nn::Critic critic_net_;
     int Kc_ = 1, C_ = 0, obs_ = 0, cc_ = 0;
+    int D_ = 0, nd_ = 1;  // discrete components; discrete temperatures (max(D, 1))
+    MultiDiscrete md_;
+    std::vector<int> md_k_, md_off_;
     Block actor_, critic_;
     std::vector<T> target_;
     std::vector<double> log_alpha_, alpha_m_, alpha_v_, alpha_g_;
     std::int64_t alpha_t_ = 0;
-    double target_d_ = 0;
+    std::vector<double> target_d_;  // per discrete component
     std::vector<double> target_c_;
     std::uint64_t updates_ = 0;
     double q_mean_ = 0;
@@ -152,7 +164,7 @@ private:
     nn::CriticCache<T> ccache_;
     nn::Workspace<T> scratch_;
     T *slots_, *dq1_, *dq2_, *qmin_, *v_, *y_, *eps_a_, *eps_b_, *dsample_;
-    T *dp_, *dlogp_, *dellk_, *alpha_ck_, *cgrad_scratch_, *tmp_p_, *tmp_logp_;
+    T *dp_, *dlogp_, *dellk_, *alpha_ck_, *alpha_di_, *ell_, *cgrad_scratch_, *tmp_p_, *tmp_logp_;
     std::vector<std::int32_t> tmp_ad_, cand_;
 };
 

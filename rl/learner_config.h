@@ -8,6 +8,7 @@
 
 #include "kernels/dense.h"
 #include "nn/action_space.h"
+#include "nn/critic.h"
 #include "rl/losses.h"
 
 namespace hsac::rl {
@@ -45,13 +46,16 @@ struct LearnerConfig {
     bool learn_alpha_c = true;
     double init_alpha_d = 0.2;
     double init_alpha_c = 0.2;
-    double target_entropy_d_eps = 0.1;  // discrete target: entropy of eps-greedy (per component)
-    double target_entropy_c = 1.0;      // continuous target = −target_entropy_c × mean head dims
+    double target_entropy_d_eps =
+        0.1;  // discrete target: entropy of eps-greedy (per component, each its own α_d)
+    double target_entropy_c = 1.0;  // continuous target = −target_entropy_c × mean head dims
 
     float log_std_min = -5.0f;
     float log_std_max = 2.0f;
 
     bool multipass = true;  // MP-DQN critic: pass k sees only action k's parameters
+    // several discrete components (case 6): joint outputs (exact, Π K_i) or factored branching heads
+    nn::CriticHeads critic_heads = nn::CriticHeads::Joint;
     bool discrete_target_includes_cont_entropy = false;
     ContWeightingConfig weighting;
     UpdateOrder order = UpdateOrder::Sequential;

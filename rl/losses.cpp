@@ -146,16 +146,171 @@ void alpha_c_grad(double* g, const T* p, const T* ell, const double* target, con
     g[0] = acc / B - target[0];
 }
 
-#define HSAC_LOSSES_INSTANTIATE(T)                                                                        \
-    template void cont_weights<T>(T*, T*, const T*, const ContWeightingConfig&, int, int);                \
-    template void soft_value<T>(T*, const T*, const T*, const T*, const T*, T, const T*, int, int);       \
-    template void td_targets<T>(T*, const T*, const std::uint8_t*, const T*, T, T, int);                  \
-    template T critic_loss<T>(T*, const T*, const std::int32_t*, const T*, int, int);                     \
-    template T actor_loss<T>(T*, T*, T*, T*, T*, const T*, const T*, const T*, const T*, const T*, T,     \
-                             const T*, bool, const ContWeightingConfig&, int, int);                       \
-    template double alpha_d_grad<T>(const T*, double, int);                                               \
-    template void alpha_c_grad<T>(double*, const T*, const T*, const double*, const ContWeightingConfig&, \
-                                  int, int);
+int multi_joint_index(const MultiDiscrete& md, const std::int32_t* a) {
+    int idx = 0;
+    for (int i = 0; i < md.D; i++) idx = idx * md.K[i] + a[i];
+    return idx;
+}
+
+namespace {
+
+// visits every joint action a of md in output order: f(index, a)
+template <class F>
+void for_each_joint(const MultiDiscrete& md, std::int32_t* a, F&& f) {
+    for (int i = 0; i < md.D; i++) a[i] = 0;
+    for (int idx = 0; idx < md.n_out; idx++) {
+        f(idx, a);
+        for (int i = md.D - 1; i >= 0; i--) {
+            if (++a[i] < md.K[i]) break;
+            a[i] = 0;
+        }
+    }
+}
+
+constexpr int kMaxComponents = 64;
+
+// p_i(a_i) of row b
+template <class T>
+inline T comp_p(const T* p, const MultiDiscrete& md, int B, int b, int i, int k) {
+    return p[std::ptrdiff_t(B) * md.off[i] + at(b, k, md.K[i])];
+}
+
+// Σ_i alpha_d[i] Σ_k p_i logp_i (= −Σ_i alpha_d[i] H_i) of row b
+template <class T>
+double neg_entropy_term(const T* p, const T* logp, const T* alpha_d, const MultiDiscrete& md, int B, int b) {
+    double s = 0;
+    for (int i = 0; i < md.D; i++)
+        for (int k = 0; k < md.K[i]; k++) {
+            const std::ptrdiff_t j = std::ptrdiff_t(B) * md.off[i] + at(b, k, md.K[i]);
+            s += double(alpha_d[i]) * double(p[j]) * double(logp[j]);
+        }
+    return s;
+}
+
+}  // namespace
+
+template <class T>
+void multi_soft_value(T* v, const T* p, const T* logp, const T* qmin, const T* ell, const T* alpha_d,
+                      T alpha_c, const MultiDiscrete& md, int B) {
+    std::int32_t a[kMaxComponents];
+    for (int b = 0; b < B; b++) {
+        double e = 0;
+        const T* q = qmin + at(b, 0, md.n_out);
+        if (md.joint) {
+            for_each_joint(md, a, [&](int idx, const std::int32_t* t) {
+                double pr = 1;
+                for (int i = 0; i < md.D; i++) pr *= double(comp_p(p, md, B, b, i, t[i]));
+                e += pr * double(q[idx]);
+            });
+        } else {
+            for (int i = 0; i < md.D; i++)
+                for (int k = 0; k < md.K[i]; k++)
+                    e += double(comp_p(p, md, B, b, i, k)) * double(q[md.off[i] + k]);
+            e /= md.D;
+        }
+        if (ell) e -= double(alpha_c) * double(ell[b]);
+        v[b] = static_cast<T>(e - neg_entropy_term(p, logp, alpha_d, md, B, b));
+    }
+}
+
+template <class T>
+T multi_critic_loss(T* dq, const T* q, const std::int32_t* a, const T* y, const MultiDiscrete& md, int B) {
+    const T inv_b = T(1) / T(B);
+    std::fill(dq, dq + std::ptrdiff_t(B) * md.n_out, T(0));
+    double loss = 0;
+    for (int b = 0; b < B; b++) {
+        const std::int32_t* ab = a + at(b, 0, md.D);
+        auto one = [&](int idx) {
+            const T d = q[at(b, idx, md.n_out)] - y[b];
+            loss += 0.5 * double(d) * double(d);
+            dq[at(b, idx, md.n_out)] = d * inv_b;
+        };
+        if (md.joint) {
+            one(multi_joint_index(md, ab));
+        } else {
+            for (int i = 0; i < md.D; i++) one(md.off[i] + ab[i]);
+        }
+    }
+    return static_cast<T>(loss / B);
+}
+
+template <class T>
+T multi_actor_loss(T* dp, T* dlogp, T* dell, T* dq1, T* dq2, const T* p, const T* logp, const T* ell,
+                   const T* q1, const T* q2, const T* alpha_d, T alpha_c, const MultiDiscrete& md, int B) {
+    const T inv_b = T(1) / T(B);
+    const std::ptrdiff_t nl = std::ptrdiff_t(B) * (md.off[md.D - 1] + md.K[md.D - 1]);
+    std::fill(dp, dp + nl, T(0));
+    std::fill(dq1, dq1 + std::ptrdiff_t(B) * md.n_out, T(0));
+    std::fill(dq2, dq2 + std::ptrdiff_t(B) * md.n_out, T(0));
+    const double heads = md.joint ? 1.0 : double(md.D);  // copies of the continuous term in J
+    std::int32_t a[kMaxComponents];
+    double loss = 0;
+    for (int b = 0; b < B; b++) {
+        const std::ptrdiff_t r = at(b, 0, md.n_out);
+        auto qhat_to = [&](int idx, T w) {
+            // w·Qhat[idx] enters J with a minus sign; its gradient goes to the smaller twin
+            if (q1[r + idx] <= q2[r + idx]) {
+                dq1[r + idx] -= w * inv_b;
+                return q1[r + idx];
+            }
+            dq2[r + idx] -= w * inv_b;
+            return q2[r + idx];
+        };
+        double jb = neg_entropy_term(p, logp, alpha_d, md, B, b);
+        if (ell) {
+            jb += heads * double(alpha_c) * double(ell[b]);
+            if (dell) dell[b] = static_cast<T>(heads) * alpha_c * inv_b;
+        }
+        if (md.joint) {
+            for_each_joint(md, a, [&](int idx, const std::int32_t* t) {
+                double pr = 1;
+                for (int i = 0; i < md.D; i++) pr *= double(comp_p(p, md, B, b, i, t[i]));
+                const T qh = qhat_to(idx, static_cast<T>(pr));
+                jb -= pr * double(qh);
+                // ∂/∂p_i(t_i) of −Π p Qhat: the product over the other components
+                for (int i = 0; i < md.D; i++) {
+                    double rest = 1;
+                    for (int j = 0; j < md.D; j++)
+                        if (j != i) rest *= double(comp_p(p, md, B, b, j, t[j]));
+                    dp[std::ptrdiff_t(B) * md.off[i] + at(b, t[i], md.K[i])] -=
+                        static_cast<T>(rest) * qh * inv_b;
+                }
+            });
+        } else {
+            for (int i = 0; i < md.D; i++)
+                for (int k = 0; k < md.K[i]; k++) {
+                    const T pk = comp_p(p, md, B, b, i, k);
+                    const T qh = qhat_to(md.off[i] + k, pk);
+                    jb -= double(pk) * double(qh);
+                    dp[std::ptrdiff_t(B) * md.off[i] + at(b, k, md.K[i])] -= qh * inv_b;
+                }
+        }
+        for (int i = 0; i < md.D; i++)
+            for (int k = 0; k < md.K[i]; k++) {
+                const std::ptrdiff_t j = std::ptrdiff_t(B) * md.off[i] + at(b, k, md.K[i]);
+                dp[j] += alpha_d[i] * logp[j] * inv_b;
+                dlogp[j] = alpha_d[i] * p[j] * inv_b;
+            }
+        loss += jb;
+    }
+    return static_cast<T>(loss / B);
+}
+
+#define HSAC_LOSSES_INSTANTIATE(T)                                                                           \
+    template void cont_weights<T>(T*, T*, const T*, const ContWeightingConfig&, int, int);                   \
+    template void soft_value<T>(T*, const T*, const T*, const T*, const T*, T, const T*, int, int);          \
+    template void td_targets<T>(T*, const T*, const std::uint8_t*, const T*, T, T, int);                     \
+    template T critic_loss<T>(T*, const T*, const std::int32_t*, const T*, int, int);                        \
+    template T actor_loss<T>(T*, T*, T*, T*, T*, const T*, const T*, const T*, const T*, const T*, T,        \
+                             const T*, bool, const ContWeightingConfig&, int, int);                          \
+    template double alpha_d_grad<T>(const T*, double, int);                                                  \
+    template void alpha_c_grad<T>(double*, const T*, const T*, const double*, const ContWeightingConfig&,    \
+                                  int, int);                                                                 \
+    template void multi_soft_value<T>(T*, const T*, const T*, const T*, const T*, const T*, T,               \
+                                      const MultiDiscrete&, int);                                            \
+    template T multi_critic_loss<T>(T*, const T*, const std::int32_t*, const T*, const MultiDiscrete&, int); \
+    template T multi_actor_loss<T>(T*, T*, T*, T*, T*, const T*, const T*, const T*, const T*, const T*,     \
+                                   const T*, T, const MultiDiscrete&, int);
 
 HSAC_LOSSES_INSTANTIATE(float)
 HSAC_LOSSES_INSTANTIATE(double)

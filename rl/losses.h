@@ -80,4 +80,50 @@ template <class T>
 void alpha_c_grad(double* g, const T* p, const T* ell, const double* target, const ContWeightingConfig& cfg,
                   int B, int K);
 
+// ---- several discrete components (case 6, algorithm.md §3.6) ----------------------------------
+//
+// D ≥ 2 components with K_i actions; the continuous part (if any) is independent of the discrete
+// choice: one sample per row with log-density ell (B). p, logp are component-major (component i is
+// (B, K_i) at p + B·off[i], as nn::PolicyCache lays them out). Critic outputs q (B, n_out):
+//   Joint (6a, exact): n_out = Π K_i, joint action a at Σ_i a_i Π_{j>i} K_j (last component fastest);
+//   Factored (6b, branching heads): n_out = Σ K_i, component i's block at off[i]; each head is
+//     regressed on the same target and approximates the marginal E_{a_−i}[Q | a_i].
+// Temperatures: one alpha_d[i] per component (each against its own target entropy), one alpha_c.
+struct MultiDiscrete {
+    int D = 0;
+    const int* K = nullptr;    // (D)
+    const int* off = nullptr;  // (D) first logit of each component (= its factored block)
+    bool joint = true;
+    int n_out = 0;  // Π K_i (joint) or Σ K_i (factored)
+};
+
+// joint output index of the row-major action tuple a (D entries)
+int multi_joint_index(const MultiDiscrete& md, const std::int32_t* a);
+
+// soft value v (B), exact over the discrete actions:
+//   joint:    Σ_a Π_i p_i(a_i) qmin[a] − alpha_c ell + Σ_i alpha_d[i] H(p_i)
+//   factored: (1/D) Σ_i Σ_k p_i(k) qmin_i(k) − alpha_c ell + Σ_i alpha_d[i] H(p_i)
+// (ell may be null: no continuous part)
+template <class T>
+void multi_soft_value(T* v, const T* p, const T* logp, const T* qmin, const T* ell, const T* alpha_d,
+                      T alpha_c, const MultiDiscrete& md, int B);
+
+// critic loss at the taken action tuple a (B, D): joint ½(q[a] − y)², factored Σ_i ½(q_i[a_i] − y)²,
+// mean over the batch; dq (B, n_out) written (zero except at the taken entries)
+template <class T>
+T multi_critic_loss(T* dq, const T* q, const std::int32_t* a, const T* y, const MultiDiscrete& md, int B);
+
+// Actor objective, returned, with Qhat = min(q1, q2) element-wise:
+//   joint:    J = mean_b [ Σ_i alpha_d[i] Σ_k p_i logp_i + alpha_c ell − Σ_a Π_i p_i(a_i) Qhat[a] ]
+//   factored: J = mean_b Σ_i [ Σ_k p_i(k) (alpha_d[i] logp_i(k) − Qhat_i(k)) + alpha_c ell ]
+//             (the per-component losses of §3.6 summed, each with the continuous term: the
+//             continuous part is D × the mean-of-heads SAC objective, the logits see the unscaled Q_i)
+// Both are multilinear in the p_i, so ∂J/∂p_i(k) (others held) is the exact gradient: for the joint
+// head it is alpha_d[i] logp_i(k) − Qm_i(k), Qm_i the marginal of Qhat under the other components.
+// Writes dp, dlogp (component-major like p), dell (B) (null without continuous part), dq1, dq2
+// (B, n_out) on the smaller twin (ties go to critic 1).
+template <class T>
+T multi_actor_loss(T* dp, T* dlogp, T* dell, T* dq1, T* dq2, const T* p, const T* logp, const T* ell,
+                   const T* q1, const T* q2, const T* alpha_d, T alpha_c, const MultiDiscrete& md, int B);
+
 }  // namespace hsac::rl

@@ -65,6 +65,13 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
     if (obs_dim_ != lcfg_.obs_dim)
         throw std::invalid_argument("trainer: env and learner observation sizes differ");
     C_ = learner_->layout().C;
+    // BatchEnv takes one discrete action per env (every env here has one component); the learner
+    // itself handles several (case 6) for callers that feed it batches directly
+    if (learner_->layout().D > 1)
+        throw std::invalid_argument(
+            "trainer: BatchEnv steps one discrete component per env, this action "
+            "space has " +
+            std::to_string(learner_->layout().D));
     K_ = learner_->layout().D > 0 ? learner_->layout().K[0] : 0;
 
     ReplaySpec rs;

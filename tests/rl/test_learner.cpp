@@ -55,6 +55,7 @@ struct Rep {
     const char* name;
     hn::ActionSpace space;
     bool multipass;
+    hn::CriticHeads heads = hn::CriticHeads::Joint;
 };
 
 std::vector<Rep> representations() {
@@ -83,6 +84,16 @@ std::vector<Rep> representations() {
     sm.discrete = {3};
     sm.continuous.push_back(hn::ContinuousComponent{});
     reps.push_back({"mixed", sm, false});
+    hn::ActionSpace s6;  // case 6: several discrete components
+    s6.discrete = {3, 2};
+    reps.push_back({"6 joint", s6, false});
+    reps.push_back({"6 factored", s6, false, hn::CriticHeads::Factored});
+    hn::ActionSpace s6m = s6;  // case 6 mixed with an independent 2-D continuous component
+    s6m.discrete = {2, 3, 2};
+    s6m.continuous.push_back(hn::ContinuousComponent{});
+    s6m.continuous[0].dims = 2;
+    reps.push_back({"6 joint, mixed", s6m, false});
+    reps.push_back({"6 factored, mixed", s6m, false, hn::CriticHeads::Factored});
     return reps;
 }
 
@@ -95,6 +106,7 @@ hr::LearnerConfig tiny_config(const Rep& rep) {
     cfg.hidden_act = hsac::kernels::Act::Tanh;  // smooth: no kinks under the finite difference
     cfg.max_batch = 4;
     cfg.multipass = rep.multipass;
+    cfg.critic_heads = rep.heads;
     cfg.discrete_target_includes_cont_entropy = true;  // the joint objective, exactly
     cfg.init_alpha_d = 0.3;
     cfg.init_alpha_c = 0.4;
@@ -116,14 +128,16 @@ struct BatchData {
 };
 
 template <class T>
-BatchData<T> random_batch(int B, int obs, int C, int K, unsigned seed) {
+BatchData<T> random_batch(int B, int obs, const hn::ActionLayout& lay, unsigned seed) {
+    const int C = lay.C;
     BatchData<T> d;
     d.obs = ht::random_vec<T>(std::size_t(B) * obs, seed);
     d.next_obs = ht::random_vec<T>(std::size_t(B) * obs, seed + 1);
     d.action_c = ht::random_vec<T>(std::size_t(B) * std::max(C, 1), seed + 2, -0.9, 0.9);
     d.reward = ht::random_vec<T>(std::size_t(B), seed + 3);
     for (int b = 0; b < B; b++) {
-        d.action_d.push_back(b % std::max(K, 1));
+        if (lay.D == 0) d.action_d.push_back(0);
+        for (int i = 0; i < lay.D; i++) d.action_d.push_back((b + i) % lay.K[std::size_t(i)]);
         d.terminated.push_back(b == 1 ? 1 : 0);
     }
     return d;
@@ -154,11 +168,11 @@ TEST_CASE("full critic and actor losses match finite differences for every repre
     for (const Rep& rep : representations()) {
         INFO("representation " << rep.name);
         hr::LearnerT<double> L(tiny_config(rep));
-        const int B = 3, C = L.layout().C, K = L.layout().Kc;
+        const int B = 3, C = L.layout().C;
         // train a few steps in double first, so the check is not only at the initialisation
-        const auto warm = random_batch<double>(B, 3, C, K, 100);
+        const auto warm = random_batch<double>(B, 3, L.layout(), 100);
         for (int k = 0; k < 3; k++) L.update(warm.view(), B);
-        const auto batch = random_batch<double>(B, 3, C, K, 200);
+        const auto batch = random_batch<double>(B, 3, L.layout(), 200);
         const auto eps = ht::random_vec<double>(std::size_t(B) * std::max(C, 1), 300);
         const auto eps2 = ht::random_vec<double>(std::size_t(B) * std::max(C, 1), 301);
 
@@ -177,12 +191,15 @@ TEST_CASE("full critic and actor losses match finite differences for every repre
         // temperature: dL/dlog α_d = mean entropy − target, sign so that descent lowers α above target
         L.actor_grads(batch.view(), B, eps2.data());
         L.alpha_grads(B);
-        if (L.layout().D > 0) {
-            const double target = hr::epsgreedy_entropy(3, 0.1);
-            std::vector<double> logits(std::size_t(B) * 3);
-            REQUIRE(std::isfinite(L.alpha_grad()[0]));
-            CHECK(std::fabs(L.alpha_grad()[0] + target) <= std::log(3.0) + 1e-9);
+        // one temperature per discrete component, each against its own ε-greedy target
+        for (int i = 0; i < L.layout().D; i++) {
+            const int Ki = L.layout().K[std::size_t(i)];
+            const double target = hr::epsgreedy_entropy(Ki, 0.1);
+            REQUIRE(std::isfinite(L.alpha_grad()[std::size_t(i)]));
+            CHECK(L.alpha_grad()[std::size_t(i)] + target >= -1e-9);
+            CHECK(L.alpha_grad()[std::size_t(i)] + target <= std::log(double(Ki)) + 1e-9);
         }
+        REQUIRE(L.alpha_grad().size() == std::size_t(std::max(L.layout().D, 1) + 1));
     }
 }
 
@@ -200,7 +217,7 @@ TEST_CASE("the paper's discrete variant and every weighting variant train withou
             cfg.policy_delay = 2;
             cfg.grad_clip = 1.0f;
             hr::Learner L(cfg);
-            const auto batch = random_batch<float>(4, 3, L.layout().C, L.layout().Kc, 7);
+            const auto batch = random_batch<float>(4, 3, L.layout(), 7);
             for (int k = 0; k < 20; k++) {
                 const auto st = L.update(batch.view(), 4);
                 REQUIRE(std::isfinite(st.critic_loss));
@@ -307,7 +324,7 @@ TEST_CASE("same seed, same bits, and state save and load resume bit-identically"
     auto cfg = tiny_config(representations()[4]);
     cfg.hidden_act = hsac::kernels::Act::Relu;
     hr::Learner a(cfg), b(cfg);
-    const auto batch = random_batch<float>(4, 3, a.layout().C, a.layout().Kc, 11);
+    const auto batch = random_batch<float>(4, 3, a.layout(), 11);
     for (int k = 0; k < 10; k++) {
         a.update(batch.view(), 4);
         b.update(batch.view(), 4);
@@ -345,8 +362,8 @@ TEST_CASE("update and act allocate nothing after construction", "[learner][alloc
         auto cfg = tiny_config(rep);
         cfg.weighting.mode = hr::ContWeighting::PerActionAlpha;
         hr::Learner L(cfg);
-        const auto batch = random_batch<float>(4, 3, L.layout().C, L.layout().Kc, 3);
-        std::vector<std::int32_t> ad(4);
+        const auto batch = random_batch<float>(4, 3, L.layout(), 3);
+        std::vector<std::int32_t> ad(std::size_t(4) * std::max(L.layout().D, 1));
         std::vector<float> b(std::size_t(4) * std::max(L.layout().C, 1)), env(b.size());
         hsac::rl::RngStream rng(1, 1);
         L.update(batch.view(), 4);
@@ -368,6 +385,64 @@ TEST_CASE("learner config errors name the field", "[learner]") {
     cfg.log_std_min = 3.0f;
     REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("log_std_min"));
     cfg = tiny_config(representations()[0]);
-    cfg.space.discrete = {3, 2};
+    cfg.space = hn::action_space_parameterised({1, 1});
+    cfg.space.discrete.push_back(2);
     REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("several discrete components"));
+}
+
+TEST_CASE("case 6: a two-component bandit with a steering parameter, joint and factored heads",
+          "[learner][behaviour]") {
+    // reward 0.6·[a0 = 2] + 0.4·[a1 = 1] − (x − 0.3)²: each component and the independent parameter
+    // has one optimum; every step is terminal
+    auto reward = [](const std::int32_t* a, float x) {
+        return 0.6f * float(a[0] == 2) + 0.4f * float(a[1] == 1) - (x - 0.3f) * (x - 0.3f);
+    };
+    for (auto heads : {hn::CriticHeads::Joint, hn::CriticHeads::Factored}) {
+        CAPTURE(static_cast<int>(heads));
+        hr::LearnerConfig cfg = bandit_config(4);
+        cfg.space = hn::ActionSpace{};
+        cfg.space.discrete = {3, 2};
+        cfg.space.continuous.push_back(hn::ContinuousComponent{});
+        cfg.critic_heads = heads;
+        hr::Learner L(cfg);
+        const int B = 64, N = 4096, D = 2;
+        BatchData<float> batch;
+        batch.obs.assign(std::size_t(B) * 2, 1.0f);
+        batch.next_obs = batch.obs;
+        batch.action_c.assign(std::size_t(B), 0.0f);
+        batch.reward.assign(B, 0.0f);
+        batch.action_d.assign(std::size_t(B) * D, 0);
+        batch.terminated.assign(B, 1);
+        std::vector<std::int32_t> ad(std::size_t(N) * D);
+        std::vector<float> ac(N), rew(N), entropy;
+        hsac::rl::RngStream rng(4, 9);
+        const float obs[2] = {1.0f, 1.0f};
+        for (int u = 0; u < 2500; u++) {
+            const int i = u % N;
+            float x;
+            L.act(&ad[std::size_t(i) * D], &x, nullptr, obs, 1, hr::ActMode::Stochastic, rng);
+            ac[std::size_t(i)] = x;
+            rew[std::size_t(i)] = reward(&ad[std::size_t(i) * D], x);
+            const int have = std::min(u + 1, N);
+            for (int r = 0; r < B; r++) {
+                const std::size_t j = rng.uniform_below(std::uint32_t(have));
+                std::copy_n(&ad[j * D], D, &batch.action_d[std::size_t(r) * D]);
+                batch.action_c[std::size_t(r)] = ac[j];
+                batch.reward[std::size_t(r)] = rew[j];
+            }
+            entropy.push_back(float(L.update(batch.view(), B).entropy_d));
+        }
+        std::int32_t a[2];
+        float x;
+        L.act(a, &x, nullptr, obs, 1, hr::ActMode::Deterministic, rng);
+        CHECK(a[0] == 2);
+        CHECK(a[1] == 1);
+        CHECK(std::fabs(x - 0.3f) < 0.1f);
+        // each component's temperature holds its own entropy near its ε-greedy target
+        double h = 0;
+        for (std::size_t k = entropy.size() - 500; k < entropy.size(); k++) h += entropy[k];
+        h /= 500;
+        CHECK(std::fabs(h - (hr::epsgreedy_entropy(3, 0.1) + hr::epsgreedy_entropy(2, 0.1))) < 0.15);
+        REQUIRE(L.alpha_grad().size() == 3);
+    }
 }
