@@ -6,6 +6,8 @@
 #include <random>
 #include <vector>
 
+#include <tbb/global_control.h>
+
 #include "apps/bench.h"
 #include "apps/cli.h"
 #include "nn/action_space.h"
@@ -58,7 +60,8 @@ int bench_update(int argc, char** argv, int first) {
          {"params", "LIST", "parameter dims per discrete action, e.g. 1,1,1 (K = 0: one entry)", "1,1,1"},
          {"hidden", "LIST", "hidden widths of actor and critics", "256,256"},
          {"batch", "B", "minibatch rows", "256"},
-         {"threads", "T", "threads (the update runs on one; T > 1 is refused until it is parallel)", "1"},
+         {"threads", "T", "threads; T > 1 splits the batch into T shards run in parallel (update_shards)",
+          "1"},
          {"flows", "N", "radial flows per parameter head", "0"},
          {"single-pass", "", "P-DQN critic (all parameters in one pass) instead of multi-pass"},
          {"reps", "N", "timed repetitions (median reported)", "5"},
@@ -81,8 +84,6 @@ int bench_update(int argc, char** argv, int first) {
     const int flows = static_cast<int>(args.integer("flows", 0, 0, 16));
     const int reps = static_cast<int>(args.integer("reps", 5, 1, 1000));
     const double rep_s = args.real("rep-seconds", 0.5, 1e-3, 60.0);
-    if (T != 1)
-        throw UsageError("bench update --threads: the learner update runs on one thread (T must be 1)");
     if (K > 0 && int(params.size()) != K)
         throw UsageError("bench update --params: " + std::to_string(params.size()) + " entries for " +
                          std::to_string(K) + " discrete actions");
@@ -102,6 +103,8 @@ int bench_update(int argc, char** argv, int first) {
     cfg.max_batch = B;
     cfg.multipass = !args.flag("single-pass");
     cfg.seed = 1;
+    cfg.update_shards = T;
+    tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(T));
     rl::Learner L(cfg);
     const int C = std::max(L.layout().C, 1), Kc = L.layout().Kc;
 
@@ -121,17 +124,19 @@ int bench_update(int argc, char** argv, int first) {
     auto update = [&] { L.update(batch, B); };
     const double peak_before = perf::measure_peak_gflops();
     const perf::TimingStats st = perf::time_calls(update, reps, rep_s);
-    const double peak = std::max(peak_before, perf::measure_peak_gflops());
+    // the peak of T cores: T × the measured one-core FMA peak
+    const double peak = T * std::max(peak_before, perf::measure_peak_gflops());
     const double flops = learner_update_flops(L, B);
     const double ups = 1.0 / st.median_s, gflops = flops / st.median_s * 1e-9;
     std::printf("update: %s, hidden", nn::action_space_describe(cfg.space).c_str());
     for (int h : hidden) std::printf(" %d", h);
-    std::printf(", batch %d, %s critic, 1 thread\n", B,
-                L.critic().spec.multipass ? "multi-pass" : "single-pass");
+    std::printf(", batch %d, %s critic, %d thread%s\n", B,
+                L.critic().spec.multipass ? "multi-pass" : "single-pass", T, T > 1 ? "s" : "");
     std::printf("  %.1f updates/s [%.1f, %.1f] (median of %d), %.3f ms each\n", ups, 1.0 / st.max_s,
                 1.0 / st.min_s, reps, st.median_s * 1e3);
-    std::printf("  %.2f GFLOP per update, %.1f GFLOP/s, %.1f%% of the measured %.1f GFLOP/s peak\n",
-                flops * 1e-9, gflops, 100 * gflops / peak, peak);
+    std::printf(
+        "  %.2f GFLOP per update, %.1f GFLOP/s, %.1f%% of the measured %.1f GFLOP/s peak (%d core%s)\n",
+        flops * 1e-9, gflops, 100 * gflops / peak, peak, T, T > 1 ? "s" : "");
     if (args.flag("json")) {
         nlohmann::json j = {{"updates_per_s", ups},
                             {"updates_per_s_range", {1.0 / st.max_s, 1.0 / st.min_s}},

@@ -6,6 +6,9 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "kernels/categorical.h"
 #include "kernels/optim.h"
 #include "rl/blob.h"
@@ -88,6 +91,7 @@ void learner_config_validate(const LearnerConfig& cfg) {
     if (!(cfg.log_std_min < cfg.log_std_max)) bad("log_std_min must be below log_std_max");
     if (cfg.policy_delay < 1) bad("policy_delay must be at least 1");
     if (cfg.best_of_n < 1) bad("best_of_n must be at least 1");
+    if (cfg.update_shards < 1 || cfg.update_shards > 64) bad("update_shards must be in [1, 64]");
     if (!(cfg.weighting.floor >= 0 && cfg.weighting.floor <= 1)) bad("weighting floor must be in [0, 1]");
     if (!(cfg.weighting.mix >= 0 && cfg.weighting.mix <= 1)) bad("weighting mix must be in [0, 1]");
 }
@@ -107,10 +111,19 @@ void LearnerT<T>::block_create(Block& blk, std::size_t n) {
 }
 
 template <class T>
-void LearnerT<T>::adam(Block& blk, float lr, std::size_t begin, std::size_t end) {
+void LearnerT<T>::adam(Block& blk, float lr) {
     blk.t++;
     const kernels::AdamConfig c{lr, 0.9f, 0.999f, cfg_.adam_eps};
-    adam_any(blk.p + begin, blk.m + begin, blk.v + begin, blk.g + begin, end - begin, c, blk.t);
+    ranges(blk.n, [&](std::size_t b, std::size_t e) {
+        adam_any(blk.p + b, blk.m + b, blk.v + b, blk.g + b, e - b, c, blk.t);
+    });
+}
+
+template <class T>
+double LearnerT<T>::shard_weight(int sh, int B) const {
+    const int S = static_cast<int>(sh_.size());
+    if (S == 1 || B < S) return sh == 0 ? 1.0 : 0.0;
+    return double((sh + 1) * B / S - sh * B / S) / B;
 }
 
 template <class T>
@@ -183,40 +196,134 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
         target_c_[std::size_t(k)] =
             -cfg_.target_entropy_c * (per_action ? dims_k[std::size_t(k)] : mean_dims);
 
-    // caches and scratch, once
-    const int B = cfg_.max_batch;
-    pc_ = nn::policy_cache_create<T>(policy_, B);
-    ccache_ = nn::critic_cache_create<T>(critic_net_, B);
-    // per-action scratch is (B, Kc), or for several components (B, n_out) and (B, n_logits)
-    const std::size_t sb = std::size_t(B), sc = std::size_t(std::max(C_, 1)),
-                      sk = std::size_t(std::max({Kc_, critic_net_.n_out, lay.n_logits}));
-    const std::size_t need = sb * std::size_t(std::max(cc_, 1)) + sb * sk * 8 + sb * sc * 3 + sb * 3 + sk +
-                             std::size_t(nd_) + critic_.n + 20 * nn::kArenaAlign;
-    nn::workspace_reserve(scratch_, need);
-    auto take = [&](std::size_t n) { return nn::workspace_alloc(scratch_, n); };
-    slots_ = take(sb * std::size_t(std::max(cc_, 1)));
-    dq1_ = take(sb * sk);
-    dq2_ = take(sb * sk);
-    qmin_ = take(sb * sk);
-    dp_ = take(sb * sk);
-    dlogp_ = take(sb * sk);
-    dellk_ = take(sb * sk);
-    tmp_p_ = take(sb * sk);
-    tmp_logp_ = take(sb * sk);
-    eps_a_ = take(sb * sc);
-    eps_b_ = take(sb * sc);
-    dsample_ = take(sb * sc);
-    v_ = take(sb);
-    y_ = take(sb);
-    alpha_ck_ = take(sk);
-    alpha_di_ = take(std::size_t(nd_));
-    ell_ = take(sb);
-    cgrad_scratch_ = take(critic_.n);
+    // caches and scratch, once: shard 0 holds max_batch rows (the public pieces run on it), the
+    // other shards their share of a split update
+    const int B = cfg_.max_batch, S = cfg_.update_shards;
+    const std::size_t sb = std::size_t(B), sk = std::size_t(std::max({Kc_, critic_net_.n_out, lay.n_logits}));
+    for (int sh = 0; sh < S; sh++) {
+        const int rows = sh == 0 ? B : (B + S - 1) / S;
+        sh_.push_back(std::make_unique<Work>());
+        work_create(*sh_.back(), rows, sh == 0);
+    }
+    shard_out_.assign(std::size_t(S), 0.0);
+    nn::workspace_reserve(scratch_,
+                          2 * sb * sk + 2 * sb * std::size_t(std::max(C_, 1)) + 4 * nn::kArenaAlign);
+    tmp_p_ = nn::workspace_alloc(scratch_, sb * sk);
+    tmp_logp_ = nn::workspace_alloc(scratch_, sb * sk);
+    eps_a_ = nn::workspace_alloc(scratch_, sb * std::size_t(std::max(C_, 1)));
+    eps_b_ = nn::workspace_alloc(scratch_, sb * std::size_t(std::max(C_, 1)));
     tmp_ad_.assign(sb * std::size_t(nd_), 0);
     cand_.assign(sb + sb * std::size_t(nd_), 0);
     // without a discrete component the policy has p = 1, logp = 0 for its single "action"
     std::fill(tmp_p_, tmp_p_ + sb * sk, T(1));
     std::fill(tmp_logp_, tmp_logp_ + sb * sk, T(0));
+}
+
+template <class T>
+void LearnerT<T>::work_create(Work& w, int rows, bool first) {
+    const nn::ActionLayout& lay = policy_.lay;
+    w.rows = rows;
+    w.pc = nn::policy_cache_create<T>(policy_, rows);
+    w.cc = nn::critic_cache_create<T>(critic_net_, rows);
+    // per-action scratch is (B, Kc), or for several components (B, n_out) and (B, n_logits)
+    const std::size_t sb = std::size_t(rows), sc = std::size_t(std::max(C_, 1)),
+                      sk = std::size_t(std::max({Kc_, critic_net_.n_out, lay.n_logits}));
+    const std::size_t own = first ? 0 : critic_.n + actor_.n;
+    const std::size_t need = sb * std::size_t(std::max(cc_, 1)) + sb * sk * 6 + sb * sc + sb * 3 + sk +
+                             std::size_t(nd_) + critic_.n + own + 20 * nn::kArenaAlign;
+    nn::workspace_reserve(w.mem, need);
+    auto take = [&](std::size_t n) { return nn::workspace_alloc(w.mem, n); };
+    w.slots = take(sb * std::size_t(std::max(cc_, 1)));
+    w.dq1 = take(sb * sk);
+    w.dq2 = take(sb * sk);
+    w.qmin = take(sb * sk);
+    w.dp = take(sb * sk);
+    w.dlogp = take(sb * sk);
+    w.dellk = take(sb * sk);
+    w.dsample = take(sb * sc);
+    w.v = take(sb);
+    w.y = take(sb);
+    w.ell = take(sb);
+    w.alpha_ck = take(sk);
+    w.alpha_di = take(std::size_t(nd_));
+    w.cgrad_scratch = take(critic_.n);
+    w.cg = first ? critic_.g : take(critic_.n);
+    w.ag = first ? actor_.g : take(actor_.n);
+    w.alpha_g.assign(log_alpha_.size(), 0.0);
+}
+
+template <class T>
+double LearnerT<T>::critic_grads(const LearnerBatch<T>& batch, int B, const T* eps_next) {
+    return critic_grads_on(*sh_[0], batch, B, eps_next);
+}
+
+template <class T>
+double LearnerT<T>::actor_grads(const LearnerBatch<T>& batch, int B, const T* eps) {
+    return actor_grads_on(*sh_[0], batch, B, eps);
+}
+
+template <class T>
+void LearnerT<T>::alpha_grads(int B) {
+    alpha_grads_on(*sh_[0], B);
+    alpha_g_ = sh_[0]->alpha_g;
+}
+
+// runs f(begin, end) over [0, n) in parallel chunks when the update is sharded
+template <class T>
+template <class F>
+void LearnerT<T>::ranges(std::size_t n, F&& f) const {
+    if (sh_.size() == 1) {
+        f(std::size_t(0), n);
+        return;
+    }
+    const std::size_t grain = std::max<std::size_t>(4096, n / (4 * sh_.size()));
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
+                      [&](const tbb::blocked_range<std::size_t>& r) { f(r.begin(), r.end()); });
+}
+
+template <class T>
+template <class F>
+double LearnerT<T>::sharded(const LearnerBatch<T>& batch, int B, const T* eps, bool critic, F&& piece) {
+    const int S = static_cast<int>(sh_.size());
+    if (S == 1 || B < S) return piece(*sh_[0], batch, B, eps);
+    // shard s takes rows [s·B/S, (s+1)·B/S): each piece is a mean over its rows, so the batch mean is
+    // the row-weighted sum of the shards' results
+    std::vector<double>& out = shard_out_;
+    const nn::ActionLayout& lay = policy_.lay;
+    const int nd = std::max(lay.D, 1), cd = std::max(C_, 1);
+    tbb::parallel_for(0, S, 1, [&](int sh) {
+        const int r0 = sh * B / S, r1 = (sh + 1) * B / S;
+        const auto o = [&](int ld) { return std::ptrdiff_t(r0) * ld; };
+        LearnerBatch<T> part{batch.obs + o(obs_),
+                             batch.next_obs + o(obs_),
+                             batch.action_d ? batch.action_d + o(nd) : nullptr,
+                             batch.action_c ? batch.action_c + o(cd) : nullptr,
+                             batch.reward + r0,
+                             batch.terminated + r0};
+        out[std::size_t(sh)] = piece(*sh_[std::size_t(sh)], part, r1 - r0, eps ? eps + o(C_) : nullptr);
+    });
+    // gradients: g_0 ← Σ_s (rows_s / B)·g_s, blended in shard order (a fixed order: the bits depend
+    // on the number of shards, never on the threads that ran them)
+    T* g0 = critic ? critic_.g : actor_.g;
+    const std::size_t n = critic ? critic_.n : actor_.n;
+    ranges(n, [&](std::size_t b, std::size_t e) {
+        double wsum = double(B / S);  // shard 0's rows
+        for (int sh = 1; sh < S; sh++) {
+            const double rows = double((sh + 1) * B / S - sh * B / S);
+            wsum += rows;
+            const T* gs = (critic ? sh_[std::size_t(sh)]->cg : sh_[std::size_t(sh)]->ag);
+            polyak_any(g0 + b, gs + b, e - b, rows / wsum);
+        }
+    });
+    double total = 0;
+    for (int sh = 0; sh < S; sh++) total += out[std::size_t(sh)] * double((sh + 1) * B / S - sh * B / S) / B;
+    if (critic) {
+        double q = 0;
+        for (int sh = 0; sh < S; sh++)
+            q += sh_[std::size_t(sh)]->q_mean * double((sh + 1) * B / S - sh * B / S) / B;
+        sh_[0]->q_mean = q;
+    }
+    return total;
 }
 
 template <class T>
@@ -245,75 +352,75 @@ double LearnerT<T>::alpha_c() const {
 }
 
 template <class T>
-const T* LearnerT<T>::ell_column(int B) {
+const T* LearnerT<T>::ell_column(Work& w, int B) {
     if (C_ == 0) return nullptr;
-    for (int b = 0; b < B; b++) ell_[b] = pc_.ellk[at(b, 0, Kc_)];
-    return ell_;
+    for (int b = 0; b < B; b++) w.ell[b] = w.pc.ellk[at(b, 0, Kc_)];
+    return w.ell;
 }
 
 template <class T>
-double LearnerT<T>::entropy_sum(int b) const {
+double LearnerT<T>::entropy_sum(const Work& w, int b) const {
     double h = 0;
-    for (int i = 0; i < D_; i++) h += double(pc_.entropy[std::ptrdiff_t(i) * pc_.B + b]);
+    for (int i = 0; i < D_; i++) h += double(w.pc.entropy[std::ptrdiff_t(i) * w.pc.B + b]);
     return h;
 }
 
 template <class T>
-double LearnerT<T>::critic_grads_multi(const LearnerBatch<T>& batch, int B, const T* eps_next) {
+double LearnerT<T>::critic_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next) {
     const std::size_t nq = std::size_t(B) * std::size_t(md_.n_out);
-    nn::policy_forward(pc_, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B);
-    nn::critic_forward_actions(ccache_, batch.next_obs, pc_.b, target_.data(), critic_net_, B);
-    for (std::size_t i = 0; i < nq; i++) qmin_[i] = std::min(ccache_.qsel[0][i], ccache_.qsel[1][i]);
-    for (int i = 0; i < D_; i++) alpha_di_[i] = static_cast<T>(alpha_d(i));
-    multi_soft_value(v_, pc_.p, pc_.logp, qmin_, ell_column(B), alpha_di_, static_cast<T>(alpha_c(0)), md_,
-                     B);
-    td_targets(y_, batch.reward, batch.terminated, v_, static_cast<T>(cfg_.gamma),
+    nn::policy_forward(w.pc, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B);
+    nn::critic_forward_actions(w.cc, batch.next_obs, w.pc.b, target_.data(), critic_net_, B);
+    for (std::size_t i = 0; i < nq; i++) w.qmin[i] = std::min(w.cc.qsel[0][i], w.cc.qsel[1][i]);
+    for (int i = 0; i < D_; i++) w.alpha_di[i] = static_cast<T>(alpha_d(i));
+    multi_soft_value(w.v, w.pc.p, w.pc.logp, w.qmin, ell_column(w, B), w.alpha_di, static_cast<T>(alpha_c(0)),
+                     md_, B);
+    td_targets(w.y, batch.reward, batch.terminated, w.v, static_cast<T>(cfg_.gamma),
                static_cast<T>(cfg_.reward_scale), B);
-    if (cc_ > 0) to_slots(slots_, batch.action_c, tmp_ad_.data(), B);
-    zero_any(critic_.g, critic_.n);
-    nn::critic_forward(ccache_, batch.obs, cc_ > 0 ? slots_ : static_cast<const T*>(nullptr), nullptr,
+    if (cc_ > 0) to_slots(w.slots, batch.action_c, tmp_ad_.data(), B);
+    zero_any(w.cg, critic_.n);
+    nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr), nullptr,
                        critic_.p, critic_net_, B);
-    const double loss = double(multi_critic_loss(dq1_, ccache_.q[0], batch.action_d, y_, md_, B)) +
-                        double(multi_critic_loss(dq2_, ccache_.q[1], batch.action_d, y_, md_, B));
+    const double loss = double(multi_critic_loss(w.dq1, w.cc.q[0], batch.action_d, w.y, md_, B)) +
+                        double(multi_critic_loss(w.dq2, w.cc.q[1], batch.action_d, w.y, md_, B));
     double qs = 0;
     for (int r = 0; r < B; r++) {
         const std::int32_t* a = batch.action_d + at(r, 0, D_);
         if (md_.joint) {
-            qs += double(ccache_.q[0][at(r, multi_joint_index(md_, a), md_.n_out)]);
+            qs += double(w.cc.q[0][at(r, multi_joint_index(md_, a), md_.n_out)]);
         } else {
             for (int i = 0; i < D_; i++)
-                qs += double(ccache_.q[0][at(r, md_off_[std::size_t(i)] + a[i], md_.n_out)]) / D_;
+                qs += double(w.cc.q[0][at(r, md_off_[std::size_t(i)] + a[i], md_.n_out)]) / D_;
         }
     }
-    q_mean_ = qs / B;
-    nn::critic_backward(critic_.g, static_cast<T*>(nullptr), ccache_, dq1_, dq2_, critic_.p, critic_net_);
+    w.q_mean = qs / B;
+    nn::critic_backward(w.cg, static_cast<T*>(nullptr), w.cc, w.dq1, w.dq2, critic_.p, critic_net_);
     return loss;
 }
 
 template <class T>
-double LearnerT<T>::actor_grads_multi(const LearnerBatch<T>& batch, int B, const T* eps) {
-    nn::policy_forward(pc_, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B);
-    nn::critic_forward_actions(ccache_, batch.obs, pc_.b, critic_.p, critic_net_, B);
-    for (int i = 0; i < D_; i++) alpha_di_[i] = static_cast<T>(alpha_d(i));
-    // dJ/dell goes to v_ (free in the actor step)
-    const double J = double(multi_actor_loss(dp_, dlogp_, C_ > 0 ? v_ : static_cast<T*>(nullptr), dq1_, dq2_,
-                                             pc_.p, pc_.logp, ell_column(B), ccache_.qsel[0], ccache_.qsel[1],
-                                             alpha_di_, static_cast<T>(alpha_c(0)), md_, B));
-    zero_any(actor_.g, actor_.n);
+double LearnerT<T>::actor_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps) {
+    nn::policy_forward(w.pc, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B);
+    nn::critic_forward_actions(w.cc, batch.obs, w.pc.b, critic_.p, critic_net_, B);
+    for (int i = 0; i < D_; i++) w.alpha_di[i] = static_cast<T>(alpha_d(i));
+    // dJ/dell goes to w.v (free in the actor step)
+    const double J = double(multi_actor_loss(w.dp, w.dlogp, C_ > 0 ? w.v : static_cast<T*>(nullptr), w.dq1,
+                                             w.dq2, w.pc.p, w.pc.logp, ell_column(w, B), w.cc.qsel[0],
+                                             w.cc.qsel[1], w.alpha_di, static_cast<T>(alpha_c(0)), md_, B));
+    zero_any(w.ag, actor_.n);
     nn::PolicyGrad<T> up;
-    up.dp = dp_;
-    up.dlogp = dlogp_;
+    up.dp = w.dp;
+    up.dlogp = w.dlogp;
     if (C_ > 0) {
         // the independent heads read dJ/dell from column 0 of dellk
-        zero_any(dellk_, std::size_t(B) * std::size_t(Kc_));
-        for (int b = 0; b < B; b++) dellk_[at(b, 0, Kc_)] = v_[b];
-        zero_any(dsample_, std::size_t(B) * C_);
-        zero_any(cgrad_scratch_, critic_.n);
-        nn::critic_backward_actions(dsample_, cgrad_scratch_, ccache_, dq1_, dq2_, critic_.p, critic_net_);
-        up.dsample = dsample_;
-        up.dellk = dellk_;
+        zero_any(w.dellk, std::size_t(B) * std::size_t(Kc_));
+        for (int b = 0; b < B; b++) w.dellk[at(b, 0, Kc_)] = w.v[b];
+        zero_any(w.dsample, std::size_t(B) * C_);
+        zero_any(w.cgrad_scratch, critic_.n);
+        nn::critic_backward_actions(w.dsample, w.cgrad_scratch, w.cc, w.dq1, w.dq2, critic_.p, critic_net_);
+        up.dsample = w.dsample;
+        up.dellk = w.dellk;
     }
-    nn::policy_backward(static_cast<T*>(nullptr), actor_.g, pc_, up, batch.obs, actor_.p, policy_);
+    nn::policy_backward(static_cast<T*>(nullptr), w.ag, w.pc, up, batch.obs, actor_.p, policy_);
     return J;
 }
 
@@ -335,87 +442,87 @@ void LearnerT<T>::to_slots(T* dst, const T* b, const std::int32_t* taken, int B)
 }
 
 template <class T>
-double LearnerT<T>::critic_grads(const LearnerBatch<T>& batch, int B, const T* eps_next) {
-    if (D_ > 1) return critic_grads_multi(batch, B, eps_next);
+double LearnerT<T>::critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next) {
+    if (D_ > 1) return critic_grads_multi(w, batch, B, eps_next);
     const nn::ActionLayout& lay = policy_.lay;
     const std::size_t nk = std::size_t(B) * Kc_;
     // target: the current actor at s', the target critics, exact over the discrete actions
-    nn::policy_forward(pc_, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B);
-    const T* p = lay.D > 0 ? pc_.p : tmp_p_;
-    const T* logp = lay.D > 0 ? pc_.logp : tmp_logp_;
-    nn::critic_forward_actions(ccache_, batch.next_obs, pc_.b, target_.data(), critic_net_, B);
-    for (std::size_t i = 0; i < nk; i++) qmin_[i] = std::min(ccache_.qsel[0][i], ccache_.qsel[1][i]);
-    for (int k = 0; k < Kc_; k++) alpha_ck_[k] = static_cast<T>(alpha_c(k));
-    soft_value(v_, p, logp, qmin_, C_ > 0 ? pc_.ellk : static_cast<const T*>(nullptr),
-               static_cast<T>(alpha_d()), alpha_ck_, B, Kc_);
-    td_targets(y_, batch.reward, batch.terminated, v_, static_cast<T>(cfg_.gamma),
+    nn::policy_forward(w.pc, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B);
+    const T* p = lay.D > 0 ? w.pc.p : tmp_p_;
+    const T* logp = lay.D > 0 ? w.pc.logp : tmp_logp_;
+    nn::critic_forward_actions(w.cc, batch.next_obs, w.pc.b, target_.data(), critic_net_, B);
+    for (std::size_t i = 0; i < nk; i++) w.qmin[i] = std::min(w.cc.qsel[0][i], w.cc.qsel[1][i]);
+    for (int k = 0; k < Kc_; k++) w.alpha_ck[k] = static_cast<T>(alpha_c(k));
+    soft_value(w.v, p, logp, w.qmin, C_ > 0 ? w.pc.ellk : static_cast<const T*>(nullptr),
+               static_cast<T>(alpha_d()), w.alpha_ck, B, Kc_);
+    td_targets(w.y, batch.reward, batch.terminated, w.v, static_cast<T>(cfg_.gamma),
                static_cast<T>(cfg_.reward_scale), B);
 
     // the online critics at the stored action, regressed at the taken discrete index
     const std::int32_t* ad = lay.D > 0 ? batch.action_d : tmp_ad_.data();
-    if (cc_ > 0) to_slots(slots_, batch.action_c, ad, B);
-    zero_any(critic_.g, critic_.n);
-    nn::critic_forward(ccache_, batch.obs, cc_ > 0 ? slots_ : static_cast<const T*>(nullptr),
+    if (cc_ > 0) to_slots(w.slots, batch.action_c, ad, B);
+    zero_any(w.cg, critic_.n);
+    nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr),
                        critic_net_.spec.multipass ? ad : nullptr, critic_.p, critic_net_, B);
-    const double loss = double(critic_loss(dq1_, ccache_.q[0], ad, y_, B, Kc_)) +
-                        double(critic_loss(dq2_, ccache_.q[1], ad, y_, B, Kc_));
+    const double loss = double(critic_loss(w.dq1, w.cc.q[0], ad, w.y, B, Kc_)) +
+                        double(critic_loss(w.dq2, w.cc.q[1], ad, w.y, B, Kc_));
     double qs = 0;
-    for (int r = 0; r < B; r++) qs += double(ccache_.q[0][at(r, ad[r], Kc_)]);
-    q_mean_ = qs / B;
-    nn::critic_backward(critic_.g, static_cast<T*>(nullptr), ccache_, dq1_, dq2_, critic_.p, critic_net_);
+    for (int r = 0; r < B; r++) qs += double(w.cc.q[0][at(r, ad[r], Kc_)]);
+    w.q_mean = qs / B;
+    nn::critic_backward(w.cg, static_cast<T*>(nullptr), w.cc, w.dq1, w.dq2, critic_.p, critic_net_);
     return loss;
 }
 
 template <class T>
-double LearnerT<T>::actor_grads(const LearnerBatch<T>& batch, int B, const T* eps) {
-    if (D_ > 1) return actor_grads_multi(batch, B, eps);
+double LearnerT<T>::actor_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps) {
+    if (D_ > 1) return actor_grads_multi(w, batch, B, eps);
     const nn::ActionLayout& lay = policy_.lay;
-    nn::policy_forward(pc_, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B);
-    const T* p = lay.D > 0 ? pc_.p : tmp_p_;
-    const T* logp = lay.D > 0 ? pc_.logp : tmp_logp_;
-    nn::critic_forward_actions(ccache_, batch.obs, pc_.b, critic_.p, critic_net_, B);
-    for (int k = 0; k < Kc_; k++) alpha_ck_[k] = static_cast<T>(alpha_c(k));
-    const double J = double(actor_loss(dp_, dlogp_, C_ > 0 ? dellk_ : static_cast<T*>(nullptr), dq1_, dq2_, p,
-                                       logp, C_ > 0 ? pc_.ellk : static_cast<const T*>(nullptr),
-                                       ccache_.qsel[0], ccache_.qsel[1], static_cast<T>(alpha_d()), alpha_ck_,
+    nn::policy_forward(w.pc, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B);
+    const T* p = lay.D > 0 ? w.pc.p : tmp_p_;
+    const T* logp = lay.D > 0 ? w.pc.logp : tmp_logp_;
+    nn::critic_forward_actions(w.cc, batch.obs, w.pc.b, critic_.p, critic_net_, B);
+    for (int k = 0; k < Kc_; k++) w.alpha_ck[k] = static_cast<T>(alpha_c(k));
+    const double J = double(actor_loss(w.dp, w.dlogp, C_ > 0 ? w.dellk : static_cast<T*>(nullptr), w.dq1,
+                                       w.dq2, p, logp, C_ > 0 ? w.pc.ellk : static_cast<const T*>(nullptr),
+                                       w.cc.qsel[0], w.cc.qsel[1], static_cast<T>(alpha_d()), w.alpha_ck,
                                        cfg_.discrete_target_includes_cont_entropy, cfg_.weighting, B, Kc_));
-    zero_any(actor_.g, actor_.n);
+    zero_any(w.ag, actor_.n);
     if (C_ > 0) {
         // the critics' input gradients at the sampled parameters (their parameter gradients land
         // in a scratch block and are discarded: the critics are held fixed in the actor step)
-        zero_any(dsample_, std::size_t(B) * C_);
-        zero_any(cgrad_scratch_, critic_.n);
-        nn::critic_backward_actions(dsample_, cgrad_scratch_, ccache_, dq1_, dq2_, critic_.p, critic_net_);
+        zero_any(w.dsample, std::size_t(B) * C_);
+        zero_any(w.cgrad_scratch, critic_.n);
+        nn::critic_backward_actions(w.dsample, w.cgrad_scratch, w.cc, w.dq1, w.dq2, critic_.p, critic_net_);
     }
     nn::PolicyGrad<T> up;
     if (lay.D > 0) {
-        up.dp = dp_;
-        up.dlogp = dlogp_;
+        up.dp = w.dp;
+        up.dlogp = w.dlogp;
     }
     if (C_ > 0) {
-        up.dsample = dsample_;
-        up.dellk = dellk_;
+        up.dsample = w.dsample;
+        up.dellk = w.dellk;
     }
-    nn::policy_backward(static_cast<T*>(nullptr), actor_.g, pc_, up, batch.obs, actor_.p, policy_);
+    nn::policy_backward(static_cast<T*>(nullptr), w.ag, w.pc, up, batch.obs, actor_.p, policy_);
     return J;
 }
 
 template <class T>
-void LearnerT<T>::alpha_grads(int B) {
+void LearnerT<T>::alpha_grads_on(Work& w, int B) {
     const nn::ActionLayout& lay = policy_.lay;
-    std::fill(alpha_g_.begin(), alpha_g_.end(), 0.0);
+    std::fill(w.alpha_g.begin(), w.alpha_g.end(), 0.0);
     if (cfg_.learn_alpha_d)
         for (int i = 0; i < lay.D; i++)
-            alpha_g_[std::size_t(i)] =
-                alpha_d_grad(pc_.entropy + std::ptrdiff_t(i) * pc_.B, target_d_[std::size_t(i)], B);
+            w.alpha_g[std::size_t(i)] =
+                alpha_d_grad(w.pc.entropy + std::ptrdiff_t(i) * w.pc.B, target_d_[std::size_t(i)], B);
     if (C_ > 0 && cfg_.learn_alpha_c) {
         if (D_ > 1) {
             // one independent sample: L = log α_c · (mean_b(−ell) − H̄_c)
             double acc = 0;
-            for (int b = 0; b < B; b++) acc -= double(pc_.ellk[at(b, 0, Kc_)]);
-            alpha_g_[std::size_t(nd_)] = acc / B - target_c_[0];
+            for (int b = 0; b < B; b++) acc -= double(w.pc.ellk[at(b, 0, Kc_)]);
+            w.alpha_g[std::size_t(nd_)] = acc / B - target_c_[0];
         } else {
-            alpha_c_grad(alpha_g_.data() + nd_, lay.D > 0 ? pc_.p : tmp_p_, pc_.ellk, target_c_.data(),
+            alpha_c_grad(w.alpha_g.data() + nd_, lay.D > 0 ? w.pc.p : tmp_p_, w.pc.ellk, target_c_.data(),
                          cfg_.weighting, B, Kc_);
         }
     }
@@ -431,10 +538,34 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
         normals(eps_a_, std::size_t(B) * C_);
     }
     auto actor_step = [&] {
-        st.actor_loss = actor_grads(batch, B, eps_a_);
-        alpha_grads(B);
+        st.actor_loss =
+            sharded(batch, B, eps_a_, false, [&](Work& w, const LearnerBatch<T>& part, int n, const T* e) {
+                const double J = actor_grads_on(w, part, n, e);
+                alpha_grads_on(w, n);
+                double h = 0, hc = 0;
+                const T* p = policy_.lay.D > 0 ? w.pc.p : tmp_p_;
+                for (int r = 0; r < n; r++) {
+                    h += entropy_sum(w, r);
+                    if (C_ > 0 && D_ > 1) hc -= double(w.pc.ellk[at(r, 0, Kc_)]);
+                    if (C_ > 0 && D_ <= 1)
+                        for (int k = 0; k < Kc_; k++)
+                            hc -= double(p[at(r, k, Kc_)]) * double(w.pc.ellk[at(r, k, Kc_)]);
+                }
+                w.entropy_d = h / n;
+                w.entropy_c = hc / n;
+                return J;
+            });
+        std::fill(alpha_g_.begin(), alpha_g_.end(), 0.0);
+        st.entropy_d = st.entropy_c = 0;
+        for (std::size_t sh = 0; sh < sh_.size(); sh++) {
+            const double wt = shard_weight(static_cast<int>(sh), B);
+            if (wt == 0) continue;
+            for (std::size_t k = 0; k < alpha_g_.size(); k++) alpha_g_[k] += wt * sh_[sh]->alpha_g[k];
+            st.entropy_d += wt * sh_[sh]->entropy_d;
+            st.entropy_c += wt * sh_[sh]->entropy_c;
+        }
         st.actor_grad_norm = clip_any(actor_.g, actor_.n, cfg_.grad_clip);
-        adam(actor_, cfg_.lr_actor, 0, actor_.n);
+        adam(actor_, cfg_.lr_actor);
         // temperatures: Adam on log α
         alpha_t_++;
         const kernels::AdamConfig ac{cfg_.lr_alpha, 0.9f, 0.999f, 1e-8f};
@@ -443,29 +574,24 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
         // guard against a runaway temperature (an unreachable target): α stays in [1e-6, 1e3]
         for (double& la : log_alpha_) la = std::clamp(la, std::log(1e-6), std::log(1e3));
         st.actor_stepped = true;
-        double h = 0, hc = 0;
-        const T* p = policy_.lay.D > 0 ? pc_.p : tmp_p_;
-        for (int r = 0; r < B; r++) {
-            h += entropy_sum(r);
-            if (C_ > 0 && D_ > 1) hc -= double(pc_.ellk[at(r, 0, Kc_)]);
-            if (C_ > 0 && D_ <= 1)
-                for (int k = 0; k < Kc_; k++)
-                    hc -= double(p[at(r, k, Kc_)]) * double(pc_.ellk[at(r, k, Kc_)]);
-        }
-        st.entropy_d = h / B;
-        st.entropy_c = hc / B;
     };
     if (simultaneous && actor_turn) actor_step();
-    st.critic_loss = critic_grads(batch, B, eps_b_) / 2;
-    st.q_mean = q_mean_;
+    st.critic_loss = sharded(batch, B, eps_b_, true,
+                             [&](Work& w, const LearnerBatch<T>& part, int n, const T* e) {
+                                 return critic_grads_on(w, part, n, e);
+                             }) /
+                     2;
+    st.q_mean = sh_[0]->q_mean;
     const nn::Mlp& q1 = critic_net_.q[0];
     const nn::Mlp& q2 = critic_net_.q[1];
     const double n1 = clip_any(critic_.g + q1.begin, q1.end - q1.begin, cfg_.grad_clip);
     const double n2 = clip_any(critic_.g + q2.begin, q2.end - q2.begin, cfg_.grad_clip);
     st.critic_grad_norm = std::sqrt(n1 * n1 + n2 * n2);
-    adam(critic_, cfg_.lr_critic, 0, critic_.n);
+    adam(critic_, cfg_.lr_critic);
     if (!simultaneous && actor_turn) actor_step();
-    polyak_any(target_.data(), critic_.p, critic_.n, cfg_.tau);
+    ranges(critic_.n, [&](std::size_t b, std::size_t e) {
+        polyak_any(target_.data() + b, critic_.p + b, e - b, cfg_.tau);
+    });
     updates_++;
     st.alpha_d = alpha_d();
     st.alpha_c = alpha_c();
@@ -475,9 +601,10 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
 template <class T>
 void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, ActMode mode, RngStream& rng) {
     const nn::ActionLayout& lay = policy_.lay;
+    Work& w = *sh_[0];
     const std::size_t bc = std::size_t(B) * C_;
     // the discrete choice of every component from the policy cache: sampled with the uniforms in
-    // v_ (one per row and component, drawn per component) or the argmax; ad is (B, D)
+    // w.v (one per row and component, drawn per component) or the argmax; ad is (B, D)
     auto pick = [&](std::int32_t* ad, bool sample) {
         if (lay.D == 0) {
             std::fill(ad, ad + B, 0);
@@ -485,14 +612,14 @@ void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, Ac
         }
         for (int i = 0; i < lay.D; i++) {
             const int K = lay.K[std::size_t(i)];
-            const T* p = pc_.p + std::ptrdiff_t(B) * lay.logit_off[std::size_t(i)];
+            const T* p = w.pc.p + std::ptrdiff_t(B) * lay.logit_off[std::size_t(i)];
             std::int32_t* out = lay.D == 1 ? ad : cand_.data();
             if (sample) {
-                for (int r = 0; r < B; r++) v_[r] = static_cast<T>(rng.uniform_float());
+                for (int r = 0; r < B; r++) w.v[r] = static_cast<T>(rng.uniform_float());
                 if constexpr (kFast<T>)
-                    kernels::categorical_sample(out, p, v_, B, K);
+                    kernels::categorical_sample(out, p, w.v, B, K);
                 else
-                    kernels::categorical_sample_ref(out, p, v_, B, K);
+                    kernels::categorical_sample_ref(out, p, w.v, B, K);
             } else {
                 if constexpr (kFast<T>)
                     kernels::categorical_argmax(out, p, B, K);
@@ -506,12 +633,12 @@ void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, Ac
     auto sample_into = [&](std::int32_t* ad) {
         // fresh noise: eps for the parameters, uniforms for the discrete choice
         rng_fill_normals(eps_a_, bc, rng);
-        nn::policy_forward(pc_, obs, C_ > 0 ? eps_a_ : nullptr, actor_.p, policy_, B);
+        nn::policy_forward(w.pc, obs, C_ > 0 ? eps_a_ : nullptr, actor_.p, policy_, B);
         pick(ad, true);
     };
     std::int32_t* ad = a_d ? a_d : tmp_ad_.data();
     if (mode == ActMode::Deterministic) {
-        nn::policy_forward(pc_, obs, static_cast<const T*>(nullptr), actor_.p, policy_, B);
+        nn::policy_forward(w.pc, obs, static_cast<const T*>(nullptr), actor_.p, policy_, B);
         pick(ad, false);
     } else if (mode == ActMode::Stochastic) {
         sample_into(ad);
@@ -520,14 +647,14 @@ void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, Ac
         // (several components: the joint entry, or the mean of the factored heads' entries)
         std::int32_t* cand = tmp_ad_.data() == ad ? cand_.data() + std::size_t(B) : tmp_ad_.data();
         const int nd = std::max(lay.D, 1), no = critic_net_.n_out;
-        for (int r = 0; r < B; r++) y_[r] = -std::numeric_limits<T>::infinity();
+        for (int r = 0; r < B; r++) w.y[r] = -std::numeric_limits<T>::infinity();
         for (int n = 0; n < cfg_.best_of_n; n++) {
             sample_into(cand);
-            if (cc_ > 0) to_slots(slots_, pc_.b, cand, B);
-            nn::critic_forward(ccache_, obs, cc_ > 0 ? slots_ : static_cast<const T*>(nullptr),
+            if (cc_ > 0) to_slots(w.slots, w.pc.b, cand, B);
+            nn::critic_forward(w.cc, obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr),
                                critic_net_.spec.multipass ? cand : nullptr, critic_.p, critic_net_, B);
-            const T* o1 = ccache_.q[0];
-            const T* o2 = ccache_.q[1];
+            const T* o1 = w.cc.q[0];
+            const T* o2 = w.cc.q[1];
             for (int r = 0; r < B; r++) {
                 const std::int32_t* c = cand + at(r, 0, nd);
                 T q;
@@ -542,18 +669,18 @@ void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, Ac
                     }
                     q = std::min(s1, s2) / T(lay.D);
                 }
-                if (q <= y_[r]) continue;
-                y_[r] = q;
+                if (q <= w.y[r]) continue;
+                w.y[r] = q;
                 std::copy(c, c + nd, ad + at(r, 0, nd));
-                if (b) std::copy(pc_.b + at(r, 0, C_), pc_.b + at(r + 1, 0, C_), b + at(r, 0, C_));
+                if (b) std::copy(w.pc.b + at(r, 0, C_), w.pc.b + at(r + 1, 0, C_), b + at(r, 0, C_));
                 if (a_env)
-                    std::copy(pc_.a_env + at(r, 0, C_), pc_.a_env + at(r + 1, 0, C_), a_env + at(r, 0, C_));
+                    std::copy(w.pc.a_env + at(r, 0, C_), w.pc.a_env + at(r + 1, 0, C_), a_env + at(r, 0, C_));
             }
         }
         return;
     }
-    if (b) std::copy(pc_.b, pc_.b + bc, b);
-    if (a_env) std::copy(pc_.a_env, pc_.a_env + bc, a_env);
+    if (b) std::copy(w.pc.b, w.pc.b + bc, b);
+    if (a_env) std::copy(w.pc.a_env, w.pc.a_env + bc, a_env);
 }
 
 template <class T>

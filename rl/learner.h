@@ -20,6 +20,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -128,19 +129,45 @@ private:
         nn::Workspace<T> mem;
     };
 
+    // one shard's caches, scratch and gradient outputs (shard 0 writes the blocks' own gradients)
+    struct Work {
+        int rows = 0;
+        nn::PolicyCache<T> pc;
+        nn::CriticCache<T> cc;
+        nn::Workspace<T> mem;
+        T *slots = nullptr, *dq1 = nullptr, *dq2 = nullptr, *qmin = nullptr, *v = nullptr, *y = nullptr;
+        T *dsample = nullptr, *dp = nullptr, *dlogp = nullptr, *dellk = nullptr, *ell = nullptr;
+        T *cgrad_scratch = nullptr, *alpha_ck = nullptr, *alpha_di = nullptr;
+        T *cg = nullptr, *ag = nullptr;
+        double q_mean = 0, entropy_d = 0, entropy_c = 0;
+        std::vector<double> alpha_g;
+    };
+
     void block_create(Block& blk, std::size_t n);
-    void adam(Block& blk, float lr, std::size_t begin, std::size_t end);
+    void work_create(Work& w, int rows, bool first);
+    void adam(Block& blk, float lr);
+    // f(begin, end) over [0, n), in parallel chunks when the update is sharded
+    template <class F>
+    void ranges(std::size_t n, F&& f) const;
+    // runs piece(work, rows, n, eps) on every shard's rows and combines the results and the
+    // critic (critic = true) or actor gradients into the block, weighted by rows
+    template <class F>
+    double sharded(const LearnerBatch<T>& batch, int B, const T* eps, bool critic, F&& piece);
+    double shard_weight(int sh, int B) const;
+    double critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next);
+    double actor_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps);
+    void alpha_grads_on(Work& w, int B);
     // the critic's slot layout (B, critic_cont) of stored samples b (B, C): every head's columns,
     // except that a Conditioned component's slot takes the head of the taken action
     void to_slots(T* dst, const T* b, const std::int32_t* taken, int B) const;
     void normals(T* dst, std::size_t n);
     // case 6 (D ≥ 2): the same steps with multi-component losses
-    double critic_grads_multi(const LearnerBatch<T>& batch, int B, const T* eps_next);
-    double actor_grads_multi(const LearnerBatch<T>& batch, int B, const T* eps);
+    double critic_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next);
+    double actor_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps);
     // ell (B) of the single independent continuous sample, gathered from the policy cache
-    const T* ell_column(int B);
+    const T* ell_column(Work& w, int B);
     // discrete entropies summed over components, per row: Σ_i H_i
-    double entropy_sum(int b) const;
+    double entropy_sum(const Work& w, int b) const;
 
     LearnerConfig cfg_;
     nn::Policy policy_;
@@ -156,15 +183,13 @@ private:
     std::vector<double> target_d_;  // per discrete component
     std::vector<double> target_c_;
     std::uint64_t updates_ = 0;
-    double q_mean_ = 0;
     RngStream rng_;
 
-    // caches and scratch (sized for max_batch)
-    nn::PolicyCache<T> pc_;
-    nn::CriticCache<T> ccache_;
+    // shards (shard 0 sized for max_batch) and shared scratch
+    std::vector<std::unique_ptr<Work>> sh_;
+    std::vector<double> shard_out_;
     nn::Workspace<T> scratch_;
-    T *slots_, *dq1_, *dq2_, *qmin_, *v_, *y_, *eps_a_, *eps_b_, *dsample_;
-    T *dp_, *dlogp_, *dellk_, *alpha_ck_, *alpha_di_, *ell_, *cgrad_scratch_, *tmp_p_, *tmp_logp_;
+    T *eps_a_ = nullptr, *eps_b_ = nullptr, *tmp_p_ = nullptr, *tmp_logp_ = nullptr;
     std::vector<std::int32_t> tmp_ad_, cand_;
 };
 

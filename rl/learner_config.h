@@ -61,6 +61,9 @@ struct LearnerConfig {
     UpdateOrder order = UpdateOrder::Sequential;
     int policy_delay = 1;  // actor and temperature steps every N critic steps
     int best_of_n = 8;     // candidates for ActMode::BestOfN
+    // the update's batch is split into this many row shards, computed in parallel (oneTBB) and
+    // combined in a fixed order: the bits depend on the number of shards, not on the threads
+    int update_shards = 1;
 
     std::uint64_t seed = 0;
 };

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <tbb/global_control.h>
+
 #include "rl/learner.h"
 #include "tests/support/catch.h"
 #include "tests/support/gradcheck.h"
@@ -361,6 +363,7 @@ TEST_CASE("update and act allocate nothing after construction", "[learner][alloc
         INFO(rep.name);
         auto cfg = tiny_config(rep);
         cfg.weighting.mode = hr::ContWeighting::PerActionAlpha;
+        cfg.update_shards = rep.multipass ? 2 : 1;  // the sharded path too
         hr::Learner L(cfg);
         const auto batch = random_batch<float>(4, 3, L.layout(), 3);
         std::vector<std::int32_t> ad(std::size_t(4) * std::max(L.layout().D, 1));
@@ -444,5 +447,47 @@ TEST_CASE("case 6: a two-component bandit with a steering parameter, joint and f
         h /= 500;
         CHECK(std::fabs(h - (hr::epsgreedy_entropy(3, 0.1) + hr::epsgreedy_entropy(2, 0.1))) < 0.15);
         REQUIRE(L.alpha_grad().size() == 3);
+    }
+}
+
+TEST_CASE("a sharded update equals the whole-batch update and its bits do not depend on the threads",
+          "[learner][threads]") {
+    for (const Rep& rep : representations()) {
+        INFO(rep.name);
+        // double: 1, 2 and 3 shards give the same parameters to rounding (rows 4 = 2 + 2 = 1 + 1 + 2)
+        std::vector<std::vector<double>> params;
+        for (int shards : {1, 2, 3}) {
+            auto cfg = tiny_config(rep);
+            cfg.update_shards = shards;
+            cfg.grad_clip = 0.5f;
+            hr::LearnerT<double> L(cfg);
+            const auto batch = random_batch<double>(4, 3, L.layout(), 21);
+            for (int k = 0; k < 3; k++) L.update(batch.view(), 4);
+            std::vector<double> p(L.actor_params(), L.actor_params() + L.actor_size());
+            p.insert(p.end(), L.critic_params(), L.critic_params() + L.critic_size());
+            p.push_back(L.alpha_d());
+            p.push_back(L.alpha_c());
+            params.push_back(p);
+        }
+        for (std::size_t s = 1; s < params.size(); s++) {
+            double worst = 0;
+            for (std::size_t i = 0; i < params[0].size(); i++)
+                worst = std::max(worst, std::fabs(params[s][i] - params[0][i]));
+            CHECK(worst <= 1e-12);
+        }
+        // float, 2 shards: the same bits on one thread and on two
+        std::string ref;
+        for (int threads : {1, 2}) {
+            tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+            auto cfg = tiny_config(rep);
+            cfg.update_shards = 2;
+            hr::Learner L(cfg);
+            const auto batch = random_batch<float>(4, 3, L.layout(), 22);
+            for (int k = 0; k < 4; k++) L.update(batch.view(), 4);
+            if (ref.empty())
+                ref = L.save_state();
+            else
+                REQUIRE(L.save_state() == ref);
+        }
     }
 }
