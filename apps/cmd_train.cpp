@@ -203,6 +203,10 @@ nlohmann::json summary_json(const RunConfig& cfg, const rl::TrainMetrics& m) {
                         {"alpha_c", m.last.alpha_c},
                         {"env_s", m.env_s},
                         {"learn_s", m.learn_s},
+                        {"eval_s", m.eval_s},
+                        {"checkpoint_s", m.ckpt_s},
+                        // the training ticks alone (evaluations and checkpoints are serial)
+                        {"train_loop_s", std::max(0.0, m.wall_s - m.eval_s - m.ckpt_s)},
                         {"overlap_ratio", (m.env_s + m.learn_s) / w}};
     if (cfg.env == "goal") j["eval_goal_rate"] = m.eval.success_rate;
     return j;

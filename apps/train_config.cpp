@@ -153,6 +153,10 @@ const std::vector<Key>& keys() {
                                   [](L& c) { return &c.learner.order; }),
         int_key("policy_delay", 1, 1000, "actor and temperature steps every N critic steps",
                 [](L& c) { return &c.learner.policy_delay; }),
+        int_key(
+            "update_shards", 1, 64,
+            "split each update's batch into N row shards run in parallel (bits depend on N, not on threads)",
+            [](L& c) { return &c.learner.update_shards; }),
         // trainer
         int_key("num_envs", 1, 4096, "training environments stepped per tick",
                 [](L& c) { return &c.trainer.num_envs; }),

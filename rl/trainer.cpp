@@ -16,7 +16,7 @@ namespace hsac::rl {
 namespace {
 
 constexpr char kTrainerMagic[] = "hsac-trainer";
-constexpr std::uint32_t kTrainerVersion = 1;
+constexpr std::uint32_t kTrainerVersion = 2;  // 2: evaluation and checkpoint times
 constexpr std::size_t kRecent = 100;
 
 // random streams by purpose (the learner has its own)
@@ -242,21 +242,28 @@ void Trainer::commit(const TrainerHooks& hooks) {
         m.last = last_;
         m.env_s = env_s_;
         m.learn_s = learn_s_;
+        m.eval_s = eval_s_;
+        m.ckpt_s = ckpt_s_;
         m.eval = last_metrics_.eval;
         return m;
     };
     const bool final = finished();
     if (env_steps_ >= next_eval_ || final) {
         TrainMetrics m = metrics();
+        const double te = now_s();
         m.eval = evaluate(final ? tcfg_.final_eval_episodes : tcfg_.eval_episodes,
                           tcfg_.seed * 1000003 + std::uint64_t(env_steps_));
+        eval_s_ += now_s() - te;
+        m.eval_s = eval_s_;
         last_metrics_ = m;
         if (hooks.on_eval) hooks.on_eval(m);
         while (next_eval_ <= env_steps_)
             next_eval_ += tcfg_.eval_every > 0 ? tcfg_.eval_every : tcfg_.total_env_steps;
     }
     if (env_steps_ >= next_ckpt_ || final) {
+        const double tc = now_s();
         if (hooks.on_checkpoint) hooks.on_checkpoint(save_state(), env_steps_);
+        ckpt_s_ += now_s() - tc;
         while (next_ckpt_ <= env_steps_)
             next_ckpt_ += tcfg_.checkpoint_every > 0 ? tcfg_.checkpoint_every : tcfg_.total_env_steps;
     }
@@ -317,6 +324,8 @@ TrainMetrics Trainer::run(const TrainerHooks& hooks, std::int64_t stop_at) {
     last_metrics_.wall_s = wall_offset_;
     last_metrics_.env_s = env_s_;
     last_metrics_.learn_s = learn_s_;
+    last_metrics_.eval_s = eval_s_;
+    last_metrics_.ckpt_s = ckpt_s_;
     last_metrics_.last = last_;
     return last_metrics_;
 }
@@ -424,6 +433,8 @@ std::string Trainer::save_state() const {
     w.put<double>(wall_offset_ + (now_s() - wall0_));
     w.put<double>(env_s_);
     w.put<double>(learn_s_);
+    w.put<double>(eval_s_);
+    w.put<double>(ckpt_s_);
     return w.finish();
 }
 
@@ -465,6 +476,7 @@ void Trainer::load_state(const std::string& blob) {
     rd.get_array(rec.data(), rec.size(), "recent returns");
     const auto rpos = rd.get<std::uint64_t>();
     const double wall = rd.get<double>(), es = rd.get<double>(), ls = rd.get<double>();
+    const double evs = rd.get<double>(), cks = rd.get<double>();
     rd.expect_end();
     // everything parsed and shape-checked: now apply (the learner and env check their own blobs)
     learner_->load_state(lstate);
@@ -511,6 +523,8 @@ void Trainer::load_state(const std::string& blob) {
     wall_offset_ = wall;
     env_s_ = es;
     learn_s_ = ls;
+    eval_s_ = evs;
+    ckpt_s_ = cks;
 }
 
 }  // namespace hsac::rl

@@ -105,6 +105,7 @@ struct TrainMetrics {
     double train_return_mean = 0;   // over the last 100 training episodes
     UpdateStats last;               // the last update's statistics
     double env_s = 0, learn_s = 0;  // time spent in act_step and learn so far (the overlap ratio)
+    double eval_s = 0, ckpt_s = 0;  // time spent in evaluations and checkpoint writes (serial)
 };
 
 // evaluation: a fresh env batch for a seed (called once per evaluation, not on the hot path)
@@ -182,7 +183,8 @@ private:
     std::vector<double> recent_returns_;  // ring of the last 100 training returns
     std::size_t recent_pos_ = 0;
     UpdateStats last_;
-    double env_s_ = 0, learn_s_ = 0, wall0_ = 0, wall_offset_ = 0, last_progress_ = 0;
+    double env_s_ = 0, learn_s_ = 0, eval_s_ = 0, ckpt_s_ = 0, wall0_ = 0, wall_offset_ = 0,
+           last_progress_ = 0;
     TrainMetrics last_metrics_;
     bool stop_ = false;
     // release/acquire stamps at every cross-thread handoff of a tick: oneTBB's own synchronisation
