@@ -75,6 +75,12 @@ struct CurveRow {
     double env_steps, ret, goal;
 };
 
+std::string fmt_g(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.5g", v);
+    return b;
+}
+
 class RunDir {
 public:
     RunDir(std::string dir, const RunConfig& cfg) : dir_(std::move(dir)), cfg_(cfg) {
@@ -83,6 +89,12 @@ public:
             "env_steps,updates,wall_s,eval_return_mean,eval_return_std,eval_goal_rate,eval_length_mean,"
             "train_return_mean,alpha_d,alpha_c,entropy_d,entropy_c,critic_loss,actor_loss,q_mean,"
             "env_steps_per_s,updates_per_s";
+        // the collapse monitor: training choice frequency per discrete action, mean log-std per head
+        const nn::ActionLayout lay = nn::action_layout(cfg.learner.space);
+        for (int k = 0; k < (lay.D > 0 ? lay.K[0] : 0); k++)
+            header_.append(",freq_").append(std::to_string(k));
+        for (std::size_t h = 0; h < lay.heads.size(); h++)
+            header_.append(",log_std_").append(std::to_string(h));
     }
 
     const std::string& dir() const { return dir_; }
@@ -118,7 +130,10 @@ public:
                       m.train_return_mean, m.last.alpha_d, m.last.alpha_c, m.last.entropy_d, m.last.entropy_c,
                       m.last.critic_loss, m.last.actor_loss, m.last.q_mean, double(m.env_steps) / w,
                       double(m.updates) / w);
-        rows_.push_back(buf);
+        std::string row = buf;
+        for (double f : m.action_freq) row.append(",").append(fmt_g(f));
+        for (double l : m.head_log_std) row.append(",").append(fmt_g(l));
+        rows_.push_back(row);
         curve_.push_back({double(m.env_steps), m.eval.return_mean, m.eval.success_rate});
         std::string csv = header_ + "\n";
         for (const auto& r : rows_) csv += r + "\n";

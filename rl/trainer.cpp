@@ -105,6 +105,8 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
     ins_ep_.assign(n, 0);
     eps_.assign(n * cd, 0.0f);
     uni_.assign(n, 0.0f);
+    sel_count_.assign(std::size_t(std::max(K_, 1)), 0.0);
+    rho_sum_.assign(cd, 0.0);
     recent_returns_.reserve(kRecent);
     env_->reset_range(0, N_, obs_.data());
     next_eval_ = tcfg_.eval_every > 0 ? tcfg_.eval_every : tcfg_.total_env_steps;
@@ -135,6 +137,13 @@ void Trainer::act_step() {
                        K_ > 0 ? uni_.data() : nullptr, act_params_.data(), learner_->policy(), N_);
         if (C_ > 0) std::copy(act_cache_.b, act_cache_.b + std::size_t(N_) * std::size_t(C_), ac_.begin());
         if (K_ == 0) std::fill(ad_.begin(), ad_.end(), 0);
+        // collapse monitor: choices and bounded log-stds of the policy's own actions
+        for (int i = 0; i < N_ && K_ > 0; i++) sel_count_[std::size_t(ad_[std::size_t(i)])] += 1;
+        if (C_ > 0) {
+            for (std::size_t j = 0; j < std::size_t(N_) * std::size_t(C_); j++)
+                rho_sum_[j % std::size_t(C_)] += double(act_cache_.rho[j]);
+            rho_rows_ += N_;
+        }
         // behaviour log-probabilities of the taken action (kept in the replay for diagnostics)
         const int kc = learner_->layout().Kc;
         for (int i = 0; i < N_; i++) {
@@ -255,6 +264,7 @@ void Trainer::commit(const TrainerHooks& hooks) {
                           tcfg_.seed * 1000003 + std::uint64_t(env_steps_));
         eval_s_ += now_s() - te;
         m.eval_s = eval_s_;
+        collapse_monitor(m);
         last_metrics_ = m;
         if (hooks.on_eval) hooks.on_eval(m);
         while (next_eval_ <= env_steps_)
@@ -274,6 +284,24 @@ void Trainer::commit(const TrainerHooks& hooks) {
     }
     if (final || (stop_at_ > 0 && env_steps_ >= stop_at_)) stop_ = true;
     commit_done_.fetch_add(1, std::memory_order_release);
+}
+
+void Trainer::collapse_monitor(TrainMetrics& m) {
+    const nn::ActionLayout& lay = learner_->layout();
+    double total = 0;
+    for (double c : sel_count_) total += c;
+    m.action_freq.assign(std::size_t(K_), 0.0);
+    for (int k = 0; k < K_; k++)
+        m.action_freq[std::size_t(k)] = total > 0 ? sel_count_[std::size_t(k)] / total : 0.0;
+    m.head_log_std.assign(lay.heads.size(), 0.0);
+    for (std::size_t h = 0; h < lay.heads.size() && rho_rows_ > 0; h++) {
+        double s = 0;
+        for (int j = 0; j < lay.heads[h].dims; j++) s += rho_sum_[std::size_t(lay.heads[h].col + j)];
+        m.head_log_std[h] = s / (rho_rows_ * lay.heads[h].dims);
+    }
+    std::fill(sel_count_.begin(), sel_count_.end(), 0.0);
+    std::fill(rho_sum_.begin(), rho_sum_.end(), 0.0);
+    rho_rows_ = 0;
 }
 
 bool Trainer::finished() const {

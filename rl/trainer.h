@@ -106,6 +106,10 @@ struct TrainMetrics {
     UpdateStats last;               // the last update's statistics
     double env_s = 0, learn_s = 0;  // time spent in act_step and learn so far (the overlap ratio)
     double eval_s = 0, ckpt_s = 0;  // time spent in evaluations and checkpoint writes (serial)
+    // the parameter-collapse monitor (algorithm.md §7.7), over the policy's own training actions
+    // since the previous evaluation (warm-up excluded): how often each discrete action was chosen
+    // (K) and each Gaussian head's mean bounded log-std (H heads, averaged over its dims)
+    std::vector<double> action_freq, head_log_std;
 };
 
 // evaluation: a fresh env batch for a seed (called once per evaluation, not on the hot path)
@@ -150,6 +154,8 @@ private:
     void act_step();
     void learn();
     void commit(const TrainerHooks& hooks);
+    // fills m.action_freq and m.head_log_std from the accumulators and resets them
+    void collapse_monitor(TrainMetrics& m);
 
     LearnerConfig lcfg_;
     TrainerConfig tcfg_;
@@ -174,6 +180,8 @@ private:
     std::vector<double> ep_return_;
     std::vector<std::int64_t> ep_id_;
     std::vector<float> ins_next_obs_;
+    std::vector<double> sel_count_, rho_sum_;  // collapse monitor accumulators (act_step → commit)
+    double rho_rows_ = 0;
     std::vector<std::int64_t> ins_ep_;
 
     // counters and streams

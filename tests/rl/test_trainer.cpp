@@ -229,3 +229,25 @@ TEST_CASE("an episode budget ends training at the first tick that meets it", "[t
     s.t.total_episodes = -1;
     REQUIRE_THROWS_WITH(hr::trainer_config_validate(s.t), Catch::Contains("total_episodes"));
 }
+
+TEST_CASE("the collapse monitor reports choice frequencies and per-head log-stds at each evaluation",
+          "[trainer]") {
+    Setup s(1, 600);
+    s.t.eval_every = 300;
+    auto tr = s.make();
+    std::vector<hr::TrainMetrics> evals;
+    hr::TrainerHooks hooks;
+    hooks.on_eval = [&](const hr::TrainMetrics& m) { evals.push_back(m); };
+    tr->run(hooks);
+    REQUIRE(evals.size() == 2);
+    for (const auto& m : evals) {
+        REQUIRE(m.action_freq.size() == 2);
+        REQUIRE(m.head_log_std.size() == 2);
+        REQUIRE(m.action_freq[0] + m.action_freq[1] == Approx(1.0).margin(1e-12));
+        for (double l : m.head_log_std) {
+            REQUIRE(l >= s.l.log_std_min);
+            REQUIRE(l <= s.l.log_std_max);
+            REQUIRE(l != 0.0);
+        }
+    }
+}
