@@ -2,6 +2,8 @@
 add_library(hsac_app STATIC
     cli.cpp
     cmd_train.cpp
+    cmd_sweep.cpp
+    sweep_stats.cpp
     env_adapter.cpp
     train_config.cpp
     run_files.cpp

@@ -18,6 +18,8 @@ struct Command {
 constexpr Command kCommands[] = {
     {"train", "train an agent: hsac train --env platform|goal|pendulum [--preset ...] [--set k=v ...]",
      hsac::apps::cmd_train},
+    {"sweep", "one training per seed in parallel, then mean, std, 95% CI: hsac sweep --env NAME --out DIR",
+     hsac::apps::cmd_sweep},
     {"eval", "evaluate a checkpoint deterministically: hsac eval --checkpoint DIR/checkpoints/latest.bin",
      hsac::apps::cmd_eval},
     {"bench", "measure throughput: bench dense | update | env | act", hsac::apps::cmd_bench},

@@ -37,9 +37,12 @@ std::string num(double v) {
 
 std::string tick_label(double v) {
     char buf[32];
+    if (v == 0) v = 0;  // -0 (ceil of a small negative ratio) prints as "-0"
     const double a = std::fabs(v);
     if (a >= 1e4 && a < 1e7) {
         std::snprintf(buf, sizeof buf, "%gk", v / 1e3);  // env-step axes: 40k, not 4e+04
+    } else if (a >= 1e3 && a < 1e4) {
+        std::snprintf(buf, sizeof buf, "%g", v);  // 1500, not 1.5e+03
     } else if (a != 0 && (a >= 1e7 || a < 1e-2)) {
         std::snprintf(buf, sizeof buf, "%.1e", v);
     } else {

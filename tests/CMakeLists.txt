@@ -73,6 +73,7 @@ catch_discover_tests(test_envs TEST_PREFIX "envs/")
 add_executable(test_apps
     support/main.cpp
     apps/test_run_files.cpp
+    apps/test_sweep_stats.cpp
 )
 target_link_libraries(test_apps PRIVATE hsac_app Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_apps PRIVATE ${PROJECT_SOURCE_DIR})
@@ -96,3 +97,7 @@ set_tests_properties(envs/hsac_replay_rejects_truncated_file PROPERTIES
 add_test(NAME apps/cli_errors COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/cli_errors.sh $<TARGET_FILE:hsac>)
 add_test(NAME apps/kill_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/kill_resume.sh $<TARGET_FILE:hsac>)
 set_tests_properties(apps/kill_resume PROPERTIES TIMEOUT 600)
+# hsac sweep end to end: a tiny three-seed sweep, a rerun that trains nothing, a lost summary that
+# retrains one seed, a partial seed that resumes, a failing seed, and refused input (exit 2)
+add_test(NAME apps/sweep COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep.sh $<TARGET_FILE:hsac>)
+set_tests_properties(apps/sweep PROPERTIES TIMEOUT 600)

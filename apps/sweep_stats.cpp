@@ -1,0 +1,212 @@
+#include "apps/sweep_stats.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+
+#include "apps/cli.h"
+
+namespace hsac::apps {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr std::size_t kMaxSeeds = 100000;
+
+// the continued fraction of I_x(a, b) (Numerical Recipes' betacf, modified Lentz); converges fast
+// for x < (a + 1) / (a + b + 2)
+double beta_continued_fraction(double a, double b, double x) {
+    constexpr double tiny = 1e-300, eps = 1e-16;
+    const double qab = a + b, qap = a + 1, qam = a - 1;
+    double c = 1, d = 1 - qab * x / qap;
+    if (std::fabs(d) < tiny) d = tiny;
+    d = 1 / d;
+    double h = d;
+    for (int m = 1; m <= 100000; m++) {
+        const double dm = m, m2 = 2 * dm;
+        // even step
+        double aa = dm * (b - dm) * x / ((qam + m2) * (a + m2));
+        d = 1 + aa * d;
+        if (std::fabs(d) < tiny) d = tiny;
+        c = 1 + aa / c;
+        if (std::fabs(c) < tiny) c = tiny;
+        d = 1 / d;
+        h *= d * c;
+        // odd step
+        aa = -(a + dm) * (qab + dm) * x / ((a + m2) * (qap + m2));
+        d = 1 + aa * d;
+        if (std::fabs(d) < tiny) d = tiny;
+        c = 1 + aa / c;
+        if (std::fabs(c) < tiny) c = tiny;
+        d = 1 / d;
+        const double del = d * c;
+        h *= del;
+        if (std::fabs(del - 1) < eps) break;
+    }
+    return h;
+}
+
+}  // namespace
+
+std::vector<std::uint64_t> seed_spec_parse(const std::string& spec) {
+    const std::string what = "sweep --seeds";
+    if (spec.empty()) throw UsageError(what + ": empty seed list (e.g. 0-29, 0,3,5 or 0-4,10)");
+    std::vector<std::uint64_t> out;
+    std::set<std::uint64_t> seen;
+    auto number = [&](const std::string& s, const std::string& item) -> std::uint64_t {
+        if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos)
+            throw UsageError(what + ": '" + item + "' is not a seed or a range A-B of non-negative integers");
+        const long long v = parse_int(s, what);  // digits only, so only overflow can fail here
+        if (v > (1LL << 62)) throw UsageError(what + ": seed " + s + " is too large");
+        return std::uint64_t(v);
+    };
+    std::size_t start = 0;
+    while (true) {
+        const auto comma = spec.find(',', start);
+        const std::string item =
+            spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+        if (item.empty()) throw UsageError(what + ": empty item in '" + spec + "'");
+        std::uint64_t lo = 0, hi = 0;
+        if (const auto dash = item.find('-'); dash != std::string::npos) {
+            lo = number(item.substr(0, dash), item);
+            hi = number(item.substr(dash + 1), item);
+            if (hi < lo) throw UsageError(what + ": range '" + item + "' runs backwards");
+        } else {
+            lo = hi = number(item, item);
+        }
+        if (hi - lo >= kMaxSeeds || out.size() + (hi - lo + 1) > kMaxSeeds)
+            throw UsageError(what + ": more than " + std::to_string(kMaxSeeds) + " seeds");
+        for (std::uint64_t s = lo; s <= hi; s++) {
+            if (!seen.insert(s).second)
+                throw UsageError(what + ": seed " + std::to_string(s) + " is listed twice in '" + spec + "'");
+            out.push_back(s);
+        }
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+    }
+    return out;
+}
+
+double incomplete_beta(double a, double b, double x) {
+    if (!(a > 0) || !(b > 0) || !(x >= 0) || !(x <= 1)) return kNaN;
+    if (x == 0) return 0;
+    if (x == 1) return 1;
+    // x^a (1 - x)^b / B(a, b), in logs
+    const double front =
+        std::exp(std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) + a * std::log(x) + b * std::log1p(-x));
+    // the fraction converges fast on one side of the mean; use the symmetry on the other
+    if (x < (a + 1) / (a + b + 2)) return front * beta_continued_fraction(a, b, x) / a;
+    return 1 - front * beta_continued_fraction(b, a, 1 - x) / b;
+}
+
+namespace {
+
+// P(T > t) for t >= 0: P(|T| > t) / 2 with P(|T| > t) = I_{df/(df+t^2)}(df/2, 1/2)
+// = 1 - I_{t^2/(df+t^2)}(1/2, df/2); the form whose argument is not close to 1, so neither loses
+// digits to rounding, and a tail keeps its relative precision however small it is
+double student_t_upper_tail(double t, double df) {
+    const double t2 = t * t;
+    if (t2 < df) return 0.5 * (1 - incomplete_beta(0.5, df / 2, t2 / (df + t2)));
+    return 0.5 * incomplete_beta(df / 2, 0.5, df / (df + t2));
+}
+
+}  // namespace
+
+double student_t_cdf(double t, double df) {
+    if (!(df > 0) || std::isnan(t)) return kNaN;
+    if (std::isinf(t)) return t > 0 ? 1 : 0;
+    const double tail = student_t_upper_tail(std::fabs(t), df);
+    return t > 0 ? 1 - tail : tail;
+}
+
+double student_t_quantile(double p, double df) {
+    if (!(df > 0) || !(p > 0) || !(p < 1)) return kNaN;
+    if (p == 0.5) return 0;
+    // symmetric: find t >= 0 with upper tail 1 - p (exact in double for p >= 1/2) or p, then sign
+    const double tail = p > 0.5 ? 1 - p : p;
+    double lo = 0, hi = 2;
+    while (student_t_upper_tail(hi, df) > tail) {
+        lo = hi;
+        hi *= 2;
+        if (hi > 1e300)
+            return p > 0.5 ? std::numeric_limits<double>::infinity()
+                           : -std::numeric_limits<double>::infinity();
+    }
+    // bisection until the bracket stops shrinking (about 60 halvings in double)
+    for (int k = 0; k < 2000; k++) {
+        const double mid = 0.5 * (lo + hi);
+        if (mid <= lo || mid >= hi) break;
+        if (student_t_upper_tail(mid, df) > tail) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    const double t = 0.5 * (lo + hi);
+    return p > 0.5 ? t : -t;
+}
+
+SampleStats sample_stats(const std::vector<double>& v) {
+    SampleStats s;
+    s.n = static_cast<int>(v.size());
+    s.mean = s.std = s.ci95 = s.min = s.max = s.median = kNaN;
+    if (v.empty()) return s;
+    std::vector<double> sorted = v;
+    std::sort(sorted.begin(), sorted.end());
+    const std::size_t n = sorted.size();
+    s.min = sorted.front();
+    s.max = sorted.back();
+    s.median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+    double sum = 0;
+    for (double x : v) sum += x;
+    s.mean = sum / double(n);
+    if (n < 2) return s;
+    // two-pass variance: no cancellation when the spread is small against the mean
+    double ss = 0;
+    for (double x : v) ss += (x - s.mean) * (x - s.mean);
+    s.std = std::sqrt(ss / double(n - 1));
+    s.ci95 = student_t_quantile(0.975, double(n - 1)) * s.std / std::sqrt(double(n));
+    return s;
+}
+
+BandCurve curve_band(const std::vector<SeedCurve>& seeds) {
+    BandCurve out;
+    std::vector<const SeedCurve*> use;
+    for (const auto& c : seeds)
+        if (!c.x.empty() && c.x.size() == c.y.size()) use.push_back(&c);
+    if (use.empty()) return out;
+    auto add = [&](double x, const std::vector<double>& ys) {
+        const SampleStats s = sample_stats(ys);
+        const double half = std::isnan(s.ci95) ? 0 : s.ci95;
+        out.x.push_back(x);
+        out.mean.push_back(s.mean);
+        out.lo.push_back(s.mean - half);
+        out.hi.push_back(s.mean + half);
+    };
+    // periodic points of the first seed that every other seed has among its periodic points
+    const SeedCurve& first = *use.front();
+    for (std::size_t k = 0; k + 1 < first.x.size(); k++) {
+        const double x = first.x[k];
+        std::vector<double> ys{first.y[k]};
+        for (std::size_t s = 1; s < use.size(); s++) {
+            const SeedCurve& c = *use[s];
+            const auto end = c.x.end() - 1;
+            const auto it = std::lower_bound(c.x.begin(), end, x);
+            if (it == end || *it != x) break;
+            ys.push_back(c.y[std::size_t(it - c.x.begin())]);
+        }
+        if (ys.size() == use.size()) add(x, ys);
+    }
+    // the final evaluations, at the seeds' mean final env steps
+    std::vector<double> ys;
+    double xs = 0;
+    for (const SeedCurve* c : use) {
+        xs += c->x.back();
+        ys.push_back(c->y.back());
+    }
+    add(xs / double(use.size()), ys);
+    return out;
+}
+
+}  // namespace hsac::apps

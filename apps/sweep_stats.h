@@ -1,0 +1,57 @@
+// Statistics for `hsac sweep`: the seed list syntax, the Student t quantile behind the 95%
+// confidence intervals, summaries of per-seed values, and the learning-curve band over seeds.
+// Plain functions on plain data, so tests/apps/test_sweep_stats.cpp checks them without a sweep.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace hsac::apps {
+
+// seeds from "0-29", "0,3,5" or "0-4,10" (ranges inclusive, in the order written); throws
+// UsageError naming the bad item for empty items, non-integers, negative numbers, reversed
+// ranges, seeds listed twice, or more than 100,000 seeds
+std::vector<std::uint64_t> seed_spec_parse(const std::string& spec);
+
+// the regularised incomplete beta function I_x(a, b) for a, b > 0 and x in [0, 1] (continued
+// fraction with modified Lentz, about 1e-14 relative; O(sqrt(max(a, b))) terms)
+double incomplete_beta(double a, double b, double x);
+
+// P(T <= t) for Student's t with df > 0 degrees of freedom
+double student_t_cdf(double t, double df);
+
+// the p-quantile of Student's t with df > 0 degrees of freedom, p in (0, 1); bisection on the tail
+// probability: 1e-12 relative or better for df = 1..10^4, 1e-10 at 10^6 (lgamma's rounding at
+// large arguments); NaN outside the domain
+double student_t_quantile(double p, double df);
+
+// a summary of n values; std is the sample std (n - 1), ci95 the half-width t_{0.975, n-1} * std
+// / sqrt(n). Fields that need more values than there are (mean for n = 0; std and ci95 for n < 2)
+// are NaN (written as JSON null).
+struct SampleStats {
+    int n = 0;
+    double mean, std, ci95, min, max, median;
+};
+
+SampleStats sample_stats(const std::vector<double>& v);
+
+// one seed's learning curve: evaluation metric y at env steps x (x increasing); the last point is
+// the run's final evaluation
+struct SeedCurve {
+    std::vector<double> x, y;
+};
+
+// mean over seeds with its 95% confidence band (lo, hi: mean -+ ci95; equal to the mean where
+// n < 2) at each point of x
+struct BandCurve {
+    std::vector<double> x, mean, lo, hi;
+};
+
+// the curve over seeds: every periodic evaluation (all points but each seed's last) at an env-step
+// count that every seed has, then one point for the final evaluations, at the mean of the seeds'
+// final env steps. Seeds whose episode budget ends them at different env steps thus share the
+// common points and the final one; no interpolation. Empty curves are skipped; no seeds: empty.
+BandCurve curve_band(const std::vector<SeedCurve>& seeds);
+
+}  // namespace hsac::apps

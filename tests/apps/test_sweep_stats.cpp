@@ -1,0 +1,159 @@
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "apps/cli.h"
+#include "apps/sweep_stats.h"
+#include "tests/support/catch.h"
+
+namespace ha = hsac::apps;
+
+namespace {
+
+const double kPi = std::acos(-1.0);
+
+// relative error against a reference value
+double rel_err(double got, double want) {
+    return std::fabs(got - want) / std::fabs(want);
+}
+
+}  // namespace
+
+TEST_CASE("sweep stats: the Student t quantile matches the textbook table", "[apps][sweep]") {
+    // t_{0.975, df} from the issue, to 7 decimals: within half a unit of the last one
+    const double issue[][2] = {{1, 12.7062047}, {2, 4.3026527},  {4, 2.7764451},
+                               {9, 2.2621572},  {29, 2.0452296}, {100, 1.9839715}};
+    for (const auto& r : issue) {
+        INFO("df " << r[0]);
+        REQUIRE(std::fabs(ha::student_t_quantile(0.975, r[0]) - r[1]) <= 5e-8);
+    }
+    // and to 17 digits (mpmath, 30-digit arithmetic)
+    const double exact[][2] = {{1, 12.706204736174693},   {2, 4.3026527297494618},  {4, 2.7764451051977935},
+                               {9, 2.262157162798205},    {29, 2.0452296421327039}, {100, 1.9839715185235519},
+                               {3, 3.1824463052837084},   {17, 2.1098155778333166}, {500, 1.9647198374673674},
+                               {1000, 1.9623390808264081}};
+    for (const auto& r : exact) {
+        INFO("df " << r[0]);
+        REQUIRE(rel_err(ha::student_t_quantile(0.975, r[0]), r[1]) < 1e-12);
+    }
+    // other probabilities (mpmath) and the symmetry t_{1-p} = -t_p
+    REQUIRE(rel_err(ha::student_t_quantile(0.995, 7), 3.4994832973504933) < 1e-12);
+    REQUIRE(rel_err(ha::student_t_quantile(0.9, 3), 1.6377443536962103) < 1e-12);
+    REQUIRE(rel_err(ha::student_t_quantile(0.6, 50), 0.25469934298858811) < 1e-12);
+    REQUIRE(ha::student_t_quantile(0.25, 9) == -ha::student_t_quantile(0.75, 9));  // 1 - 0.75 is exact
+    REQUIRE(ha::student_t_quantile(0.5, 5) == 0);
+    // towards the normal quantile as df grows
+    REQUIRE(rel_err(ha::student_t_quantile(0.975, 1e4), 1.9602012398906259) < 1e-12);
+    REQUIRE(rel_err(ha::student_t_quantile(0.975, 1e6), 1.9599663568141067) < 1e-9);  // lgamma of 5e5
+    // outside the domain
+    REQUIRE(std::isnan(ha::student_t_quantile(0.975, 0)));
+    REQUIRE(std::isnan(ha::student_t_quantile(1.0, 3)));
+    REQUIRE(std::isnan(ha::student_t_quantile(0.0, 3)));
+}
+
+TEST_CASE("sweep stats: the Student t quantile matches the closed forms for df 1, 2 and 4", "[apps][sweep]") {
+    for (double p : {0.51, 0.6, 0.75, 0.9, 0.95, 0.975, 0.99, 0.999, 0.999999, 0.3, 0.01}) {
+        INFO("p " << p);
+        // df 1 is Cauchy: tan(pi (p - 1/2)) = cot(pi (1 - p)) (exact 1 - p: no loss near p = 1);
+        // df 2: (2p - 1) / sqrt(2 p (1 - p))
+        const double cauchy = p > 0.5 ? 1 / std::tan(kPi * (1 - p)) : -1 / std::tan(kPi * p);
+        REQUIRE(rel_err(ha::student_t_quantile(p, 1), cauchy) < 1e-11);
+        REQUIRE(rel_err(ha::student_t_quantile(p, 2), (2 * p - 1) / std::sqrt(2 * p * (1 - p))) < 1e-11);
+        // df 4: 2 sign(p - 1/2) sqrt(q - 1), q = cos(acos(sqrt(a)) / 3) / sqrt(a), a = 4 p (1 - p)
+        const double a = 4 * p * (1 - p), q = std::cos(std::acos(std::sqrt(a)) / 3) / std::sqrt(a);
+        REQUIRE(rel_err(ha::student_t_quantile(p, 4), (p > 0.5 ? 2 : -2) * std::sqrt(q - 1)) < 1e-10);
+    }
+}
+
+TEST_CASE("sweep stats: the Student t cdf inverts its quantile for df 1 to 1000", "[apps][sweep]") {
+    for (int df = 1; df <= 1000; df += df < 40 ? 1 : 37) {
+        for (double p : {0.975, 0.9, 0.995, 0.2}) {
+            const double t = ha::student_t_quantile(p, df);
+            INFO("df " << df << " p " << p << " t " << t);
+            REQUIRE(std::fabs(ha::student_t_cdf(t, df) - p) < 1e-13);
+        }
+    }
+    REQUIRE(ha::student_t_cdf(0, 3) == 0.5);
+    REQUIRE(std::fabs(ha::student_t_cdf(1, 1) - 0.75) < 1e-15);  // Cauchy: 1/2 + atan(1)/pi
+}
+
+TEST_CASE("sweep stats: the incomplete beta function matches closed forms", "[apps][sweep]") {
+    for (double x : {0.0, 0.01, 0.3, 0.5, 0.77, 0.999, 1.0}) {
+        INFO("x " << x);
+        REQUIRE(std::fabs(ha::incomplete_beta(1, 1, x) - x) < 1e-14);                         // uniform
+        REQUIRE(std::fabs(ha::incomplete_beta(2, 1, x) - x * x) < 1e-14);                     // x^a
+        REQUIRE(std::fabs(ha::incomplete_beta(1, 3, x) - (1 - std::pow(1 - x, 3))) < 1e-14);  // 1-(1-x)^b
+        // the arcsine law: I_x(1/2, 1/2) = 2 asin(sqrt x) / pi
+        REQUIRE(std::fabs(ha::incomplete_beta(0.5, 0.5, x) - 2 * std::asin(std::sqrt(x)) / kPi) < 1e-13);
+    }
+    REQUIRE(std::isnan(ha::incomplete_beta(0, 1, 0.5)));
+    REQUIRE(std::isnan(ha::incomplete_beta(1, 1, 1.5)));
+}
+
+TEST_CASE("sweep stats: sample statistics: mean, n-1 std, t interval, median", "[apps][sweep]") {
+    const ha::SampleStats s = ha::sample_stats({2, 4, 4, 4, 5, 5, 7, 9});
+    REQUIRE(s.n == 8);
+    REQUIRE(s.mean == 5);
+    REQUIRE(std::fabs(s.std - std::sqrt(32.0 / 7)) < 1e-14);
+    REQUIRE(std::fabs(s.ci95 - ha::student_t_quantile(0.975, 7) * s.std / std::sqrt(8.0)) < 1e-14);
+    REQUIRE(s.min == 2);
+    REQUIRE(s.max == 9);
+    REQUIRE(s.median == 4.5);
+    REQUIRE(ha::sample_stats({3, 1, 2}).median == 2);
+    // a tiny spread on a large mean: no cancellation (two-pass variance)
+    const ha::SampleStats big = ha::sample_stats({1e9 + 1, 1e9 + 2, 1e9 + 3});
+    REQUIRE(std::fabs(big.std - 1) < 1e-6);
+    // too few values: NaN, not a made-up number
+    const ha::SampleStats one = ha::sample_stats({0.5});
+    REQUIRE(one.n == 1);
+    REQUIRE(one.mean == 0.5);
+    REQUIRE(std::isnan(one.std));
+    REQUIRE(std::isnan(one.ci95));
+    const ha::SampleStats none = ha::sample_stats({});
+    REQUIRE(none.n == 0);
+    REQUIRE(std::isnan(none.mean));
+}
+
+TEST_CASE("sweep stats: seed lists: ranges, lists and their mixture", "[apps][sweep]") {
+    using V = std::vector<std::uint64_t>;
+    REQUIRE(ha::seed_spec_parse("0-4") == V{0, 1, 2, 3, 4});
+    REQUIRE(ha::seed_spec_parse("0,3,5") == V{0, 3, 5});
+    REQUIRE(ha::seed_spec_parse("0-4,10") == V{0, 1, 2, 3, 4, 10});
+    REQUIRE(ha::seed_spec_parse("7") == V{7});
+    REQUIRE(ha::seed_spec_parse("3-3") == V{3});
+    REQUIRE(ha::seed_spec_parse("0-29").size() == 30);
+    REQUIRE_THROWS_WITH(ha::seed_spec_parse(""), Catch::Contains("empty seed list"));
+    REQUIRE_THROWS_WITH(ha::seed_spec_parse("0,,3"), Catch::Contains("empty item"));
+    REQUIRE_THROWS_WITH(ha::seed_spec_parse("1,"), Catch::Contains("empty item"));
+    REQUIRE_THROWS_WITH(ha::seed_spec_parse("x"), Catch::Contains("'x' is not a seed"));
+    REQUIRE_THROWS_WITH(ha::seed_spec_parse("-3"), Catch::Contains("'-3' is not a seed"));
+    REQUIRE_THROWS_WITH(ha::seed_spec_parse("1-2-3"), Catch::Contains("'1-2-3' is not a seed"));
+    REQUIRE_THROWS_WITH(ha::seed_spec_parse("5-3"), Catch::Contains("runs backwards"));
+    REQUIRE_THROWS_WITH(ha::seed_spec_parse("0-4,2"), Catch::Contains("seed 2 is listed twice"));
+    REQUIRE_THROWS_WITH(ha::seed_spec_parse("0-1000000"), Catch::Contains("more than"));
+    REQUIRE_THROWS_AS(ha::seed_spec_parse("1.5"), ha::UsageError);
+}
+
+TEST_CASE("sweep stats: the learning-curve band uses shared evaluation points and the final evaluations",
+          "[apps][sweep]") {
+    // seed a ends early (an episode budget): its final evaluation is at 25; b and c share 10 and 20
+    ha::SeedCurve a{{10, 20, 25}, {0.1, 0.2, 0.8}}, b{{10, 20, 30, 35}, {0.3, 0.4, 0.5, 0.9}},
+        c{{10, 20, 30, 36}, {0.2, 0.3, 0.6, 1.0}};
+    const ha::BandCurve band = ha::curve_band({a, b, c});
+    REQUIRE(band.x == std::vector<double>{10, 20, 32});  // 30 is not a periodic point of a
+    REQUIRE(std::fabs(band.mean[0] - 0.2) < 1e-12);
+    REQUIRE(std::fabs(band.mean[1] - 0.3) < 1e-12);
+    REQUIRE(std::fabs(band.mean[2] - 0.9) < 1e-12);
+    const double half = ha::student_t_quantile(0.975, 2) * 0.1 / std::sqrt(3.0);
+    REQUIRE(std::fabs(band.hi[2] - band.mean[2] - half) < 1e-12);
+    REQUIRE(std::fabs(band.mean[2] - band.lo[2] - half) < 1e-12);
+    // a single seed: its own curve, no band
+    const ha::BandCurve solo = ha::curve_band({b});
+    REQUIRE(solo.x == b.x);
+    REQUIRE(solo.lo == solo.mean);
+    REQUIRE(solo.hi == solo.mean);
+    // empty curves are skipped
+    REQUIRE(ha::curve_band({}).x.empty());
+    REQUIRE(ha::curve_band({ha::SeedCurve{}, a}).x.size() == 3);
+}
