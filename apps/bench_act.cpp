@@ -196,7 +196,7 @@ int bench_act(int argc, char** argv, int first) {
         reps, calls);
 
     std::string hs;
-    for (std::size_t i = 0; i < hidden.size(); i++) hs += (i ? "," : "") + std::to_string(hidden[i]);
+    for (std::size_t i = 0; i < hidden.size(); i++) hs.append(i ? "," : "").append(std::to_string(hidden[i]));
     std::printf("bench act: obs %d, hidden %s, %s, %zu parameters, SIMD %s\n", obs, hs.c_str(),
                 nn::action_space_describe(spec.space).c_str(), pol.end - pol.begin,
 #if defined(__AVX512F__)

@@ -16,7 +16,7 @@ namespace hsac::rl {
 namespace {
 
 constexpr char kTrainerMagic[] = "hsac-trainer";
-constexpr std::uint32_t kTrainerVersion = 2;  // 2: evaluation and checkpoint times
+constexpr std::uint32_t kTrainerVersion = 2;  // 2: evaluation and checkpoint times, the last evaluation
 constexpr std::size_t kRecent = 100;
 
 // random streams by purpose (the learner has its own)
@@ -463,6 +463,10 @@ std::string Trainer::save_state() const {
     w.put<double>(learn_s_);
     w.put<double>(eval_s_);
     w.put<double>(ckpt_s_);
+    // the last evaluation, so a resumed finished run still reports it
+    const EvalResult& le = last_metrics_.eval;
+    w.put<std::int32_t>(le.episodes);
+    for (double v : {le.return_mean, le.return_std, le.success_rate, le.length_mean}) w.put<double>(v);
     return w.finish();
 }
 
@@ -505,6 +509,12 @@ void Trainer::load_state(const std::string& blob) {
     const auto rpos = rd.get<std::uint64_t>();
     const double wall = rd.get<double>(), es = rd.get<double>(), ls = rd.get<double>();
     const double evs = rd.get<double>(), cks = rd.get<double>();
+    EvalResult le;
+    le.episodes = rd.get<std::int32_t>();
+    le.return_mean = rd.get<double>();
+    le.return_std = rd.get<double>();
+    le.success_rate = rd.get<double>();
+    le.length_mean = rd.get<double>();
     rd.expect_end();
     // everything parsed and shape-checked: now apply (the learner and env check their own blobs)
     learner_->load_state(lstate);
@@ -553,6 +563,7 @@ void Trainer::load_state(const std::string& blob) {
     learn_s_ = ls;
     eval_s_ = evs;
     ckpt_s_ = cks;
+    last_metrics_.eval = le;
 }
 
 }  // namespace hsac::rl

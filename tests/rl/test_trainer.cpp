@@ -174,8 +174,17 @@ TEST_CASE("a resumed run continues bit-identically, and a damaged checkpoint is 
     auto resumed = half.make();
     resumed->load_state(ckpt);
     REQUIRE(resumed->env_steps() == 300);
-    resumed->run({});
+    std::string final_ckpt;
+    hr::TrainerHooks keep;
+    keep.on_checkpoint = [&](const std::string& blob, std::int64_t) { final_ckpt = blob; };
+    const hr::TrainMetrics done = resumed->run(keep);
     REQUIRE(resumed->learner().save_state() == full->learner().save_state());
+    // a finished run resumed from its final checkpoint still reports its final evaluation
+    auto again = half.make();
+    again->load_state(final_ckpt);
+    const hr::TrainMetrics m2 = again->run({});
+    REQUIRE(m2.eval.episodes == done.eval.episodes);
+    REQUIRE(m2.eval.return_mean == done.eval.return_mean);
 
     std::string bad = ckpt;
     bad[bad.size() / 3] ^= 1;
