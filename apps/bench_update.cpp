@@ -44,9 +44,10 @@ double learner_update_flops(const rl::Learner& L, int B) {
     f += mlp_flops(pol, b, true, false, false);
     f += 2 * mlp_flops(q, passes * b, true, false, false);
     f += 2 * mlp_flops(q, b, true, true, false);
-    // actor step: actor fwd + bwd, both twins fwd + bwd (with input gradients) on every pass
+    // actor step: actor fwd + bwd; both twins fwd and input gradients only on every pass (the
+    // critics are held fixed: no weight gradients are formed), 2·rows·Σ I·O each
     f += mlp_flops(pol, b, true, true, false);
-    f += 2 * mlp_flops(q, passes * b, true, true, true);
+    f += 2 * 2 * mlp_flops(q, passes * b, true, false, false);
     return f;
 }
 
@@ -62,6 +63,7 @@ int bench_update(int argc, char** argv, int first) {
          {"batch", "B", "minibatch rows", "256"},
          {"threads", "T", "threads; T > 1 splits the batch into T shards run in parallel (update_shards)",
           "1"},
+         {"shards", "S", "row shards of the update (default: T)", "T"},
          {"flows", "N", "radial flows per parameter head", "0"},
          {"single-pass", "", "P-DQN critic (all parameters in one pass) instead of multi-pass"},
          {"reps", "N", "timed repetitions (median reported)", "5"},
@@ -82,6 +84,7 @@ int bench_update(int argc, char** argv, int first) {
     const int B = static_cast<int>(args.integer("batch", 256, 1, 8192));
     const int T = static_cast<int>(args.integer("threads", 1, 1, 256));
     const int flows = static_cast<int>(args.integer("flows", 0, 0, 16));
+    const int shards = args.has("shards") ? static_cast<int>(args.integer("shards", T, 1, 64)) : T;
     const int reps = static_cast<int>(args.integer("reps", 5, 1, 1000));
     const double rep_s = args.real("rep-seconds", 0.5, 1e-3, 60.0);
     if (K > 0 && int(params.size()) != K)
@@ -103,7 +106,7 @@ int bench_update(int argc, char** argv, int first) {
     cfg.max_batch = B;
     cfg.multipass = !args.flag("single-pass");
     cfg.seed = 1;
-    cfg.update_shards = T;
+    cfg.update_shards = shards;
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(T));
     rl::Learner L(cfg);
     const int C = std::max(L.layout().C, 1), Kc = L.layout().Kc;

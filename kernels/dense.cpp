@@ -430,8 +430,8 @@ void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy,
             store_n(db + o0, load_n(db + o0, n) + acc, n);
         }
     }
-    // dW += dzᵀ · x, tiles of kTileR outputs × kPanel inputs
-    for (int i0 = 0; i0 < I; i0 += kPanel) {
+    // dW += dzᵀ · x, tiles of kTileR outputs × kPanel inputs (skipped for an input-gradient-only pass)
+    for (int i0 = 0; dw && i0 < I; i0 += kPanel) {
         const int ni = std::min(kPanel, I - i0);
         const int nv = (ni + kW - 1) / kW, nl = ni - (nv - 1) * kW;
         for (int o0 = 0; o0 < O; o0 += kTileR) {

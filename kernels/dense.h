@@ -22,7 +22,8 @@ void dense_forward(float* y, const float* x, const float* w, const float* b, int
 
 // Backward of dense_forward. dy (B, O) is the gradient with respect to y; y and x are the forward
 // output and input. Accumulates: dx (B, I) += dz · W (dx may be null when x is data),
-// dw (O, I) += dzᵀ · x, db (O) += Σ_b dz (db may be null), where dz = dy ⊙ act'(y).
+// dw (O, I) += dzᵀ · x (dw may be null: input gradients only), db (O) += Σ_b dz (db may be null),
+// where dz = dy ⊙ act'(y).
 // dz (B, O) is caller scratch that receives dz; it may alias dy (dy is then overwritten), and it
 // may be null when act is Identity (dz = dy is used directly).
 void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,

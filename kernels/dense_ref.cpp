@@ -64,8 +64,10 @@ void dense_backward_ref(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, con
         const T* gr = g + static_cast<std::ptrdiff_t>(r) * O;
         const T* xr = x + static_cast<std::ptrdiff_t>(r) * I;
         for (int o = 0; o < O; o++) {
-            T* dwo = dw + static_cast<std::ptrdiff_t>(o) * I;
-            for (int i = 0; i < I; i++) dwo[i] += gr[o] * xr[i];
+            if (dw) {
+                T* dwo = dw + static_cast<std::ptrdiff_t>(o) * I;
+                for (int i = 0; i < I; i++) dwo[i] += gr[o] * xr[i];
+            }
             if (db) db[o] += gr[o];
         }
         if (dx) {

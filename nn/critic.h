@@ -112,9 +112,8 @@ void critic_forward_actions(CriticCache<T>& cache, const T* obs, const T* sample
                             const Critic& cr, int B);
 
 // Backward of the last critic_forward_actions for dqsel1, dqsel2 (B, sel) (either may be null).
-// Accumulates dsample (B, C) += dLoss/dsample (null: skipped) and, because the dense backward always
-// forms weight gradients, grads += the twins' parameter gradients (pass the critic arena's grads and
-// zero them before the next critic step, or a scratch block).
+// Accumulates dsample (B, C) += dLoss/dsample (null: skipped) and grads += the twins' parameter
+// gradients (null: skipped — the actor step holds the critics fixed and needs only dsample).
 template <class T>
 void critic_backward_actions(T* dsample, T* grads, CriticCache<T>& cache, const T* dqsel1, const T* dqsel2,
                              const T* params, const Critic& cr);

@@ -152,8 +152,8 @@ void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, 
         }
         // dz never overwrites the caller's dy
         T* dz = gown ? gown : cache.dz;
-        kern::dense_backward(gin, grads + net.w[L], grads + net.b[L], dz, g, cache.act[L],
-                             l > 0 ? cache.act[L - 1] : x, params + net.w[L], B, I, O, act);
+        kern::dense_backward(gin, grads ? grads + net.w[L] : nullptr, grads ? grads + net.b[L] : nullptr, dz,
+                             g, cache.act[L], l > 0 ? cache.act[L - 1] : x, params + net.w[L], B, I, O, act);
         g = gin;
         gown = gin;
     }

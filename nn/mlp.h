@@ -71,8 +71,9 @@ template <class T>
 const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B);
 
 // Backward of the last mlp_forward on this cache, for upstream gradient dy (B, out), which is not
-// modified. Accumulates grads (the block, at the network's offsets) and dx (B, in) += dLoss/dx;
-// dx may be null when x is data. x must be the forward input.
+// modified. Accumulates grads (the block, at the network's offsets; null: input gradient only, no
+// weight-gradient flops) and dx (B, in) += dLoss/dx; dx may be null when x is data. x must be the
+// forward input.
 template <class T>
 void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, const T* params,
                   const Mlp& net, int B);

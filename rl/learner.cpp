@@ -230,7 +230,7 @@ void LearnerT<T>::work_create(Work& w, int rows, bool first) {
                       sk = std::size_t(std::max({Kc_, critic_net_.n_out, lay.n_logits}));
     const std::size_t own = first ? 0 : critic_.n + actor_.n;
     const std::size_t need = sb * std::size_t(std::max(cc_, 1)) + sb * sk * 6 + sb * sc + sb * 3 + sk +
-                             std::size_t(nd_) + critic_.n + own + 20 * nn::kArenaAlign;
+                             std::size_t(nd_) + own + 20 * nn::kArenaAlign;
     nn::workspace_reserve(w.mem, need);
     auto take = [&](std::size_t n) { return nn::workspace_alloc(w.mem, n); };
     w.slots = take(sb * std::size_t(std::max(cc_, 1)));
@@ -246,7 +246,6 @@ void LearnerT<T>::work_create(Work& w, int rows, bool first) {
     w.ell = take(sb);
     w.alpha_ck = take(sk);
     w.alpha_di = take(std::size_t(nd_));
-    w.cgrad_scratch = take(critic_.n);
     w.cg = first ? critic_.g : take(critic_.n);
     w.ag = first ? actor_.g : take(actor_.n);
     w.alpha_g.assign(log_alpha_.size(), 0.0);
@@ -415,8 +414,8 @@ double LearnerT<T>::actor_grads_multi(Work& w, const LearnerBatch<T>& batch, int
         zero_any(w.dellk, std::size_t(B) * std::size_t(Kc_));
         for (int b = 0; b < B; b++) w.dellk[at(b, 0, Kc_)] = w.v[b];
         zero_any(w.dsample, std::size_t(B) * C_);
-        zero_any(w.cgrad_scratch, critic_.n);
-        nn::critic_backward_actions(w.dsample, w.cgrad_scratch, w.cc, w.dq1, w.dq2, critic_.p, critic_net_);
+        nn::critic_backward_actions(w.dsample, static_cast<T*>(nullptr), w.cc, w.dq1, w.dq2, critic_.p,
+                                    critic_net_);
         up.dsample = w.dsample;
         up.dellk = w.dellk;
     }
@@ -491,8 +490,8 @@ double LearnerT<T>::actor_grads_on(Work& w, const LearnerBatch<T>& batch, int B,
         // the critics' input gradients at the sampled parameters (their parameter gradients land
         // in a scratch block and are discarded: the critics are held fixed in the actor step)
         zero_any(w.dsample, std::size_t(B) * C_);
-        zero_any(w.cgrad_scratch, critic_.n);
-        nn::critic_backward_actions(w.dsample, w.cgrad_scratch, w.cc, w.dq1, w.dq2, critic_.p, critic_net_);
+        nn::critic_backward_actions(w.dsample, static_cast<T*>(nullptr), w.cc, w.dq1, w.dq2, critic_.p,
+                                    critic_net_);
     }
     nn::PolicyGrad<T> up;
     if (lay.D > 0) {

@@ -137,7 +137,7 @@ private:
         nn::Workspace<T> mem;
         T *slots = nullptr, *dq1 = nullptr, *dq2 = nullptr, *qmin = nullptr, *v = nullptr, *y = nullptr;
         T *dsample = nullptr, *dp = nullptr, *dlogp = nullptr, *dellk = nullptr, *ell = nullptr;
-        T *cgrad_scratch = nullptr, *alpha_ck = nullptr, *alpha_di = nullptr;
+        T *alpha_ck = nullptr, *alpha_di = nullptr;
         T *cg = nullptr, *ag = nullptr;
         double q_mean = 0, entropy_d = 0, entropy_c = 0;
         std::vector<double> alpha_g;

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -182,4 +183,30 @@ TEST_CASE("dense identity backward without scratch uses dy directly", "[dense]")
     hk::dense_backward(nullptr, dw2.data(), nullptr, dz.data(), dy.data(), y.data(), x.data(), w.data(), B, I,
                        O, Act::Identity);
     for (int k = 0; k < O * I; k++) REQUIRE(dw1[k] == dw2[k]);
+}
+
+TEST_CASE("dense backward with no weight gradient gives the same input gradient", "[dense]") {
+    // shapes that cover full and partial tiles, through the SIMD kernel and the reference
+    for (auto [B, I, O] : {std::array<int, 3>{5, 9, 17}, {13, 70, 33}, {1, 3, 1}}) {
+        CAPTURE(B, I, O);
+        auto x = ht::random_vec<float>(std::size_t(B * I), 1),
+             w = ht::random_vec<float>(std::size_t(O * I), 2),
+             dy = ht::random_vec<float>(std::size_t(B * O), 3);
+        std::vector<float> y(std::size_t(B * O)), dw(std::size_t(O * I), 0.0f), dz(y.size());
+        std::vector<float> dx1(std::size_t(B * I), 0.0f), dx2(dx1.size(), 0.0f), dx3(dx1.size(), 0.0f),
+            dx4(dx1.size(), 0.0f);
+        hk::dense_forward(y.data(), x.data(), w.data(), nullptr, B, I, O, Act::Tanh);
+        hk::dense_backward(dx1.data(), dw.data(), nullptr, dz.data(), dy.data(), y.data(), x.data(), w.data(),
+                           B, I, O, Act::Tanh);
+        hk::dense_backward(dx2.data(), nullptr, nullptr, dz.data(), dy.data(), y.data(), x.data(), w.data(),
+                           B, I, O, Act::Tanh);
+        hk::dense_backward_ref(dx3.data(), dw.data(), static_cast<float*>(nullptr), dz.data(), dy.data(),
+                               y.data(), x.data(), w.data(), B, I, O, Act::Tanh);
+        hk::dense_backward_ref(dx4.data(), static_cast<float*>(nullptr), static_cast<float*>(nullptr),
+                               dz.data(), dy.data(), y.data(), x.data(), w.data(), B, I, O, Act::Tanh);
+        for (std::size_t k = 0; k < dx1.size(); k++) {
+            REQUIRE(dx2[k] == dx1[k]);
+            REQUIRE(dx4[k] == dx3[k]);
+        }
+    }
 }

@@ -133,6 +133,12 @@ TEST_CASE("critic gradients at the policy's samples match finite differences", "
         hn::critic_backward_actions(ds.data(), grads.data(), cache, c1.data(), c2.data(), params.data(), cr);
         ht::require_fd(ht::fd_check(loss, sample, ds, 2000, ht::kFdNetScaleFloor), "dQ/dsample");
         ht::require_fd(ht::fd_check(loss, params, grads, 2000, ht::kFdNetScaleFloor), "critic params");
+        // without a gradient block only the sample gradient is formed, and it is the same
+        std::vector<double> ds2(sample.size(), 0.0);
+        loss();
+        hn::critic_backward_actions(ds2.data(), static_cast<double*>(nullptr), cache, c1.data(), c2.data(),
+                                    params.data(), cr);
+        for (std::size_t j = 0; j < ds.size(); j++) REQUIRE(ds2[j] == ds[j]);
     }
 }
 
