@@ -103,7 +103,7 @@ CriticCache<T> critic_cache_create(const Critic& cr, int max_batch) {
 
 template <class T>
 void critic_forward(CriticCache<T>& c, const T* obs, const T* ac, const std::int32_t* pass, const T* params,
-                    const Critic& cr, int B) {
+                    const Critic& cr, int B, const T* packed) {
     const ActionLayout& L = cr.lay;
     const int O = cr.spec.obs, A = L.critic_cont;
     for (int r = 0; r < B; r++) {
@@ -116,11 +116,22 @@ void critic_forward(CriticCache<T>& c, const T* obs, const T* ac, const std::int
                 if (h.copy < 0 && h.action >= 0 && h.action != pass[r])
                     for (int d = 0; d < h.dims; d++) row[O + h.slot + d] = T(0);
     }
-    for (int i = 0; i < 2; i++) c.q[i] = mlp_forward(c.mlp[i], c.in, params, cr.q[i], B);
+    for (int i = 0; i < 2; i++)
+        c.q[i] = mlp_forward(c.mlp[i], c.in, params, cr.q[i], B,
+                             packed ? packed + std::size_t(i) * mlp_packed_size(cr.q[0]) : nullptr);
     c.rows = B;
     c.B = B;
     c.actions = false;
     c.pass = pass;
+}
+
+std::size_t critic_packed_size(const Critic& cr) {
+    return 2 * mlp_packed_size(cr.q[0]);
+}
+
+template <class T>
+void critic_pack(T* packed, const T* params, const Critic& cr) {
+    for (int i = 0; i < 2; i++) mlp_pack(packed + std::size_t(i) * mlp_packed_size(cr.q[0]), params, cr.q[i]);
 }
 
 template <class T>
@@ -148,7 +159,7 @@ void critic_backward(T* grads, T* dac, CriticCache<T>& c, const T* dq1, const T*
 
 template <class T>
 void critic_forward_actions(CriticCache<T>& c, const T* obs, const T* sample, const T* params,
-                            const Critic& cr, int B) {
+                            const Critic& cr, int B, const T* packed) {
     const ActionLayout& L = cr.lay;
     const int O = cr.spec.obs, P = cr.passes;
     const bool mp = cr.spec.multipass;
@@ -165,7 +176,8 @@ void critic_forward_actions(CriticCache<T>& c, const T* obs, const T* sample, co
     }
     const int rows = B * P;
     for (int i = 0; i < 2; i++) {
-        c.q[i] = mlp_forward(c.mlp[i], c.in, params, cr.q[i], rows);
+        c.q[i] = mlp_forward(c.mlp[i], c.in, params, cr.q[i], rows,
+                             packed ? packed + std::size_t(i) * mlp_packed_size(cr.q[0]) : nullptr);
         for (int r = 0; r < B; r++)
             for (int k = 0; k < cr.sel; k++)
                 c.qsel[i][std::size_t(r) * cr.sel + k] = mp ? c.q[i][(std::size_t(r) * P + k) * cr.n_out + k]
@@ -214,17 +226,19 @@ template void critic_init<double>(double*, const Critic&, std::uint64_t);
 template CriticCache<float> critic_cache_create<float>(const Critic&, int);
 template CriticCache<double> critic_cache_create<double>(const Critic&, int);
 template void critic_forward<float>(CriticCache<float>&, const float*, const float*, const std::int32_t*,
-                                    const float*, const Critic&, int);
+                                    const float*, const Critic&, int, const float*);
 template void critic_forward<double>(CriticCache<double>&, const double*, const double*, const std::int32_t*,
-                                     const double*, const Critic&, int);
+                                     const double*, const Critic&, int, const double*);
+template void critic_pack<float>(float*, const float*, const Critic&);
+template void critic_pack<double>(double*, const double*, const Critic&);
 template void critic_backward<float>(float*, float*, CriticCache<float>&, const float*, const float*,
                                      const float*, const Critic&);
 template void critic_backward<double>(double*, double*, CriticCache<double>&, const double*, const double*,
                                       const double*, const Critic&);
 template void critic_forward_actions<float>(CriticCache<float>&, const float*, const float*, const float*,
-                                            const Critic&, int);
+                                            const Critic&, int, const float*);
 template void critic_forward_actions<double>(CriticCache<double>&, const double*, const double*,
-                                             const double*, const Critic&, int);
+                                             const double*, const Critic&, int, const double*);
 template void critic_backward_actions<float>(float*, float*, CriticCache<float>&, const float*, const float*,
                                              const float*, const Critic&);
 template void critic_backward_actions<double>(double*, double*, CriticCache<double>&, const double*,

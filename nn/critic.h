@@ -94,9 +94,15 @@ CriticCache<T> critic_cache_create(const Critic& cr, int max_batch);
 // Q of stored transitions: obs (B, obs), ac (B, critic_cont) in slot layout (ignored when there is
 // no continuous input), pass (B) the taken discrete action for a multi-pass critic (null otherwise:
 // all slots as given). Writes cache.q[0], cache.q[1], each (B, n_out).
+// packed (optional, every forward here): both twins' weights pre-packed by critic_pack from params
 template <class T>
 void critic_forward(CriticCache<T>& cache, const T* obs, const T* ac, const std::int32_t* pass,
-                    const T* params, const Critic& cr, int B);
+                    const T* params, const Critic& cr, int B, const T* packed = nullptr);
+
+// floats of critic_pack's output and the pack (both twins, nn::mlp_pack each)
+std::size_t critic_packed_size(const Critic& cr);
+template <class T>
+void critic_pack(T* packed, const T* params, const Critic& cr);
 
 // Backward of the last critic_forward: dq1, dq2 (B, n_out) upstream (either may be null: that twin is
 // skipped). Accumulates grads (both twins' offsets) and dac (B, critic_cont) += dLoss/da^c (null:
@@ -109,7 +115,7 @@ void critic_backward(T* grads, T* dac, CriticCache<T>& cache, const T* dq1, cons
 // layout; ignored without continuous heads). Writes cache.qsel[0], cache.qsel[1], each (B, sel).
 template <class T>
 void critic_forward_actions(CriticCache<T>& cache, const T* obs, const T* sample, const T* params,
-                            const Critic& cr, int B);
+                            const Critic& cr, int B, const T* packed = nullptr);
 
 // Backward of the last critic_forward_actions for dqsel1, dqsel2 (B, sel) (either may be null).
 // Accumulates dsample (B, C) += dLoss/dsample (null: skipped) and grads += the twins' parameter

@@ -26,6 +26,22 @@ void dense_forward(T* y, const T* x, const T* w, const T* b, int B, int I, int O
 }
 
 template <class T>
+void dense_forward_packed(T* y, const T* x, const T* wp, const T* b, int B, int I, int O, Act act) {
+    if constexpr (kFast<T>)
+        kernels::dense_forward_packed(y, x, wp, b, B, I, O, act);
+    else
+        kernels::dense_forward_packed_ref(y, x, wp, b, B, I, O, act);
+}
+
+template <class T>
+void dense_pack(T* wp, const T* w, int I, int O) {
+    if constexpr (kFast<T>)
+        kernels::dense_pack(wp, w, I, O);
+    else
+        kernels::dense_pack_ref(wp, w, I, O);
+}
+
+template <class T>
 void dense_backward(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, const T* x, const T* w, int B, int I,
                     int O, Act act) {
     if constexpr (kFast<T>)

@@ -123,16 +123,38 @@ MlpCache<T> mlp_cache_create(const Mlp& net, int max_batch) {
 }
 
 template <class T>
-const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B) {
+const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B,
+                     const T* packed) {
     const T* in = x;
     for (int l = 0; l < net.layers(); l++) {
         const auto L = std::size_t(l);
         const kernels::Act act = l + 1 == net.layers() ? net.spec.out_act : net.spec.act;
-        kern::dense_forward(cache.act[L], in, params + net.w[L], params + net.b[L], B, net.dims[L],
-                            net.dims[L + 1], act);
+        const int I = net.dims[L], O = net.dims[L + 1];
+        if (packed) {
+            kern::dense_forward_packed(cache.act[L], in, packed, params + net.b[L], B, I, O, act);
+            packed += kernels::dense_packed_size(I, O);
+        } else {
+            kern::dense_forward(cache.act[L], in, params + net.w[L], params + net.b[L], B, I, O, act);
+        }
         in = cache.act[L];
     }
     return in;
+}
+
+std::size_t mlp_packed_size(const Mlp& net) {
+    std::size_t n = 0;
+    for (int l = 0; l < net.layers(); l++)
+        n += kernels::dense_packed_size(net.dims[std::size_t(l)], net.dims[std::size_t(l) + 1]);
+    return n;
+}
+
+template <class T>
+void mlp_pack(T* packed, const T* params, const Mlp& net) {
+    for (int l = 0; l < net.layers(); l++) {
+        const int I = net.dims[std::size_t(l)], O = net.dims[std::size_t(l) + 1];
+        kern::dense_pack(packed, params + net.w[std::size_t(l)], I, O);
+        packed += kernels::dense_packed_size(I, O);
+    }
 }
 
 template <class T>
@@ -163,8 +185,12 @@ template void mlp_init<float>(float*, const Mlp&, std::uint64_t);
 template void mlp_init<double>(double*, const Mlp&, std::uint64_t);
 template MlpCache<float> mlp_cache_create<float>(const Mlp&, int);
 template MlpCache<double> mlp_cache_create<double>(const Mlp&, int);
-template const float* mlp_forward<float>(MlpCache<float>&, const float*, const float*, const Mlp&, int);
-template const double* mlp_forward<double>(MlpCache<double>&, const double*, const double*, const Mlp&, int);
+template const float* mlp_forward<float>(MlpCache<float>&, const float*, const float*, const Mlp&, int,
+                                         const float*);
+template const double* mlp_forward<double>(MlpCache<double>&, const double*, const double*, const Mlp&, int,
+                                           const double*);
+template void mlp_pack<float>(float*, const float*, const Mlp&);
+template void mlp_pack<double>(double*, const double*, const Mlp&);
 template void mlp_backward<float>(float*, float*, MlpCache<float>&, const float*, const float*, const float*,
                                   const Mlp&, int);
 template void mlp_backward<double>(double*, double*, MlpCache<double>&, const double*, const double*,

@@ -67,8 +67,16 @@ MlpCache<T> mlp_cache_create(const Mlp& net, int max_batch);
 
 // y = net(x) for B ≤ max_batch rows: x (B, in); every layer's output is written into the cache and
 // the network output (B, out) is returned (it lives in cache.act.back()).
+// packed (optional): every layer's weights pre-packed by mlp_pack from these params (one pack per
+// parameter change instead of one per call; the biases are still read from params)
 template <class T>
-const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B);
+const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B,
+                     const T* packed = nullptr);
+
+// floats of mlp_pack's output, and the pack itself (kernels::dense_pack per layer, in order)
+std::size_t mlp_packed_size(const Mlp& net);
+template <class T>
+void mlp_pack(T* packed, const T* params, const Mlp& net);
 
 // Backward of the last mlp_forward on this cache, for upstream gradient dy (B, out), which is not
 // modified. Accumulates grads (the block, at the network's offsets; null: input gradient only, no

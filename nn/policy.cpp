@@ -170,10 +170,10 @@ namespace {
 
 template <class T>
 void policy_forward_impl(PolicyCache<T>& c, const T* obs, const T* eps, const T* params, const Policy& pol,
-                         int B, bool grouped) {
+                         int B, bool grouped, const T* packed = nullptr) {
     const ActionLayout& L = pol.lay;
     c.B = B;
-    const T* head = mlp_forward(c.mlp, obs, params, pol.net, B);
+    const T* head = mlp_forward(c.mlp, obs, params, pol.net, B, packed);
     // discrete components: packed logits, then log-softmax, probabilities and exact entropy
     for (int i = 0; i < L.D; i++) {
         const std::size_t off = std::size_t(B) * L.logit_off[std::size_t(i)];
@@ -259,9 +259,9 @@ void policy_forward_impl(PolicyCache<T>& c, const T* obs, const T* eps, const T*
 }  // namespace
 
 template <class T>
-void policy_forward(PolicyCache<T>& c, const T* obs, const T* eps, const T* params, const Policy& pol,
-                    int B) {
-    policy_forward_impl(c, obs, eps, params, pol, B, false);
+void policy_forward(PolicyCache<T>& c, const T* obs, const T* eps, const T* params, const Policy& pol, int B,
+                    const T* packed) {
+    policy_forward_impl(c, obs, eps, params, pol, B, false, packed);
 }
 
 template <class T>
@@ -343,9 +343,9 @@ template void policy_init<double>(double*, const Policy&, std::uint64_t);
 template PolicyCache<float> policy_cache_create<float>(const Policy&, int);
 template PolicyCache<double> policy_cache_create<double>(const Policy&, int);
 template void policy_forward<float>(PolicyCache<float>&, const float*, const float*, const float*,
-                                    const Policy&, int);
+                                    const Policy&, int, const float*);
 template void policy_forward<double>(PolicyCache<double>&, const double*, const double*, const double*,
-                                     const Policy&, int);
+                                     const Policy&, int, const double*);
 template void policy_backward<float>(float*, float*, PolicyCache<float>&, const PolicyGrad<float>&,
                                      const float*, const float*, const Policy&);
 template void policy_backward<double>(double*, double*, PolicyCache<double>&, const PolicyGrad<double>&,

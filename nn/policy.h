@@ -111,9 +111,10 @@ PolicyCache<T> policy_cache_create(const Policy& pol, int max_batch);
 // Forward pass over B ≤ max_batch observations obs (B, obs). eps (B, C) are the standard-normal
 // draws of the continuous sample; null gives the deterministic sample u = mean (then through the
 // flows and tanh). eps must stay alive until policy_backward. Writes every output of the cache.
+// packed (optional): the torso and head weights pre-packed by nn::mlp_pack(packed, params, pol.net).
 template <class T>
 void policy_forward(PolicyCache<T>& cache, const T* obs, const T* eps, const T* params, const Policy& pol,
-                    int B);
+                    int B, const T* packed = nullptr);
 
 // upstream gradients of a loss with respect to the forward outputs; every pointer may be null
 // (zero) and each has the layout of the output it differentiates

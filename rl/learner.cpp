@@ -120,6 +120,21 @@ void LearnerT<T>::adam(Block& blk, float lr) {
 }
 
 template <class T>
+void LearnerT<T>::invalidate_packs() {
+    for (bool& ok : pack_ok_) ok = false;
+}
+
+template <class T>
+void LearnerT<T>::prepack(bool actor, bool critic, bool target) {
+    if (actor && !pack_ok_[0]) nn::mlp_pack(packs_[0].data(), actor_.p, policy_.net);
+    if (critic && !pack_ok_[1]) nn::critic_pack(packs_[1].data(), critic_.p, critic_net_);
+    if (target && !pack_ok_[2]) nn::critic_pack(packs_[2].data(), target_.data(), critic_net_);
+    pack_ok_[0] = pack_ok_[0] || actor;
+    pack_ok_[1] = pack_ok_[1] || critic;
+    pack_ok_[2] = pack_ok_[2] || target;
+}
+
+template <class T>
 double LearnerT<T>::shard_weight(int sh, int B) const {
     const int S = static_cast<int>(sh_.size());
     if (S == 1 || B < S) return sh == 0 ? 1.0 : 0.0;
@@ -206,6 +221,11 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
         work_create(*sh_.back(), rows, sh == 0);
     }
     shard_out_.assign(std::size_t(S), 0.0);
+    // pre-packed weights (actor, critic, target): packed once per parameter change and shared by
+    // every forward and shard of an update
+    packs_[0].assign(nn::mlp_packed_size(policy_.net), T(0));
+    packs_[1].assign(nn::critic_packed_size(critic_net_), T(0));
+    packs_[2].assign(packs_[1].size(), T(0));
     nn::workspace_reserve(scratch_,
                           2 * sb * sk + 2 * sb * std::size_t(std::max(C_, 1)) + 4 * nn::kArenaAlign);
     tmp_p_ = nn::workspace_alloc(scratch_, sb * sk);
@@ -253,11 +273,13 @@ void LearnerT<T>::work_create(Work& w, int rows, bool first) {
 
 template <class T>
 double LearnerT<T>::critic_grads(const LearnerBatch<T>& batch, int B, const T* eps_next) {
+    invalidate_packs();  // the caller may have changed parameters (finite differences do)
     return critic_grads_on(*sh_[0], batch, B, eps_next);
 }
 
 template <class T>
 double LearnerT<T>::actor_grads(const LearnerBatch<T>& batch, int B, const T* eps) {
+    invalidate_packs();
     return actor_grads_on(*sh_[0], batch, B, eps);
 }
 
@@ -367,8 +389,8 @@ double LearnerT<T>::entropy_sum(const Work& w, int b) const {
 template <class T>
 double LearnerT<T>::critic_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next) {
     const std::size_t nq = std::size_t(B) * std::size_t(md_.n_out);
-    nn::policy_forward(w.pc, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B);
-    nn::critic_forward_actions(w.cc, batch.next_obs, w.pc.b, target_.data(), critic_net_, B);
+    nn::policy_forward(w.pc, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B, packed(0));
+    nn::critic_forward_actions(w.cc, batch.next_obs, w.pc.b, target_.data(), critic_net_, B, packed(2));
     for (std::size_t i = 0; i < nq; i++) w.qmin[i] = std::min(w.cc.qsel[0][i], w.cc.qsel[1][i]);
     for (int i = 0; i < D_; i++) w.alpha_di[i] = static_cast<T>(alpha_d(i));
     multi_soft_value(w.v, w.pc.p, w.pc.logp, w.qmin, ell_column(w, B), w.alpha_di, static_cast<T>(alpha_c(0)),
@@ -378,7 +400,7 @@ double LearnerT<T>::critic_grads_multi(Work& w, const LearnerBatch<T>& batch, in
     if (cc_ > 0) to_slots(w.slots, batch.action_c, tmp_ad_.data(), B);
     zero_any(w.cg, critic_.n);
     nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr), nullptr,
-                       critic_.p, critic_net_, B);
+                       critic_.p, critic_net_, B, packed(1));
     const double loss = double(multi_critic_loss(w.dq1, w.cc.q[0], batch.action_d, w.y, md_, B)) +
                         double(multi_critic_loss(w.dq2, w.cc.q[1], batch.action_d, w.y, md_, B));
     double qs = 0;
@@ -398,8 +420,8 @@ double LearnerT<T>::critic_grads_multi(Work& w, const LearnerBatch<T>& batch, in
 
 template <class T>
 double LearnerT<T>::actor_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps) {
-    nn::policy_forward(w.pc, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B);
-    nn::critic_forward_actions(w.cc, batch.obs, w.pc.b, critic_.p, critic_net_, B);
+    nn::policy_forward(w.pc, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B, packed(0));
+    nn::critic_forward_actions(w.cc, batch.obs, w.pc.b, critic_.p, critic_net_, B, packed(1));
     for (int i = 0; i < D_; i++) w.alpha_di[i] = static_cast<T>(alpha_d(i));
     // dJ/dell goes to w.v (free in the actor step)
     const double J = double(multi_actor_loss(w.dp, w.dlogp, C_ > 0 ? w.v : static_cast<T*>(nullptr), w.dq1,
@@ -446,10 +468,10 @@ double LearnerT<T>::critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B
     const nn::ActionLayout& lay = policy_.lay;
     const std::size_t nk = std::size_t(B) * Kc_;
     // target: the current actor at s', the target critics, exact over the discrete actions
-    nn::policy_forward(w.pc, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B);
+    nn::policy_forward(w.pc, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B, packed(0));
     const T* p = lay.D > 0 ? w.pc.p : tmp_p_;
     const T* logp = lay.D > 0 ? w.pc.logp : tmp_logp_;
-    nn::critic_forward_actions(w.cc, batch.next_obs, w.pc.b, target_.data(), critic_net_, B);
+    nn::critic_forward_actions(w.cc, batch.next_obs, w.pc.b, target_.data(), critic_net_, B, packed(2));
     for (std::size_t i = 0; i < nk; i++) w.qmin[i] = std::min(w.cc.qsel[0][i], w.cc.qsel[1][i]);
     for (int k = 0; k < Kc_; k++) w.alpha_ck[k] = static_cast<T>(alpha_c(k));
     soft_value(w.v, p, logp, w.qmin, C_ > 0 ? w.pc.ellk : static_cast<const T*>(nullptr),
@@ -462,7 +484,7 @@ double LearnerT<T>::critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B
     if (cc_ > 0) to_slots(w.slots, batch.action_c, ad, B);
     zero_any(w.cg, critic_.n);
     nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr),
-                       critic_net_.spec.multipass ? ad : nullptr, critic_.p, critic_net_, B);
+                       critic_net_.spec.multipass ? ad : nullptr, critic_.p, critic_net_, B, packed(1));
     const double loss = double(critic_loss(w.dq1, w.cc.q[0], ad, w.y, B, Kc_)) +
                         double(critic_loss(w.dq2, w.cc.q[1], ad, w.y, B, Kc_));
     double qs = 0;
@@ -476,10 +498,10 @@ template <class T>
 double LearnerT<T>::actor_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps) {
     if (D_ > 1) return actor_grads_multi(w, batch, B, eps);
     const nn::ActionLayout& lay = policy_.lay;
-    nn::policy_forward(w.pc, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B);
+    nn::policy_forward(w.pc, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B, packed(0));
     const T* p = lay.D > 0 ? w.pc.p : tmp_p_;
     const T* logp = lay.D > 0 ? w.pc.logp : tmp_logp_;
-    nn::critic_forward_actions(w.cc, batch.obs, w.pc.b, critic_.p, critic_net_, B);
+    nn::critic_forward_actions(w.cc, batch.obs, w.pc.b, critic_.p, critic_net_, B, packed(1));
     for (int k = 0; k < Kc_; k++) w.alpha_ck[k] = static_cast<T>(alpha_c(k));
     const double J = double(actor_loss(w.dp, w.dlogp, C_ > 0 ? w.dellk : static_cast<T*>(nullptr), w.dq1,
                                        w.dq2, p, logp, C_ > 0 ? w.pc.ellk : static_cast<const T*>(nullptr),
@@ -536,7 +558,10 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
         normals(eps_b_, std::size_t(B) * C_);
         normals(eps_a_, std::size_t(B) * C_);
     }
+    // the learner's own parameters may have been changed from outside since the last update
+    invalidate_packs();
     auto actor_step = [&] {
+        prepack(true, true, false);
         st.actor_loss =
             sharded(batch, B, eps_a_, false, [&](Work& w, const LearnerBatch<T>& part, int n, const T* e) {
                 const double J = actor_grads_on(w, part, n, e);
@@ -565,6 +590,7 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
         }
         st.actor_grad_norm = clip_any(actor_.g, actor_.n, cfg_.grad_clip);
         adam(actor_, cfg_.lr_actor);
+        pack_ok_[0] = false;
         // temperatures: Adam on log α
         alpha_t_++;
         const kernels::AdamConfig ac{cfg_.lr_alpha, 0.9f, 0.999f, 1e-8f};
@@ -575,6 +601,7 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
         st.actor_stepped = true;
     };
     if (simultaneous && actor_turn) actor_step();
+    prepack(true, true, true);
     st.critic_loss = sharded(batch, B, eps_b_, true,
                              [&](Work& w, const LearnerBatch<T>& part, int n, const T* e) {
                                  return critic_grads_on(w, part, n, e);
@@ -587,6 +614,7 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
     const double n2 = clip_any(critic_.g + q2.begin, q2.end - q2.begin, cfg_.grad_clip);
     st.critic_grad_norm = std::sqrt(n1 * n1 + n2 * n2);
     adam(critic_, cfg_.lr_critic);
+    pack_ok_[1] = false;
     if (!simultaneous && actor_turn) actor_step();
     ranges(critic_.n, [&](std::size_t b, std::size_t e) {
         polyak_any(target_.data() + b, critic_.p + b, e - b, cfg_.tau);

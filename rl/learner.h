@@ -154,6 +154,14 @@ private:
     template <class F>
     double sharded(const LearnerBatch<T>& batch, int B, const T* eps, bool critic, F&& piece);
     double shard_weight(int sh, int B) const;
+
+    // pre-packed weights: 0 actor, 1 critic, 2 target; valid until their parameters change
+    const T* packed(int i) const {
+        return pack_ok_[std::size_t(i)] ? packs_[std::size_t(i)].data() : nullptr;
+    }
+
+    void prepack(bool actor, bool critic, bool target);
+    void invalidate_packs();
     double critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next);
     double actor_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps);
     void alpha_grads_on(Work& w, int B);
@@ -188,6 +196,8 @@ private:
     // shards (shard 0 sized for max_batch) and shared scratch
     std::vector<std::unique_ptr<Work>> sh_;
     std::vector<double> shard_out_;
+    std::vector<T> packs_[3];
+    bool pack_ok_[3] = {false, false, false};
     nn::Workspace<T> scratch_;
     T *eps_a_ = nullptr, *eps_b_ = nullptr, *tmp_p_ = nullptr, *tmp_logp_ = nullptr;
     std::vector<std::int32_t> tmp_ad_, cand_;

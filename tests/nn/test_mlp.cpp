@@ -135,3 +135,33 @@ TEST_CASE("MLP layout rejects empty widths and counts parameters", "[nn][mlp]") 
     REQUIRE(hn::mlp_param_count(hn::MlpSpec{9, {256, 256}, 9}) ==
             9 * 256 + 256 + 256 * 256 + 256 + 256 * 9 + 9);
 }
+
+TEST_CASE("MLP forward from pre-packed weights equals the plain forward", "[nn][mlp][simd]") {
+    // widths above and below the thin-head limit, batches on and off the dot path
+    for (const std::vector<int>& hidden :
+         {std::vector<int>{40}, std::vector<int>{33, 9}, std::vector<int>{64, 64}}) {
+        for (int B : {1, 5, 13, 100}) {
+            CAPTURE(hidden.size(), B);
+            hn::MlpSpec spec{7, hidden, 3, Act::Relu, Act::Identity, hn::Init::FanIn, 1.0f};
+            Net n = make(spec);
+            auto pf = ht::random_vec<float>(n.lay.size, 4);
+            auto pd = ht::random_vec<double>(n.lay.size, 4);
+            const auto xf = ht::random_vec<float>(std::size_t(B) * 7, 5);
+            const auto xd = ht::random_vec<double>(std::size_t(B) * 7, 5);
+            std::vector<float> kf(hn::mlp_packed_size(n.mlp));
+            std::vector<double> kd(kf.size());
+            hn::mlp_pack(kf.data(), pf.data(), n.mlp);
+            hn::mlp_pack(kd.data(), pd.data(), n.mlp);
+            auto cf = hn::mlp_cache_create<float>(n.mlp, B), cf2 = hn::mlp_cache_create<float>(n.mlp, B);
+            auto cd = hn::mlp_cache_create<double>(n.mlp, B), cd2 = hn::mlp_cache_create<double>(n.mlp, B);
+            const float* yf = hn::mlp_forward(cf, xf.data(), pf.data(), n.mlp, B);
+            const float* yf2 = hn::mlp_forward(cf2, xf.data(), pf.data(), n.mlp, B, kf.data());
+            const double* yd = hn::mlp_forward(cd, xd.data(), pd.data(), n.mlp, B);
+            const double* yd2 = hn::mlp_forward(cd2, xd.data(), pd.data(), n.mlp, B, kd.data());
+            for (int k = 0; k < B * 3; k++) {
+                REQUIRE(yd2[k] == Approx(yd[k]).epsilon(1e-12).margin(1e-12));
+                REQUIRE(yf2[k] == Approx(yf[k]).epsilon(1e-5).margin(1e-5));
+            }
+        }
+    }
+}
