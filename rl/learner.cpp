@@ -293,7 +293,8 @@ void LearnerT<T>::alpha_grads(int B) {
 template <class T>
 template <class F>
 void LearnerT<T>::ranges(std::size_t n, F&& f) const {
-    if (sh_.size() == 1) {
+    // below ~64k floats a pass takes a few µs: a parallel region would cost more than it saves
+    if (sh_.size() == 1 || n < (std::size_t(1) << 16)) {
         f(std::size_t(0), n);
         return;
     }
