@@ -369,6 +369,8 @@ RunConfig preset_config(const std::string& env, const std::string& preset) {
         L.init_alpha_c = 1.0;
         T.num_envs = 1;
         T.total_env_steps = preset == "rltools" ? 10000 : 20000;
+        // tiny updates (2×64, batch 100): two row shards put both cores on each update
+        if (preset == "rltools") L.update_shards = 2;
         T.warmup_steps = 100;
         T.learning_starts = 100;
         T.batch = 100;
