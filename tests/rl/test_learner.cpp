@@ -451,7 +451,7 @@ TEST_CASE("case 6: a two-component bandit with a steering parameter, joint and f
 }
 
 TEST_CASE("a sharded update equals the whole-batch update and its bits do not depend on the threads",
-          "[learner][threads]") {
+          "[learner][shards]") {
     for (const Rep& rep : representations()) {
         INFO(rep.name);
         // double: 1, 2 and 3 shards give the same parameters to rounding (rows 4 = 2 + 2 = 1 + 1 + 2)
