@@ -347,6 +347,9 @@ RunConfig preset_config(const std::string& env, const std::string& preset) {
             L.lr_critic = 1e-3f;
             L.lr_alpha = 1e-3f;
             L.tau = 0.01;
+            // per-action temperatures: the best of five weightings on 6 seeds under MP-DQN's
+            // protocol (docs/RESULTS.md, the collapse study)
+            L.weighting.mode = rl::ContWeighting::PerActionAlpha;
             T.num_envs = 8;
             T.total_env_steps = 150000;
             T.warmup_steps = 2000;
