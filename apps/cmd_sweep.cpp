@@ -24,10 +24,10 @@
 // - Protocol mpdqn (specs/evaluation.md §2–3) puts total_episodes=20000, total_env_steps=1e10,
 //   final_eval_episodes=1000, eval_mode=deterministic and checkpoint_every=50000 before the user's
 //   --set list (the user's keys win); protocol preset leaves the preset's budget alone.
-// - The learning curve (curve.svg): every seed's metrics.csv; the mean and 95% band over seeds at
-//   each periodic evaluation whose env steps every seed shares, then the final evaluations at the
-//   seeds' mean final env steps (an episode budget ends seeds at different env steps). No
-//   interpolation; the thin grey lines are the individual seeds.
+// - The learning curve (curve.svg): every seed's metrics.csv; the mean and 95% band over seeds of
+//   each seed's latest evaluation at every evaluation step (a seed that ended keeps its final
+//   evaluation: an episode budget ends seeds at different env steps), so the curve ends at the
+//   table's numbers; the thin grey lines are the individual seeds.
 #include <algorithm>
 #include <cerrno>
 #include <chrono>

@@ -184,28 +184,27 @@ BandCurve curve_band(const std::vector<SeedCurve>& seeds) {
         out.lo.push_back(s.mean - half);
         out.hi.push_back(s.mean + half);
     };
-    // periodic points of the first seed that every other seed has among its periodic points
-    const SeedCurve& first = *use.front();
-    for (std::size_t k = 0; k + 1 < first.x.size(); k++) {
-        const double x = first.x[k];
-        std::vector<double> ys{first.y[k]};
-        for (std::size_t s = 1; s < use.size(); s++) {
-            const SeedCurve& c = *use[s];
-            const auto end = c.x.end() - 1;
-            const auto it = std::lower_bound(c.x.begin(), end, x);
-            if (it == end || *it != x) break;
-            ys.push_back(c.y[std::size_t(it - c.x.begin())]);
-        }
-        if (ys.size() == use.size()) add(x, ys);
-    }
-    // the final evaluations, at the seeds' mean final env steps
-    std::vector<double> ys;
-    double xs = 0;
+    // every evaluation step of any seed, from the first step at which every seed has been
+    // evaluated; each seed contributes its latest evaluation at or before x (an ended seed keeps its
+    // final one), so the last point is the final evaluations: the table's mean and interval
+    std::vector<double> xs;
+    double start = -1e300;
     for (const SeedCurve* c : use) {
-        xs += c->x.back();
-        ys.push_back(c->y.back());
+        xs.insert(xs.end(), c->x.begin(), c->x.end());
+        start = std::max(start, c->x.front());
     }
-    add(xs / double(use.size()), ys);
+    std::sort(xs.begin(), xs.end());
+    xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
+    std::vector<double> ys(use.size());
+    for (double x : xs) {
+        if (x < start) continue;
+        for (std::size_t s = 0; s < use.size(); s++) {
+            const SeedCurve& c = *use[s];
+            const auto it = std::upper_bound(c.x.begin(), c.x.end(), x);
+            ys[s] = c.y[std::size_t(it - c.x.begin()) - 1];
+        }
+        add(x, ys);
+    }
     return out;
 }
 

@@ -48,10 +48,11 @@ struct BandCurve {
     std::vector<double> x, mean, lo, hi;
 };
 
-// the curve over seeds: every periodic evaluation (all points but each seed's last) at an env-step
-// count that every seed has, then one point for the final evaluations, at the mean of the seeds'
-// final env steps. Seeds whose episode budget ends them at different env steps thus share the
-// common points and the final one; no interpolation. Empty curves are skipped; no seeds: empty.
+// the curve over seeds, as a step function: at every evaluation step of any seed (from the first
+// step by which every seed has been evaluated) each seed contributes its latest evaluation so far,
+// and a seed that has ended (an episode budget ends seeds at different env steps) keeps its final
+// one. The last point is therefore the final evaluations of all seeds. Empty curves are skipped;
+// no seeds: empty.
 BandCurve curve_band(const std::vector<SeedCurve>& seeds);
 
 }  // namespace hsac::apps

@@ -141,13 +141,17 @@ TEST_CASE("sweep stats: the learning-curve band uses shared evaluation points an
     ha::SeedCurve a{{10, 20, 25}, {0.1, 0.2, 0.8}}, b{{10, 20, 30, 35}, {0.3, 0.4, 0.5, 0.9}},
         c{{10, 20, 30, 36}, {0.2, 0.3, 0.6, 1.0}};
     const ha::BandCurve band = ha::curve_band({a, b, c});
-    REQUIRE(band.x == std::vector<double>{10, 20, 32});  // 30 is not a periodic point of a
-    REQUIRE(std::fabs(band.mean[0] - 0.2) < 1e-12);
-    REQUIRE(std::fabs(band.mean[1] - 0.3) < 1e-12);
-    REQUIRE(std::fabs(band.mean[2] - 0.9) < 1e-12);
+    // every evaluation step; a keeps its final 0.8 after 25, b its 0.9 after 35
+    REQUIRE(band.x == std::vector<double>{10, 20, 25, 30, 35, 36});
+    const double want[] = {0.2, 0.3, 0.5, (0.8 + 0.5 + 0.6) / 3, (0.8 + 0.9 + 0.6) / 3, 0.9};
+    for (std::size_t k = 0; k < 6; k++) REQUIRE(std::fabs(band.mean[k] - want[k]) < 1e-12);
+    // the last point is the final evaluations (0.8, 0.9, 1.0)
     const double half = ha::student_t_quantile(0.975, 2) * 0.1 / std::sqrt(3.0);
-    REQUIRE(std::fabs(band.hi[2] - band.mean[2] - half) < 1e-12);
-    REQUIRE(std::fabs(band.mean[2] - band.lo[2] - half) < 1e-12);
+    REQUIRE(std::fabs(band.hi[5] - band.mean[5] - half) < 1e-12);
+    REQUIRE(std::fabs(band.mean[5] - band.lo[5] - half) < 1e-12);
+    // a seed evaluated late: points start once every seed has been evaluated
+    const ha::SeedCurve late{{20, 30}, {0.5, 0.7}};
+    REQUIRE(ha::curve_band({a, late}).x == std::vector<double>{20, 25, 30});
     // a single seed: its own curve, no band
     const ha::BandCurve solo = ha::curve_band({b});
     REQUIRE(solo.x == b.x);
