@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 namespace hsac::apps {
@@ -120,6 +121,17 @@ std::string Args::usage(const std::string& summary) const {
     }
     os << "  --help                       this text\n";
     return os.str();
+}
+
+std::string fmt_duration(double s) {
+    char b[32];
+    if (!std::isfinite(s) || s < 0) return "?";
+    if (s >= 3600) {
+        std::snprintf(b, sizeof b, "%dh%02dm", int(s / 3600), int(std::fmod(s, 3600) / 60));
+    } else {
+        std::snprintf(b, sizeof b, "%dm%02ds", int(s / 60), int(std::fmod(s, 60)));
+    }
+    return b;
 }
 
 }  // namespace hsac::apps

@@ -50,6 +50,9 @@ private:
     bool help_ = false;
 };
 
+// a duration for progress lines: "4m05s", "1h02m"; "?" when not finite or negative
+std::string fmt_duration(double seconds);
+
 // strict number parsing with a message naming `what` on failure
 long long parse_int(const std::string& text, const std::string& what);
 double parse_real(const std::string& text, const std::string& what);

@@ -56,7 +56,6 @@
 #include <nlohmann/json.hpp>
 #include <sys/file.h>
 #include <sys/prctl.h>
-#include <sys/stat.h>
 #include <sys/wait.h>
 
 namespace hsac::apps {
@@ -76,23 +75,6 @@ struct PaperRow {
 
 double now_s() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-bool path_exists(const std::string& p) {
-    struct stat st {};
-
-    return ::stat(p.c_str(), &st) == 0;
-}
-
-std::string fmt_duration(double s) {
-    char b[32];
-    if (!std::isfinite(s) || s < 0) return "?";
-    if (s >= 3600) {
-        std::snprintf(b, sizeof b, "%dh%02dm", int(s / 3600), int(std::fmod(s, 3600) / 60));
-    } else {
-        std::snprintf(b, sizeof b, "%dm%02ds", int(s / 60), int(std::fmod(s, 60)));
-    }
-    return b;
 }
 
 // a number for the table, "–" for NaN

@@ -19,7 +19,6 @@
 #include "rl/trainer.h"
 
 #include <nlohmann/json.hpp>
-#include <sys/stat.h>
 
 namespace hsac::apps {
 
@@ -27,12 +26,6 @@ namespace {
 
 constexpr char kCkptMagic[] = "hsac-checkpoint";
 constexpr std::uint32_t kCkptVersion = 1;
-
-bool file_exists(const std::string& p) {
-    struct stat st {};
-
-    return ::stat(p.c_str(), &st) == 0;
-}
 
 std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state) {
     rl::BlobWriter w(kCkptMagic, kCkptVersion);
@@ -102,7 +95,7 @@ public:
     // keeps the rows of an earlier run (resume) up to the checkpoint's env steps
     void load_metrics(std::int64_t up_to) {
         const std::string path = dir_ + "/metrics.csv";
-        if (!file_exists(path)) return;
+        if (!path_exists(path)) return;
         std::istringstream in(read_file(path));
         std::string line;
         std::getline(in, line);
@@ -178,17 +171,6 @@ private:
     std::vector<std::string> rows_, written_;
     std::vector<CurveRow> curve_;
 };
-
-std::string fmt_eta(double s) {
-    char b[32];
-    if (!std::isfinite(s) || s < 0) return "?";
-    if (s >= 3600) {
-        std::snprintf(b, sizeof b, "%dh%02dm", int(s / 3600), int(std::fmod(s, 3600) / 60));
-    } else {
-        std::snprintf(b, sizeof b, "%dm%02ds", int(s / 60), int(std::fmod(s, 60)));
-    }
-    return b;
-}
 
 // time left at the current rate, to whichever budget (env steps or episodes) is met first
 double eta_s(const rl::TrainerConfig& t, const rl::TrainMetrics& m) {
@@ -273,7 +255,7 @@ int cmd_train(int argc, char** argv, int first) {
     if (args.has("resume")) {
         dir = args.str("resume", "");
         const std::string ckpt = dir + "/checkpoints/latest.bin";
-        if (!file_exists(ckpt)) throw UsageError("train --resume: no checkpoint at '" + ckpt + "'");
+        if (!path_exists(ckpt)) throw UsageError("train --resume: no checkpoint at '" + ckpt + "'");
         checkpoint_read(ckpt, cfg, resume_state);
         apply_sets(cfg, args);
         config_finalise(cfg);
@@ -298,9 +280,9 @@ int cmd_train(int argc, char** argv, int first) {
         dir = args.str("out", "runs/" + cfg.env + "-s" + std::to_string(cfg.seed));
         // the default directory never refuses: a second run takes the next free suffix
         if (!args.has("out"))
-            for (int n = 2; file_exists(dir + "/checkpoints/latest.bin"); n++)
+            for (int n = 2; path_exists(dir + "/checkpoints/latest.bin"); n++)
                 dir = "runs/" + cfg.env + "-s" + std::to_string(cfg.seed) + "-" + std::to_string(n);
-        if (file_exists(dir + "/checkpoints/latest.bin"))
+        if (path_exists(dir + "/checkpoints/latest.bin"))
             throw UsageError("train: '" + dir + "' already holds a run (use --resume " + dir +
                              " or another --out)");
         make_dirs(dir);
@@ -339,7 +321,7 @@ int cmd_train(int argc, char** argv, int first) {
                          "\r[%s] %" PRId64 "/%" PRId64 " steps  %" PRId64
                          " episodes  %.0f steps/s  %.0f updates/s  eval %s  train %.3f  ETA %s   ",
                          cfg.env.c_str(), m.env_steps, total, m.episodes, sps, double(m.updates) / w,
-                         ev.c_str(), m.train_return_mean, fmt_eta(eta_s(cfg.trainer, m)).c_str());
+                         ev.c_str(), m.train_return_mean, fmt_duration(eta_s(cfg.trainer, m)).c_str());
             std::fflush(stderr);
         };
     const rl::TrainMetrics m = trainer->run(hooks, stop_at);

@@ -96,4 +96,10 @@ void make_dirs(const std::string& dir) {
     if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) fail("not a directory:", dir, ENOTDIR);
 }
 
+bool path_exists(const std::string& path) {
+    struct stat st {};
+
+    return ::stat(path.c_str(), &st) == 0;
+}
+
 }  // namespace hsac::apps

@@ -18,4 +18,7 @@ std::string read_file(const std::string& path);
 // creates dir and its parents (mode 0755); throws on failure
 void make_dirs(const std::string& dir);
 
+// a file or directory exists at path
+bool path_exists(const std::string& path);
+
 }  // namespace hsac::apps
