@@ -138,7 +138,7 @@ template <class T>
 double LearnerT<T>::shard_weight(int sh, int B) const {
     const int S = static_cast<int>(sh_.size());
     if (S == 1 || B < S) return sh == 0 ? 1.0 : 0.0;
-    return double((sh + 1) * B / S - sh * B / S) / B;
+    return double(shard_end(sh, B) - shard_end(sh - 1, B)) / B;
 }
 
 template <class T>
@@ -242,7 +242,6 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
 template <class T>
 void LearnerT<T>::work_create(Work& w, int rows, bool first) {
     const nn::ActionLayout& lay = policy_.lay;
-    w.rows = rows;
     w.pc = nn::policy_cache_create<T>(policy_, rows);
     w.cc = nn::critic_cache_create<T>(critic_net_, rows);
     // per-action scratch is (B, Kc), or for several components (B, n_out) and (B, n_logits)
@@ -314,7 +313,7 @@ double LearnerT<T>::sharded(const LearnerBatch<T>& batch, int B, const T* eps, b
     const nn::ActionLayout& lay = policy_.lay;
     const int nd = std::max(lay.D, 1), cd = std::max(C_, 1);
     tbb::parallel_for(0, S, 1, [&](int sh) {
-        const int r0 = sh * B / S, r1 = (sh + 1) * B / S;
+        const int r0 = shard_end(sh - 1, B), r1 = shard_end(sh, B);
         const auto o = [&](int ld) { return std::ptrdiff_t(r0) * ld; };
         LearnerBatch<T> part{batch.obs + o(obs_),
                              batch.next_obs + o(obs_),
@@ -329,20 +328,21 @@ double LearnerT<T>::sharded(const LearnerBatch<T>& batch, int B, const T* eps, b
     T* g0 = critic ? critic_.g : actor_.g;
     const std::size_t n = critic ? critic_.n : actor_.n;
     ranges(n, [&](std::size_t b, std::size_t e) {
-        double wsum = double(B / S);  // shard 0's rows
+        double wsum = double(shard_end(0, B));  // shard 0's rows
         for (int sh = 1; sh < S; sh++) {
-            const double rows = double((sh + 1) * B / S - sh * B / S);
+            const double rows = double(shard_end(sh, B) - shard_end(sh - 1, B));
             wsum += rows;
             const T* gs = (critic ? sh_[std::size_t(sh)]->cg : sh_[std::size_t(sh)]->ag);
             polyak_any(g0 + b, gs + b, e - b, rows / wsum);
         }
     });
     double total = 0;
-    for (int sh = 0; sh < S; sh++) total += out[std::size_t(sh)] * double((sh + 1) * B / S - sh * B / S) / B;
+    for (int sh = 0; sh < S; sh++)
+        total += out[std::size_t(sh)] * double(shard_end(sh, B) - shard_end(sh - 1, B)) / B;
     if (critic) {
         double q = 0;
         for (int sh = 0; sh < S; sh++)
-            q += sh_[std::size_t(sh)]->q_mean * double((sh + 1) * B / S - sh * B / S) / B;
+            q += sh_[std::size_t(sh)]->q_mean * double(shard_end(sh, B) - shard_end(sh - 1, B)) / B;
         sh_[0]->q_mean = q;
     }
     return total;

@@ -131,7 +131,6 @@ private:
 
     // one shard's caches, scratch and gradient outputs (shard 0 writes the blocks' own gradients)
     struct Work {
-        int rows = 0;
         nn::PolicyCache<T> pc;
         nn::CriticCache<T> cc;
         nn::Workspace<T> mem;
@@ -154,6 +153,10 @@ private:
     template <class F>
     double sharded(const LearnerBatch<T>& batch, int B, const T* eps, bool critic, F&& piece);
     double shard_weight(int sh, int B) const;
+
+    // one past the last row of shard sh of a B-row batch (sh = −1: 0); shard sh is
+    // [shard_end(sh − 1), shard_end(sh))
+    int shard_end(int sh, int B) const { return (sh + 1) * B / static_cast<int>(sh_.size()); }
 
     // pre-packed weights: 0 actor, 1 critic, 2 target; valid until their parameters change
     const T* packed(int i) const {
