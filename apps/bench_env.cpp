@@ -16,7 +16,8 @@
 
 #include "apps/bench.h"
 #include "apps/cli.h"
-#include "envs/batch.h"
+#include "apps/env_adapter.h"
+#include "envs/registry.h"
 #include "perf/baselines/timing.h"
 
 #include <nlohmann/json.hpp>
@@ -46,45 +47,45 @@ struct ActionPool {
 ActionPool make_pool(const envs::EnvSpec& spec, int n, int sets, std::uint64_t seed) {
     std::mt19937_64 g(seed);
     std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    const envs::ActionDesc& ad = spec.action;
+    const int dw = envs::action_discrete_width(ad);
     ActionPool a;
-    a.d.resize(std::size_t(sets) * n);
-    a.p.resize(std::size_t(sets) * n * spec.num_params);
-    for (auto& k : a.d) k = spec.num_discrete > 0 ? std::int32_t(g() % std::uint64_t(spec.num_discrete)) : 0;
+    a.d.resize(std::size_t(sets) * n * dw);
+    a.p.resize(std::size_t(sets) * n * ad.num_params);
+    for (std::size_t j = 0; j < a.d.size(); j++)
+        a.d[j] = ad.num_discrete > 0 ? std::int32_t(g() % std::uint64_t(ad.choices[j % std::size_t(dw)])) : 0;
     for (auto& x : a.p) x = u(g);
     return a;
 }
 
-// steps the whole batch once, serially or over TBB slices
-template <class Task>
-void step_all(envs::EnvBatch<Task>& b, const envs::BatchActions& a, const envs::BatchOutputs& out,
-              int threads, int grain) {
-    if (threads == 1) return envs::step_range(b, 0, b.n, a, out);
-    tbb::parallel_for(tbb::blocked_range<int>(0, b.n, grain), [&](const tbb::blocked_range<int>& r) {
-        envs::step_range(b, r.begin(), r.end(), a, out);
-    });
+// steps the whole batch once, serially or over TBB slices (one virtual call per slice)
+void step_all(envs::AnyBatch& b, const envs::BatchActions& a, const envs::BatchOutputs& out, int threads,
+              int grain) {
+    if (threads == 1) return b.step_range(0, b.num_envs(), a, out);
+    tbb::parallel_for(tbb::blocked_range<int>(0, b.num_envs(), grain),
+                      [&](const tbb::blocked_range<int>& r) { b.step_range(r.begin(), r.end(), a, out); });
 }
 
-template <class Task>
-int run_bench(const EnvBenchConfig& c, bool json) {
-    const envs::EnvSpec& spec = Task::spec;
+int run_bench(const envs::EnvInfo& env, const EnvBenchConfig& c, bool json) {
+    const envs::EnvSpec& spec = *env.spec;
+    const int dw = envs::action_discrete_width(spec.action), np = spec.action.num_params;
     const int n = c.n;
     const int grain = std::max(1, n / (4 * c.threads));
     const ActionPool pool = make_pool(spec, n, c.pool, c.seed + 1);
     auto actions = [&](long call) {
         const std::size_t s = std::size_t(call % c.pool);
-        return envs::BatchActions{pool.d.data() + s * n, pool.p.data() + s * n * spec.num_params};
+        return envs::BatchActions{pool.d.data() + s * n * dw, pool.p.data() + s * n * np};
     };
 
     // validate first: the sliced parallel batch gives the same bits as the serial one, observations finite
     {
-        auto serial = envs::env_batch_create<Task, envs::StreamRng>(n, c.seed);
-        auto parallel = envs::env_batch_create<Task, envs::StreamRng>(n, c.seed);
+        auto serial = env.create(n, c.seed), parallel = env.create(n, c.seed);
         auto bs = envs::batch_buffers(spec, n), bp = envs::batch_buffers(spec, n);
-        envs::reset_range(serial, 0, n, bs.obs.data());
-        envs::reset_range(parallel, 0, n, bp.obs.data());
+        serial->reset_range(0, n, bs.obs.data());
+        parallel->reset_range(0, n, bp.obs.data());
         for (long k = 0; k < 200; k++) {
-            step_all(serial, actions(k), bs.view(), 1, grain);
-            step_all(parallel, actions(k), bp.view(), c.threads, grain);
+            step_all(*serial, actions(k), bs.view(), 1, grain);
+            step_all(*parallel, actions(k), bp.view(), c.threads, grain);
             if (bs.obs != bp.obs || bs.reward != bp.reward || bs.terminated != bp.terminated ||
                 bs.truncated != bp.truncated)
                 throw std::runtime_error("validation failed: sliced batch differs from the serial batch");
@@ -93,12 +94,12 @@ int run_bench(const EnvBenchConfig& c, bool json) {
         }
     }
 
-    auto b = envs::env_batch_create<Task, envs::StreamRng>(n, c.seed);
+    auto b = env.create(n, c.seed);
     auto buf = envs::batch_buffers(spec, n);
-    envs::reset_range(b, 0, n, buf.obs.data());
+    b->reset_range(0, n, buf.obs.data());
     const envs::BatchOutputs out = buf.view();
     long call = 0, frames = 0, steps = 0, episodes = 0;
-    auto fn = [&] { step_all(b, actions(call++), out, c.threads, grain); };
+    auto fn = [&] { step_all(*b, actions(call++), out, c.threads, grain); };
     const perf::TimingStats t = perf::time_calls(fn, c.reps, c.rep_s);
     // the same number of calls again, timed in process CPU seconds: on a shared machine this is the
     // throughput per core actually used, which time-sharing with other processes does not dilute
@@ -111,7 +112,7 @@ int run_bench(const EnvBenchConfig& c, bool json) {
     const double cpu_sps = double(cpu_calls) * n / cpu_s;
     // frames and episode ends per step, from an untimed run of the same batch
     for (int k = 0; k < 2000; k++) {
-        step_all(b, actions(call++), out, c.threads, grain);
+        step_all(*b, actions(call++), out, c.threads, grain);
         for (int i = 0; i < n; i++) {
             frames += buf.frames[i];
             episodes += buf.terminated[i] || buf.truncated[i];
@@ -148,7 +149,7 @@ int run_bench(const EnvBenchConfig& c, bool json) {
 
 int bench_env(int argc, char** argv, int first) {
     Args args("bench env",
-              {{"env", "NAME", "platform, goal or pendulum", "platform"},
+              {{"env", "NAME", envs::env_names(), envs::env_default().name},
                {"envs", "N", "environments in the batch", "1"},
                {"threads", "T", "TBB threads stepping slices of the batch", "1"},
                {"reps", "N", "timed repetitions (median and range reported)", "5"},
@@ -165,7 +166,7 @@ int bench_env(int argc, char** argv, int first) {
                         .c_str());
         return 0;
     }
-    const std::string env = args.str("env", "platform");
+    const envs::EnvInfo& env = env_info(args.str("env", envs::env_default().name));
     EnvBenchConfig c;
     c.n = int(args.integer("envs", 1, 1, 1 << 20));
     c.threads = int(args.integer("threads", 1, 1, 256));
@@ -175,10 +176,7 @@ int bench_env(int argc, char** argv, int first) {
     c.pool = std::max(16, 4096 / c.n);
     const bool json = args.flag("json");
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(c.threads));
-    if (env == "platform") return run_bench<envs::PlatformTask>(c, json);
-    if (env == "goal") return run_bench<envs::GoalTask>(c, json);
-    if (env == "pendulum") return run_bench<envs::PendulumTask>(c, json);
-    throw UsageError("bench env: --env must be platform, goal or pendulum");
+    return run_bench(env, c, json);
 }
 
 }  // namespace hsac::apps

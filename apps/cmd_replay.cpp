@@ -6,6 +6,7 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "envs/reference.h"
+#include "envs/registry.h"
 
 #include <nlohmann/json.hpp>
 
@@ -60,7 +61,12 @@ int cmd_replay(int argc, char** argv, int first) {
         return 0;
     }
     const std::string env = args.str("env", "");
-    if (env != "platform" && env != "goal") throw UsageError("replay: --env must be platform or goal");
+    std::string known;
+    for (const envs::EnvInfo* e : envs::env_registry())
+        if (e->reference) known += (known.empty() ? "" : ", ") + std::string(e->name);
+    const envs::EnvInfo* info = envs::env_find(env);
+    if (!info || !info->reference)
+        throw UsageError("replay: --env must be one with recorded trajectories (" + known + ")");
     if (!args.has("traj")) throw UsageError("replay: --traj FILE is required");
     if (!args.has("episodes")) throw UsageError("replay: --episodes FILE is required");
     const std::string source = args.str("source", "draws");
@@ -70,8 +76,7 @@ int cmd_replay(int argc, char** argv, int first) {
 
     envs::Reference ref;
     try {
-        ref = envs::load_reference(env == "goal" ? envs::RefEnv::Goal : envs::RefEnv::Platform,
-                                   args.str("traj", ""), args.str("episodes", ""));
+        ref = envs::load_reference(*info->reference, args.str("traj", ""), args.str("episodes", ""));
     } catch (const envs::ReferenceError& e) {
         throw UsageError(std::string("replay: ") + e.what());
     }

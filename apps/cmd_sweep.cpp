@@ -48,6 +48,7 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
+#include "apps/env_adapter.h"
 #include "apps/run_files.h"
 #include "apps/svg_plot.h"
 #include "apps/sweep_stats.h"
@@ -260,11 +261,10 @@ struct Sweep {
     double t0 = 0;
 
     std::vector<PaperRow> paper() const {
-        if (env == "platform")
-            return {{"MP-DQN (Bester et al. 2019)", 0.987, 0.039}, {"Hybrid SAC (paper)", 0.981, 0.013}};
-        if (env == "goal")
-            return {{"MP-DQN (Bester et al. 2019)", 0.789, 0.070}, {"Hybrid SAC (paper)", 0.728, 0.047}};
-        return {};
+        std::vector<PaperRow> rows;
+        for (const envs::PublishedResult& r : env_info(env).published)
+            rows.push_back({r.agent, r.mean, r.ci95});
+        return rows;
     }
 
     std::vector<double> values(const char* key) const {
@@ -338,7 +338,7 @@ struct Sweep {
 
     std::string table_md(const SampleStats& ms, const SampleStats& ws) const {
         std::ostringstream os;
-        const bool goal = env == "goal";
+        const char* success = env_info(env).success_label;
         os << "# hsac sweep: " << env << ", preset " << preset << ", protocol " << protocol << "\n\n";
         os << "Budget per seed: " << budget_text() << ". Metric: " << metric_label << " (`" << metric
            << "` of each seed's final evaluation); " << ms.n << " of " << seeds.size()
@@ -356,14 +356,15 @@ struct Sweep {
                   "with the "
                   "half-width of a 95% confidence interval over 30 seeds. Ours: sample std (n − 1) and "
                   "t_{0.975, n−1} · std / √n.\n";
-        os << "\n## Per seed\n\n| seed | " << (goal ? "P(goal) | " : "")
+        os << "\n## Per seed\n\n| seed | " << (success ? std::string(success) + " | " : "")
            << "return | eval episodes | env steps | "
-           << "episodes | updates | wall s |\n|---|" << (goal ? "---|" : "") << "---|---|---|---|---|---|\n";
+           << "episodes | updates | wall s |\n|---|" << (success ? "---|" : "")
+           << "---|---|---|---|---|---|\n";
         for (const auto& s : seeds) {
             if (s.status != SeedStatus::Done) continue;
             const Json& j = s.summary;
             os << "| " << s.seed << " | ";
-            if (goal) os << fmt_num(j.value("eval_goal_rate", std::nan(""))) << " | ";
+            if (success) os << fmt_num(j.value("eval_goal_rate", std::nan(""))) << " | ";
             os << fmt_num(j.value("eval_return_mean", std::nan(""))) << " | " << j.value("eval_episodes", 0)
                << " | " << j.value("env_steps", 0LL) << " | " << j.value("episodes", 0LL) << " | "
                << j.value("updates", 0LL) << " | " << fmt_num(j.value("wall_s", std::nan("")), 1) << " |\n";
@@ -501,7 +502,7 @@ int cmd_sweep(int argc, char** argv, int first) {
     const int hw = default_jobs();
     Args args(
         "sweep",
-        {{"env", "NAME", "platform, goal or pendulum (required)"},
+        {{"env", "NAME", envs::env_names() + " (required)"},
          {"seeds", "LIST", "seeds to train: ranges and lists, e.g. 0-29, 0,3,5 or 0-4,10", "0-29"},
          {"preset", "NAME", "the preset of every seed (see hsac train --help)", "default"},
          {"protocol", "NAME",
@@ -522,7 +523,8 @@ int cmd_sweep(int argc, char** argv, int first) {
             "%s",
             args.usage("Trains one agent per seed (hsac train in child processes, --jobs at once) and "
                        "reports the\n"
-                       "evaluation metric over seeds: return (Platform, Pendulum) or P(goal) (Goal), with "
+                       "evaluation metric over seeds: the env's success rate where it has one (Goal: "
+                       "P(goal)), else the return, with "
                        "mean, sample\n"
                        "std and a 95% Student t confidence interval, beside the paper's numbers. Writes\n"
                        "DIR/seed-S/ (a run directory each, with train.log), DIR/sweep_config.json, "
@@ -540,7 +542,7 @@ int cmd_sweep(int argc, char** argv, int first) {
         return 0;
     }
     Sweep sw;
-    if (!args.has("env")) throw UsageError("sweep: --env NAME is required (platform, goal or pendulum)");
+    if (!args.has("env")) throw UsageError("sweep: --env NAME is required (" + envs::env_names() + ")");
     if (!args.has("out")) throw UsageError("sweep: --out DIR is required");
     sw.env = args.str("env", "");
     sw.preset = args.str("preset", "default");
@@ -554,8 +556,9 @@ int cmd_sweep(int argc, char** argv, int first) {
     sw.quiet = args.flag("quiet");
     sw.dir = args.str("out", "");
     while (sw.dir.size() > 1 && sw.dir.back() == '/') sw.dir.pop_back();
-    sw.metric = sw.env == "goal" ? "eval_goal_rate" : "eval_return_mean";
-    sw.metric_label = sw.env == "goal" ? "P(goal)" : "return";
+    const char* success = env_info(sw.env).success_label;
+    sw.metric = success ? "eval_goal_rate" : "eval_return_mean";
+    sw.metric_label = success ? success : "return";
 
     // the configuration of every seed, resolved here so a typo fails before any child starts
     std::vector<std::string> protocol_sets, user_sets = args.all("set");

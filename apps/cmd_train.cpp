@@ -58,10 +58,10 @@ void checkpoint_read(const std::string& path, RunConfig& cfg, std::string& train
 }
 
 std::unique_ptr<rl::Trainer> make_trainer(const RunConfig& cfg) {
-    const std::string env = cfg.env;
+    const envs::EnvInfo& env = env_info(cfg.env);
     return std::make_unique<rl::Trainer>(
         cfg.learner, cfg.trainer, env_create(env, cfg.trainer.num_envs, cfg.seed),
-        [env](std::uint64_t seed, int n) { return env_create(env, n, seed); });
+        [&env](std::uint64_t seed, int n) { return env_create(env, n, seed); });
 }
 
 struct CurveRow {
@@ -77,7 +77,7 @@ std::string fmt_g(double v) {
 class RunDir {
 public:
     RunDir(std::string dir, const RunConfig& cfg) : dir_(std::move(dir)), cfg_(cfg) {
-        goal_ = cfg.env == "goal";
+        success_ = env_info(cfg.env).success_label;
         header_ =
             "env_steps,updates,wall_s,eval_return_mean,eval_return_std,eval_goal_rate,eval_length_mean,"
             "train_return_mean,alpha_d,alpha_c,entropy_d,entropy_c,critic_loss,actor_loss,q_mean,"
@@ -119,7 +119,7 @@ public:
                       "%" PRId64 ",%" PRId64
                       ",%.3f,%.6g,%.6g,%s,%.4g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.1f,%.1f",
                       m.env_steps, m.updates, m.wall_s, m.eval.return_mean, m.eval.return_std,
-                      goal_ ? std::to_string(m.eval.success_rate).c_str() : "", m.eval.length_mean,
+                      success_ ? std::to_string(m.eval.success_rate).c_str() : "", m.eval.length_mean,
                       m.train_return_mean, m.last.alpha_d, m.last.alpha_c, m.last.entropy_d, m.last.entropy_c,
                       m.last.critic_loss, m.last.actor_loss, m.last.q_mean, double(m.env_steps) / w,
                       double(m.updates) / w);
@@ -153,12 +153,12 @@ private:
         SvgPanel p;
         p.title = cfg_.env + " (seed " + std::to_string(cfg_.seed) + ")";
         p.xlabel = "env steps";
-        p.ylabel = goal_ ? "evaluation P(goal)" : "evaluation return";
+        p.ylabel = std::string("evaluation ") + (success_ ? success_ : "return");
         SvgSeries s;
-        s.label = goal_ ? "P(goal)" : "return";
+        s.label = success_ ? success_ : "return";
         for (const auto& r : curve_) {
             s.x.push_back(r.env_steps);
-            s.y.push_back(goal_ ? r.goal : r.ret);
+            s.y.push_back(success_ ? r.goal : r.ret);
         }
         p.series.push_back(s);
         atomic_write(dir_ + "/curve.svg", svg_render({p}, 1, 560, 340));
@@ -166,7 +166,7 @@ private:
 
     std::string dir_;
     RunConfig cfg_;
-    bool goal_ = false;
+    const char* success_ = nullptr;  // the env's success metric, if it has one
     std::string header_;
     std::vector<std::string> rows_, written_;
     std::vector<CurveRow> curve_;
@@ -205,7 +205,7 @@ nlohmann::json summary_json(const RunConfig& cfg, const rl::TrainMetrics& m) {
                         // the training ticks alone (evaluations and checkpoints are serial)
                         {"train_loop_s", std::max(0.0, m.wall_s - m.eval_s - m.ckpt_s)},
                         {"overlap_ratio", (m.env_s + m.learn_s) / w}};
-    if (cfg.env == "goal") j["eval_goal_rate"] = m.eval.success_rate;
+    if (env_info(cfg.env).success_label) j["eval_goal_rate"] = m.eval.success_rate;
     return j;
 }
 
@@ -222,10 +222,9 @@ void apply_sets(RunConfig& cfg, const Args& args) {
 
 int cmd_train(int argc, char** argv, int first) {
     Args args("train",
-              {{"env", "NAME", "platform, goal or pendulum", "platform"},
+              {{"env", "NAME", envs::env_names(), envs::env_default().name},
                {"preset", "NAME",
-                "default (fastest known to reach the returns) or paper (MP-DQN-matched); pendulum: rltools",
-                "default"},
+                "the env's presets (hsac train --help lists them); the first is its default", "default"},
                {"config", "FILE", "JSON object of config keys, applied after the preset"},
                {"set", "KEY=VALUE", "override one config key (see --help-keys)", "", true},
                {"seed", "N", "random seed", "0"},
@@ -245,7 +244,9 @@ int cmd_train(int argc, char** argv, int first) {
             std::printf(
                 "%s",
                 args.usage("Trains a Hybrid SAC agent. Writes DIR/config.json, metrics.csv, curve.svg,\n"
-                           "checkpoints/ and summary.json; --resume DIR continues a run bit-identically.")
+                           "checkpoints/ and summary.json; --resume DIR continues a run bit-identically.\n\n"
+                           "environments:\n" +
+                           env_help_lines())
                     .c_str());
         }
         return 0;
@@ -260,7 +261,7 @@ int cmd_train(int argc, char** argv, int first) {
         apply_sets(cfg, args);
         config_finalise(cfg);
     } else {
-        cfg = preset_config(args.str("env", "platform"), args.str("preset", "default"));
+        cfg = preset_config(args.str("env", envs::env_default().name), args.str("preset", "default"));
         if (args.has("config")) {
             const std::string path = args.str("config", "");
             nlohmann::json j;
@@ -304,6 +305,7 @@ int cmd_train(int argc, char** argv, int first) {
             std::fprintf(stderr, "resuming %s at %" PRId64 " env steps\n", dir.c_str(), trainer->env_steps());
     }
     const std::int64_t total = cfg.trainer.total_env_steps;
+    const char* success = env_info(cfg.env).success_label;
     rl::TrainerHooks hooks;
     hooks.on_eval = [&](const rl::TrainMetrics& m) { run.on_eval(m); };
     hooks.on_checkpoint = [&](const std::string& s, std::int64_t steps) { run.on_checkpoint(s, steps); };
@@ -313,8 +315,10 @@ int cmd_train(int argc, char** argv, int first) {
             std::string ev = "-";
             if (m.eval.episodes > 0) {
                 char b[64];
-                std::snprintf(b, sizeof b, cfg.env == "goal" ? "P(goal) %.3f" : "return %.3f",
-                              cfg.env == "goal" ? m.eval.success_rate : m.eval.return_mean);
+                if (success)
+                    std::snprintf(b, sizeof b, "%s %.3f", success, m.eval.success_rate);
+                else
+                    std::snprintf(b, sizeof b, "return %.3f", m.eval.return_mean);
                 ev = b;
             }
             std::fprintf(stderr,
@@ -336,7 +340,7 @@ int cmd_train(int argc, char** argv, int first) {
         std::printf("evaluation over %d episodes (%s): return %.4f ± %.4f", m.eval.episodes,
                     cfg.trainer.eval_mode == rl::ActMode::Stochastic ? "stochastic" : "deterministic",
                     m.eval.return_mean, m.eval.return_std);
-        if (cfg.env == "goal") std::printf(", P(goal) %.4f", m.eval.success_rate);
+        if (success) std::printf(", %s %.4f", success, m.eval.success_rate);
         std::printf("\n");
     }
     std::printf("run directory: %s (config.json, metrics.csv, curve.svg, checkpoints/, summary.json)\n",
@@ -375,7 +379,8 @@ int cmd_eval(int argc, char** argv, int first) {
     const rl::EvalResult e = trainer->evaluate(episodes, seed);
     std::printf("%s: %d episodes, return %.4f ± %.4f, length %.2f", cfg.env.c_str(), e.episodes,
                 e.return_mean, e.return_std, e.length_mean);
-    if (cfg.env == "goal") std::printf(", P(goal) %.4f", e.success_rate);
+    const char* success = env_info(cfg.env).success_label;
+    if (success) std::printf(", %s %.4f", success, e.success_rate);
     std::printf("\n");
     if (args.flag("json")) {
         nlohmann::json j = {{"env", cfg.env},
@@ -384,7 +389,7 @@ int cmd_eval(int argc, char** argv, int first) {
                             {"eval_return_std", e.return_std},
                             {"eval_length_mean", e.length_mean},
                             {"env_steps", trainer->env_steps()}};
-        if (cfg.env == "goal") j["eval_goal_rate"] = e.success_rate;
+        if (success) j["eval_goal_rate"] = e.success_rate;
         std::printf("%s\n", j.dump().c_str());
     }
     return 0;

@@ -1,115 +1,109 @@
 #include "apps/env_adapter.h"
 
-#include <type_traits>
-#include <vector>
+#include <algorithm>
+#include <stdexcept>
 
 #include "apps/cli.h"
-#include "envs/batch.h"
 #include "rl/blob.h"
 
 namespace hsac::apps {
 
 namespace {
 
-constexpr char kEnvMagic[] = "hsac-envbatch";
+static_assert(
+    static_cast<int>(envs::ParamMode::Independent) == static_cast<int>(nn::ContinuousMode::Independent) &&
+    static_cast<int>(envs::ParamMode::PerAction) == static_cast<int>(nn::ContinuousMode::PerAction) &&
+    static_cast<int>(envs::ParamMode::Conditioned) == static_cast<int>(nn::ContinuousMode::Conditioned));
 
-template <class Task>
+constexpr char kEnvMagic[] = "hsac-envbatch";
+constexpr std::uint32_t kEnvVersion = 2;  // 2: batch bytes from envs::batch_save (heap-state replay)
+
 class EnvAdapter final : public rl::BatchEnv {
 public:
-    using Batch = envs::EnvBatch<Task, envs::StreamRng>;
-    static_assert(std::is_trivially_copyable_v<typename Task::State>, "env state must be plain data");
-    static_assert(std::is_trivially_copyable_v<envs::StreamRng>, "env streams must be plain data");
+    EnvAdapter(const envs::EnvInfo& env, int n, std::uint64_t seed) : env_(env), b_(env.create(n, seed)) {}
 
-    EnvAdapter(int n, std::uint64_t seed) : b_(envs::env_batch_create<Task, envs::StreamRng>(n, seed)) {}
+    int num_envs() const override { return b_->num_envs(); }
 
-    int num_envs() const override { return b_.n; }
+    int obs_dim() const override { return env_.spec->obs_dim; }
 
-    int obs_dim() const override { return Task::spec.obs_dim; }
-
-    void reset_range(int begin, int end, float* obs) override { envs::reset_range(b_, begin, end, obs); }
+    void reset_range(int begin, int end, float* obs) override { b_->reset_range(begin, end, obs); }
 
     void step_range(int begin, int end, const std::int32_t* ad, const float* ac,
                     const rl::EnvStepIO& io) override {
         const envs::BatchActions a{ad, ac};
-        const envs::BatchOutputs out{io.obs, io.final_obs, io.reward, io.terminated, io.truncated, nullptr};
-        envs::step_range(b_, begin, end, a, out);
-        // success: Goal pays 50 exactly when the ball enters the net
-        for (int i = begin; i < end; i++)
-            io.success[i] = std::is_same_v<Task, envs::GoalTask> && io.terminated[i] && io.reward[i] >= 50.0f;
+        const envs::BatchOutputs out{io.obs,       io.final_obs, io.reward, io.terminated,
+                                     io.truncated, nullptr,      io.success};
+        b_->step_range(begin, end, a, out);
     }
 
     std::string save_state() const override {
-        rl::BlobWriter w(kEnvMagic, 1);
-        w.put_string(Task::spec.name);
-        w.put_array(b_.state.data(), b_.state.size());
-        w.put_array(b_.rng.data(), b_.rng.size());
-        w.put_array(b_.episode_step.data(), b_.episode_step.size());
+        rl::BlobWriter w(kEnvMagic, kEnvVersion);
+        w.put_string(env_.name);
+        w.put_string(b_->save());
         return w.finish();
     }
 
     void load_state(const std::string& blob) override {
-        rl::BlobReader rd(blob, kEnvMagic, 1, "env state");
+        rl::BlobReader rd(blob, kEnvMagic, kEnvVersion, "env state");
+        if (rd.version() != kEnvVersion)
+            throw std::runtime_error("env state: format version " + std::to_string(rd.version()) +
+                                     " is no longer read (this build reads " + std::to_string(kEnvVersion) +
+                                     ")");
         const std::string name = rd.get_string();
-        if (name != Task::spec.name)
-            throw std::runtime_error("env state: saved for '" + name + "', not '" + Task::spec.name + "'");
-        Batch nb = b_;
-        rd.get_array(nb.state.data(), nb.state.size(), "env states");
-        rd.get_array(nb.rng.data(), nb.rng.size(), "env streams");
-        rd.get_array(nb.episode_step.data(), nb.episode_step.size(), "env step counters");
+        if (name != env_.name)
+            throw std::runtime_error("env state: saved for '" + name + "', not '" + env_.name + "'");
+        const std::string bytes = rd.get_string();
         rd.expect_end();
-        b_ = std::move(nb);
+        b_->load(bytes);
     }
 
 private:
-    Batch b_;
+    const envs::EnvInfo& env_;
+    std::unique_ptr<envs::AnyBatch> b_;
 };
-
-const envs::EnvSpec* spec_of(const std::string& name) {
-    if (name == "platform") return &envs::kPlatformSpec;
-    if (name == "goal") return &envs::kGoalSpec;
-    if (name == "pendulum") return &envs::kPendulumSpec;
-    return nullptr;
-}
-
-const envs::EnvSpec& spec_or_throw(const std::string& name) {
-    const envs::EnvSpec* s = spec_of(name);
-    if (!s) throw UsageError("unknown environment '" + name + "' (known: platform, goal, pendulum)");
-    return *s;
-}
 
 }  // namespace
 
-bool env_known(const std::string& name) {
-    return spec_of(name) != nullptr;
+const envs::EnvInfo& env_info(const std::string& name) {
+    const envs::EnvInfo* e = envs::env_find(name);
+    if (!e) throw UsageError("unknown environment '" + name + "' (known: " + envs::env_names() + ")");
+    return *e;
 }
 
-std::unique_ptr<rl::BatchEnv> env_create(const std::string& name, int n, std::uint64_t seed) {
-    spec_or_throw(name);
-    if (name == "platform") return std::make_unique<EnvAdapter<envs::PlatformTask>>(n, seed);
-    if (name == "goal") return std::make_unique<EnvAdapter<envs::GoalTask>>(n, seed);
-    return std::make_unique<EnvAdapter<envs::PendulumTask>>(n, seed);
-}
-
-int env_obs_dim(const std::string& name) {
-    return spec_or_throw(name).obs_dim;
-}
-
-nn::ActionSpace env_action_space(const std::string& name, int flows) {
-    const envs::EnvSpec& s = spec_or_throw(name);
-    if (s.num_discrete == 0) {
-        nn::ActionSpace a;
-        nn::ContinuousComponent c;
-        c.dims = s.num_params;
-        c.flows = flows;
-        a.continuous.push_back(c);
-        return a;
+std::string env_help_lines(const std::string& indent) {
+    std::size_t w = 0;
+    for (const envs::EnvInfo* e : envs::env_registry()) w = std::max(w, std::string(e->name).size());
+    std::string out;
+    for (const envs::EnvInfo* e : envs::env_registry()) {
+        std::string name = e->name;
+        name.resize(w + 2, ' ');
+        out += indent + name + e->help + " (presets: " + envs::env_preset_names(*e) + ")\n";
     }
-    std::vector<int> dims(s.param_dims, s.param_dims + s.num_discrete);
-    return nn::action_space_parameterised(dims, -1.0f, 1.0f, flows);
+    return out;
 }
 
-double env_reward_scale(const std::string& name) {
-    return name == "goal" ? envs::kGoalRewardScale : 1.0;
+std::unique_ptr<rl::BatchEnv> env_create(const envs::EnvInfo& env, int n, std::uint64_t seed) {
+    return std::make_unique<EnvAdapter>(env, n, seed);
+}
+
+nn::ActionSpace env_action_space(const envs::EnvInfo& env, int flows) {
+    const envs::ActionDesc& d = env.spec->action;
+    if (const char* p = envs::action_desc_problem(d); *p)
+        throw std::logic_error(std::string("env registry: ") + env.name + "'s action description: " + p);
+    nn::ActionSpace s;
+    s.discrete.assign(d.choices, d.choices + d.num_discrete);
+    for (int j = 0; j < d.num_continuous; j++) {
+        const envs::ContinuousDesc& c = d.continuous[j];
+        nn::ContinuousComponent n;
+        n.dims = c.dims;
+        n.mode = static_cast<nn::ContinuousMode>(static_cast<int>(c.mode));
+        n.discrete = c.mode == envs::ParamMode::Independent ? 0 : c.discrete;
+        n.action = c.mode == envs::ParamMode::PerAction ? c.action : -1;
+        n.flows = flows;
+        // normalised units (empty bounds mean [−1, 1]); the task maps them to low/high
+        s.continuous.push_back(n);
+    }
+    return s;
 }
 
 }  // namespace hsac::apps

@@ -6,6 +6,7 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
+#include "apps/env_adapter.h"
 
 namespace {
 
@@ -16,7 +17,7 @@ struct Command {
 };
 
 constexpr Command kCommands[] = {
-    {"train", "train an agent: hsac train --env platform|goal|pendulum [--preset ...] [--set k=v ...]",
+    {"train", "train an agent: hsac train --env NAME [--preset ...] [--set k=v ...] (environments below)",
      hsac::apps::cmd_train},
     {"sweep", "one training per seed in parallel, then mean, std, 95% CI: hsac sweep --env NAME --out DIR",
      hsac::apps::cmd_sweep},
@@ -33,6 +34,7 @@ constexpr Command kCommands[] = {
 void print_help() {
     std::printf("usage: hsac <command> [options]\n\nHybrid Soft Actor-Critic trainer.\n\ncommands:\n");
     for (const auto& c : kCommands) std::printf("  %-10s %s\n", c.name, c.summary);
+    std::printf("\nenvironments:\n%s", hsac::apps::env_help_lines().c_str());
     std::printf("\n'hsac <command> --help' describes each command's options.\n");
 }
 

@@ -278,110 +278,31 @@ nlohmann::json parse_value(const Key& k, const std::string& text) {
 }  // namespace
 
 std::vector<std::string> preset_names(const std::string& env) {
-    if (env == "pendulum") return {"default", "rltools"};
-    return {"default", "paper"};
+    std::vector<std::string> names;
+    for (const envs::EnvPreset& p : env_info(env).presets) names.push_back(p.name);
+    return names;
 }
 
 RunConfig preset_config(const std::string& env, const std::string& preset) {
-    if (!env_known(env))
-        throw UsageError("unknown environment '" + env + "' (known: platform, goal, pendulum)");
-    const auto names = preset_names(env);
-    if (std::find(names.begin(), names.end(), preset) == names.end()) {
-        std::string all;
-        for (const auto& n : names) all += (all.empty() ? "" : ", ") + n;
-        throw UsageError("unknown preset '" + preset + "' for " + env + " (known: " + all + ")");
-    }
+    const envs::EnvInfo& info = env_info(env);
+    const envs::EnvPreset* p = envs::env_preset_find(info, preset);
+    if (!p)
+        throw UsageError("unknown preset '" + preset + "' for " + env +
+                         " (known: " + envs::env_preset_names(info) + ")");
     RunConfig c;
     c.env = env;
     c.preset = preset;
-    rl::LearnerConfig& L = c.learner;
-    rl::TrainerConfig& T = c.trainer;
-    L.reward_scale = env_reward_scale(env);
-    L.multipass = true;
-    L.grad_clip = 1.0f;
-    T.threads = 2;
-    if (env == "platform") {
-        // MP-DQN's task settings (specs/evaluation.md, algorithm.md §9.2)
-        L.gamma = 0.9;
-        T.buffer = 10000;
-        T.batch = 128;
-        if (preset == "paper") {
-            // the paper's protocol: 20,000 episodes of training then 1000 deterministic episodes
-            L.actor_hidden = {256, 256};
-            L.critic_hidden = {256, 256};
-            T.num_envs = 1;
-            T.total_env_steps = 200000;
-            T.warmup_steps = 1000;
-            T.learning_starts = 500;
-            T.eval_every = 20000;
-        } else {
-            L.actor_hidden = {128};
-            L.critic_hidden = {128};
-            L.lr_actor = 1e-3f;
-            L.lr_critic = 1e-3f;
-            L.lr_alpha = 1e-3f;
-            L.tau = 0.01;
-            T.num_envs = 8;
-            T.total_env_steps = 20000;
-            T.warmup_steps = 2000;
-            T.learning_starts = 1000;
-            T.eval_every = 5000;
-        }
-        T.eval_episodes = 100;
-        T.final_eval_episodes = 1000;
-    } else if (env == "goal") {
-        L.gamma = 0.95;
-        T.buffer = 20000;
-        T.batch = 128;
-        if (preset == "paper") {
-            L.actor_hidden = {256, 256};
-            L.critic_hidden = {256, 256};
-            T.num_envs = 1;
-            T.total_env_steps = 400000;
-            T.warmup_steps = 1000;
-            T.learning_starts = 128;
-        } else {
-            L.actor_hidden = {256};
-            L.critic_hidden = {256};
-            L.lr_actor = 1e-3f;
-            L.lr_critic = 1e-3f;
-            L.lr_alpha = 1e-3f;
-            L.tau = 0.01;
-            // per-action temperatures: the best of five weightings on 6 seeds under MP-DQN's
-            // protocol (docs/RESULTS.md, the collapse study)
-            L.weighting.mode = rl::ContWeighting::PerActionAlpha;
-            T.num_envs = 8;
-            T.total_env_steps = 150000;
-            T.warmup_steps = 2000;
-            T.learning_starts = 1000;
-        }
-        T.eval_every = 25000;
-        T.eval_episodes = 100;
-        T.final_eval_episodes = 1000;
-    } else {
-        // Pendulum-v1; "rltools" mirrors RLtools' SAC example: 10,000 steps, 100 random warm-up
-        // steps, one update per step, 2×64 networks, batch 100
-        L.gamma = 0.99;
-        L.grad_clip = 0.0f;
-        L.multipass = false;
-        L.actor_hidden = {64, 64};
-        L.critic_hidden = {64, 64};
-        L.lr_actor = 1e-3f;
-        L.lr_critic = 1e-3f;
-        L.lr_alpha = 1e-3f;
-        L.init_alpha_c = 1.0;
-        T.num_envs = 1;
-        T.total_env_steps = preset == "rltools" ? 10000 : 20000;
-        // tiny updates (2×64, batch 100): two row shards put both cores on each update
-        if (preset == "rltools") L.update_shards = 2;
-        T.warmup_steps = 100;
-        T.learning_starts = 100;
-        T.batch = 100;
-        T.buffer = 20000;
-        T.eval_every = 0;
-        T.eval_episodes = 10;
-        T.final_eval_episodes = 10;
-        T.eval_envs = 10;
+    // what every env starts from; the preset's settings (the registry's row) go over it
+    c.learner.reward_scale = info.reward_scale;
+    c.learner.multipass = true;
+    c.learner.grad_clip = 1.0f;
+    c.trainer.threads = 2;
+    std::istringstream settings(p->settings);
+    for (std::string kv; settings >> kv;) {
+        const auto eq = kv.find('=');
+        if (eq == std::string::npos)
+            throw std::logic_error("env registry: preset setting '" + kv + "' is not KEY=VALUE");
+        config_set(c, kv.substr(0, eq), kv.substr(eq + 1));
     }
     return c;
 }
@@ -416,8 +337,9 @@ nlohmann::json config_to_json(const RunConfig& cfg) {
 }
 
 void config_finalise(RunConfig& cfg) {
-    cfg.learner.space = env_action_space(cfg.env, cfg.flows);
-    cfg.learner.obs_dim = env_obs_dim(cfg.env);
+    const envs::EnvInfo& env = env_info(cfg.env);
+    cfg.learner.space = env_action_space(env, cfg.flows);
+    cfg.learner.obs_dim = env.spec->obs_dim;
     cfg.learner.seed = cfg.seed;
     cfg.trainer.seed = cfg.seed;
     cfg.learner.max_batch = cfg.trainer.batch;

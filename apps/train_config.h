@@ -16,7 +16,7 @@
 namespace hsac::apps {
 
 struct RunConfig {
-    std::string env = "platform";
+    std::string env;  // a registry name (envs/registry.h)
     std::string preset = "default";
     std::uint64_t seed = 0;
     int flows = 0;  // radial flows per parameter head

@@ -2,12 +2,13 @@
 # No TBB here (the caller parallelises over step_range slices) and no kernels/nn/rl headers.
 find_package(OpenSSL REQUIRED)  # libcrypto's SHA-512 for gym's hash seeding
 add_library(hsac_envs STATIC
-    batch.cpp
     goal.cpp
     pendulum.cpp
     platform.cpp
     reference.cpp
+    registry.cpp
     rng.cpp
+    spec.cpp
 )
 add_library(hsac::envs ALIAS hsac_envs)
 target_include_directories(hsac_envs PUBLIC ${PROJECT_SOURCE_DIR})

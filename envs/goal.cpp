@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "envs/registry.h"
 #include "envs/rng.h"
 
 namespace hsac::envs {
@@ -392,5 +393,42 @@ HSAC_GOAL_INSTANTIATE(NumpyRng)
 HSAC_GOAL_INSTANTIATE(StreamRng)
 HSAC_GOAL_INSTANTIATE(ReplayRng)
 #undef HSAC_GOAL_INSTANTIATE
+
+HSAC_ENV_BATCH_INSTANTIATE(GoalTask, StreamRng)
+HSAC_ENV_BATCH_INSTANTIATE(GoalTask, NumpyRng)
+
+namespace {
+
+constexpr EnvPreset kGoalPresets[] = {
+    // per-action temperatures: the best of five weightings on 6 seeds under MP-DQN's protocol
+    // (docs/RESULTS.md, the collapse study)
+    {"default", "fastest known to reach the returns: 1x256 networks, 8 envs, per-action temperatures",
+     "gamma=0.95 buffer=20000 batch=128 actor_hidden=256 critic_hidden=256 lr_actor=0.001 lr_critic=0.001 "
+     "lr_alpha=0.001 tau=0.01 weighting=per_action_alpha num_envs=8 total_env_steps=150000 warmup_steps=2000 "
+     "learning_starts=1000 eval_every=25000 eval_episodes=100 final_eval_episodes=1000"},
+    {"paper", "MP-DQN-matched: 2x256 networks, one env, 400,000 env steps",
+     "gamma=0.95 buffer=20000 batch=128 actor_hidden=256,256 critic_hidden=256,256 num_envs=1 "
+     "total_env_steps=400000 warmup_steps=1000 learning_starts=128 eval_every=25000 eval_episodes=100 "
+     "final_eval_episodes=1000"},
+};
+
+// the paper's Table 1 (mean and 95% CI over seeds)
+constexpr PublishedResult kGoalPublished[] = {{"MP-DQN (Bester et al. 2019)", 0.789, 0.070},
+                                              {"Hybrid SAC (paper)", 0.728, 0.047}};
+
+}  // namespace
+
+const EnvInfo& goal_env_info() {
+    static const EnvInfo info = {"goal",
+                                 "Goal-v0 robot soccer (bit-exact port): kick and shoot past the keeper",
+                                 &kGoalSpec,
+                                 kGoalRewardScale,
+                                 "P(goal)",
+                                 kGoalPresets,
+                                 RefEnv::Goal,
+                                 kGoalPublished,
+                                 &any_batch_create<GoalTask>};
+    return info;
+}
 
 }  // namespace hsac::envs

@@ -19,6 +19,7 @@
 //                state of the task); the Python environment calls it done.
 #pragma once
 
+#include "envs/batch.h"
 #include "envs/spec.h"
 
 namespace hsac::envs {
@@ -39,17 +40,12 @@ inline constexpr int kGoalObsDim = 17;
 inline constexpr int kGoalTimeLimit = 100;
 inline constexpr double kGoalRewardScale = 1.0 / 50.0;
 
+inline constexpr float kGoalParamLow[] = {0, -15, -7.01f, -7.01f}, kGoalParamHigh[] = {40, 15, 7.01f, 7.01f};
+inline constexpr int kGoalParamDims[] = {2, 1, 1};
+
+// KICK_TO (x, y), SHOOT left (y), SHOOT right (y); the environment's own 100-step limit
 inline constexpr EnvSpec kGoalSpec = {
-    "goal",
-    kGoalObsDim,
-    3,
-    {2, 1, 1, 0},
-    {0, 2, 3, 4},
-    4,
-    {0, -15, -7.01f, -7.01f},
-    {40, 15, 7.01f, 7.01f},
-    kGoalTimeLimit,
-};
+    "goal", kGoalObsDim, action_parameterised(kGoalParamDims, kGoalParamLow, kGoalParamHigh), kGoalTimeLimit};
 
 struct GoalFrame {
     double reward;
@@ -102,5 +98,41 @@ void goal_observe_mpdqn(float* obs, const GoalState& s);
 
 // learner parameters in [−1, 1] → environment units (float32, as MP-DQN); params[0..4) =
 void goal_unscale_params(double* params, const float* scaled);
+
+// the task of EnvBatch (envs/batch.h): MP-DQN's observation and parameter conventions; success is
+// a goal (the step pays 50)
+struct GoalTask {
+    using State = GoalState;
+    static constexpr const EnvSpec& spec = kGoalSpec;
+
+    // gym-goal's seed() calls reset(): the first episode's y is the second uniform after seeding
+    template <class Rng>
+    static void on_seed(State& s, Rng& rng) {
+        goal_reset(s, rng);
+    }
+
+    template <class Rng>
+    static void reset(State& s, Rng& rng) {
+        goal_reset(s, rng);
+    }
+
+    template <class Rng>
+    static TaskStep step(State& s, Rng& rng, const std::int32_t* ad, const double* params) {
+        const GoalStepResult r = goal_step(s, rng, ad[0], params);
+        const bool terminated = r.terminal && !r.time_limit;
+        return {r.reward, terminated, r.time_limit, r.frames, terminated && r.reward >= 50.0};
+    }
+
+    static void observe(float* obs, const State& s) { goal_observe_mpdqn(obs, s); }
+
+    static void unscale(double* params, const float* scaled) { goal_unscale_params(params, scaled); }
+};
+
+HSAC_ENV_BATCH_EXTERN(GoalTask, StreamRng)
+
+// the registry row (envs/registry.h)
+struct EnvInfo;
+const EnvInfo& goal_env_info();
+HSAC_ENV_BATCH_EXTERN(GoalTask, NumpyRng)
 
 }  // namespace hsac::envs

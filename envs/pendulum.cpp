@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "envs/registry.h"
 #include "envs/rng.h"
 
 namespace hsac::envs {
@@ -56,5 +57,39 @@ void pendulum_unscale_params(double* params, const float* scaled) {
 template void pendulum_reset<NumpyRng>(PendulumState&, NumpyRng&);
 template void pendulum_reset<StreamRng>(PendulumState&, StreamRng&);
 template void pendulum_reset<ReplayRng>(PendulumState&, ReplayRng&);
+
+HSAC_ENV_BATCH_INSTANTIATE(PendulumTask, StreamRng)
+
+namespace {
+
+// "rltools" mirrors RLtools' SAC example: 10,000 steps, 100 random warm-up steps, one update per
+// step, 2x64 networks, batch 100; its tiny updates use two row shards (both cores on each update)
+constexpr EnvPreset kPendulumPresets[] = {
+    {"default", "2x64 networks, 20,000 env steps",
+     "gamma=0.99 grad_clip=0 multipass=false actor_hidden=64,64 critic_hidden=64,64 lr_actor=0.001 "
+     "lr_critic=0.001 lr_alpha=0.001 init_alpha_c=1 num_envs=1 total_env_steps=20000 warmup_steps=100 "
+     "learning_starts=100 batch=100 buffer=20000 eval_every=0 eval_episodes=10 final_eval_episodes=10 "
+     "eval_envs=10"},
+    {"rltools", "RLtools' SAC example: 10,000 env steps, 2x64 networks, batch 100, two update shards",
+     "gamma=0.99 grad_clip=0 multipass=false actor_hidden=64,64 critic_hidden=64,64 lr_actor=0.001 "
+     "lr_critic=0.001 lr_alpha=0.001 init_alpha_c=1 num_envs=1 total_env_steps=10000 update_shards=2 "
+     "warmup_steps=100 learning_starts=100 batch=100 buffer=20000 eval_every=0 eval_episodes=10 "
+     "final_eval_episodes=10 eval_envs=10"},
+};
+
+}  // namespace
+
+const EnvInfo& pendulum_env_info() {
+    static const EnvInfo info = {"pendulum",
+                                 "Pendulum-v1 (gymnasium dynamics): swing up and hold, continuous torque",
+                                 &kPendulumSpec,
+                                 1.0,
+                                 nullptr,
+                                 kPendulumPresets,
+                                 std::nullopt,
+                                 {},
+                                 &any_batch_create<PendulumTask>};
+    return info;
+}
 
 }  // namespace hsac::envs

@@ -12,6 +12,7 @@
 // so it matches gymnasium's dynamics and reward, not its random episodes.
 #pragma once
 
+#include "envs/batch.h"
 #include "envs/spec.h"
 
 namespace hsac::envs {
@@ -24,9 +25,9 @@ inline constexpr int kPendulumObsDim = 3;
 inline constexpr double kPendulumMaxTorque = 2.0;
 inline constexpr double kPendulumMaxSpeed = 8.0;
 
+// one independent torque in [−2, 2]; gymnasium's TimeLimit(200)
 inline constexpr EnvSpec kPendulumSpec = {
-    "pendulum", kPendulumObsDim, 0, {1, 0, 0, 0}, {0, 1, 1, 1}, 1, {-2}, {2}, 200,
-};
+    "pendulum", kPendulumObsDim, {0, {}, 1, {{1, ParamMode::Independent, 0, -1}}, 1, {-2}, {2}}, 200};
 
 struct PendulumStepResult {
     double reward;
@@ -46,5 +47,34 @@ void pendulum_observe(float* obs, const PendulumState& s);
 
 // the learner's parameter in [−1, 1] → torque: params[0] =
 void pendulum_unscale_params(double* params, const float* scaled);
+
+// the task of EnvBatch (envs/batch.h); never terminates
+struct PendulumTask {
+    using State = PendulumState;
+    static constexpr const EnvSpec& spec = kPendulumSpec;
+
+    template <class Rng>
+    static void on_seed(State&, Rng&) {}
+
+    template <class Rng>
+    static void reset(State& s, Rng& rng) {
+        pendulum_reset(s, rng);
+    }
+
+    template <class Rng>
+    static TaskStep step(State& s, Rng&, const std::int32_t*, const double* params) {
+        return {pendulum_step(s, params[0]).reward, false, false, 1, false};
+    }
+
+    static void observe(float* obs, const State& s) { pendulum_observe(obs, s); }
+
+    static void unscale(double* params, const float* scaled) { pendulum_unscale_params(params, scaled); }
+};
+
+HSAC_ENV_BATCH_EXTERN(PendulumTask, StreamRng)
+
+// the registry row (envs/registry.h)
+struct EnvInfo;
+const EnvInfo& pendulum_env_info();
 
 }  // namespace hsac::envs

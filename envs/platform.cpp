@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "envs/registry.h"
 #include "envs/rng.h"
 
 namespace hsac::envs {
@@ -235,5 +236,41 @@ HSAC_PLATFORM_INSTANTIATE(NumpyRng)
 HSAC_PLATFORM_INSTANTIATE(StreamRng)
 HSAC_PLATFORM_INSTANTIATE(ReplayRng)
 #undef HSAC_PLATFORM_INSTANTIATE
+
+HSAC_ENV_BATCH_INSTANTIATE(PlatformTask, StreamRng)
+HSAC_ENV_BATCH_INSTANTIATE(PlatformTask, NumpyRng)
+
+namespace {
+
+// MP-DQN's task settings (specs/evaluation.md, algorithm.md §9.2) in both presets
+constexpr EnvPreset kPlatformPresets[] = {
+    {"default", "fastest known to reach the returns: 1x128 networks, 8 envs, 20,000 env steps",
+     "gamma=0.9 buffer=10000 batch=128 actor_hidden=128 critic_hidden=128 lr_actor=0.001 lr_critic=0.001 "
+     "lr_alpha=0.001 tau=0.01 num_envs=8 total_env_steps=20000 warmup_steps=2000 learning_starts=1000 "
+     "eval_every=5000 eval_episodes=100 final_eval_episodes=1000"},
+    {"paper", "MP-DQN-matched: 2x256 networks, one env, 200,000 env steps",
+     "gamma=0.9 buffer=10000 batch=128 actor_hidden=256,256 critic_hidden=256,256 num_envs=1 "
+     "total_env_steps=200000 warmup_steps=1000 learning_starts=500 eval_every=20000 eval_episodes=100 "
+     "final_eval_episodes=1000"},
+};
+
+// the paper's Table 1 (mean and 95% CI over seeds)
+constexpr PublishedResult kPlatformPublished[] = {{"MP-DQN (Bester et al. 2019)", 0.987, 0.039},
+                                                  {"Hybrid SAC (paper)", 0.981, 0.013}};
+
+}  // namespace
+
+const EnvInfo& platform_env_info() {
+    static const EnvInfo info = {"platform",
+                                 "Platform-v0 (bit-exact port): run, hop and leap over enemies and gaps",
+                                 &kPlatformSpec,
+                                 1.0,
+                                 nullptr,
+                                 kPlatformPresets,
+                                 RefEnv::Platform,
+                                 kPlatformPublished,
+                                 &any_batch_create<PlatformTask>};
+    return info;
+}
 
 }  // namespace hsac::envs

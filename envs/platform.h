@@ -17,6 +17,7 @@
 
 #include <cstdint>
 
+#include "envs/batch.h"
 #include "envs/spec.h"
 
 namespace hsac::envs {
@@ -29,9 +30,13 @@ struct PlatformState {
 
 inline constexpr int kPlatformObsDim = 9;
 
+inline constexpr float kPlatformParamLow[] = {0, 0, 0}, kPlatformParamHigh[] = {30, 720, 430};
+inline constexpr int kPlatformParamDims[] = {1, 1, 1};
+
+// RUN, HOP, LEAP, each with one parameter; gym's TimeLimit(200)
 inline constexpr EnvSpec kPlatformSpec = {
-    "platform", kPlatformObsDim, 3, {1, 1, 1, 0}, {0, 1, 2, 3}, 3, {0, 0, 0}, {30, 720, 430}, 200,
-};
+    "platform", kPlatformObsDim,
+    action_parameterised(kPlatformParamDims, kPlatformParamLow, kPlatformParamHigh), 200};
 
 // what one physics frame returns (§6.10)
 struct PlatformFrame {
@@ -68,5 +73,36 @@ PlatformFrame platform_frame(PlatformState& s, Rng& rng, int k, double p, double
 // frames until the action completes or the episode ends. k must be 0, 1 or 2.
 template <class Rng>
 PlatformStepResult platform_step(PlatformState& s, Rng& rng, int k, const double* params);
+
+// the task of EnvBatch (envs/batch.h): MP-DQN's observation and parameter conventions
+struct PlatformTask {
+    using State = PlatformState;
+    static constexpr const EnvSpec& spec = kPlatformSpec;
+
+    template <class Rng>
+    static void on_seed(State&, Rng&) {}
+
+    template <class Rng>
+    static void reset(State& s, Rng&) {
+        platform_reset(s);
+    }
+
+    template <class Rng>
+    static TaskStep step(State& s, Rng& rng, const std::int32_t* ad, const double* params) {
+        const PlatformStepResult r = platform_step(s, rng, ad[0], params);
+        return {r.reward, r.terminal, false, r.frames, false};
+    }
+
+    static void observe(float* obs, const State& s) { platform_observe_mpdqn(obs, s); }
+
+    static void unscale(double* params, const float* scaled) { platform_unscale_params(params, scaled); }
+};
+
+HSAC_ENV_BATCH_EXTERN(PlatformTask, StreamRng)
+
+// the registry row (envs/registry.h)
+struct EnvInfo;
+const EnvInfo& platform_env_info();
+HSAC_ENV_BATCH_EXTERN(PlatformTask, NumpyRng)
 
 }  // namespace hsac::envs

@@ -59,6 +59,7 @@ catch_discover_tests(test_toy TEST_PREFIX "rl/")
 add_executable(test_envs
     support/main.cpp
     envs/test_batch.cpp
+    envs/test_registry.cpp
     envs/test_goal.cpp
     envs/test_pendulum.cpp
     envs/test_platform.cpp

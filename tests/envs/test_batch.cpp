@@ -8,6 +8,9 @@
 #include <vector>
 
 #include "envs/batch.h"
+#include "envs/goal.h"
+#include "envs/pendulum.h"
+#include "envs/platform.h"
 #include "tests/support/catch.h"
 
 namespace he = hsac::envs;
@@ -50,8 +53,9 @@ struct Actions {
 Actions random_actions(const he::EnvSpec& spec, int n, std::mt19937& g) {
     Actions a;
     std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-    for (int i = 0; i < n; i++) a.d.push_back(spec.num_discrete > 0 ? int(g() % spec.num_discrete) : 0);
-    for (int i = 0; i < n * spec.num_params; i++) a.p.push_back(u(g));
+    const he::ActionDesc& ad = spec.action;
+    for (int i = 0; i < n; i++) a.d.push_back(ad.num_discrete > 0 ? int(g() % ad.choices[0]) : 0);
+    for (int i = 0; i < n * ad.num_params; i++) a.p.push_back(u(g));
     return a;
 }
 
@@ -124,8 +128,8 @@ Trace run_alone(int n, std::uint64_t seed, int steps, unsigned action_seed) {
         const Actions a = random_actions(spec, n, g);
         for (int i = 0; i < n; i++) {
             double p[he::kMaxParams];
-            Task::unscale(p, a.p.data() + std::size_t(i) * spec.num_params);
-            const he::TaskStep r = Task::step(st[i], rng[i], a.d[i], p);
+            Task::unscale(p, a.p.data() + std::size_t(i) * spec.action.num_params);
+            const he::TaskStep r = Task::step(st[i], rng[i], &a.d[i], p);
             ep[i]++;
             const bool trunc = !r.terminated && (r.time_limit || ep[i] == spec.max_episode_steps);
             buf.reward[i] = float(r.reward);

@@ -56,8 +56,8 @@ TEST_CASE("platform: every physics frame matches platform_frames.csv", "[platfor
         he::platform_reset(s);
         for (std::size_t k = 1; k < e.steps.size(); k++) {
             const he::RefStep& st = e.steps[k];
-            const double p = std::clamp(st.params[st.action], double(he::kPlatformSpec.param_low[st.action]),
-                                        double(he::kPlatformSpec.param_high[st.action]));
+            const double p = std::clamp(st.params[st.action], double(he::kPlatformSpec.action.low[st.action]),
+                                        double(he::kPlatformSpec.action.high[st.action]));
             const double x_start = s.px;
             std::size_t used = 0;
             for (int f = 1; f <= st.frames; f++, row++) {

@@ -1,0 +1,67 @@
+// The env registry (STYLE.md B.7): one row per environment, and everything in apps/ that lists,
+// names, creates, presets or scores an environment reads these rows. Adding an environment is one
+// new file pair in envs/ (its task and its EnvInfo) plus its name on the registry line in
+// envs/registry.cpp; nothing in apps/ names an env.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "envs/batch.h"
+#include "envs/reference.h"
+#include "envs/spec.h"
+
+namespace hsac::envs {
+
+// a named set of training settings: space-separated `key=value` config settings (the keys of
+// `hsac train --help-keys`), applied in order over the trainer's defaults
+struct EnvPreset {
+    const char* name;
+    const char* help;
+    const char* settings;
+};
+
+// a published result on the env (specs/evaluation.md: the paper's Table 1), for sweep tables
+struct PublishedResult {
+    const char* agent;
+    double mean, ci95;
+};
+
+struct EnvInfo {
+    const char* name;   // what --env takes
+    const char* help;   // one line for `hsac --help` and `hsac train --help`
+    const EnvSpec* spec;
+    double reward_scale;          // multiplier of the reward the critic learns from (Goal: 1/50)
+    const char* success_label;    // the success metric's name ("P(goal)"), or null when the task has none
+    std::span<const EnvPreset> presets;  // the first is the default
+    std::optional<RefEnv> reference;  // the recorded trajectories `hsac replay` checks it against
+    std::span<const PublishedResult> published;  // success rate (or return) of published agents
+    std::unique_ptr<AnyBatch> (*create)(int n, std::uint64_t seed);  // training envs from (seed, env id)
+};
+
+// every environment, in the registry's order
+std::span<const EnvInfo* const> env_registry();
+
+// the env a command uses when none is named: the registry's first row
+const EnvInfo& env_default();
+
+// the row for a name, or null
+const EnvInfo* env_find(std::string_view name);
+
+// the row for a name; throws std::invalid_argument "unknown environment 'x' (known: a, b, ...)"
+const EnvInfo& env_get(std::string_view name);
+
+// "platform, goal, ..." (the registry's names joined by sep)
+std::string env_names(std::string_view sep = ", ");
+
+// the preset of an env by name, or null
+const EnvPreset* env_preset_find(const EnvInfo& env, std::string_view name);
+
+// "default, paper" (the env's preset names joined by ", ")
+std::string env_preset_names(const EnvInfo& env);
+
+}  // namespace hsac::envs
