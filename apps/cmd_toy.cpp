@@ -16,8 +16,8 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/svg.h"
+#include "research/toy.h"
 #include "rl/rng.h"
-#include "rl/toy.h"
 
 #include <nlohmann/json.hpp>
 
@@ -25,32 +25,33 @@ namespace hsac::apps {
 
 namespace {
 
-using rl::ToyConfig;
+using research::ToyConfig;
 
 struct CellResult {
     ToyConfig cfg;
-    rl::ToyFit fit;
-    rl::ToyEval eval;
+    research::ToyFit fit;
+    research::ToyEval eval;
     double eval_seconds = 0;
 };
 
 std::string switch_label(const ToyConfig& c) {
-    return std::string(c.switch_order == rl::ToySwitchOrder::ReverseToForward ? "rev->fwd" : "fwd->rev") +
-           (c.switch_forward == rl::ToyForwardEstimator::TargetSamples ? " (target)" : " (IS)");
+    return std::string(c.switch_order == research::ToySwitchOrder::ReverseToForward ? "rev->fwd"
+                                                                                    : "fwd->rev") +
+           (c.switch_forward == research::ToyForwardEstimator::TargetSamples ? " (target)" : " (IS)");
 }
 
 // a short column title for a cell's objective
 std::string objective_title(const ToyConfig& c) {
     switch (c.objective) {
-        case rl::ToyObjective::ReverseKl:
+        case research::ToyObjective::ReverseKl:
             return "reverse KL (SAC)";
-        case rl::ToyObjective::ForwardKl:
+        case research::ToyObjective::ForwardKl:
             return "forward KL, IS";
-        case rl::ToyObjective::ForwardKlTarget:
+        case research::ToyObjective::ForwardKlTarget:
             return "forward KL, target samples";
-        case rl::ToyObjective::Js:
+        case research::ToyObjective::Js:
             return "Jensen-Shannon, IS";
-        case rl::ToyObjective::Switch:
+        case research::ToyObjective::Switch:
             return "switch " + switch_label(c);
     }
     return "?";
@@ -59,26 +60,26 @@ std::string objective_title(const ToyConfig& c) {
 CellResult run_cell(const ToyConfig& cfg) {
     CellResult r;
     r.cfg = cfg;
-    const rl::ToyTarget target = rl::toy_target_make(cfg.dim, cfg.alpha);
-    r.fit = rl::toy_fit(cfg, target);
+    const research::ToyTarget target = research::toy_target_make(cfg.dim, cfg.alpha);
+    r.fit = research::toy_fit(cfg, target);
     const auto t0 = std::chrono::steady_clock::now();
-    r.eval = rl::toy_evaluate(cfg, target, r.fit.params.data());
+    r.eval = research::toy_evaluate(cfg, target, r.fit.params.data());
     r.eval_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return r;
 }
 
 nlohmann::json cell_json(const CellResult& r) {
     const ToyConfig& c = r.cfg;
-    const rl::ToyTarget target = rl::toy_target_make(c.dim, c.alpha);
-    nlohmann::json j = {{"policy", rl::toy_policy_name(c.policy)},
-                        {"objective", rl::toy_objective_name(c.objective)},
+    const research::ToyTarget target = research::toy_target_make(c.dim, c.alpha);
+    nlohmann::json j = {{"policy", research::toy_policy_name(c.policy)},
+                        {"objective", research::toy_objective_name(c.objective)},
                         {"dim", c.dim},
                         {"alpha", c.alpha},
                         {"seed", c.seed},
                         {"steps", c.steps},
                         {"batch", c.batch},
                         {"self_normalize", c.self_normalize},
-                        {"log_std", c.log_std == rl::ToyLogStd::Free ? "free" : "tanh"},
+                        {"log_std", c.log_std == research::ToyLogStd::Free ? "free" : "tanh"},
                         {"mode_centres", target.centres},
                         {"mode_mass", r.eval.mode_mass},
                         {"mode_mass_method", r.eval.mode_mass_method},
@@ -98,16 +99,17 @@ nlohmann::json cell_json(const CellResult& r) {
                         {"fit_cpu_seconds", r.fit.cpu_seconds},
                         {"eval_seconds", r.eval_seconds},
                         {"params", r.fit.params}};
-    if (c.objective == rl::ToyObjective::Switch) {
-        j["switch_order"] = c.switch_order == rl::ToySwitchOrder::ReverseToForward ? "rev2fwd" : "fwd2rev";
-        j["switch_fkl"] = c.switch_forward == rl::ToyForwardEstimator::TargetSamples ? "target" : "is";
+    if (c.objective == research::ToyObjective::Switch) {
+        j["switch_order"] =
+            c.switch_order == research::ToySwitchOrder::ReverseToForward ? "rev2fwd" : "fwd2rev";
+        j["switch_fkl"] = c.switch_forward == research::ToyForwardEstimator::TargetSamples ? "target" : "is";
     }
     return j;
 }
 
 void print_cell(const CellResult& r) {
     const auto& e = r.eval;
-    std::printf("%s / %s, %d-D, alpha %g, seed %llu: masses", rl::toy_policy_name(r.cfg.policy),
+    std::printf("%s / %s, %d-D, alpha %g, seed %llu: masses", research::toy_policy_name(r.cfg.policy),
                 objective_title(r.cfg).c_str(), r.cfg.dim, r.cfg.alpha,
                 static_cast<unsigned long long>(r.cfg.seed));
     for (double m : e.mode_mass) std::printf(" %.3f", m);
@@ -130,24 +132,24 @@ std::vector<Figure> grid_figures(const ToyConfig& base, const std::vector<double
         f.title = std::to_string(dim) +
                   "-D target, alpha = 1: objectives (top: Gaussian + 3 radial flows, "
                   "bottom: Gaussian)";
-        for (rl::ToyPolicy p : {rl::ToyPolicy::Flow, rl::ToyPolicy::Gaussian}) {
+        for (research::ToyPolicy p : {research::ToyPolicy::Flow, research::ToyPolicy::Gaussian}) {
             std::vector<ToyConfig> row;
-            auto add = [&](rl::ToyObjective o, rl::ToyForwardEstimator fe) {
+            auto add = [&](research::ToyObjective o, research::ToyForwardEstimator fe) {
                 ToyConfig c = base;
                 c.policy = p;
                 c.objective = o;
                 c.dim = dim;
                 c.alpha = 1.0;
-                c.switch_order = rl::ToySwitchOrder::ReverseToForward;
+                c.switch_order = research::ToySwitchOrder::ReverseToForward;
                 c.switch_forward = fe;
                 row.push_back(c);
             };
-            add(rl::ToyObjective::ReverseKl, rl::ToyForwardEstimator::TargetSamples);
-            add(rl::ToyObjective::ForwardKl, rl::ToyForwardEstimator::TargetSamples);
-            add(rl::ToyObjective::ForwardKlTarget, rl::ToyForwardEstimator::TargetSamples);
-            add(rl::ToyObjective::Js, rl::ToyForwardEstimator::TargetSamples);
-            add(rl::ToyObjective::Switch, rl::ToyForwardEstimator::TargetSamples);
-            add(rl::ToyObjective::Switch, rl::ToyForwardEstimator::PolicySamples);
+            add(research::ToyObjective::ReverseKl, research::ToyForwardEstimator::TargetSamples);
+            add(research::ToyObjective::ForwardKl, research::ToyForwardEstimator::TargetSamples);
+            add(research::ToyObjective::ForwardKlTarget, research::ToyForwardEstimator::TargetSamples);
+            add(research::ToyObjective::Js, research::ToyForwardEstimator::TargetSamples);
+            add(research::ToyObjective::Switch, research::ToyForwardEstimator::TargetSamples);
+            add(research::ToyObjective::Switch, research::ToyForwardEstimator::PolicySamples);
             f.cells.push_back(row);
         }
         for (const auto& c : f.cells[0]) f.col_titles.push_back(objective_title(c));
@@ -155,14 +157,15 @@ std::vector<Figure> grid_figures(const ToyConfig& base, const std::vector<double
     };
     figs.push_back(objectives(1));
     figs.push_back(objectives(2));
-    for (rl::ToyObjective o : {rl::ToyObjective::ReverseKl, rl::ToyObjective::ForwardKlTarget}) {
+    for (research::ToyObjective o :
+         {research::ToyObjective::ReverseKl, research::ToyObjective::ForwardKlTarget}) {
         Figure f;
-        f.title =
-            std::string("1-D target p^(1/alpha): ") +
-            (o == rl::ToyObjective::ReverseKl ? "reverse KL (the SAC objective)"
-                                              : "forward KL with target samples (KL arguments swapped)") +
-            " over temperatures";
-        for (rl::ToyPolicy p : {rl::ToyPolicy::Flow, rl::ToyPolicy::Gaussian}) {
+        f.title = std::string("1-D target p^(1/alpha): ") +
+                  (o == research::ToyObjective::ReverseKl
+                       ? "reverse KL (the SAC objective)"
+                       : "forward KL with target samples (KL arguments swapped)") +
+                  " over temperatures";
+        for (research::ToyPolicy p : {research::ToyPolicy::Flow, research::ToyPolicy::Gaussian}) {
             std::vector<ToyConfig> row;
             for (double a : alphas) {
                 ToyConfig c = base;
@@ -187,9 +190,9 @@ std::vector<Figure> grid_figures(const ToyConfig& base, const std::vector<double
 // identical configs share one fit (the alpha = 1 columns repeat cells of the first figure)
 std::string cell_key(const ToyConfig& c) {
     std::ostringstream s;
-    s << rl::toy_policy_name(c.policy) << '/' << rl::toy_objective_name(c.objective) << '/' << c.dim << '/'
-      << c.alpha << '/' << c.seed << '/' << c.steps << '/' << int(c.switch_order) << int(c.switch_forward)
-      << '/' << c.self_normalize << int(c.log_std) << c.log_std_min << c.log_std_max;
+    s << research::toy_policy_name(c.policy) << '/' << research::toy_objective_name(c.objective) << '/'
+      << c.dim << '/' << c.alpha << '/' << c.seed << '/' << c.steps << '/' << int(c.switch_order)
+      << int(c.switch_forward) << '/' << c.self_normalize << int(c.log_std) << c.log_std_min << c.log_std_max;
     return s.str();
 }
 
@@ -202,28 +205,28 @@ struct CellPlot {
 
 CellPlot cell_plot(const CellResult& r) {
     const ToyConfig& c = r.cfg;
-    const rl::ToyTarget target = rl::toy_target_make(c.dim, c.alpha);
-    const rl::ToyLayout l = rl::toy_layout(c);
+    const research::ToyTarget target = research::toy_target_make(c.dim, c.alpha);
+    const research::ToyLayout l = research::toy_layout(c);
     const std::vector<double> p(r.fit.params.begin(), r.fit.params.end());
     CellPlot out;
     if (c.dim == 1) {
         const int n = 241;
         for (int i = 0; i < n; i++) out.xs.push_back(-6.0 + 12.0 * i / (n - 1));
-        rl::ToyWorkspace<double> ws(l, n);
+        research::ToyWorkspace<double> ws(l, n);
         std::vector<double> lq(n), lp(n);
-        rl::toy_policy_log_density(lq.data(), ws, p.data(), out.xs.data(), c);
-        rl::toy_target_log_density(lp.data(), static_cast<double*>(nullptr), out.xs.data(), target, n);
+        research::toy_policy_log_density(lq.data(), ws, p.data(), out.xs.data(), c);
+        research::toy_target_log_density(lp.data(), static_cast<double*>(nullptr), out.xs.data(), target, n);
         for (int i = 0; i < n; i++) {
             out.learned.push_back(std::exp(lq[i]));
             out.target.push_back(std::exp(lp[i]));
         }
         // KDE of 4000 policy samples, as the paper's seaborn figure
         const int ns = 4000;
-        rl::ToyWorkspace<double> wss(l, ns);
+        research::ToyWorkspace<double> wss(l, ns);
         std::vector<double> eps(ns), xs(ns);
         rl::RngStream rng(c.seed, 5);
-        rl::toy_normal_fill(eps.data(), rng, eps.size());
-        rl::toy_policy_sample(xs.data(), static_cast<double*>(nullptr), wss, p.data(), eps.data(), c);
+        research::toy_normal_fill(eps.data(), rng, eps.size());
+        research::toy_policy_sample(xs.data(), static_cast<double*>(nullptr), wss, p.data(), eps.data(), c);
         double s1 = 0, s2 = 0;
         for (double v : xs) {
             s1 += v;
@@ -247,9 +250,9 @@ CellPlot cell_plot(const CellResult& r) {
                 x[std::size_t(j) * n + i] = out.xs[i];
                 x[std::size_t(B) + std::size_t(j) * n + i] = out.ys[j];
             }
-        rl::ToyWorkspace<double> ws(l, B);
-        rl::toy_policy_log_density(lq.data(), ws, p.data(), x.data(), c);
-        rl::toy_target_log_density(lp.data(), static_cast<double*>(nullptr), x.data(), target, B);
+        research::ToyWorkspace<double> ws(l, B);
+        research::toy_policy_log_density(lq.data(), ws, p.data(), x.data(), c);
+        research::toy_target_log_density(lp.data(), static_cast<double*>(nullptr), x.data(), target, B);
         for (int k = 0; k < B; k++) {
             out.learned.push_back(std::exp(lq[k]));
             out.target.push_back(std::exp(lp[k]));
@@ -381,12 +384,13 @@ void write_grid(const std::string& dir, const ToyConfig& base, const std::vector
                 const CellPlot& pl = plots.at(key);
                 draw_panel(svg, left + double(ci) * (pw + gapx), y, pwi, ph, r, pl);
                 // the densities behind this panel
-                const std::string sw = r.cfg.objective == rl::ToyObjective::Switch ? switch_label(r.cfg) : "";
+                const std::string sw =
+                    r.cfg.objective == research::ToyObjective::Switch ? switch_label(r.cfg) : "";
                 const std::size_t nx = pl.xs.size();
                 for (std::size_t k = 0; k < pl.target.size(); k++) {
-                    csv << fi << ',' << rl::toy_policy_name(r.cfg.policy) << ','
-                        << rl::toy_objective_name(r.cfg.objective) << ',' << sw << ',' << r.cfg.dim << ','
-                        << r.cfg.alpha << ',' << r.cfg.seed << ',' << pl.xs[two_d ? k % nx : k] << ',';
+                    csv << fi << ',' << research::toy_policy_name(r.cfg.policy) << ','
+                        << research::toy_objective_name(r.cfg.objective) << ',' << sw << ',' << r.cfg.dim
+                        << ',' << r.cfg.alpha << ',' << r.cfg.seed << ',' << pl.xs[two_d ? k % nx : k] << ',';
                     if (two_d) csv << pl.ys[k / nx];
                     csv << ',' << pl.target[k] << ',' << pl.learned[k] << ',';
                     if (!two_d) csv << pl.kde[k];
@@ -459,9 +463,9 @@ int cmd_toy(int argc, char** argv, int first) {
         return 0;
     }
     ToyConfig cfg;
-    if (!rl::toy_policy_parse(&cfg.policy, args.str("policy", "gaussian")))
+    if (!research::toy_policy_parse(&cfg.policy, args.str("policy", "gaussian")))
         throw UsageError("toy: --policy must be gaussian or flow");
-    if (!rl::toy_objective_parse(&cfg.objective, args.str("objective", "rkl")))
+    if (!research::toy_objective_parse(&cfg.objective, args.str("objective", "rkl")))
         throw UsageError("toy: --objective must be rkl, fkl, fkl_target, js or switch");
     cfg.dim = int(args.integer("dim", 1, 1, 2));
     cfg.alpha = args.real("alpha", 1.0, 1e-3, 1e3);
@@ -473,20 +477,20 @@ int cmd_toy(int argc, char** argv, int first) {
     const std::string so = args.str("switch-order", "rev2fwd");
     if (so != "rev2fwd" && so != "fwd2rev")
         throw UsageError("toy: --switch-order must be rev2fwd or fwd2rev");
-    cfg.switch_order =
-        so == "rev2fwd" ? rl::ToySwitchOrder::ReverseToForward : rl::ToySwitchOrder::ForwardToReverse;
+    cfg.switch_order = so == "rev2fwd" ? research::ToySwitchOrder::ReverseToForward
+                                       : research::ToySwitchOrder::ForwardToReverse;
     const std::string sf = args.str("switch-fkl", "target");
     if (sf != "target" && sf != "is") throw UsageError("toy: --switch-fkl must be target or is");
-    cfg.switch_forward =
-        sf == "target" ? rl::ToyForwardEstimator::TargetSamples : rl::ToyForwardEstimator::PolicySamples;
+    cfg.switch_forward = sf == "target" ? research::ToyForwardEstimator::TargetSamples
+                                        : research::ToyForwardEstimator::PolicySamples;
     cfg.self_normalize = args.flag("snis");
     const std::string ls = args.str("log-std", "free");
     if (ls != "free" && ls != "tanh") throw UsageError("toy: --log-std must be free or tanh");
-    cfg.log_std = ls == "free" ? rl::ToyLogStd::Free : rl::ToyLogStd::TanhBounded;
+    cfg.log_std = ls == "free" ? research::ToyLogStd::Free : research::ToyLogStd::TanhBounded;
     cfg.log_std_min = float(args.real("log-std-min", -5.0, -100, 100));
     cfg.log_std_max = float(args.real("log-std-max", 2.0, -100, 100));
     try {
-        rl::toy_config_check(cfg);
+        research::toy_config_check(cfg);
     } catch (const std::invalid_argument& e) {
         throw UsageError(e.what());
     }

@@ -7,7 +7,6 @@ add_library(hsac_rl STATIC
     policy_snapshot.cpp
     replay_ring.cpp
     trainer.cpp
-    toy.cpp
 )
 add_library(hsac::rl ALIAS hsac_rl)
 target_include_directories(hsac_rl PUBLIC ${PROJECT_SOURCE_DIR})

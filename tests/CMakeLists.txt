@@ -1,10 +1,13 @@
 include(Catch)
 
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
-# the checker itself must catch an upward include (a test that cannot fail proves nothing)
+# the checker itself must catch an upward include (a test that cannot fail proves nothing): the
+# fixture has one in kernels/, a core layer using research/ (rl/bad.h) and research/ reaching up into
+# apps/ (research/bad.h); the test passes only when all three are reported
 add_test(NAME layering_detects_violation
          COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering_fixture -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
-set_tests_properties(layering_detects_violation PROPERTIES PASS_REGULAR_EXPRESSION "kernels/bad.h: kernels may not include nn/")
+set_tests_properties(layering_detects_violation PROPERTIES PASS_REGULAR_EXPRESSION
+    "kernels/bad.h: kernels may not include nn/.*rl/bad.h: rl may not include research/.*research/bad.h: research may not include apps/")
 
 add_executable(test_kernels
     support/main.cpp
@@ -47,14 +50,14 @@ target_include_directories(test_rl PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_rl TEST_PREFIX "rl/" TEST_SPEC "~[threads]~[.]")
 catch_discover_tests(test_rl TEST_PREFIX "rl/" TEST_SPEC "[threads]" PROPERTIES LABELS tsan)
 
-# the distribution-matching toy (issue 8): its own binary, so the §8.5 fits run apart from test_rl
-add_executable(test_toy
+# research/: the distribution-matching toy (issue 8), its own binary so the §8.5 fits run apart from test_rl
+add_executable(test_research
     support/main.cpp
-    rl/test_toy.cpp
+    research/test_toy.cpp
 )
-target_link_libraries(test_toy PRIVATE hsac::rl Catch2::Catch2 hsac_tests_warnings)
-target_include_directories(test_toy PRIVATE ${PROJECT_SOURCE_DIR})
-catch_discover_tests(test_toy TEST_PREFIX "rl/")
+target_link_libraries(test_research PRIVATE hsac::research Catch2::Catch2 hsac_tests_warnings)
+target_include_directories(test_research PRIVATE ${PROJECT_SOURCE_DIR})
+catch_discover_tests(test_research TEST_PREFIX "research/")
 
 add_executable(test_envs
     support/main.cpp

@@ -4,13 +4,14 @@
 #include <cstdint>
 #include <vector>
 
+#include "research/toy.h"
 #include "rl/rng.h"
-#include "rl/toy.h"
 #include "tests/support/catch.h"
 #include "tests/support/numeric.h"
 #include "tests/support/tolerances.h"
 
-using namespace hsac::rl;
+using namespace hsac::research;
+using hsac::rl::RngStream;
 
 namespace {
 
@@ -59,7 +60,7 @@ ToyEval fit_and_evaluate(ToyPolicy p, ToyObjective o, std::uint64_t seed) {
 
 }  // namespace
 
-TEST_CASE("toy: the flow policy at initialisation is its base Gaussian N(1, 1)", "[rl][toy]") {
+TEST_CASE("toy: the flow policy at initialisation is its base Gaussian N(1, 1)", "[research][toy]") {
     for (int dim : {1, 2}) {
         const ToyConfig cfg = make_cfg(ToyPolicy::Flow, ToyObjective::ReverseKl, dim);
         const ToyLayout l = toy_layout(cfg);
@@ -90,7 +91,7 @@ TEST_CASE("toy: the flow policy at initialisation is its base Gaussian N(1, 1)",
     }
 }
 
-TEST_CASE("toy: quadrature masses of the policy and of the tempered targets are 1", "[rl][toy]") {
+TEST_CASE("toy: quadrature masses of the policy and of the tempered targets are 1", "[research][toy]") {
     const ToyConfig cfg = make_cfg(ToyPolicy::Flow, ToyObjective::ReverseKl);
     std::vector<float> p(toy_layout(cfg).total());
     toy_params_init(p.data(), cfg);
@@ -116,7 +117,7 @@ TEST_CASE("toy: quadrature masses of the policy and of the tempered targets are 
     }
 }
 
-TEST_CASE("toy: the flow inverse round-trips through the training forward kernel", "[rl][toy]") {
+TEST_CASE("toy: the flow inverse round-trips through the training forward kernel", "[research][toy]") {
     for (int dim : {1, 2}) {
         const ToyConfig cfg = make_cfg(ToyPolicy::Flow, ToyObjective::ReverseKl, dim);
         const std::vector<double> p = random_params(cfg, 11u + unsigned(dim));
@@ -131,7 +132,7 @@ TEST_CASE("toy: the flow inverse round-trips through the training forward kernel
     }
 }
 
-TEST_CASE("toy: the exact density via the inverse agrees with the sampler", "[rl][toy]") {
+TEST_CASE("toy: the exact density via the inverse agrees with the sampler", "[research][toy]") {
     // masses near the modes by 1e5 policy samples against quadrature of the inverse-based density
     for (int dim : {1, 2}) {
         ToyConfig cfg = make_cfg(ToyPolicy::Flow, ToyObjective::ReverseKl, dim);
@@ -166,7 +167,7 @@ TEST_CASE("toy: the exact density via the inverse agrees with the sampler", "[rl
     }
 }
 
-TEST_CASE("toy: tempered target samples follow the tempered density", "[rl][toy]") {
+TEST_CASE("toy: tempered target samples follow the tempered density", "[research][toy]") {
     for (int dim : {1, 2}) {
         for (double alpha : {1.0, 3.0}) {
             const ToyTarget t = toy_target_make(dim, alpha);
@@ -204,7 +205,7 @@ TEST_CASE("toy: tempered target samples follow the tempered density", "[rl][toy]
     }
 }
 
-TEST_CASE("toy: every objective's gradient matches central differences in double", "[rl][toy][fd]") {
+TEST_CASE("toy: every objective's gradient matches central differences in double", "[research][toy][fd]") {
     struct Case {
         const char* name;
         ToyObjective objective;
@@ -270,7 +271,7 @@ TEST_CASE("toy: every objective's gradient matches central differences in double
                 }
 }
 
-TEST_CASE("toy: the float SIMD loss and gradient follow the double reference", "[rl][toy]") {
+TEST_CASE("toy: the float SIMD loss and gradient follow the double reference", "[research][toy]") {
     for (ToyObjective o : {ToyObjective::ReverseKl, ToyObjective::Js, ToyObjective::ForwardKlTarget})
         for (int dim : {1, 2}) {
             const ToyConfig cfg = make_cfg(ToyPolicy::Flow, o, dim);
@@ -309,7 +310,7 @@ TEST_CASE("toy: the float SIMD loss and gradient follow the double reference", "
 // ---- algorithm.md §8.5: N(1, 1) start, the §8.3 settings (10,000 steps, batch 256), seeds 0–2 ----
 
 TEST_CASE("toy §8.5: reverse KL (the SAC objective) collapses to one mode for both policies",
-          "[rl][toy][fit]") {
+          "[research][toy][fit]") {
     for (ToyPolicy p : {ToyPolicy::Gaussian, ToyPolicy::Flow})
         for (std::uint64_t seed : {0, 1, 2}) {
             const ToyEval e = fit_and_evaluate(p, ToyObjective::ReverseKl, seed);
@@ -321,7 +322,7 @@ TEST_CASE("toy §8.5: reverse KL (the SAC objective) collapses to one mode for b
         }
 }
 
-TEST_CASE("toy §8.5: Jensen-Shannon with flows covers both modes", "[rl][toy][fit]") {
+TEST_CASE("toy §8.5: Jensen-Shannon with flows covers both modes", "[research][toy][fit]") {
     for (std::uint64_t seed : {0, 1, 2}) {
         const ToyEval e = fit_and_evaluate(ToyPolicy::Flow, ToyObjective::Js, seed);
         INFO("seed " << seed << ": masses " << e.mode_mass[0] << ", " << e.mode_mass[1] << ", JS " << e.js);
@@ -334,7 +335,7 @@ TEST_CASE("toy §8.5: Jensen-Shannon with flows covers both modes", "[rl][toy][f
 }
 
 TEST_CASE("toy §8.5: Jensen-Shannon with the Gaussian ends broad or collapsed, nothing in between",
-          "[rl][toy][fit]") {
+          "[research][toy][fit]") {
     // §8.5 expects the broad N(0, ≈2²) for seeds 0–2; with our noise streams the Gaussian is bistable
     // (docs/TOY.md): it ends at one of the two stationary points, and this pins that down
     for (std::uint64_t seed : {0, 1, 2}) {
@@ -349,7 +350,7 @@ TEST_CASE("toy §8.5: Jensen-Shannon with the Gaussian ends broad or collapsed, 
 }
 
 TEST_CASE("toy §8.5: forward KL with target samples moment-matches the Gaussian, flows cover both",
-          "[rl][toy][fit]") {
+          "[research][toy][fit]") {
     for (std::uint64_t seed : {0, 1, 2}) {
         const ToyEval g = fit_and_evaluate(ToyPolicy::Gaussian, ToyObjective::ForwardKlTarget, seed);
         INFO("seed " << seed << ": gaussian mu " << g.base_mean[0] << " sigma " << g.base_sigma[0]);
@@ -365,7 +366,7 @@ TEST_CASE("toy §8.5: forward KL with target samples moment-matches the Gaussian
 }
 
 TEST_CASE("toy §8.5: forward KL by importance-weighted policy samples collapses (the known limitation)",
-          "[rl][toy][fit]") {
+          "[research][toy][fit]") {
     for (ToyPolicy p : {ToyPolicy::Gaussian, ToyPolicy::Flow})
         for (std::uint64_t seed : {0, 1, 2}) {
             const ToyEval e = fit_and_evaluate(p, ToyObjective::ForwardKl, seed);

@@ -25,7 +25,7 @@
 
 #include "rl/rng.h"
 
-namespace hsac::rl {
+namespace hsac::research {
 
 // Flow = the Gaussian followed by ToyConfig::flows (3) radial flows with global parameters
 enum class ToyPolicy { Gaussian, Flow };
@@ -106,12 +106,12 @@ void toy_target_log_density(T* logp, T* dx, const T* x, const ToyTarget& target,
 // B exact samples (m, B) of the tempered target (alpha ≠ 1: the first coordinate by the inverse CDF
 // of a 1e-3-step table, linear between nodes).
 template <class T>
-void toy_target_sample(T* x, RngStream& rng, const ToyTarget& target, int B);
+void toy_target_sample(T* x, rl::RngStream& rng, const ToyTarget& target, int B);
 
 // n independent standard normals by Box–Muller (float: float math on 24-bit uniforms, the fit's
 // noise; double: double math on 53-bit uniforms)
 template <class T>
-void toy_normal_fill(T* x, RngStream& rng, std::size_t n);
+void toy_normal_fill(T* x, rl::RngStream& rng, std::size_t n);
 
 // Parameter block layout of a policy with N flows in dimension m.
 struct ToyLayout {
@@ -211,4 +211,4 @@ struct ToyEval {
 // cfg.seed) give the sample moments and the 2-D masses.
 ToyEval toy_evaluate(const ToyConfig& cfg, const ToyTarget& target, const float* params, double L = 0.0);
 
-}  // namespace hsac::rl
+}  // namespace hsac::research

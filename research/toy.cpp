@@ -1,5 +1,5 @@
 // The distribution-matching toy: estimators, fit loop and quadrature (algorithm.md §8).
-#include "rl/toy.h"
+#include "research/toy.h"
 
 #include <algorithm>
 #include <chrono>
@@ -15,7 +15,9 @@
 #include "kernels/radial_flow.h"
 #include "kernels/squashed_gaussian.h"
 
-namespace hsac::rl {
+namespace hsac::research {
+
+using rl::RngStream;
 
 namespace {
 
@@ -824,4 +826,4 @@ ToyEval toy_evaluate(const ToyConfig& cfg, const ToyTarget& target, const float*
 HSAC_TOY_INSTANTIATE(float)
 HSAC_TOY_INSTANTIATE(double)
 
-}  // namespace hsac::rl
+}  // namespace hsac::research

@@ -1,0 +1,1 @@
+#include "research/toy.h"
