@@ -179,7 +179,16 @@ TEST_CASE("batch: observations finite and in range, flags exclusive, rewards as 
         auto b = he::env_batch_create<he::PlatformTask, he::StreamRng>(n, 1);
         auto buf = he::batch_buffers(he::kPlatformSpec, n);
         he::reset_range(b, 0, n, buf.obs.data());
-        long ends = 0, goals = 0;
+        // random play almost never reaches the goal (about once in 15,000 episodes), so the first
+        // episode of the first kOnP3 envs starts on P3 (as in the time-limit test below): nothing
+        // patrols there and every action moves right, so each of them must end at the goal
+        constexpr int kOnP3 = 4;
+        for (int i = 0; i < kOnP3; i++) b.state[i].px = 1000;
+        // the rewards telescope, so an episode's return is (last px − first px) / 1035: the episodes
+        // whose return reaches 1 − first px / 1035 are the goals, counted apart from the observation
+        std::vector<double> ret(n, 0.0);
+        for (int i = 0; i < kOnP3; i++) ret[i] = 1000.0 / 1035;
+        long ends = 0, goals = 0, goals_by_return = 0;
         for (int s = 0; s < steps; s++) {
             const Actions a = random_actions(he::kPlatformSpec, n, g);
             he::step_range(b, 0, n, {a.d.data(), a.p.data()}, buf.view());
@@ -189,15 +198,23 @@ TEST_CASE("batch: observations finite and in range, flags exclusive, rewards as 
                 REQUIRE(buf.reward[i] >= -1.0f);
                 REQUIRE(buf.reward[i] <= 1.0f);
                 REQUIRE(buf.frames[i] >= 1);
+                ret[i] += buf.reward[i];
                 ends += buf.terminated[i];
                 if (buf.terminated[i]) {
                     for (int j = 0; j < 9; j++) REQUIRE(std::isfinite(buf.final_obs[i * 9 + j]));
                     goals += buf.final_obs[i * 9] == 1.0f;  // px = 1035 ⇒ 2·(1055/1055) − 1
                 }
+                if (buf.terminated[i] || buf.truncated[i]) {
+                    // float rewards over at most 200 steps sum to within 1e-5 of the double return
+                    REQUIRE(ret[i] < 1.0 + 1e-5);
+                    goals_by_return += ret[i] > 1.0 - 1e-5;
+                    ret[i] = 0.0;
+                }
             }
         }
         CHECK(ends > 100);
-        CHECK(goals >= 0);
+        CHECK(goals >= kOnP3);
+        CHECK(goals == goals_by_return);
     }
     SECTION("goal") {
         auto b = he::env_batch_create<he::GoalTask, he::StreamRng>(n, 1);
