@@ -46,11 +46,17 @@ TEST_CASE("pendulum: batch episodes last 200 steps and end truncated, never term
     auto b = he::env_batch_create<he::PendulumTask, he::StreamRng>(n, 11);
     auto buf = he::batch_buffers(he::kPendulumSpec, n);
     he::reset_range(b, 0, n, buf.obs.data());
+    // reset draws θ ~ U(−π, π), θ̇ ~ U(−1, 1), and the first observation is (cos θ, sin θ, θ̇) of that
+    // state (an angle recovered by atan2 from the observation would be within ±π whatever reset did)
     for (int i = 0; i < n; i++) {
-        const double th = std::atan2(buf.obs[3 * i + 1], buf.obs[3 * i]);
-        CHECK(std::fabs(th) <= 3.1416);
-        CHECK(std::fabs(buf.obs[3 * i + 2]) <= 1.0f);
+        const he::PendulumState& s = b.state[i];
+        CHECK(std::fabs(s.th) <= 3.141592653589793);
+        CHECK(std::fabs(s.thdot) <= 1.0);
+        CHECK(buf.obs[3 * i] == static_cast<float>(std::cos(s.th)));
+        CHECK(buf.obs[3 * i + 1] == static_cast<float>(std::sin(s.th)));
+        CHECK(buf.obs[3 * i + 2] == static_cast<float>(s.thdot));
     }
+    CHECK(b.state[0].th != b.state[1].th);  // each env draws its own start
     const float params[n] = {0.5f, -1.0f, 1.0f};
     for (int t = 1; t <= 400; t++) {
         he::step_range(b, 0, n, {nullptr, params}, buf.view());
