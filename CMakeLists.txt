@@ -57,6 +57,7 @@ target_compile_options(hsac_tests_warnings INTERFACE
 add_subdirectory(kernels)
 add_subdirectory(nn)
 add_subdirectory(rl)
+add_subdirectory(run)
 add_subdirectory(research)
 add_subdirectory(envs)
 add_subdirectory(perf/baselines)   # always built: `hsac bench` compares against them

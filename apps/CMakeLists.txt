@@ -6,7 +6,6 @@ add_library(hsac_app STATIC
     sweep_stats.cpp
     env_adapter.cpp
     train_config.cpp
-    run_files.cpp
     svg_plot.cpp
     cmd_bench.cpp
     bench_dense.cpp
@@ -18,7 +17,7 @@ add_library(hsac_app STATIC
     svg.cpp
 )
 target_include_directories(hsac_app PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(hsac_app PUBLIC hsac::rl hsac::research hsac::envs hsac_baselines TBB::tbb nlohmann_json::nlohmann_json
+target_link_libraries(hsac_app PUBLIC hsac::rl hsac::run hsac::research hsac::envs hsac_baselines TBB::tbb nlohmann_json::nlohmann_json
                       PRIVATE hsac_warnings)
 
 add_executable(hsac main.cpp)

@@ -49,10 +49,10 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/env_adapter.h"
-#include "apps/run_files.h"
 #include "apps/svg_plot.h"
 #include "apps/sweep_stats.h"
 #include "apps/train_config.h"
+#include "run/files.h"
 
 #include <nlohmann/json.hpp>
 #include <sys/file.h>
@@ -98,7 +98,7 @@ int default_jobs() {
 std::string file_tail(const std::string& path, int n) {
     std::string text;
     try {
-        text = read_file(path);
+        text = run::read_file(path);
     } catch (const std::exception&) {
         return "  (no log at " + path + ")\n";
     }
@@ -132,7 +132,7 @@ std::string json_short(const Json& v) {
 void check_compatible(const std::string& path, const Json& now) {
     Json was;
     try {
-        was = Json::parse(read_file(path));
+        was = Json::parse(run::read_file(path));
     } catch (const std::exception& e) {
         throw UsageError("sweep: cannot read '" + path + "' (" + e.what() +
                          "); remove it or use another --out");
@@ -177,9 +177,9 @@ struct Seed {
 // the seed's summary.json, or null when it is missing or unreadable
 Json read_summary(const std::string& dir) {
     const std::string path = dir + "/summary.json";
-    if (!path_exists(path)) return nullptr;
+    if (!run::path_exists(path)) return nullptr;
     try {
-        Json j = Json::parse(read_file(path));
+        Json j = Json::parse(run::read_file(path));
         return j.is_object() ? j : Json(nullptr);
     } catch (const std::exception&) {
         return nullptr;
@@ -205,7 +205,7 @@ SeedCurve read_curve(const std::string& dir, const std::string& metric) {
     SeedCurve c;
     std::string text;
     try {
-        text = read_file(dir + "/metrics.csv");
+        text = run::read_file(dir + "/metrics.csv");
     } catch (const std::exception&) {
         return c;
     }
@@ -331,9 +331,9 @@ struct Sweep {
                           {"seed_wall_s_sum", wall_sum},
                           {"sweep_wall_s", now_s() - t0},
                           {"paper", paper_rows}};
-        atomic_write(dir + "/sweep.json", out.dump(2) + "\n");
-        atomic_write(dir + "/table.md", table_md(ms, ws));
-        atomic_write(dir + "/curve.svg", curve_svg());
+        run::atomic_write(dir + "/sweep.json", out.dump(2) + "\n");
+        run::atomic_write(dir + "/table.md", table_md(ms, ws));
+        run::atomic_write(dir + "/curve.svg", curve_svg());
     }
 
     std::string table_md(const SampleStats& ms, const SampleStats& ws) const {
@@ -454,7 +454,7 @@ pid_t spawn_seed(const Sweep& sw, Seed& s, int devnull) {
     if (s.resume) {
         a.insert(a.end(), {"--resume", s.dir, "--quiet", "--set", "threads=" + std::to_string(sw.threads)});
     } else {
-        make_dirs(s.dir);
+        run::make_dirs(s.dir);
         a.insert(a.end(), {"--env", sw.env, "--preset", sw.preset, "--seed", std::to_string(s.seed), "--out",
                            s.dir, "--quiet"});
         for (const auto& kv : sw.child_sets) a.insert(a.end(), {"--set", kv});
@@ -591,21 +591,21 @@ int cmd_sweep(int argc, char** argv, int first) {
 
     // the sweep directory: same configuration or refusal, and one sweep at a time
     const std::string settings_path = sw.dir + "/sweep_config.json";
-    if (path_exists(settings_path)) {
+    if (run::path_exists(settings_path)) {
         check_compatible(settings_path, sw.settings);
-    } else if (path_exists(sw.dir)) {
+    } else if (run::path_exists(sw.dir)) {
         for (const auto& e : fs::directory_iterator(sw.dir))
             if (e.path().filename().string().rfind("seed-", 0) == 0)
                 throw UsageError("sweep: '" + sw.dir + "' holds seed directories but no sweep_config.json; " +
                                  "use another --out");
     }
-    make_dirs(sw.dir);
+    run::make_dirs(sw.dir);
     const std::string lock_path = sw.dir + "/.sweep.lock";
     const int lock = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (lock < 0) throw std::runtime_error("cannot create '" + lock_path + "': " + std::strerror(errno));
     if (::flock(lock, LOCK_EX | LOCK_NB) != 0)
         throw UsageError("sweep: another hsac sweep is running in '" + sw.dir + "'");
-    if (!path_exists(settings_path)) atomic_write(settings_path, sw.settings.dump(2) + "\n");
+    if (!run::path_exists(settings_path)) run::atomic_write(settings_path, sw.settings.dump(2) + "\n");
 
     // what each seed needs
     int n_done = 0, n_resume = 0;
@@ -619,10 +619,10 @@ int cmd_sweep(int argc, char** argv, int first) {
             e.summary = summary;
             n_done++;
         } else if (!summary_trained(summary, sw.cfg.trainer) &&
-                   path_exists(e.dir + "/checkpoints/latest.bin")) {
+                   run::path_exists(e.dir + "/checkpoints/latest.bin")) {
             e.resume = true;
             n_resume++;
-        } else if (path_exists(e.dir)) {
+        } else if (run::path_exists(e.dir)) {
             // no checkpoint, or trained without its final evaluation on record: start again
             fs::remove_all(e.dir);
         }

@@ -12,11 +12,11 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/env_adapter.h"
-#include "apps/run_files.h"
 #include "apps/svg_plot.h"
 #include "apps/train_config.h"
 #include "rl/blob.h"
 #include "rl/trainer.h"
+#include "run/files.h"
 
 #include <nlohmann/json.hpp>
 
@@ -38,7 +38,7 @@ std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_sta
 void checkpoint_read(const std::string& path, RunConfig& cfg, std::string& trainer_state) {
     std::string blob;
     try {
-        blob = read_file(path);
+        blob = run::read_file(path);
     } catch (const std::runtime_error& e) {
         throw UsageError(e.what());
     }
@@ -95,8 +95,8 @@ public:
     // keeps the rows of an earlier run (resume) up to the checkpoint's env steps
     void load_metrics(std::int64_t up_to) {
         const std::string path = dir_ + "/metrics.csv";
-        if (!path_exists(path)) return;
-        std::istringstream in(read_file(path));
+        if (!run::path_exists(path)) return;
+        std::istringstream in(run::read_file(path));
         std::string line;
         std::getline(in, line);
         while (std::getline(in, line)) {
@@ -130,16 +130,16 @@ public:
         curve_.push_back({double(m.env_steps), m.eval.return_mean, m.eval.success_rate});
         std::string csv = header_ + "\n";
         for (const auto& r : rows_) csv += r + "\n";
-        atomic_write(dir_ + "/metrics.csv", csv);
+        run::atomic_write(dir_ + "/metrics.csv", csv);
         write_curve();
     }
 
     void on_checkpoint(const std::string& state, std::int64_t steps) {
-        make_dirs(dir_ + "/checkpoints");
+        run::make_dirs(dir_ + "/checkpoints");
         const std::string blob = checkpoint_blob(cfg_, state);
         const std::string numbered = dir_ + "/checkpoints/ckpt-" + std::to_string(steps) + ".bin";
-        atomic_write(numbered, blob);
-        atomic_write(dir_ + "/checkpoints/latest.bin", blob);
+        run::atomic_write(numbered, blob);
+        run::atomic_write(dir_ + "/checkpoints/latest.bin", blob);
         // keep the three newest numbered checkpoints
         written_.push_back(numbered);
         while (written_.size() > 3) {
@@ -161,7 +161,7 @@ private:
             s.y.push_back(success_ ? r.goal : r.ret);
         }
         p.series.push_back(s);
-        atomic_write(dir_ + "/curve.svg", svg_render({p}, 1, 560, 340));
+        run::atomic_write(dir_ + "/curve.svg", svg_render({p}, 1, 560, 340));
     }
 
     std::string dir_;
@@ -256,7 +256,7 @@ int cmd_train(int argc, char** argv, int first) {
     if (args.has("resume")) {
         dir = args.str("resume", "");
         const std::string ckpt = dir + "/checkpoints/latest.bin";
-        if (!path_exists(ckpt)) throw UsageError("train --resume: no checkpoint at '" + ckpt + "'");
+        if (!run::path_exists(ckpt)) throw UsageError("train --resume: no checkpoint at '" + ckpt + "'");
         checkpoint_read(ckpt, cfg, resume_state);
         apply_sets(cfg, args);
         config_finalise(cfg);
@@ -266,7 +266,7 @@ int cmd_train(int argc, char** argv, int first) {
             const std::string path = args.str("config", "");
             nlohmann::json j;
             try {
-                j = nlohmann::json::parse(read_file(path));
+                j = nlohmann::json::parse(run::read_file(path));
             } catch (const std::exception& e) {
                 throw UsageError("train --config '" + path + "': " + e.what());
             }
@@ -281,13 +281,13 @@ int cmd_train(int argc, char** argv, int first) {
         dir = args.str("out", "runs/" + cfg.env + "-s" + std::to_string(cfg.seed));
         // the default directory never refuses: a second run takes the next free suffix
         if (!args.has("out"))
-            for (int n = 2; path_exists(dir + "/checkpoints/latest.bin"); n++)
+            for (int n = 2; run::path_exists(dir + "/checkpoints/latest.bin"); n++)
                 dir = "runs/" + cfg.env + "-s" + std::to_string(cfg.seed) + "-" + std::to_string(n);
-        if (path_exists(dir + "/checkpoints/latest.bin"))
+        if (run::path_exists(dir + "/checkpoints/latest.bin"))
             throw UsageError("train: '" + dir + "' already holds a run (use --resume " + dir +
                              " or another --out)");
-        make_dirs(dir);
-        atomic_write(dir + "/config.json", config_to_json(cfg).dump(2) + "\n");
+        run::make_dirs(dir);
+        run::atomic_write(dir + "/config.json", config_to_json(cfg).dump(2) + "\n");
     }
     const bool quiet = args.flag("quiet");
     const std::int64_t stop_at = args.integer("stop-at", 0, 0, (1LL << 62));
@@ -331,7 +331,7 @@ int cmd_train(int argc, char** argv, int first) {
     const rl::TrainMetrics m = trainer->run(hooks, stop_at);
     if (!quiet) std::fprintf(stderr, "\n");
     const nlohmann::json summary = summary_json(cfg, m);
-    atomic_write(dir + "/summary.json", summary.dump(2) + "\n");
+    run::atomic_write(dir + "/summary.json", summary.dump(2) + "\n");
     std::printf("%s: %" PRId64 " env steps, %" PRId64 " updates, %" PRId64
                 " episodes in %.1f s (%.0f steps/s, %.0f updates/s)\n",
                 cfg.env.c_str(), m.env_steps, m.updates, m.episodes, m.wall_s,

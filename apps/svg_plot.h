@@ -1,6 +1,6 @@
 // Minimal SVG line plots for run directories and figures: one or more panels, each with axes,
 // ticks, titled series (polylines), optional shaded bands (mean ± CI), in a grid. No dependencies;
-// the output opens in any browser. Written atomically by the caller (see run_files.h).
+// the output opens in any browser. Written atomically by the caller (see run/files.h).
 #pragma once
 
 #include <string>

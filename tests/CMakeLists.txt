@@ -76,7 +76,8 @@ catch_discover_tests(test_envs TEST_PREFIX "envs/")
 
 add_executable(test_apps
     support/main.cpp
-    apps/test_run_files.cpp
+    run/test_files.cpp
+    run/test_csv.cpp
     apps/test_sweep_stats.cpp
 )
 target_link_libraries(test_apps PRIVATE hsac_app Catch2::Catch2 hsac_tests_warnings)

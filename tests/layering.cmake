@@ -7,11 +7,13 @@ set(allowed_rl "kernels;nn;rl")
 # research/: the paper's experiments beside training (the distribution-matching toy); only apps and
 # perf may use it, so nothing in the core layers depends on an experiment
 set(allowed_research "kernels;nn;rl;research")
+# run/: the run library (run directories, checkpoints, metrics, sweeps); below apps, above rl
+set(allowed_run "kernels;nn;rl;run")
 set(allowed_envs "envs")
-set(allowed_apps "kernels;nn;rl;research;envs;apps;perf")
-set(allowed_perf "kernels;nn;rl;research;envs;perf")
+set(allowed_apps "kernels;nn;rl;run;research;envs;apps;perf")
+set(allowed_perf "kernels;nn;rl;run;research;envs;perf")
 set(bad "")
-foreach(layer kernels nn rl research envs apps perf)
+foreach(layer kernels nn rl run research envs apps perf)
     file(GLOB_RECURSE files "${ROOT}/${layer}/*.h" "${ROOT}/${layer}/*.cpp")
     foreach(f ${files})
         file(STRINGS "${f}" lines REGEX "^[ \t]*#[ \t]*include[ \t]*\"[a-z_]+/")

@@ -45,7 +45,8 @@ std::vector<float> run_steps(he::AnyBatch& b, int steps, unsigned action_seed) {
         b.step_range(0, n, {a.d.data(), a.p.data()}, buf.view());
         out.insert(out.end(), buf.obs.begin(), buf.obs.end());
         out.insert(out.end(), buf.reward.begin(), buf.reward.end());
-        for (int i = 0; i < n; i++) out.push_back(float(buf.terminated[i] + 2 * buf.truncated[i] + 4 * buf.success[i]));
+        for (int i = 0; i < n; i++)
+            out.push_back(float(buf.terminated[i] + 2 * buf.truncated[i] + 4 * buf.success[i]));
     }
     return out;
 }

@@ -1,4 +1,4 @@
-#include "apps/run_files.h"
+#include "run/files.h"
 
 #include <cerrno>
 #include <cstdio>
@@ -12,7 +12,7 @@
 
 #include <sys/stat.h>
 
-namespace hsac::apps {
+namespace hsac::run {
 
 namespace {
 
@@ -102,4 +102,4 @@ bool path_exists(const std::string& path) {
     return ::stat(path.c_str(), &st) == 0;
 }
 
-}  // namespace hsac::apps
+}  // namespace hsac::run

@@ -6,7 +6,7 @@
 #include <string>
 #include <string_view>
 
-namespace hsac::apps {
+namespace hsac::run {
 
 // writes bytes to path atomically; throws std::runtime_error naming the path and the OS error.
 // On failure the previous file at path (if any) is untouched and the temporary is removed.
@@ -21,4 +21,4 @@ void make_dirs(const std::string& dir);
 // a file or directory exists at path
 bool path_exists(const std::string& path);
 
-}  // namespace hsac::apps
+}  // namespace hsac::run

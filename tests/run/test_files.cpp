@@ -4,9 +4,9 @@
 #include <string>
 #include <unistd.h>
 
-#include "apps/run_files.h"
 #include "apps/svg_plot.h"
 #include "rl/blob.h"
+#include "run/files.h"
 #include "tests/support/catch.h"
 
 #include <sys/stat.h>
@@ -26,37 +26,37 @@ std::string temp_dir() {
 
 TEST_CASE("atomic_write replaces a file and leaves no temporary", "[apps][files]") {
     const std::string dir = temp_dir(), path = dir + "/a.txt";
-    ha::atomic_write(path, "first");
-    REQUIRE(ha::read_file(path) == "first");
-    ha::atomic_write(path, "second, longer");
-    REQUIRE(ha::read_file(path) == "second, longer");
+    hsac::run::atomic_write(path, "first");
+    REQUIRE(hsac::run::read_file(path) == "first");
+    hsac::run::atomic_write(path, "second, longer");
+    REQUIRE(hsac::run::read_file(path) == "second, longer");
     REQUIRE(::access((path + ".tmp." + std::to_string(::getpid())).c_str(), F_OK) != 0);
 }
 
 TEST_CASE("a full disk during atomic_write keeps the previous file intact", "[apps][files]") {
     const std::string dir = temp_dir(), path = dir + "/ckpt.bin";
-    ha::atomic_write(path, "the good checkpoint");
+    hsac::run::atomic_write(path, "the good checkpoint");
     ::setenv("HSAC_FAULT_WRITE_AFTER", "4", 1);
-    REQUIRE_THROWS_WITH(ha::atomic_write(path, "a new checkpoint that does not fit"),
+    REQUIRE_THROWS_WITH(hsac::run::atomic_write(path, "a new checkpoint that does not fit"),
                         Catch::Matchers::Contains("No space left"));
     ::unsetenv("HSAC_FAULT_WRITE_AFTER");
-    REQUIRE(ha::read_file(path) == "the good checkpoint");
+    REQUIRE(hsac::run::read_file(path) == "the good checkpoint");
     REQUIRE(::access((path + ".tmp." + std::to_string(::getpid())).c_str(), F_OK) != 0);
 }
 
 TEST_CASE("file errors name the path", "[apps][files]") {
-    REQUIRE_THROWS_WITH(ha::read_file("/nonexistent/x.json"),
+    REQUIRE_THROWS_WITH(hsac::run::read_file("/nonexistent/x.json"),
                         Catch::Matchers::Contains("/nonexistent/x.json"));
-    REQUIRE_THROWS_WITH(ha::atomic_write("/nonexistent/dir/x.json", "x"),
+    REQUIRE_THROWS_WITH(hsac::run::atomic_write("/nonexistent/dir/x.json", "x"),
                         Catch::Matchers::Contains("/nonexistent/dir"));
     const std::string dir = temp_dir();
-    ha::make_dirs(dir + "/a/b/c");
+    hsac::run::make_dirs(dir + "/a/b/c");
 
     struct stat st {};
 
     REQUIRE(::stat((dir + "/a/b/c").c_str(), &st) == 0);
-    ha::atomic_write(dir + "/file", "x");
-    REQUIRE_THROWS(ha::make_dirs(dir + "/file/sub"));
+    hsac::run::atomic_write(dir + "/file", "x");
+    REQUIRE_THROWS(hsac::run::make_dirs(dir + "/file/sub"));
 }
 
 TEST_CASE("fnv1a64 matches the published test vectors", "[apps][files]") {

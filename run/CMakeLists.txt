@@ -1,0 +1,10 @@
+# hsac::run — the run library (DESIGN.md §2): run directories and their files (atomic writes, the
+# lock), the one CSV reader, checkpoints, metrics.csv and summary.json, sweep planning and statistics.
+# Below apps/, above rl/; never includes envs/ (the layering test checks it).
+add_library(hsac_run STATIC
+    csv.cpp
+    files.cpp
+)
+add_library(hsac::run ALIAS hsac_run)
+target_include_directories(hsac_run PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(hsac_run PUBLIC hsac::rl PRIVATE hsac_warnings)
