@@ -14,7 +14,7 @@
 #include "apps/env_adapter.h"
 #include "apps/svg_plot.h"
 #include "apps/train_config.h"
-#include "rl/blob.h"
+#include "nn/blob.h"
 #include "rl/trainer.h"
 #include "run/files.h"
 
@@ -28,7 +28,7 @@ constexpr char kCkptMagic[] = "hsac-checkpoint";
 constexpr std::uint32_t kCkptVersion = 1;
 
 std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state) {
-    rl::BlobWriter w(kCkptMagic, kCkptVersion);
+    nn::BlobWriter w(kCkptMagic, kCkptVersion);
     w.put_string(config_to_json(cfg).dump());
     w.put_string(trainer_state);
     return w.finish();
@@ -43,7 +43,7 @@ void checkpoint_read(const std::string& path, RunConfig& cfg, std::string& train
         throw UsageError(e.what());
     }
     try {
-        rl::BlobReader rd(blob, kCkptMagic, kCkptVersion, "checkpoint '" + path + "'");
+        nn::BlobReader rd(blob, kCkptMagic, kCkptVersion, "checkpoint '" + path + "'");
         const nlohmann::json j = nlohmann::json::parse(rd.get_string());
         trainer_state = rd.get_string();
         rd.expect_end();

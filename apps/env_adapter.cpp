@@ -4,7 +4,7 @@
 #include <stdexcept>
 
 #include "apps/cli.h"
-#include "rl/blob.h"
+#include "nn/blob.h"
 
 namespace hsac::apps {
 
@@ -37,14 +37,14 @@ public:
     }
 
     std::string save_state() const override {
-        rl::BlobWriter w(kEnvMagic, kEnvVersion);
+        nn::BlobWriter w(kEnvMagic, kEnvVersion);
         w.put_string(env_.name);
         w.put_string(b_->save());
         return w.finish();
     }
 
     void load_state(const std::string& blob) override {
-        rl::BlobReader rd(blob, kEnvMagic, kEnvVersion, "env state");
+        nn::BlobReader rd(blob, kEnvMagic, kEnvVersion, "env state");
         if (rd.version() != kEnvVersion)
             throw std::runtime_error("env state: format version " + std::to_string(rd.version()) +
                                      " is no longer read (this build reads " + std::to_string(kEnvVersion) +

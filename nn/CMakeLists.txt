@@ -5,6 +5,8 @@ add_library(hsac_nn STATIC
     action_space.cpp
     policy.cpp
     critic.cpp
+    blob.cpp
+    policy_file.cpp
 )
 add_library(hsac::nn ALIAS hsac_nn)
 target_include_directories(hsac_nn PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1,7 +1,6 @@
 # hsac::rl — Hybrid SAC learner, replay ring, policy snapshot, trainer graph (issues 4, 6).
 # rl never includes envs/ headers (the layering test checks it).
 add_library(hsac_rl STATIC
-    blob.cpp
     learner.cpp
     losses.cpp
     policy_snapshot.cpp

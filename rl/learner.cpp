@@ -11,7 +11,7 @@
 
 #include "kernels/categorical.h"
 #include "kernels/optim.h"
-#include "rl/blob.h"
+#include "nn/blob.h"
 #include "rl/losses.h"
 
 namespace hsac::rl {
@@ -713,7 +713,7 @@ void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, Ac
 
 template <class T>
 std::string LearnerT<T>::save_state() const {
-    BlobWriter w(kStateMagic, kStateVersion);
+    nn::BlobWriter w(kStateMagic, kStateVersion);
     w.put<std::uint32_t>(sizeof(T));
     w.put<std::int32_t>(obs_);
     w.put<std::int32_t>(C_);
@@ -738,7 +738,7 @@ std::string LearnerT<T>::save_state() const {
 
 template <class T>
 void LearnerT<T>::load_state(std::string_view blob) {
-    BlobReader rd(blob, kStateMagic, kStateVersion, "learner state");
+    nn::BlobReader rd(blob, kStateMagic, kStateVersion, "learner state");
     auto expect = [&](long long got, long long want, const char* what) {
         if (got != want)
             throw std::runtime_error("learner state: " + std::string(what) + " is " + std::to_string(got) +

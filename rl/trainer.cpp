@@ -9,7 +9,7 @@
 #include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/parallel_for.h>
 
-#include "rl/blob.h"
+#include "nn/blob.h"
 
 namespace hsac::rl {
 
@@ -422,7 +422,7 @@ EvalResult Trainer::evaluate(int episodes, std::uint64_t seed) {
 }
 
 std::string Trainer::save_state() const {
-    BlobWriter w(kTrainerMagic, kTrainerVersion);
+    nn::BlobWriter w(kTrainerMagic, kTrainerVersion);
     w.put_string(learner_->save_state());
     w.put_string(env_->save_state());
     // the ring's valid rows, oldest first
@@ -471,7 +471,7 @@ std::string Trainer::save_state() const {
 }
 
 void Trainer::load_state(const std::string& blob) {
-    BlobReader rd(blob, kTrainerMagic, kTrainerVersion, "checkpoint");
+    nn::BlobReader rd(blob, kTrainerMagic, kTrainerVersion, "checkpoint");
     const std::string lstate = rd.get_string(), estate = rd.get_string();
     const auto first = rd.get<std::uint64_t>(), rows = rd.get<std::uint64_t>();
     if (rows > tcfg_.buffer)

@@ -28,6 +28,7 @@ add_executable(test_nn
     nn/test_action_space.cpp
     nn/test_policy.cpp
     nn/test_critic.cpp
+    nn/test_policy_file.cpp
 )
 target_link_libraries(test_nn PRIVATE hsac::nn Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_nn PRIVATE ${PROJECT_SOURCE_DIR})

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "rl/blob.h"
+#include "nn/blob.h"
 #include "rl/trainer.h"
 #include "tests/support/catch.h"
 
@@ -55,7 +55,7 @@ public:
     }
 
     std::string save_state() const override {
-        hr::BlobWriter w("line-env", 1);
+        hsac::nn::BlobWriter w("line-env", 1);
         w.put_array(x_.data(), x_.size());
         w.put_array(t_.data(), t_.size());
         for (const auto& r : rng_) {
@@ -67,7 +67,7 @@ public:
     }
 
     void load_state(const std::string& blob) override {
-        hr::BlobReader rd(blob, "line-env", 1, "line env");
+        hsac::nn::BlobReader rd(blob, "line-env", 1, "line env");
         rd.get_array(x_.data(), x_.size(), "x");
         rd.get_array(t_.data(), t_.size(), "t");
         for (auto& r : rng_) {

@@ -5,7 +5,7 @@
 #include <unistd.h>
 
 #include "apps/svg_plot.h"
-#include "rl/blob.h"
+#include "nn/blob.h"
 #include "run/files.h"
 #include "tests/support/catch.h"
 
@@ -60,9 +60,9 @@ TEST_CASE("file errors name the path", "[apps][files]") {
 }
 
 TEST_CASE("fnv1a64 matches the published test vectors", "[apps][files]") {
-    REQUIRE(hsac::rl::fnv1a64("") == 0xcbf29ce484222325ull);
-    REQUIRE(hsac::rl::fnv1a64("a") == 0xaf63dc4c8601ec8cull);
-    REQUIRE(hsac::rl::fnv1a64("foobar") == 0x85944171f73967e8ull);
+    REQUIRE(hsac::nn::fnv1a64("") == 0xcbf29ce484222325ull);
+    REQUIRE(hsac::nn::fnv1a64("a") == 0xaf63dc4c8601ec8cull);
+    REQUIRE(hsac::nn::fnv1a64("foobar") == 0x85944171f73967e8ull);
 }
 
 TEST_CASE("svg plots contain every series, escape labels, and skip non-finite points", "[apps][svg]") {

@@ -9,8 +9,9 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <vector>
 
-namespace hsac::rl {
+namespace hsac::nn {
 
 // 64-bit FNV-1a (test vectors: "" → cbf29ce484222325, "a" → af63dc4c8601ec8c)
 std::uint64_t fnv1a64(std::string_view bytes);
@@ -72,6 +73,20 @@ public:
         pos_ += n * sizeof(V);
     }
 
+    // reads an array of any count up to max_n (refused by name beyond it, before anything is allocated)
+    template <class V>
+    std::vector<V> get_vector(std::size_t max_n, const char* field) {
+        const auto count = get<std::uint64_t>();
+        if (count > max_n)
+            throw std::runtime_error(what_ + ": field '" + field + "' has " + std::to_string(count) +
+                                     " entries, at most " + std::to_string(max_n) + " allowed");
+        need(std::size_t(count) * sizeof(V));
+        std::vector<V> v(static_cast<std::size_t>(count));
+        if (count) std::memcpy(v.data(), data_.data() + pos_, v.size() * sizeof(V));
+        pos_ += v.size() * sizeof(V);
+        return v;
+    }
+
     std::string get_string();
 
     // the unread bytes must be exactly the checksum
@@ -86,4 +101,4 @@ private:
     std::string what_;
 };
 
-}  // namespace hsac::rl
+}  // namespace hsac::nn

@@ -1,6 +1,6 @@
-#include "rl/blob.h"
+#include "nn/blob.h"
 
-namespace hsac::rl {
+namespace hsac::nn {
 
 std::uint64_t fnv1a64(std::string_view bytes) {
     std::uint64_t h = 0xcbf29ce484222325ull;  // offset basis
@@ -62,4 +62,4 @@ void BlobReader::need(std::size_t n) const {
     if (n > data_.size() - pos_) throw std::runtime_error(what_ + ": truncated (a field runs past the end)");
 }
 
-}  // namespace hsac::rl
+}  // namespace hsac::nn
