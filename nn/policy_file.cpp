@@ -31,7 +31,8 @@ std::string policy_file_encode(const PolicyFile& f) {
     w.put_array(s.space.discrete.data(), s.space.discrete.size());
     w.put<std::uint64_t>(s.space.continuous.size());
     for (const ContinuousComponent& c : s.space.continuous) {
-        for (int v : {c.dims, static_cast<int>(c.mode), c.discrete, c.action, c.flows}) w.put<std::int32_t>(v);
+        for (int v : {c.dims, static_cast<int>(c.mode), c.discrete, c.action, c.flows})
+            w.put<std::int32_t>(v);
         w.put_array(c.lo.data(), c.lo.size());
         w.put_array(c.hi.data(), c.hi.size());
     }
@@ -44,11 +45,13 @@ PolicyFile policy_file_decode(std::string_view bytes, const std::string& what) {
     BlobReader rd(bytes, kPolicyMagic, kPolicyVersion, what);
     PolicyFile f;
     f.env = rd.get_string();
-    if (f.env.empty() || f.env.size() > 64) bad(what, "field 'env' must name an environment (1 to 64 characters)");
+    if (f.env.empty() || f.env.size() > 64)
+        bad(what, "field 'env' must name an environment (1 to 64 characters)");
     PolicySpec& s = f.spec;
     s.obs = rd.get<std::int32_t>();
     if (s.obs < 1 || s.obs > kPolicyMaxObs)
-        bad(what, "field 'obs' = " + std::to_string(s.obs) + " is outside [1, " + std::to_string(kPolicyMaxObs) + "]");
+        bad(what, "field 'obs' = " + std::to_string(s.obs) + " is outside [1, " +
+                      std::to_string(kPolicyMaxObs) + "]");
     s.hidden = rd.get_vector<int>(kPolicyMaxLayers, "hidden");
     for (int h : s.hidden)
         if (h < 1 || h > kPolicyMaxWidth)
@@ -69,7 +72,8 @@ PolicyFile policy_file_decode(std::string_view bytes, const std::string& what) {
             bad(what, "field 'discrete' has " + std::to_string(k) + " choices, outside [1, " +
                           std::to_string(kPolicyMaxWidth) + "]");
     const auto nc = rd.get<std::uint64_t>();
-    if (nc > 64) bad(what, "field 'continuous' has " + std::to_string(nc) + " components, at most 64 allowed");
+    if (nc > 64)
+        bad(what, "field 'continuous' has " + std::to_string(nc) + " components, at most 64 allowed");
     for (std::uint64_t j = 0; j < nc; j++) {
         ContinuousComponent c;
         c.dims = rd.get<std::int32_t>();
@@ -77,7 +81,8 @@ PolicyFile policy_file_decode(std::string_view bytes, const std::string& what) {
         c.discrete = rd.get<std::int32_t>();
         c.action = rd.get<std::int32_t>();
         c.flows = rd.get<std::int32_t>();
-        if (c.dims < 1 || c.dims > 256) bad(what, "continuous component " + std::to_string(j) + " has dims outside [1, 256]");
+        if (c.dims < 1 || c.dims > 256)
+            bad(what, "continuous component " + std::to_string(j) + " has dims outside [1, 256]");
         if (mode < 0 || mode > static_cast<int>(ContinuousMode::Conditioned))
             bad(what, "continuous component " + std::to_string(j) + " has mode " + std::to_string(mode));
         c.mode = static_cast<ContinuousMode>(mode);
@@ -95,8 +100,8 @@ PolicyFile policy_file_decode(std::string_view bytes, const std::string& what) {
     }
     f.params = rd.get_vector<float>(layout.size, "parameters");
     if (f.params.size() != layout.size)
-        bad(what, "field 'parameters' has " + std::to_string(f.params.size()) + " entries, the network needs " +
-                      std::to_string(layout.size));
+        bad(what, "field 'parameters' has " + std::to_string(f.params.size()) +
+                      " entries, the network needs " + std::to_string(layout.size));
     rd.expect_end();
     for (std::size_t i = 0; i < f.params.size(); i++)
         if (!std::isfinite(f.params[i])) bad(what, "parameter " + std::to_string(i) + " is not finite");

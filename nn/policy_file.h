@@ -24,7 +24,8 @@ namespace hsac::nn {
 inline constexpr int kPolicyMaxLayers = 16;
 inline constexpr int kPolicyMaxWidth = 4096;
 inline constexpr int kPolicyMaxObs = 1 << 16;
-inline constexpr std::size_t kPolicyMaxBytes = std::size_t(1) << 30;  // a file larger than this is refused unread
+inline constexpr std::size_t kPolicyMaxBytes = std::size_t(1)
+                                               << 30;  // a file larger than this is refused unread
 
 struct PolicyFile {
     std::string env;            // the registry name of the env it was trained on

@@ -99,9 +99,15 @@ TEST_CASE("mutated policy files with recomputed checksums never crash", "[nn]") 
         for (int e = 0; e < edits; e++) {
             const std::size_t at = g() % (b.size() - 8);
             switch (g() % 3) {
-                case 0: b[at] = char(g()); break;                        // overwrite a byte
-                case 1: b.erase(at, 1 + g() % 8); break;                 // cut
-                default: b.insert(at, std::string(1 + g() % 8, char(g()))); break;  // grow
+                case 0:
+                    b[at] = char(g());
+                    break;  // overwrite a byte
+                case 1:
+                    b.erase(at, 1 + g() % 8);
+                    break;  // cut
+                default:
+                    b.insert(at, std::string(1 + g() % 8, char(g())));
+                    break;  // grow
             }
         }
         try {

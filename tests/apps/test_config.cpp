@@ -1,0 +1,82 @@
+// The run configuration (every preset of every registered env resolves and survives its own JSON)
+// and the env adapter's checkpoint of an env batch.
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "apps/cli.h"
+#include "apps/env_adapter.h"
+#include "apps/train_config.h"
+#include "nn/blob.h"
+#include "tests/support/catch.h"
+
+namespace ha = hsac::apps;
+namespace he = hsac::envs;
+
+TEST_CASE("every preset of every env resolves, validates and round-trips through its JSON", "[apps]") {
+    for (const he::EnvInfo* e : he::env_registry()) {
+        for (const he::EnvPreset& p : e->presets) {
+            INFO(e->name << " / " << p.name);
+            ha::RunConfig c = ha::preset_config(e->name, p.name);
+            REQUIRE_NOTHROW(ha::config_finalise(c));
+            CHECK(c.learner.obs_dim == e->spec->obs_dim);
+            CHECK(c.learner.reward_scale == Approx(e->reward_scale));
+            // a run's config.json reproduces the configuration
+            const nlohmann::json j = ha::config_to_json(c);
+            ha::RunConfig d = ha::preset_config(e->name, p.name);
+            ha::config_apply_json(d, j, "config.json");
+            ha::config_finalise(d);
+            CHECK(ha::config_to_json(d) == j);
+        }
+    }
+    CHECK(ha::preset_names(he::env_default().name).front() == "default");
+}
+
+TEST_CASE("unknown envs, presets, keys and bad values are refused by name", "[apps]") {
+    CHECK_THROWS_AS(ha::preset_config("no-such-env", "default"), ha::UsageError);
+    CHECK_THROWS_WITH(ha::preset_config("no-such-env", "default"), Catch::Contains(he::env_names()));
+    CHECK_THROWS_WITH(ha::preset_config(he::env_default().name, "nope"), Catch::Contains("unknown preset 'nope'"));
+    ha::RunConfig c = ha::preset_config(he::env_default().name, "default");
+    CHECK_THROWS_WITH(ha::config_set(c, "no_key", "1"), Catch::Contains("unknown config key 'no_key'"));
+    CHECK_THROWS_WITH(ha::config_set(c, "gamma", "2"), Catch::Contains("gamma"));
+    CHECK_THROWS_WITH(ha::config_set(c, "batch", "1.5"), Catch::Contains("batch"));
+    CHECK_THROWS_WITH(ha::config_set(c, "actor_hidden", "0"), Catch::Contains("actor_hidden"));
+    CHECK_THROWS_WITH(ha::config_set(c, "weighting", "best"), Catch::Contains("weighting"));
+}
+
+TEST_CASE("the env adapter saves and restores a training batch, refusing other envs and versions", "[apps]") {
+    for (const he::EnvInfo* e : he::env_registry()) {
+        INFO(e->name);
+        const int n = 3, od = e->spec->obs_dim, C = e->spec->action.num_params;
+        const int dw = he::action_discrete_width(e->spec->action);
+        auto a = ha::env_create(*e, n, 5), b = ha::env_create(*e, n, 6);
+        std::vector<float> obs(std::size_t(n * od)), nobs(obs.size()), fobs(obs.size()), rew(n);
+        std::vector<std::uint8_t> term(n), trunc(n), succ(n);
+        std::vector<std::int32_t> ad(std::size_t(n * dw), 0);
+        std::vector<float> ac(std::size_t(n * C), 0.25f);
+        const hsac::rl::EnvStepIO io{nobs.data(), fobs.data(), rew.data(), term.data(), trunc.data(), succ.data()};
+        a->reset_range(0, n, obs.data());
+        for (int t = 0; t < 7; t++) a->step_range(0, n, ad.data(), ac.data(), io);
+        const std::string saved = a->save_state();
+        b->load_state(saved);
+        CHECK(b->save_state() == saved);
+        std::vector<float> ra, rb;
+        for (int t = 0; t < 20; t++) {
+            a->step_range(0, n, ad.data(), ac.data(), io);
+            ra.insert(ra.end(), nobs.begin(), nobs.end());
+            b->step_range(0, n, ad.data(), ac.data(), io);
+            rb.insert(rb.end(), nobs.begin(), nobs.end());
+        }
+        CHECK(ra == rb);
+        // another env's state, and an old format, are refused by name
+        for (const he::EnvInfo* o : he::env_registry()) {
+            if (o == e) continue;
+            auto other = ha::env_create(*o, n, 5);
+            CHECK_THROWS_WITH(other->load_state(saved), Catch::Contains(std::string("saved for '") + e->name));
+        }
+        hsac::nn::BlobWriter w("hsac-envbatch", 1);
+        w.put_string(e->name);
+        CHECK_THROWS_WITH(a->load_state(w.finish()), Catch::Contains("version 1"));
+    }
+}
