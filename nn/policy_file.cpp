@@ -22,6 +22,9 @@ constexpr std::uint32_t kPolicyVersion = 1;
 std::string policy_file_encode(const PolicyFile& f) {
     BlobWriter w(kPolicyMagic, kPolicyVersion);
     w.put_string(f.env);
+    w.put<std::int32_t>(f.eval.envs);
+    w.put<std::int32_t>(f.eval.episodes);
+    w.put<std::uint64_t>(f.eval.seed);
     const PolicySpec& s = f.spec;
     w.put<std::int32_t>(s.obs);
     w.put_array(s.hidden.data(), s.hidden.size());
@@ -47,6 +50,12 @@ PolicyFile policy_file_decode(std::string_view bytes, const std::string& what) {
     f.env = rd.get_string();
     if (f.env.empty() || f.env.size() > 64)
         bad(what, "field 'env' must name an environment (1 to 64 characters)");
+    f.eval.envs = rd.get<std::int32_t>();
+    f.eval.episodes = rd.get<std::int32_t>();
+    f.eval.seed = rd.get<std::uint64_t>();
+    if (f.eval.envs < 1 || f.eval.envs > 4096) bad(what, "field 'eval.envs' is outside [1, 4096]");
+    if (f.eval.episodes < 1 || f.eval.episodes > 100000000)
+        bad(what, "field 'eval.episodes' is outside [1, 1e8]");
     PolicySpec& s = f.spec;
     s.obs = rd.get<std::int32_t>();
     if (s.obs < 1 || s.obs > kPolicyMaxObs)

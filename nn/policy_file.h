@@ -3,7 +3,8 @@
 // action description with its bounds, the network shape and the actor's parameters, in a versioned,
 // checksummed blob (nn/blob.h), plus the name of the env it was trained on.
 //
-//   "hsac-policy" v1:  env name | obs | hidden widths | activation | log-std min, max |
+//   "hsac-policy" v1:  env name | evaluation protocol (envs, episodes, seed) | obs | hidden widths |
+//   activation | log-std min, max |
 //                      discrete K_i | continuous (dims, mode, discrete, action, flows, lo[], hi[]) |
 //                      parameters (the policy block of nn::policy_layout, floats)
 //
@@ -13,6 +14,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -27,8 +29,17 @@ inline constexpr int kPolicyMaxObs = 1 << 16;
 inline constexpr std::size_t kPolicyMaxBytes = std::size_t(1)
                                                << 30;  // a file larger than this is refused unread
 
+// how the run that exported the policy evaluated it at the end, so that `hsac eval --policy`
+// reproduces the run's number by default
+struct PolicyEvalProtocol {
+    std::int32_t envs = 16;        // environments stepped together
+    std::int32_t episodes = 1000;  // episodes of the final evaluation
+    std::uint64_t seed = 0;        // its seed
+};
+
 struct PolicyFile {
-    std::string env;            // the registry name of the env it was trained on
+    std::string env;  // the registry name of the env it was trained on
+    PolicyEvalProtocol eval;
     PolicySpec spec;            // obs, hidden, act, space (normalised units and bounds), log-std range
     std::vector<float> params;  // the policy's block (nn::policy_layout from offset 0)
 };

@@ -36,7 +36,8 @@ TEST_CASE("every preset of every env resolves, validates and round-trips through
 TEST_CASE("unknown envs, presets, keys and bad values are refused by name", "[apps]") {
     CHECK_THROWS_AS(ha::preset_config("no-such-env", "default"), ha::UsageError);
     CHECK_THROWS_WITH(ha::preset_config("no-such-env", "default"), Catch::Contains(he::env_names()));
-    CHECK_THROWS_WITH(ha::preset_config(he::env_default().name, "nope"), Catch::Contains("unknown preset 'nope'"));
+    CHECK_THROWS_WITH(ha::preset_config(he::env_default().name, "nope"),
+                      Catch::Contains("unknown preset 'nope'"));
     ha::RunConfig c = ha::preset_config(he::env_default().name, "default");
     CHECK_THROWS_WITH(ha::config_set(c, "no_key", "1"), Catch::Contains("unknown config key 'no_key'"));
     CHECK_THROWS_WITH(ha::config_set(c, "gamma", "2"), Catch::Contains("gamma"));
@@ -55,7 +56,8 @@ TEST_CASE("the env adapter saves and restores a training batch, refusing other e
         std::vector<std::uint8_t> term(n), trunc(n), succ(n);
         std::vector<std::int32_t> ad(std::size_t(n * dw), 0);
         std::vector<float> ac(std::size_t(n * C), 0.25f);
-        const hsac::rl::EnvStepIO io{nobs.data(), fobs.data(), rew.data(), term.data(), trunc.data(), succ.data()};
+        const hsac::rl::EnvStepIO io{nobs.data(), fobs.data(),  rew.data(),
+                                     term.data(), trunc.data(), succ.data()};
         a->reset_range(0, n, obs.data());
         for (int t = 0; t < 7; t++) a->step_range(0, n, ad.data(), ac.data(), io);
         const std::string saved = a->save_state();
@@ -73,7 +75,8 @@ TEST_CASE("the env adapter saves and restores a training batch, refusing other e
         for (const he::EnvInfo* o : he::env_registry()) {
             if (o == e) continue;
             auto other = ha::env_create(*o, n, 5);
-            CHECK_THROWS_WITH(other->load_state(saved), Catch::Contains(std::string("saved for '") + e->name));
+            CHECK_THROWS_WITH(other->load_state(saved),
+                              Catch::Contains(std::string("saved for '") + e->name));
         }
         hsac::nn::BlobWriter w("hsac-envbatch", 1);
         w.put_string(e->name);

@@ -19,6 +19,7 @@ namespace {
 hn::PolicyFile sample_policy() {
     hn::PolicyFile f;
     f.env = "goal";
+    f.eval = {8, 500, 1234567};
     f.spec.obs = 5;
     f.spec.hidden = {7, 3};
     f.spec.act = hsac::kernels::Act::Tanh;
@@ -44,6 +45,9 @@ TEST_CASE("a policy file round-trips every field", "[nn]") {
     const hn::PolicyFile f = sample_policy();
     const hn::PolicyFile g = hn::policy_file_decode(hn::policy_file_encode(f), "p.hsacpolicy");
     CHECK(g.env == f.env);
+    CHECK(g.eval.envs == 8);
+    CHECK(g.eval.episodes == 500);
+    CHECK(g.eval.seed == 1234567);
     CHECK(g.spec.obs == f.spec.obs);
     CHECK(g.spec.hidden == f.spec.hidden);
     CHECK(g.spec.act == f.spec.act);
@@ -84,6 +88,9 @@ TEST_CASE("a well-formed but wrong policy file is refused by field", "[nn]") {
     f = sample_policy();
     f.env.clear();
     refused(f, "'env'");
+    f = sample_policy();
+    f.eval.envs = 0;
+    refused(f, "'eval.envs'");
     const std::string b = hn::policy_file_encode(sample_policy());
     CHECK_THROWS_WITH(hn::policy_file_decode(b.substr(0, b.size() - 9), "p"), Catch::Contains("checksum"));
     CHECK_THROWS_WITH(hn::policy_file_decode("hsac-checkpoint......", "p"), Catch::Contains("p:"));
