@@ -405,10 +405,10 @@ constexpr EnvPreset kGoalPresets[] = {
     {"default", "fastest known to reach the returns: 1x256 networks, 8 envs, per-action temperatures",
      "gamma=0.95 buffer=20000 batch=128 actor_hidden=256 critic_hidden=256 lr_actor=0.001 lr_critic=0.001 "
      "lr_alpha=0.001 tau=0.01 weighting=per_action_alpha num_envs=8 total_env_steps=150000 warmup_steps=2000 "
-     "learning_starts=1000 eval_every=25000 eval_episodes=100 final_eval_episodes=1000"},
+     "learning_starts=1000 eval_every=7500 eval_episodes=100 final_eval_episodes=1000"},
     {"paper", "MP-DQN-matched: 2x256 networks, one env, 400,000 env steps",
      "gamma=0.95 buffer=20000 batch=128 actor_hidden=256,256 critic_hidden=256,256 num_envs=1 "
-     "total_env_steps=400000 warmup_steps=1000 learning_starts=128 eval_every=25000 eval_episodes=100 "
+     "total_env_steps=400000 warmup_steps=1000 learning_starts=128 eval_every=20000 eval_episodes=100 "
      "final_eval_episodes=1000"},
 };
 

@@ -68,7 +68,7 @@ constexpr EnvPreset kPendulumPresets[] = {
     {"default", "2x64 networks, 20,000 env steps",
      "gamma=0.99 grad_clip=0 multipass=false actor_hidden=64,64 critic_hidden=64,64 lr_actor=0.001 "
      "lr_critic=0.001 lr_alpha=0.001 init_alpha_c=1 num_envs=1 total_env_steps=20000 warmup_steps=100 "
-     "learning_starts=100 batch=100 buffer=20000 eval_every=0 eval_episodes=10 final_eval_episodes=10 "
+     "learning_starts=100 batch=100 buffer=20000 eval_every=1000 eval_episodes=10 final_eval_episodes=10 "
      "eval_envs=10"},
     {"rltools", "RLtools' SAC example: 10,000 env steps, 2x64 networks, batch 100, two update shards",
      "gamma=0.99 grad_clip=0 multipass=false actor_hidden=64,64 critic_hidden=64,64 lr_actor=0.001 "
