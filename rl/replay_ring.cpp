@@ -1,9 +1,13 @@
 #include "rl/replay_ring.h"
 
 #include <algorithm>
+#include <cmath>
 #include <new>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+
+#include "rl/blob.h"
 
 namespace hsac::rl {
 
@@ -54,24 +58,38 @@ void validate(const ReplaySpec& s) {
 
 }  // namespace
 
+std::vector<ReplayColumn> replay_columns(const ReplaySpec& spec) {
+    return {
+#define HSAC_REPLAY_INFO(name, T, width, what) {#name, sizeof(T), detail::replay_width_##name(spec)},
+        HSAC_REPLAY_COLUMNS(HSAC_REPLAY_INFO)
+#undef HSAC_REPLAY_INFO
+    };
+}
+
 BatchStorage::BatchStorage(const ReplaySpec& spec, std::size_t max_rows)
     : max_batch(max_rows),
-      obs(max_rows * spec.obs_dim),
-      next_obs(max_rows * spec.obs_dim),
-      action_c(max_rows * spec.cont_dim),
-      reward(max_rows),
-      logp_d(max_rows),
-      logp_c(max_rows),
-      action_d(max_rows * spec.n_discrete),
-      terminated(max_rows),
-      truncated(max_rows),
-      episode(max_rows),
-      seq(max_rows) {}
+#define HSAC_REPLAY_INIT(name, T, width, what) name(max_rows* detail::replay_width_##name(spec)),
+      HSAC_REPLAY_COLUMNS(HSAC_REPLAY_INIT)
+#undef HSAC_REPLAY_INIT
+          seq(max_rows) {
+}
 
 BatchView BatchStorage::view() {
-    return BatchView{obs.data(),    next_obs.data(),   action_d.data(),  action_c.data(),
-                     reward.data(), terminated.data(), truncated.data(), logp_d.data(),
-                     logp_c.data(), episode.data(),    seq.data()};
+    BatchView v;
+#define HSAC_REPLAY_VIEW(name, T, width, what) v.name = name.data();
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_VIEW)
+#undef HSAC_REPLAY_VIEW
+    v.seq = seq.data();
+    return v;
+}
+
+TransitionView BatchStorage::rows_view(std::size_t rows) const {
+    TransitionView tv;
+    tv.rows = rows;
+#define HSAC_REPLAY_VIEW(name, T, width, what) tv.name = name.data();
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_VIEW)
+#undef HSAC_REPLAY_VIEW
+    return tv;
 }
 
 void ReplayRing::AlignedFree::operator()(std::byte* p) const {
@@ -81,45 +99,27 @@ void ReplayRing::AlignedFree::operator()(std::byte* p) const {
 ReplayRing::ReplayRing(const ReplaySpec& spec) : spec_(spec) {
     validate(spec_);
     slots_ = spec_.capacity + spec_.max_insert;
-    const std::size_t P = slots_, od = spec_.obs_dim, nd = spec_.n_discrete, cd = spec_.cont_dim;
+    const std::size_t P = slots_;
 
     // one block; each column starts on its own cache line
-    const std::size_t sizes[] = {
-        P * sizeof(std::uint64_t),      // stamp
-        P * od * sizeof(float),         // obs
-        P * od * sizeof(float),         // next_obs
-        P * nd * sizeof(std::int32_t),  // action_d
-        P * cd * sizeof(float),         // action_c
-        P * sizeof(float),              // reward
-        P * sizeof(float),              // logp_d
-        P * sizeof(float),              // logp_c
-        P * sizeof(std::uint8_t),       // terminated
-        P * sizeof(std::uint8_t),       // truncated
-        P * sizeof(std::int64_t),       // episode
-    };
-    std::size_t total = 0;
-    for (std::size_t s : sizes) total += round_up(s);
+    std::size_t total = round_up(P * sizeof(std::uint64_t));
+#define HSAC_REPLAY_SIZE(name, T, width, what) \
+    total += round_up(P * detail::replay_width_##name(spec_) * sizeof(T));
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_SIZE)
+#undef HSAC_REPLAY_SIZE
     block_.reset(static_cast<std::byte*>(::operator new[](total, std::align_val_t{kColumnAlign})));
     // zero stamps mark never-written slots; zeroed payload keeps every byte initialised
     std::fill(block_.get(), block_.get() + total, std::byte{0});
 
     std::byte* cursor = block_.get();
-    auto carve = [&cursor](std::size_t bytes) {
-        std::byte* p = cursor;
-        cursor += round_up(bytes);
-        return p;
+    auto carve = [&cursor, P]<class T>(T*& column, std::size_t width) {
+        column = reinterpret_cast<T*>(cursor);
+        cursor += round_up(P * width * sizeof(T));
     };
-    stamp_ = reinterpret_cast<std::uint64_t*>(carve(sizes[0]));
-    obs_ = reinterpret_cast<float*>(carve(sizes[1]));
-    next_obs_ = reinterpret_cast<float*>(carve(sizes[2]));
-    action_d_ = reinterpret_cast<std::int32_t*>(carve(sizes[3]));
-    action_c_ = reinterpret_cast<float*>(carve(sizes[4]));
-    reward_ = reinterpret_cast<float*>(carve(sizes[5]));
-    logp_d_ = reinterpret_cast<float*>(carve(sizes[6]));
-    logp_c_ = reinterpret_cast<float*>(carve(sizes[7]));
-    terminated_ = reinterpret_cast<std::uint8_t*>(carve(sizes[8]));
-    truncated_ = reinterpret_cast<std::uint8_t*>(carve(sizes[9]));
-    episode_ = reinterpret_cast<std::int64_t*>(carve(sizes[10]));
+    carve(stamp_, 1);
+#define HSAC_REPLAY_CARVE(name, T, width, what) carve(name##_, detail::replay_width_##name(spec_));
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_CARVE)
+#undef HSAC_REPLAY_CARVE
 }
 
 std::size_t ReplayRing::size() const {
@@ -127,20 +127,16 @@ std::size_t ReplayRing::size() const {
 }
 
 void ReplayRing::write_row(std::size_t slot, std::uint64_t seq, const TransitionView& in, std::size_t row) {
-    const std::size_t od = spec_.obs_dim, nd = spec_.n_discrete, cd = spec_.cont_dim;
     std::atomic_ref<std::uint64_t> stamp(stamp_[slot]);
     // odd stamp first: every payload store below is a release that carries it to a racing reader
     stamp.store(stamp_writing(seq), std::memory_order_relaxed);
-    store_release(obs_ + slot * od, in.obs + row * od, od);
-    store_release(next_obs_ + slot * od, in.next_obs + row * od, od);
-    if (nd) store_release(action_d_ + slot * nd, in.action_d + row * nd, nd);
-    if (cd) store_release(action_c_ + slot * cd, in.action_c + row * cd, cd);
-    store_release(reward_ + slot, in.reward + row, 1);
-    store_release(logp_d_ + slot, in.logp_d + row, 1);
-    store_release(logp_c_ + slot, in.logp_c + row, 1);
-    store_release(terminated_ + slot, in.terminated + row, 1);
-    store_release(truncated_ + slot, in.truncated + row, 1);
-    store_release(episode_ + slot, in.episode + row, 1);
+    // widths are constants (1) or spec fields: the copies compile to what hand-written ones would
+#define HSAC_REPLAY_WRITE(name, T, width, what)                             \
+    if (const std::size_t w = detail::replay_width_##name(spec_); w != 0) { \
+        store_release(name##_ + slot * w, in.name + row * w, w);            \
+    }
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_WRITE)
+#undef HSAC_REPLAY_WRITE
     stamp.store(stamp_done(seq), std::memory_order_release);
 }
 
@@ -163,22 +159,17 @@ void ReplayRing::insert(const TransitionView& in) {
 }
 
 bool ReplayRing::read_row(const BatchView& out, std::size_t row, std::uint64_t seq) const {
-    const std::size_t od = spec_.obs_dim, nd = spec_.n_discrete, cd = spec_.cont_dim;
     const std::size_t slot = static_cast<std::size_t>(seq % slots_);
     std::atomic_ref<std::uint64_t> stamp(stamp_[slot]);
     const std::uint64_t s1 = stamp.load(std::memory_order_acquire);
     // older content cannot appear (committed was acquired); newer means the writer lapped us
     if (s1 != stamp_done(seq)) return false;
-    if (out.obs) load_acquire(out.obs + row * od, obs_ + slot * od, od);
-    if (out.next_obs) load_acquire(out.next_obs + row * od, next_obs_ + slot * od, od);
-    if (out.action_d && nd) load_acquire(out.action_d + row * nd, action_d_ + slot * nd, nd);
-    if (out.action_c && cd) load_acquire(out.action_c + row * cd, action_c_ + slot * cd, cd);
-    if (out.reward) load_acquire(out.reward + row, reward_ + slot, 1);
-    if (out.logp_d) load_acquire(out.logp_d + row, logp_d_ + slot, 1);
-    if (out.logp_c) load_acquire(out.logp_c + row, logp_c_ + slot, 1);
-    if (out.terminated) load_acquire(out.terminated + row, terminated_ + slot, 1);
-    if (out.truncated) load_acquire(out.truncated + row, truncated_ + slot, 1);
-    if (out.episode) load_acquire(out.episode + row, episode_ + slot, 1);
+#define HSAC_REPLAY_READ(name, T, width, what)                                          \
+    if (const std::size_t w = detail::replay_width_##name(spec_); out.name && w != 0) { \
+        load_acquire(out.name + row * w, name##_ + slot * w, w);                        \
+    }
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_READ)
+#undef HSAC_REPLAY_READ
     // the acquire loads above cannot sink below this re-check; a changed stamp means a torn copy
     if (stamp.load(std::memory_order_relaxed) != s1) return false;
     if (out.seq) out.seq[row] = seq;
@@ -229,6 +220,100 @@ void ReplayRing::restore_start(std::uint64_t first) {
     origin_ = first;
     write_slot_ = static_cast<std::size_t>(first % slots_);
     committed_.store(first, std::memory_order_release);
+}
+
+namespace {
+
+constexpr char kReplayMagic[] = "hsac-replay";
+constexpr std::uint32_t kReplayVersion = 1;
+
+// one column of a replay blob: its name and width first, so a blob of another layout is refused
+// by column rather than misread
+template <class T>
+void replay_column_read(T* dst, BlobReader& rd, const char* name, std::size_t width, std::size_t rows) {
+    const std::string got = rd.get_string();
+    if (got != name)
+        throw std::runtime_error("replay: column '" + got + "' where '" + name +
+                                 "' was expected (another replay layout)");
+    const auto w = rd.get<std::uint64_t>();
+    if (w != width)
+        throw std::runtime_error("replay " + std::string(name) + ": " + std::to_string(w) +
+                                 " elements per row, this ring's spec has " + std::to_string(width));
+    rd.get_array(dst, rows * width, name);
+    if constexpr (std::is_floating_point_v<T>) {
+        for (std::size_t k = 0; k < rows * width; k++)
+            if (!std::isfinite(dst[k]))
+                throw std::runtime_error("replay " + std::string(name) + " row " + std::to_string(k / width) +
+                                         " element " + std::to_string(k % width) + " is not finite");
+    }
+}
+
+void replay_flags_check(const std::vector<std::uint8_t>& v, const char* name) {
+    for (std::size_t r = 0; r < v.size(); r++)
+        if (v[r] > 1)
+            throw std::runtime_error("replay " + std::string(name) + " row " + std::to_string(r) + " = " +
+                                     std::to_string(int(v[r])) + " is not 0 or 1");
+}
+
+}  // namespace
+
+std::string replay_ring_save(const ReplayRing& ring) {
+    const ReplaySpec& s = ring.spec();
+    // one load of the window end, so first and rows describe the same window
+    const std::uint64_t end = ring.total_inserted();
+    const std::size_t rows =
+        static_cast<std::size_t>(std::min<std::uint64_t>(end - ring.start(), s.capacity));
+    const std::uint64_t first = end - rows;
+    BatchStorage all(s, rows);
+    if (rows > 0 && !ring.read_range(all.view(), first, rows))
+        throw std::runtime_error("replay: rows were overwritten while being saved");
+    BlobWriter w(kReplayMagic, kReplayVersion);
+    w.put<std::uint64_t>(first);
+    w.put<std::uint64_t>(rows);
+#define HSAC_REPLAY_SAVE(name, T, width, what)            \
+    w.put_string(#name);                                  \
+    w.put<std::uint64_t>(detail::replay_width_##name(s)); \
+    w.put_array(all.name.data(), rows* detail::replay_width_##name(s));
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_SAVE)
+#undef HSAC_REPLAY_SAVE
+    return w.finish();
+}
+
+std::unique_ptr<ReplayRing> replay_ring_load(const ReplaySpec& spec, std::string_view blob,
+                                             std::span<const int> action_d_bounds) {
+    if (!action_d_bounds.empty() && action_d_bounds.size() != std::size_t(spec.n_discrete))
+        throw std::invalid_argument("replay_ring_load: " + std::to_string(action_d_bounds.size()) +
+                                    " action bounds for " + std::to_string(spec.n_discrete) +
+                                    " discrete components");
+    validate(spec);
+    BlobReader rd(blob, kReplayMagic, kReplayVersion, "replay");
+    const auto first = rd.get<std::uint64_t>(), n = rd.get<std::uint64_t>();
+    if (n > spec.capacity)
+        throw std::runtime_error("replay: " + std::to_string(n) +
+                                 " rows, more than this ring's capacity of " + std::to_string(spec.capacity));
+    if (first > ~std::uint64_t(0) - n) throw std::runtime_error("replay: corrupt first transition number");
+    const std::size_t rows = static_cast<std::size_t>(n);
+    BatchStorage all(spec, rows);
+#define HSAC_REPLAY_LOAD(name, T, width, what) \
+    replay_column_read(all.name.data(), rd, #name, detail::replay_width_##name(spec), rows);
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_LOAD)
+#undef HSAC_REPLAY_LOAD
+    rd.expect_end();
+    replay_flags_check(all.terminated, "terminated");
+    replay_flags_check(all.truncated, "truncated");
+    const std::size_t D = action_d_bounds.size();
+    for (std::size_t r = 0; r < rows && D > 0; r++)
+        for (std::size_t i = 0; i < D; i++) {
+            const std::int32_t a = all.action_d[r * D + i];
+            if (a < 0 || a >= action_d_bounds[i])
+                throw std::runtime_error("replay action_d row " + std::to_string(r) + " component " +
+                                         std::to_string(i) + " = " + std::to_string(a) +
+                                         " is out of range [0, " + std::to_string(action_d_bounds[i]) + ")");
+        }
+    auto ring = std::make_unique<ReplayRing>(spec);
+    ring->restore_start(first);
+    ring->insert(all.rows_view(rows));
+    return ring;
 }
 
 }  // namespace hsac::rl

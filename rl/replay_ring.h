@@ -2,10 +2,11 @@
 //
 // Design note
 // -----------
-// Memory. One allocation at construction holds every column as a structure of arrays over
-// P = capacity + guard physical slots (guard = spec.max_insert): obs and next_obs (P × obs_dim f32),
-// action_d (P × n_discrete i32), action_c (P × cont_dim f32), reward, logp_d, logp_c (P f32),
-// terminated, truncated (P u8), episode (P i64), plus one u64 stamp per slot. Transition number
+// Memory. One allocation at construction holds every column of the column table
+// (HSAC_REPLAY_COLUMNS below) as a structure of arrays over P = capacity + guard physical slots
+// (guard = spec.max_insert): obs and next_obs (P × obs_dim f32), action_d (P × n_discrete i32),
+// action_c (P × cont_dim f32), reward, logp_d, logp_c (P f32), terminated, truncated (P u8),
+// episode (P i64), plus one u64 stamp per slot. Transition number
 // `seq` (0, 1, 2, … over the ring's lifetime, or from start() after restore_start) lives in slot seq mod P.
 //
 // Protocol (a per-slot seqlock under a published prefix):
@@ -68,6 +69,9 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <span>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "rl/rng.h"
@@ -83,51 +87,80 @@ struct ReplaySpec {
     std::size_t max_insert = 256;  // guard rows: the writer publishes after at most this many rows
 };
 
-// Caller-owned rows to append, SoA and row-major within each column. Every pointer is required
-// (non-null) except action_d when n_discrete = 0 and action_c when cont_dim = 0.
+// The column table: X(name, element type, elements per row as an expression of the ReplaySpec `s`,
+// what it holds). It is the only place a column is spelled out: the fields of TransitionView,
+// BatchView and BatchStorage, the ring's column pointers and carve-up, the row copies and
+// replay_ring_save/load are generated from it, so adding a column is one line here. Why a macro:
+// this table generates *named fields* of several structs (v.obs, tv.action_d, ...), which C++20
+// cannot derive from a constexpr array; it is the one X-macro of the project. Row order is the
+// member order, which brace-initialised TransitionView/BatchView rely on: append, don't reorder.
+#define HSAC_REPLAY_COLUMNS(X)                                                         \
+    X(obs, float, s.obs_dim, "state s")                                                \
+    X(next_obs, float, s.obs_dim, "state s'")                                          \
+    X(action_d, std::int32_t, s.n_discrete, "discrete choices a^d, one per component") \
+    X(action_c, float, s.cont_dim, "continuous parameters a^c")                        \
+    X(reward, float, 1, "reward r")                                                    \
+    X(terminated, std::uint8_t, 1, "1 if s' is terminal (no bootstrap)")               \
+    X(truncated, std::uint8_t, 1, "1 if the episode was cut at s' (bootstrap)")        \
+    X(logp_d, float, 1, "behaviour log-probability of a^d (summed over components)")   \
+    X(logp_c, float, 1, "behaviour log-density of a^c")                                \
+    X(episode, std::int64_t, 1, "episode id")
+
+namespace detail {
+// replay_width_<column>(spec): elements per row of that column
+#define HSAC_REPLAY_WIDTH(name, T, width, what)                                       \
+    constexpr std::size_t replay_width_##name([[maybe_unused]] const ReplaySpec& s) { \
+        return std::size_t(width);                                                    \
+    }
+HSAC_REPLAY_COLUMNS(HSAC_REPLAY_WIDTH)
+#undef HSAC_REPLAY_WIDTH
+}  // namespace detail
+
+// one column of the table at run time (tests, errors, sizes)
+struct ReplayColumn {
+    const char* name;
+    std::size_t elem_bytes;
+    std::size_t width;  // elements per row for the spec asked about
+};
+
+// the table's columns, in order, with their widths for spec
+std::vector<ReplayColumn> replay_columns(const ReplaySpec& spec);
+
+// Caller-owned rows to append, SoA: column c is (rows, width_c) row-major (widths from the table).
+// Every pointer is required (non-null) except those of columns whose width is 0 (action_d when
+// n_discrete = 0, action_c when cont_dim = 0).
 struct TransitionView {
     std::size_t rows = 0;
-    const float* obs = nullptr;                // (rows, obs_dim) state s
-    const float* next_obs = nullptr;           // (rows, obs_dim) state s'
-    const std::int32_t* action_d = nullptr;    // (rows, n_discrete) discrete choices a^d
-    const float* action_c = nullptr;           // (rows, cont_dim) continuous parameters a^c
-    const float* reward = nullptr;             // (rows)
-    const std::uint8_t* terminated = nullptr;  // (rows) 1 if s' is terminal (no bootstrap)
-    const std::uint8_t* truncated = nullptr;   // (rows) 1 if the episode was cut at s' (bootstrap)
-    const float* logp_d = nullptr;             // (rows) behaviour log-probability of a^d
-    const float* logp_c = nullptr;             // (rows) behaviour log-density of a^c
-    const std::int64_t* episode = nullptr;     // (rows) episode id
+#define HSAC_REPLAY_FIELD(name, T, width, what) const T* name = nullptr;
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_FIELD)
+#undef HSAC_REPLAY_FIELD
 };
 
 // Caller-owned sample destination with room for at least `batch` rows, same layout as
 // TransitionView. Any pointer may be null: that column is not copied (a learner that never reads
 // episode ids skips them). seq receives the transition numbers drawn.
 struct BatchView {
-    float* obs = nullptr;                // (batch, obs_dim)
-    float* next_obs = nullptr;           // (batch, obs_dim)
-    std::int32_t* action_d = nullptr;    // (batch, n_discrete)
-    float* action_c = nullptr;           // (batch, cont_dim)
-    float* reward = nullptr;             // (batch)
-    std::uint8_t* terminated = nullptr;  // (batch)
-    std::uint8_t* truncated = nullptr;   // (batch)
-    float* logp_d = nullptr;             // (batch)
-    float* logp_c = nullptr;             // (batch)
-    std::int64_t* episode = nullptr;     // (batch)
-    std::uint64_t* seq = nullptr;        // (batch) transition numbers (0-based insertion order)
+#define HSAC_REPLAY_FIELD(name, T, width, what) T* name = nullptr;
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_FIELD)
+#undef HSAC_REPLAY_FIELD
+    std::uint64_t* seq = nullptr;  // (batch) transition numbers (0-based insertion order)
 };
 
-// Owning buffers for a BatchView, allocated once in setup code (learner, tests).
+// Owning buffers for a BatchView (one vector per column, sized max_batch × width), allocated once
+// in setup code (learner, tests, checkpoints).
 struct BatchStorage {
     BatchStorage(const ReplaySpec& spec, std::size_t max_batch);
 
     // a view over every column of this storage
     BatchView view();
 
+    // the first `rows` rows as rows to insert
+    TransitionView rows_view(std::size_t rows) const;
+
     std::size_t max_batch;
-    std::vector<float> obs, next_obs, action_c, reward, logp_d, logp_c;
-    std::vector<std::int32_t> action_d;
-    std::vector<std::uint8_t> terminated, truncated;
-    std::vector<std::int64_t> episode;
+#define HSAC_REPLAY_FIELD(name, T, width, what) std::vector<T> name;
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_FIELD)
+#undef HSAC_REPLAY_FIELD
     std::vector<std::uint64_t> seq;
 };
 
@@ -199,21 +232,29 @@ private:
     std::size_t slots_;  // P = capacity + max_insert
     std::unique_ptr<std::byte[], AlignedFree> block_;
     // columns carved from block_ (64-byte aligned each); all access goes through std::atomic_ref
-    std::uint64_t* stamp_;
-    float* obs_;
-    float* next_obs_;
-    std::int32_t* action_d_;
-    float* action_c_;
-    float* reward_;
-    float* logp_d_;
-    float* logp_c_;
-    std::uint8_t* terminated_;
-    std::uint8_t* truncated_;
-    std::int64_t* episode_;
+    std::uint64_t* stamp_ = nullptr;
+#define HSAC_REPLAY_FIELD(name, T, width, what) T* name##_ = nullptr;
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_FIELD)
+#undef HSAC_REPLAY_FIELD
     std::size_t write_slot_ = 0;  // writer-private: slot of the next row
     std::uint64_t origin_ = 0;    // first transition number; fixed before the ring is shared
     // samplers hammer this line with loads; keep the writer-private fields above off it
     alignas(64) std::atomic<std::uint64_t> committed_{0};
 };
+
+// The ring's sampleable rows, oldest first, and the number of the first of them, as one versioned
+// blob with a checksum (rl/blob.h; every column of the table by name, with its width). For
+// checkpoints; O(size() · row width); safe concurrently with insert, but throws std::runtime_error
+// if the writer overwrote a row while it was being copied.
+std::string replay_ring_save(const ReplayRing& ring);
+
+// A new ring of `spec` holding the rows of a replay_ring_save blob under their original transition
+// numbers, so sample_at gives the same rows as the saved ring did. Throws std::runtime_error naming
+// the column ("replay action_c ...") when the blob is damaged, holds more rows than spec.capacity, a
+// column is missing or its width differs from spec, terminated/truncated is not 0 or 1, a float is
+// not finite, or (when action_d_bounds is not empty: K_i per discrete component, one per action_d
+// element) an action is outside [0, K_i); std::invalid_argument for bounds of the wrong size.
+std::unique_ptr<ReplayRing> replay_ring_load(const ReplaySpec& spec, std::string_view blob,
+                                             std::span<const int> action_d_bounds = {});
 
 }  // namespace hsac::rl
