@@ -1,7 +1,11 @@
 # hsac::rl — Hybrid SAC learner, replay ring, policy snapshot, trainer graph (issues 4, 6).
 # rl never includes envs/ headers (the layering test checks it).
 add_library(hsac_rl STATIC
+    acting.cpp
     blob.cpp
+    collapse_monitor.cpp
+    episode_book.cpp
+    evaluate.cpp
     learner.cpp
     losses.cpp
     policy_snapshot.cpp

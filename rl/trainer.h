@@ -34,40 +34,17 @@
 #include <string>
 #include <vector>
 
+#include "rl/acting.h"
+#include "rl/batch_env.h"
+#include "rl/collapse_monitor.h"
+#include "rl/episode_book.h"
+#include "rl/evaluate.h"
 #include "rl/learner.h"
 #include "rl/policy_snapshot.h"
 #include "rl/replay_ring.h"
 #include "rl/rng.h"
 
 namespace hsac::rl {
-
-// step outputs for rows [begin, end) of a batch, written by BatchEnv::step_range (row i for env i)
-struct EnvStepIO {
-    float* obs;                // (N, obs_dim): the observation to act on next
-    float* final_obs;          // (N, obs_dim): the true last observation of an ended episode
-    float* reward;             // (N)
-    std::uint8_t* terminated;  // (N)
-    std::uint8_t* truncated;   // (N)
-    std::uint8_t* success;     // (N): the episode ended in the task's success state (Goal: scored)
-};
-
-// what the trainer needs from a batch of environments (envs/ implements it through an adapter in
-// apps/, so rl never includes envs). Called once per slice, never per row.
-class BatchEnv {
-public:
-    virtual ~BatchEnv() = default;
-    virtual int num_envs() const = 0;
-    virtual int obs_dim() const = 0;
-    // starts episodes in [begin, end) and writes their first observations
-    virtual void reset_range(int begin, int end, float* obs) = 0;
-    // steps envs [begin, end) with discrete actions ad (N) and normalised parameters ac (N, C);
-    // auto-resets ended episodes (see EnvStepIO)
-    virtual void step_range(int begin, int end, const std::int32_t* ad, const float* ac,
-                            const EnvStepIO& io) = 0;
-    // every piece of env state (physics, random streams, step counters) for checkpoints
-    virtual std::string save_state() const = 0;
-    virtual void load_state(const std::string& blob) = 0;
-};
 
 struct TrainerConfig {
     int num_envs = 8;
@@ -92,11 +69,6 @@ struct TrainerConfig {
 
 void trainer_config_validate(const TrainerConfig& cfg);
 
-struct EvalResult {
-    int episodes = 0;
-    double return_mean = 0, return_std = 0, success_rate = 0, length_mean = 0;
-};
-
 // one row of the learning curve (metrics.csv)
 struct TrainMetrics {
     std::int64_t env_steps = 0, updates = 0, episodes = 0;
@@ -106,9 +78,10 @@ struct TrainMetrics {
     UpdateStats last;               // the last update's statistics
     double env_s = 0, learn_s = 0;  // time spent in act_step and learn so far (the overlap ratio)
     double eval_s = 0, ckpt_s = 0;  // time spent in evaluations and checkpoint writes (serial)
-    // the parameter-collapse monitor (algorithm.md §7.7), over the policy's own training actions
-    // since the previous evaluation (warm-up excluded): how often each discrete action was chosen
-    // (K) and each Gaussian head's mean bounded log-std (H heads, averaged over its dims)
+    // the parameter-collapse monitor (algorithm.md §7.7, rl/collapse_monitor.h), over the policy's
+    // own training actions since the previous evaluation (warm-up excluded): how often each discrete
+    // action was chosen (Σ K_i, component-major: component 0's K_0 actions, then component 1's, ...)
+    // and each Gaussian head's mean bounded log-std (H heads, averaged over its dims)
     std::vector<double> action_freq, head_log_std;
 };
 
@@ -122,6 +95,10 @@ struct TrainerHooks {
     std::function<void(const std::string& blob, std::int64_t env_steps)> on_checkpoint;
 };
 
+// The trainer sequences the graph's nodes; the state each node owns is a plain struct of its own:
+// acting (act_step), the tick's env I/O (act_step writes, commit reads), the learn node's minibatch
+// and stream, the collapse monitor (act_step adds, evaluations take), episode book-keeping,
+// counters and timers (commit).
 class Trainer {
 public:
     Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::unique_ptr<BatchEnv> env,
@@ -134,7 +111,8 @@ public:
     // when the budget is reached; returns the last metrics
     TrainMetrics run(const TrainerHooks& hooks, std::int64_t stop_at = 0);
 
-    // deterministic (or configured-mode) evaluation of the current policy on fresh envs
+    // evaluate_policy of the learner's current actor on fresh envs from the EnvFactory
+    // (evaluate_num_envs(eval_envs, episodes) of them), in the configured eval_mode
     EvalResult evaluate(int episodes, std::uint64_t seed);
 
     // the whole training state (learner, ring contents, envs, counters, streams) as one blob
@@ -143,19 +121,50 @@ public:
 
     Learner& learner() { return *learner_; }
 
-    std::int64_t env_steps() const { return env_steps_; }
+    // the action layout acted in (D discrete components: BatchEnv gets max(D, 1) per env)
+    const nn::ActionLayout& layout() const { return learner_->layout(); }
 
-    std::int64_t episodes() const { return episodes_; }
+    std::int64_t env_steps() const { return count_.env_steps; }
+
+    std::int64_t episodes() const { return book_.episodes; }
 
     // a budget is met: the run is over (its final evaluation is done)
     bool finished() const;
 
 private:
+    // one tick's env I/O (N rows; ad (N, max(D, 1)), ac (N, max(C, 1)))
+    struct Tick {
+        std::vector<float> obs, next_obs, final_obs, reward, ac, logp_d, logp_c;
+        std::vector<std::int32_t> ad;
+        std::vector<std::uint8_t> term, trunc, success;
+        std::vector<float> ins_next_obs;  // the transitions' s': final_obs where an episode ended
+        std::vector<std::int64_t> ins_ep;
+    };
+
+    // the learn node's own state
+    struct Learn {
+        std::unique_ptr<BatchStorage> batch;
+        RngStream rng{0, 0};  // minibatch draws
+        UpdateStats last;
+    };
+
+    struct Counters {
+        std::int64_t env_steps = 0, updates = 0, ticks = 0, next_eval = 0, next_ckpt = 0;
+        std::uint64_t committed = 0;  // rows inserted into the ring (learn samples below it)
+    };
+
+    // seconds: spent in the nodes, and the run's wall clock (across resumes)
+    struct Timers {
+        double env_s = 0, learn_s = 0, eval_s = 0, ckpt_s = 0;
+        double wall0 = 0, wall_offset = 0, last_progress = 0;
+    };
+
     void act_step();
     void learn();
     void commit(const TrainerHooks& hooks);
-    // fills m.action_freq and m.head_log_std from the accumulators and resets them
-    void collapse_monitor(TrainMetrics& m);
+    // the metrics row of now (no evaluation, no collapse monitor)
+    TrainMetrics metrics(double now) const;
+    ReplaySpec replay_spec() const;
 
     LearnerConfig lcfg_;
     TrainerConfig tcfg_;
@@ -164,42 +173,24 @@ private:
     std::unique_ptr<Learner> learner_;
     std::unique_ptr<ReplayRing> ring_;
     std::unique_ptr<PolicySnapshot> snapshot_;
-    std::unique_ptr<BatchStorage> batch_;
-    int N_ = 0, obs_dim_ = 0, C_ = 0, K_ = 0;
+    int N_ = 0, obs_dim_ = 0;
+    int cd_ = 1, dd_ = 1;             // columns of ac and ad per env: max(C, 1), max(D, 1)
+    std::vector<int> action_bounds_;  // K_i per ad column (1 for the zero column when D = 0)
 
-    // acting: its own policy copy and cache (the learner's caches belong to the learn node)
-    std::vector<float> act_params_;
-    std::uint64_t act_version_ = 0;
-    nn::PolicyCache<float> act_cache_;
-    std::vector<float> eps_, uni_;
-
-    // per-tick buffers
-    std::vector<float> obs_, next_obs_, final_obs_, reward_, ac_, logp_d_, logp_c_;
-    std::vector<std::int32_t> ad_;
-    std::vector<std::uint8_t> term_, trunc_, success_;
-    std::vector<double> ep_return_;
-    std::vector<std::int64_t> ep_id_;
-    std::vector<float> ins_next_obs_;
-    std::vector<double> sel_count_, rho_sum_;  // collapse monitor accumulators (act_step → commit)
-    double rho_rows_ = 0;
-    std::vector<std::int64_t> ins_ep_;
-
-    // counters and streams
-    std::int64_t env_steps_ = 0, updates_ = 0, episodes_ = 0, ticks_ = 0, next_eval_ = 0, next_ckpt_ = 0;
-    std::uint64_t committed_ = 0;
-    RngStream act_rng_, sample_rng_;
-    std::vector<double> recent_returns_;  // ring of the last 100 training returns
-    std::size_t recent_pos_ = 0;
-    UpdateStats last_;
-    double env_s_ = 0, learn_s_ = 0, eval_s_ = 0, ckpt_s_ = 0, wall0_ = 0, wall_offset_ = 0,
-           last_progress_ = 0;
+    ActingState act_;
+    Tick tick_;
+    Learn learn_;
+    CollapseMonitor monitor_;
+    EpisodeBook book_;
+    Counters count_;
+    Timers time_;
     TrainMetrics last_metrics_;
     bool stop_ = false;
+    std::int64_t stop_at_ = 0;
     // release/acquire stamps at every cross-thread handoff of a tick: oneTBB's own synchronisation
     // lives in an uninstrumented library, and these make the order visible to ThreadSanitizer
     // (a few atomics per tick; the handoffs themselves are the flow graph's)
     std::atomic<std::int64_t> slices_done_{0}, act_done_{0}, learn_done_{0}, commit_done_{0};
-    std::int64_t stop_at_ = 0;
 };
 
 }  // namespace hsac::rl

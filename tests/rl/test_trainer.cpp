@@ -194,6 +194,9 @@ TEST_CASE("a resumed run continues bit-identically, and a damaged checkpoint is 
     REQUIRE_THROWS_WITH(victim->load_state(ckpt.substr(0, ckpt.size() / 2)),
                         Catch::Matchers::Contains("checkpoint"));
     REQUIRE(victim->learner().save_state() == before);
+    // a checkpoint of an older trainer format is refused by its version
+    REQUIRE_THROWS_WITH(victim->load_state(hr::BlobWriter("hsac-trainer", 2).finish()),
+                        Catch::Matchers::Contains("version 2 was written by an older hsac"));
 }
 
 TEST_CASE("the trainer learns the line task", "[trainer][behaviour]") {
@@ -259,4 +262,44 @@ TEST_CASE("the collapse monitor reports choice frequencies and per-head log-stds
             REQUIRE(l != 0.0);
         }
     }
+}
+
+TEST_CASE("evaluate_policy on a bare policy gives the trainer's evaluation", "[trainer][evaluate]") {
+    for (hr::ActMode mode : {hr::ActMode::Deterministic, hr::ActMode::Stochastic}) {
+        CAPTURE(int(mode));
+        Setup s(2, 600);
+        s.t.eval_mode = mode;
+        auto tr = s.make();
+        tr->run({});
+        const hr::EvalResult want = tr->evaluate(13, 99);
+        REQUIRE(want.episodes == 13);
+        // what hsac eval --policy has: a policy laid out by nn::policy_layout and its parameters
+        const hn::Policy& lp = tr->learner().policy();
+        hn::ParamLayout la;
+        const hn::Policy pol = hn::policy_layout(la, lp.spec);
+        REQUIRE(la.size >= tr->learner().actor_size());
+        const std::vector<float> params(tr->learner().actor_params(),
+                                        tr->learner().actor_params() + tr->learner().actor_size());
+        LineEnv env(hr::evaluate_num_envs(s.t.eval_envs, 13), 99);
+        const hr::EvalResult got = hr::evaluate_policy(pol, params.data(), env, 13, 99, mode);
+        CHECK(got.episodes == want.episodes);
+        CHECK(got.return_mean == want.return_mean);
+        CHECK(got.return_std == want.return_std);
+        CHECK(got.success_rate == want.success_rate);
+        CHECK(got.length_mean == want.length_mean);
+    }
+    // fewer episodes than envs: the envs without a quota do not hold the evaluation up
+    Setup s(1, 60);
+    auto tr = s.make();
+    LineEnv env(8, 1);
+    const hr::EvalResult few = hr::evaluate_policy(tr->learner().policy(), tr->learner().actor_params(), env,
+                                                   3, 1, hr::ActMode::Deterministic);
+    CHECK(few.episodes == 3);
+    LineEnv wrong(4, 1);
+    CHECK_THROWS_AS(hr::evaluate_policy(tr->learner().policy(), tr->learner().actor_params(), wrong, 0, 1,
+                                        hr::ActMode::Deterministic),
+                    std::invalid_argument);
+    CHECK_THROWS_WITH(hr::evaluate_policy(tr->learner().policy(), tr->learner().actor_params(), wrong, 4, 1,
+                                          hr::ActMode::BestOfN),
+                      Catch::Contains("best-of-n"));
 }
