@@ -62,13 +62,6 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
     if (obs_dim_ != lcfg_.obs_dim)
         throw std::invalid_argument("trainer: env and learner observation sizes differ");
     const nn::ActionLayout& lay = learner_->layout();
-    // BatchEnv takes one discrete action per env (every env here has one component); the learner
-    // itself handles several (case 6) for callers that feed it batches directly
-    if (lay.D > 1)
-        throw std::invalid_argument(
-            "trainer: BatchEnv steps one discrete component per env, this action "
-            "space has " +
-            std::to_string(lay.D));
     // without discrete components the env and the replay still get one (zero) action per env
     cd_ = std::max(lay.C, 1);
     dd_ = std::max(lay.D, 1);
@@ -342,7 +335,10 @@ void Trainer::load_state(const std::string& blob) {
         throw std::runtime_error("checkpoint: trainer state version " + std::to_string(rd.version()) +
                                  " was written by an older hsac (the replay format changed in version " +
                                  std::to_string(kTrainerVersion) + "); it cannot be resumed");
-    const std::string lstate = rd.get_string(), estate = rd.get_string(), rstate = rd.get_string();
+    const std::string lstate = rd.get_string(), estate = rd.get_string();
+    // every discrete action in the ring must be one the learner can index (a checkpoint of another
+    // action space is refused here, by the replay's action_d)
+    std::unique_ptr<ReplayRing> ring = replay_ring_load(replay_spec(), rd.get_string(), action_bounds_);
     std::vector<float> obs(tick_.obs.size());
     rd.get_array(obs.data(), obs.size(), "observations");
     EpisodeBook book = episode_book_read(rd, N_);
@@ -361,8 +357,6 @@ void Trainer::load_state(const std::string& blob) {
     for (double* v : {&le.return_mean, &le.return_std, &le.success_rate, &le.length_mean})
         *v = rd.get<double>();
     rd.expect_end();
-    // every discrete action in the ring must be one the learner can index
-    std::unique_ptr<ReplayRing> ring = replay_ring_load(replay_spec(), rstate, action_bounds_);
     if (ring->total_inserted() != c.committed)
         throw std::runtime_error("checkpoint: the replay ends at transition " +
                                  std::to_string(ring->total_inserted()) + ", the counters say " +

@@ -23,6 +23,9 @@
 //   envs from (seed, env id); act_step's slices touch disjoint rows; learn samples with
 //   ReplayRing::sample_at at the fixed end c_t; commit is serial. The result is bit-identical for a
 //   seed at any thread count, so there is no separate "deterministic mode" to forget to switch on.
+// - Action spaces: any the learner takes, several discrete components included. The env gets ad
+//   (N, max(D, 1)) and ac (N, max(C, 1)); warm-up draws one uniform action per component; a
+//   transition's logp_d is the sum over components; the collapse monitor counts per component.
 // - Nothing on the hot path allocates, locks or makes a per-row virtual call (BatchEnv is called
 //   once per slice).
 #pragma once

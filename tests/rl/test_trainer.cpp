@@ -1,4 +1,5 @@
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -85,6 +86,117 @@ private:
     std::vector<double> x_;
     std::vector<int> t_;
     std::vector<hr::RngStream> rng_;
+};
+
+// Two discrete components (case 6, and its mix with an independent continuous action): each step
+// the env shows a random target (t0, t1), t_i < K_i, as two one-hots of 3 (obs 6) and pays 1 per
+// component chosen right, plus (with `cont`) up to 0.25 for a continuous action near 0.5. Every
+// step ends its episode (terminated), so evaluation counts states; success: both components right.
+class PairEnv final : public hr::BatchEnv {
+public:
+    PairEnv(int n, std::uint64_t seed, std::vector<int> K, bool cont)
+        : K_(std::move(K)), cont_(cont), target_(std::size_t(n) * 2, 0) {
+        for (int i = 0; i < n; i++) rng_.emplace_back(seed, std::uint64_t(i));
+    }
+
+    int num_envs() const override { return static_cast<int>(rng_.size()); }
+
+    int obs_dim() const override { return 6; }
+
+    void reset_range(int b, int e, float* obs) override {
+        for (int i = b; i < e; i++) draw(obs, i);
+    }
+
+    void step_range(int b, int e, const std::int32_t* ad, const float* ac, const hr::EnvStepIO& io) override {
+        for (int i = b; i < e; i++) {
+            const std::size_t r = std::size_t(i);
+            // ad is (N, 2): one action per component
+            const int right0 = ad[r * 2] == target_[r * 2], right1 = ad[r * 2 + 1] == target_[r * 2 + 1];
+            float reward = float(right0 + right1);
+            if (cont_) reward += 0.25f * (1.0f - std::abs(ac[r] - 0.5f));
+            io.reward[r] = reward;
+            io.terminated[r] = 1;
+            io.truncated[r] = 0;
+            io.success[r] = right0 && right1;
+            observe(io.final_obs, i);
+            draw(io.obs, i);
+        }
+    }
+
+    std::string save_state() const override {
+        hr::BlobWriter w("pair-env", 1);
+        w.put_array(target_.data(), target_.size());
+        for (const auto& r : rng_) w.put<std::uint64_t>(r.position());
+        return w.finish();
+    }
+
+    void load_state(const std::string& blob) override {
+        hr::BlobReader rd(blob, "pair-env", 1, "pair env");
+        rd.get_array(target_.data(), target_.size(), "targets");
+        for (auto& r : rng_) r = hr::RngStream(r.seed(), r.stream(), rd.get<std::uint64_t>());
+    }
+
+private:
+    void draw(float* obs, int i) {
+        const std::size_t r = std::size_t(i);
+        for (std::size_t c = 0; c < 2; c++)
+            target_[r * 2 + c] = static_cast<int>(rng_[r].uniform_below(std::uint32_t(K_[c])));
+        observe(obs, i);
+    }
+
+    void observe(float* obs, int i) const {
+        const std::size_t r = std::size_t(i);
+        for (std::size_t j = 0; j < 6; j++) obs[r * 6 + j] = 0.0f;
+        obs[r * 6 + std::size_t(target_[r * 2])] = 1.0f;
+        obs[r * 6 + 3 + std::size_t(target_[r * 2 + 1])] = 1.0f;
+    }
+
+    std::vector<int> K_;
+    bool cont_;
+    std::vector<int> target_;
+    std::vector<hr::RngStream> rng_;
+};
+
+// a trainer on PairEnv with discrete components K (and one independent continuous dim with cont)
+struct PairSetup {
+    hr::LearnerConfig l;
+    hr::TrainerConfig t;
+    std::vector<int> K;
+    bool cont;
+
+    PairSetup(int threads, std::int64_t steps, std::vector<int> k = {3, 2}, bool with_cont = false)
+        : K(std::move(k)), cont(with_cont) {
+        l.space.discrete = K;
+        if (cont) l.space.continuous.push_back(hn::ContinuousComponent{});
+        l.obs_dim = 6;
+        l.actor_hidden = {32};
+        l.critic_hidden = {32};
+        l.gamma = 0.5;
+        l.lr_actor = 1e-3f;
+        l.lr_critic = 1e-3f;
+        l.seed = 5;
+        t.num_envs = 8;
+        t.total_env_steps = steps;
+        t.warmup_steps = 200;
+        t.learning_starts = 200;
+        t.utd = 0.5;
+        t.batch = 32;
+        t.buffer = 400;  // the ring wraps
+        t.eval_every = 0;
+        t.eval_episodes = 200;
+        t.final_eval_episodes = 200;
+        t.eval_envs = 8;
+        t.threads = threads;
+        t.seed = 5;
+    }
+
+    std::unique_ptr<hr::Trainer> make() const {
+        const std::vector<int> k = K;
+        const bool c = cont;
+        return std::make_unique<hr::Trainer>(
+            l, t, std::make_unique<PairEnv>(t.num_envs, t.seed, k, c),
+            [k, c](std::uint64_t s, int n) { return std::make_unique<PairEnv>(n, s, k, c); });
+    }
 };
 
 struct Setup {
@@ -302,4 +414,158 @@ TEST_CASE("evaluate_policy on a bare policy gives the trainer's evaluation", "[t
     CHECK_THROWS_WITH(hr::evaluate_policy(tr->learner().policy(), tr->learner().actor_params(), wrong, 4, 1,
                                           hr::ActMode::BestOfN),
                       Catch::Contains("best-of-n"));
+}
+
+TEST_CASE("the trainer learns a task with two discrete components", "[trainer][behaviour][multi]") {
+    PairSetup s(2, 4000);
+    s.t.utd = 1.0;
+    s.t.buffer = 4000;
+    s.t.eval_every = 2000;
+    auto tr = s.make();
+    REQUIRE(tr->layout().D == 2);
+    std::vector<hr::TrainMetrics> evals;
+    hr::TrainerHooks hooks;
+    hooks.on_eval = [&](const hr::TrainMetrics& m) { evals.push_back(m); };
+    const hr::TrainMetrics m = tr->run(hooks);
+    // random play gets both right on 1/6 of the states and a return of 5/6
+    CHECK(m.eval.success_rate > 0.95);
+    CHECK(m.eval.return_mean > 1.9);
+    // the collapse monitor: component 0's 3 frequencies, then component 1's 2, each summing to 1
+    REQUIRE(evals.size() == 2);
+    for (const auto& e : evals) {
+        REQUIRE(e.action_freq.size() == 5);
+        CHECK(e.action_freq[0] + e.action_freq[1] + e.action_freq[2] == Approx(1.0).margin(1e-12));
+        CHECK(e.action_freq[3] + e.action_freq[4] == Approx(1.0).margin(1e-12));
+        CHECK(e.head_log_std.empty());
+    }
+    // targets are uniform, so a policy that reads them chooses every action about equally often
+    for (double f : evals.back().action_freq) CHECK(f > 0.2);
+}
+
+TEST_CASE("two discrete components: the same bits at 1 and 2 threads", "[trainer][determinism][multi]") {
+    std::string reference;
+    hr::EvalResult ref_eval;
+    std::vector<double> ref_freq;
+    for (int threads : {1, 2}) {
+        CAPTURE(threads);
+        PairSetup s(threads, 800, {3, 2}, true);
+        s.t.eval_every = 400;
+        auto tr = s.make();
+        std::vector<double> freq;
+        hr::TrainerHooks hooks;
+        hooks.on_eval = [&](const hr::TrainMetrics& m) {
+            freq.insert(freq.end(), m.action_freq.begin(), m.action_freq.end());
+            freq.insert(freq.end(), m.head_log_std.begin(), m.head_log_std.end());
+        };
+        const hr::TrainMetrics m = tr->run(hooks);
+        REQUIRE(m.updates > 0);
+        REQUIRE(freq.size() == 2 * (5 + 1));
+        // the trainer blob holds wall-clock times: compare the learner and the outcome instead
+        const std::string learner = tr->learner().save_state();
+        if (reference.empty()) {
+            reference = learner;
+            ref_eval = m.eval;
+            ref_freq = freq;
+        } else {
+            REQUIRE(learner == reference);
+            REQUIRE(m.eval.return_mean == ref_eval.return_mean);
+            REQUIRE(freq == ref_freq);
+        }
+    }
+}
+
+TEST_CASE("two discrete components: a resumed run continues bit-identically", "[trainer][resume][multi]") {
+    PairSetup s(2, 800, {3, 2}, true);
+    s.t.eval_every = 400;
+    auto full = s.make();
+    std::vector<hr::TrainMetrics> full_evals;
+    hr::TrainerHooks full_hooks;
+    full_hooks.on_eval = [&](const hr::TrainMetrics& m) { full_evals.push_back(m); };
+    full->run(full_hooks);
+
+    PairSetup half = s;
+    half.t.checkpoint_every = 200;
+    std::string ckpt;
+    hr::TrainerHooks hooks;
+    hooks.on_checkpoint = [&](const std::string& blob, std::int64_t) { ckpt = blob; };
+    auto first = half.make();
+    first->run(hooks, 600);
+    REQUIRE(first->env_steps() == 600);
+    auto resumed = half.make();
+    resumed->load_state(ckpt);
+    std::vector<hr::TrainMetrics> evals;
+    hr::TrainerHooks after;
+    after.on_eval = [&](const hr::TrainMetrics& m) { evals.push_back(m); };
+    const hr::TrainMetrics done = resumed->run(after);
+    REQUIRE(resumed->learner().save_state() == full->learner().save_state());
+    REQUIRE(done.episodes == full_evals.back().episodes);
+    // the final evaluation row, collapse monitor included (its accumulators are in the checkpoint)
+    REQUIRE(evals.size() == 1);
+    CHECK(evals[0].eval.return_mean == full_evals.back().eval.return_mean);
+    CHECK(evals[0].action_freq == full_evals.back().action_freq);
+    CHECK(evals[0].head_log_std == full_evals.back().head_log_std);
+
+    // a checkpoint of another action space ({3, 3}) holds actions this one ({3, 2}) cannot take
+    PairSetup other(2, 400, {3, 3}, true);
+    other.t.checkpoint_every = 200;
+    std::string wide;
+    hr::TrainerHooks keep;
+    keep.on_checkpoint = [&](const std::string& blob, std::int64_t) { wide = blob; };
+    other.make()->run(keep, 200);
+    auto victim = half.make();
+    REQUIRE_THROWS_WITH(victim->load_state(wide),
+                        Catch::Matchers::Contains("replay action_d row") &&
+                            Catch::Matchers::Contains("component 1 = 2 is out of range [0, 2)"));
+}
+
+TEST_CASE("acting with two discrete components: one uniform per component, logp_d sums them",
+          "[trainer][acting][multi]") {
+    hn::PolicySpec ps;
+    ps.obs = 6;
+    ps.hidden = {8};
+    ps.space.discrete = {3, 2};
+    ps.space.continuous.push_back(hn::ContinuousComponent{});
+    ps.head_gain = 1.0f;  // far from uniform, so a wrong component or action shows
+    hn::ParamLayout la;
+    const hn::Policy pol = hn::policy_layout(la, ps);
+    std::vector<float> params(la.size);
+    hn::policy_init(params.data(), pol, 7);
+    constexpr int N = 5;
+    std::vector<float> obs(N * 6);
+    hr::RngStream orng(1, 2);
+    for (auto& x : obs) x = 2.0f * orng.uniform_float() - 1.0f;
+
+    hr::ActingState st = hr::acting_create(pol, params.data(), params.size(), N, hr::RngStream(3, 4));
+    std::vector<std::int32_t> ad(N * 2, -1);
+    std::vector<float> ac(N, 0.0f), lpd(N), lpc(N);
+    hr::acting_policy(ad.data(), ac.data(), lpd.data(), lpc.data(), st, obs.data(), pol, N);
+
+    // the same draws by hand: N·C normals, then (D, N) uniforms, component-major
+    hr::RngStream rng(3, 4);
+    std::vector<float> eps(N), u(2 * N);
+    hr::rng_fill_normals(eps.data(), eps.size(), rng);
+    for (auto& x : u) x = rng.uniform_float();
+    hn::PolicyCache<float> cache = hn::policy_cache_create<float>(pol, N);
+    std::vector<std::int32_t> want(N * 2);
+    hn::policy_act(want.data(), nullptr, cache, obs.data(), eps.data(), u.data(), params.data(), pol, N);
+    CHECK(ad == want);
+    CHECK(st.rng.position() == rng.position());
+    for (int r = 0; r < N; r++) {
+        const float l0 = hn::policy_logprobs(cache, pol, 0)[r * 3 + ad[std::size_t(r) * 2]];
+        const float l1 = hn::policy_logprobs(cache, pol, 1)[r * 2 + ad[std::size_t(r) * 2 + 1]];
+        CHECK(lpd[std::size_t(r)] == l0 + l1);
+        CHECK(ac[std::size_t(r)] == cache.b[r]);
+        CHECK(std::isfinite(lpc[std::size_t(r)]));
+    }
+
+    // warm-up: per env, one uniform choice per component, then the parameters
+    hr::RngStream wa(8, 8), wb(8, 8);
+    std::vector<std::int32_t> rad(N * 2);
+    std::vector<float> rac(N);
+    hr::acting_random(rad.data(), rac.data(), wa, pol.lay, 1, N);
+    for (int r = 0; r < N; r++) {
+        CHECK(rad[std::size_t(r) * 2] == std::int32_t(wb.uniform_below(3)));
+        CHECK(rad[std::size_t(r) * 2 + 1] == std::int32_t(wb.uniform_below(2)));
+        CHECK(rac[std::size_t(r)] == 2.0f * wb.uniform_float() - 1.0f);
+    }
 }
