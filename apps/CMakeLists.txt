@@ -6,7 +6,6 @@ add_library(hsac_app STATIC
     sweep_stats.cpp
     env_adapter.cpp
     train_config.cpp
-    svg_plot.cpp
     cmd_bench.cpp
     bench_dense.cpp
     bench_env.cpp

@@ -49,7 +49,7 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/env_adapter.h"
-#include "apps/svg_plot.h"
+#include "apps/svg.h"
 #include "apps/sweep_stats.h"
 #include "apps/train_config.h"
 #include "run/files.h"

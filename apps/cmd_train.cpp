@@ -12,7 +12,7 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/env_adapter.h"
-#include "apps/svg_plot.h"
+#include "apps/svg.h"
 #include "apps/train_config.h"
 #include "rl/blob.h"
 #include "rl/trainer.h"
