@@ -14,6 +14,8 @@ add_library(hsac_app STATIC
     cmd_replay.cpp
     cmd_toy.cpp
     svg.cpp
+    plot.cpp
+    cmd_plot.cpp
 )
 target_include_directories(hsac_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hsac_app PUBLIC hsac::rl hsac::run hsac::research hsac::envs hsac_baselines TBB::tbb nlohmann_json::nlohmann_json

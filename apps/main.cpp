@@ -23,6 +23,8 @@ constexpr Command kCommands[] = {
      hsac::apps::cmd_sweep},
     {"eval", "evaluate a checkpoint deterministically: hsac eval --checkpoint DIR/checkpoints/latest.bin",
      hsac::apps::cmd_eval},
+    {"plot", "a run's panels as SVG (returns, entropies vs targets, temperatures, losses): hsac plot RUN_DIR",
+     hsac::apps::cmd_plot},
     {"bench", "measure throughput: bench dense | update | env | act", hsac::apps::cmd_bench},
     {"replay", "replay recorded Platform/Goal trajectories through the ports, bit for bit",
      hsac::apps::cmd_replay},

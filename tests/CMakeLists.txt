@@ -80,6 +80,7 @@ add_executable(test_apps
     run/test_csv.cpp
     apps/test_sweep_stats.cpp
     apps/test_svg.cpp
+    apps/test_plot.cpp
 )
 target_link_libraries(test_apps PRIVATE hsac_app Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_apps PRIVATE ${PROJECT_SOURCE_DIR})

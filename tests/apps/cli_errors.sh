@@ -34,5 +34,12 @@ expect "no checkpoint" "$hsac" train --resume "$dir/none"
 head -c 100 /dev/urandom > "$dir/garbage.bin"
 expect "wrong magic" "$hsac" eval --checkpoint "$dir/garbage.bin"
 expect "cannot open" "$hsac" eval --checkpoint "$dir/missing.bin"
+expect "no run directory '$dir/none'" "$hsac" plot "$dir/none"
+expect "RUN_DIR is required" "$hsac" plot
+expect "no $dir/metrics.csv" "$hsac" plot "$dir"
+mkdir "$dir/run"
+printf 'env_steps,alpha_d\n1000,0.1,7\n' > "$dir/run/metrics.csv"
+expect "run/metrics.csv: line 2" "$hsac" plot "$dir/run"
+[ ! -e "$dir/run/plot.svg" ] || { echo "FAIL: a refused plot wrote plot.svg"; fail=1; }
 [ ! -e "$dir/a" ] || { echo "FAIL: a refused run created its directory"; fail=1; }
 exit $fail
