@@ -12,10 +12,11 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/env_adapter.h"
-#include "apps/svg.h"
+#include "apps/plot.h"
 #include "apps/train_config.h"
 #include "rl/blob.h"
 #include "rl/trainer.h"
+#include "run/csv.h"
 #include "run/files.h"
 
 #include <nlohmann/json.hpp>
@@ -64,10 +65,6 @@ std::unique_ptr<rl::Trainer> make_trainer(const RunConfig& cfg) {
         [&env](std::uint64_t seed, int n) { return env_create(env, n, seed); });
 }
 
-struct CurveRow {
-    double env_steps, ret, goal;
-};
-
 std::string fmt_g(double v) {
     char b[32];
     std::snprintf(b, sizeof b, "%.5g", v);
@@ -104,11 +101,6 @@ public:
             const double steps = std::strtod(line.c_str(), nullptr);
             if (steps > double(up_to)) continue;
             rows_.push_back(line);
-            std::vector<double> f;
-            std::stringstream ss(line);
-            std::string cell;
-            while (std::getline(ss, cell, ',')) f.push_back(std::strtod(cell.c_str(), nullptr));
-            if (f.size() >= 6) curve_.push_back({f[0], f[3], f[5]});
         }
     }
 
@@ -127,11 +119,14 @@ public:
         for (double f : m.action_freq) row.append(",").append(fmt_g(f));
         for (double l : m.head_log_std) row.append(",").append(fmt_g(l));
         rows_.push_back(row);
-        curve_.push_back({double(m.env_steps), m.eval.return_mean, m.eval.success_rate});
         std::string csv = header_ + "\n";
         for (const auto& r : rows_) csv += r + "\n";
         run::atomic_write(dir_ + "/metrics.csv", csv);
-        write_curve();
+        // the panels of `hsac plot`, from the table just written
+        const std::string title =
+            cfg_.env + ", preset " + cfg_.preset + ", seed " + std::to_string(cfg_.seed);
+        run::atomic_write(dir_ + "/curve.svg",
+                          plot_run_svg(run::csv_parse(csv, dir_ + "/metrics.csv"), title));
     }
 
     void on_checkpoint(const std::string& state, std::int64_t steps) {
@@ -149,27 +144,11 @@ public:
     }
 
 private:
-    void write_curve() {
-        SvgPanel p;
-        p.title = cfg_.env + " (seed " + std::to_string(cfg_.seed) + ")";
-        p.xlabel = "env steps";
-        p.ylabel = std::string("evaluation ") + (success_ ? success_ : "return");
-        SvgSeries s;
-        s.label = success_ ? success_ : "return";
-        for (const auto& r : curve_) {
-            s.x.push_back(r.env_steps);
-            s.y.push_back(success_ ? r.goal : r.ret);
-        }
-        p.series.push_back(s);
-        run::atomic_write(dir_ + "/curve.svg", svg_render({p}, 1, 560, 340));
-    }
-
     std::string dir_;
     RunConfig cfg_;
     const char* success_ = nullptr;  // the env's success metric, if it has one
     std::string header_;
     std::vector<std::string> rows_, written_;
-    std::vector<CurveRow> curve_;
 };
 
 // time left at the current rate, to whichever budget (env steps or episodes) is met first
