@@ -81,8 +81,12 @@ public:
             "env_steps_per_s,updates_per_s";
         // the collapse monitor: training choice frequency per discrete action, mean log-std per head
         const nn::ActionLayout lay = nn::action_layout(cfg.learner.space);
-        for (int k = 0; k < (lay.D > 0 ? lay.K[0] : 0); k++)
-            header_.append(",freq_").append(std::to_string(k));
+        // (component-major; with several components freq_<component>_<action>)
+        for (int i = 0; i < lay.D; i++)
+            for (int k = 0; k < lay.K[std::size_t(i)]; k++)
+                header_.append(",freq_")
+                    .append(lay.D > 1 ? std::to_string(i) + "_" : "")
+                    .append(std::to_string(k));
         for (std::size_t h = 0; h < lay.heads.size(); h++)
             header_.append(",log_std_").append(std::to_string(h));
     }
