@@ -2,6 +2,7 @@
 # No TBB here (the caller parallelises over step_range slices) and no kernels/nn/rl headers.
 find_package(OpenSSL REQUIRED)  # libcrypto's SHA-512 for gym's hash seeding
 add_library(hsac_envs STATIC
+    combo.cpp
     goal.cpp
     pendulum.cpp
     platform.cpp
