@@ -2,11 +2,13 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
 #include "apps/cli.h"
 #include "apps/env_adapter.h"
+#include "rl/config_range.h"
 
 namespace hsac::apps {
 
@@ -25,26 +27,39 @@ struct Key {
 };
 
 template <class F>
-Key real_key(const char* name, double lo, double hi, const char* help, F field) {
+Key real_key(const char* name, const char* help, F field) {
     return {name,
             Kind::Real,
-            lo,
-            hi,
+            -std::numeric_limits<double>::infinity(),
+            std::numeric_limits<double>::infinity(),
             {},
             help,
             [field](const RunConfig& c) { return nlohmann::json(double(*field(const_cast<RunConfig&>(c)))); },
             [field](RunConfig& c, const nlohmann::json& v) {
                 using T = std::remove_reference_t<decltype(*field(c))>;
-                *field(c) = static_cast<T>(v.get<double>());
+                // beyond a float's range is ±inf, which the range check refuses (no undefined cast)
+                const double d = v.get<double>();
+                const double m = double(std::numeric_limits<T>::max());
+                *field(c) = d > m    ? std::numeric_limits<T>::infinity()
+                            : d < -m ? -std::numeric_limits<T>::infinity()
+                                     : static_cast<T>(d);
             }};
 }
 
+// the limits of an integer field's type (what it can hold, not what is sensible: rl/config_range.h)
+template <class T>
+constexpr double type_lo = double(std::numeric_limits<T>::lowest());
+
+template <class T>
+constexpr double type_hi = std::min(double(std::numeric_limits<T>::max()), 9e15);
+
 template <class F>
-Key int_key(const char* name, double lo, double hi, const char* help, F field) {
+Key int_key(const char* name, const char* help, F field) {
+    using Field = std::remove_pointer_t<decltype(field(std::declval<RunConfig&>()))>;
     return {name,
             Kind::Int,
-            lo,
-            hi,
+            type_lo<Field>,
+            type_hi<Field>,
             {},
             help,
             [field](const RunConfig& c) {
@@ -107,35 +122,32 @@ const std::vector<Key>& keys() {
         list_key("critic_hidden", "critic widths", [](L& c) { return &c.learner.critic_hidden; }),
         enum_key<kernels::Act>("hidden_act", {"identity", "relu", "leaky_relu", "tanh"}, "hidden activation",
                                [](L& c) { return &c.learner.hidden_act; }),
-        int_key("flows", 0, 16, "radial flows per parameter head", [](L& c) { return &c.flows; }),
-        real_key("gamma", 0, 1, "discount", [](L& c) { return &c.learner.gamma; }),
-        real_key("tau", 1e-6, 1, "Polyak rate of the target critics", [](L& c) { return &c.learner.tau; }),
-        real_key("reward_scale", 1e-9, 1e9, "reward multiplier seen by the critic",
+        int_key("flows", "radial flows per parameter head", [](L& c) { return &c.flows; }),
+        real_key("gamma", "discount", [](L& c) { return &c.learner.gamma; }),
+        real_key("tau", "Polyak rate of the target critics", [](L& c) { return &c.learner.tau; }),
+        real_key("reward_scale", "reward multiplier seen by the critic",
                  [](L& c) { return &c.learner.reward_scale; }),
-        real_key("lr_actor", 1e-9, 1, "actor Adam learning rate", [](L& c) { return &c.learner.lr_actor; }),
-        real_key("lr_critic", 1e-9, 1, "critic Adam learning rate",
-                 [](L& c) { return &c.learner.lr_critic; }),
-        real_key("lr_alpha", 1e-9, 1, "temperature Adam learning rate",
-                 [](L& c) { return &c.learner.lr_alpha; }),
-        real_key("adam_eps", 1e-12, 1, "Adam epsilon", [](L& c) { return &c.learner.adam_eps; }),
-        real_key("grad_clip", 0, 1e9, "global gradient-norm clip per network (0: off)",
+        real_key("lr_actor", "actor Adam learning rate", [](L& c) { return &c.learner.lr_actor; }),
+        real_key("lr_critic", "critic Adam learning rate", [](L& c) { return &c.learner.lr_critic; }),
+        real_key("lr_alpha", "temperature Adam learning rate", [](L& c) { return &c.learner.lr_alpha; }),
+        real_key("adam_eps", "Adam epsilon", [](L& c) { return &c.learner.adam_eps; }),
+        real_key("grad_clip", "global gradient-norm clip per network (0: off)",
                  [](L& c) { return &c.learner.grad_clip; }),
         bool_key("learn_alpha_d", "learn the discrete temperature",
                  [](L& c) { return &c.learner.learn_alpha_d; }),
         bool_key("learn_alpha_c", "learn the continuous temperature",
                  [](L& c) { return &c.learner.learn_alpha_c; }),
-        real_key("init_alpha_d", 1e-9, 1e6, "initial (or fixed) discrete temperature",
+        real_key("init_alpha_d", "initial (or fixed) discrete temperature",
                  [](L& c) { return &c.learner.init_alpha_d; }),
-        real_key("init_alpha_c", 1e-9, 1e6, "initial (or fixed) continuous temperature",
+        real_key("init_alpha_c", "initial (or fixed) continuous temperature",
                  [](L& c) { return &c.learner.init_alpha_c; }),
-        real_key("target_entropy_d_eps", 1e-6, 0.999,
-                 "discrete target entropy: that of eps-greedy with this eps",
+        real_key("target_entropy_d_eps", "discrete target entropy: that of eps-greedy with this eps",
                  [](L& c) { return &c.learner.target_entropy_d_eps; }),
-        real_key("target_entropy_c", -100, 100, "continuous target entropy = -this x mean parameter dims",
+        real_key("target_entropy_c", "continuous target entropy = -this x mean parameter dims",
                  [](L& c) { return &c.learner.target_entropy_c; }),
-        real_key("log_std_min", -20, 20, "lower bound of the smooth log-std rescale",
+        real_key("log_std_min", "lower bound of the smooth log-std rescale",
                  [](L& c) { return &c.learner.log_std_min; }),
-        real_key("log_std_max", -20, 20, "upper bound of the smooth log-std rescale",
+        real_key("log_std_max", "upper bound of the smooth log-std rescale",
                  [](L& c) { return &c.learner.log_std_max; }),
         bool_key("multipass", "MP-DQN critic: pass k sees only action k's parameters",
                  [](L& c) { return &c.learner.multipass; }),
@@ -144,46 +156,45 @@ const std::vector<Key>& keys() {
         enum_key<rl::ContWeighting>("weighting", {"paper", "floor", "mixture", "uniform", "per_action_alpha"},
                                     "continuous-entropy weighting (algorithm.md 7.7)",
                                     [](L& c) { return &c.learner.weighting.mode; }),
-        real_key("weighting_floor", 0, 1, "floor weighting: w_min",
+        real_key("weighting_floor", "floor weighting: w_min",
                  [](L& c) { return &c.learner.weighting.floor; }),
-        real_key("weighting_mix", 0, 1, "mixture weighting: lambda",
-                 [](L& c) { return &c.learner.weighting.mix; }),
+        real_key("weighting_mix", "mixture weighting: lambda", [](L& c) { return &c.learner.weighting.mix; }),
         enum_key<rl::UpdateOrder>("update_order", {"sequential", "simultaneous"},
                                   "critic then actor, or both from the same parameters",
                                   [](L& c) { return &c.learner.order; }),
-        int_key("policy_delay", 1, 1000, "actor and temperature steps every N critic steps",
+        int_key("policy_delay", "actor and temperature steps every N critic steps",
                 [](L& c) { return &c.learner.policy_delay; }),
         int_key(
-            "update_shards", 1, 64,
+            "update_shards",
             "split each update's batch into N row shards run in parallel (bits depend on N, not on threads)",
             [](L& c) { return &c.learner.update_shards; }),
         // trainer
-        int_key("num_envs", 1, 4096, "training environments stepped per tick",
+        int_key("num_envs", "training environments stepped per tick",
                 [](L& c) { return &c.trainer.num_envs; }),
-        int_key("total_env_steps", 1, 1e12, "training budget in env steps",
+        int_key("total_env_steps", "training budget in env steps",
                 [](L& c) { return &c.trainer.total_env_steps; }),
-        int_key("total_episodes", 0, 1e12, "a second budget in training episodes (0: none; first met ends)",
+        int_key("total_episodes", "a second budget in training episodes (0: none; first met ends)",
                 [](L& c) { return &c.trainer.total_episodes; }),
-        int_key("warmup_steps", 0, 1e12, "uniformly random actions for the first N env steps",
+        int_key("warmup_steps", "uniformly random actions for the first N env steps",
                 [](L& c) { return &c.trainer.warmup_steps; }),
-        int_key("learning_starts", 0, 1e12, "no updates before the replay holds N transitions",
+        int_key("learning_starts", "no updates before the replay holds N transitions",
                 [](L& c) { return &c.trainer.learning_starts; }),
-        real_key("utd", 1e-6, 64, "updates per env step (held exactly)", [](L& c) { return &c.trainer.utd; }),
-        int_key("batch", 1, 8192, "minibatch rows", [](L& c) { return &c.trainer.batch; }),
-        int_key("buffer", 1, 1e9, "replay capacity (transitions)", [](L& c) { return &c.trainer.buffer; }),
-        int_key("eval_every", 0, 1e12, "env steps between evaluations (0: final only)",
+        real_key("utd", "updates per env step (held exactly)", [](L& c) { return &c.trainer.utd; }),
+        int_key("batch", "minibatch rows", [](L& c) { return &c.trainer.batch; }),
+        int_key("buffer", "replay capacity (transitions)", [](L& c) { return &c.trainer.buffer; }),
+        int_key("eval_every", "env steps between evaluations (0: final only)",
                 [](L& c) { return &c.trainer.eval_every; }),
-        int_key("eval_episodes", 1, 1e7, "episodes per periodic evaluation",
+        int_key("eval_episodes", "episodes per periodic evaluation",
                 [](L& c) { return &c.trainer.eval_episodes; }),
-        int_key("final_eval_episodes", 1, 1e7, "episodes of the final evaluation",
+        int_key("final_eval_episodes", "episodes of the final evaluation",
                 [](L& c) { return &c.trainer.final_eval_episodes; }),
-        int_key("eval_envs", 1, 4096, "environments stepped together during evaluation",
+        int_key("eval_envs", "environments stepped together during evaluation",
                 [](L& c) { return &c.trainer.eval_envs; }),
         enum_key<rl::ActMode>("eval_mode", {"stochastic", "deterministic"}, "evaluation policy",
                               [](L& c) { return &c.trainer.eval_mode; }),
-        int_key("checkpoint_every", 0, 1e12, "env steps between checkpoints (0: at the end)",
+        int_key("checkpoint_every", "env steps between checkpoints (0: at the end)",
                 [](L& c) { return &c.trainer.checkpoint_every; }),
-        int_key("threads", 1, 256, "worker threads (results do not depend on it)",
+        int_key("threads", "worker threads (results do not depend on it)",
                 [](L& c) { return &c.trainer.threads; }),
     };
     return k;
@@ -200,25 +211,22 @@ void check_value(const Key& k, const nlohmann::json& v, const std::string& sourc
     auto fail = [&](const std::string& why) { throw UsageError(source + ": key '" + k.name + "' " + why); };
     switch (k.kind) {
         case Kind::Int: {
+            // the key table checks the type and what the field's type can hold; the semantic range
+            // is rl/config_range.h's, checked once by the learner's and trainer's validation
             if (!v.is_number_integer() &&
                 !(v.is_number_float() && std::floor(v.get<double>()) == v.get<double>()))
                 fail("must be an integer");
             const double d = v.get<double>();
-            if (d < k.lo || d > k.hi) {
-                std::ostringstream os;
-                os << "= " << d << " is out of range [" << k.lo << ", " << k.hi << "]";
-                fail(os.str());
+            if (!(d >= k.lo && d <= k.hi)) {
+                const rl::ConfigRange* r = rl::config_range_find(k.name);
+                fail("= " + rl::config_number_text(d, false) + " is outside " +
+                     (r ? rl::config_range_text(*r) : std::string("what the field holds")));
             }
             break;
         }
         case Kind::Real: {
             if (!v.is_number()) fail("must be a number");
-            const double d = v.get<double>();
-            if (!std::isfinite(d) || d < k.lo || d > k.hi) {
-                std::ostringstream os;
-                os << "= " << d << " is out of range [" << k.lo << ", " << k.hi << "]";
-                fail(os.str());
-            }
+            if (!std::isfinite(v.get<double>())) fail("must be finite");
             break;
         }
         case Kind::Bool:
@@ -235,12 +243,15 @@ void check_value(const Key& k, const nlohmann::json& v, const std::string& sourc
             if (!ok) fail("= '" + v.get<std::string>() + "' is not one of: " + all);
             break;
         }
-        case Kind::IntList:
-            if (!v.is_array() || v.empty()) fail("must be a non-empty list of widths");
+        case Kind::IntList: {
+            const rl::ConfigRange& layers = *rl::config_range_find("hidden_layers");
+            if (!v.is_array() || v.empty() || double(v.size()) > layers.hi)
+                fail("must be a list of 1 to " + rl::config_number_text(layers.hi, true) + " widths");
             for (const auto& e : v)
-                if (!e.is_number_integer() || e.get<long long>() < 1 || e.get<long long>() > 4096)
-                    fail("widths must be integers in [1, 4096]");
+                if (!e.is_number_integer() || e.get<long long>() < 1 || e.get<long long>() > (1 << 30))
+                    fail("widths must be positive integers");
             break;
+        }
     }
 }
 
@@ -342,6 +353,11 @@ void config_finalise(RunConfig& cfg) {
     cfg.learner.obs_dim = env.spec->obs_dim;
     cfg.learner.seed = cfg.seed;
     cfg.trainer.seed = cfg.seed;
+    try {
+        rl::config_range_check("flows", cfg.flows);
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(e.what());
+    }
     cfg.learner.max_batch = cfg.trainer.batch;
     try {
         rl::learner_config_validate(cfg.learner);
@@ -374,7 +390,10 @@ std::string config_keys_help() {
         }
         std::string left = "  " + std::string(k.name) + " (" + type + ")";
         if (left.size() < 52) left.resize(52, ' ');
-        os << left << " " << k.help << "\n";
+        os << left << " " << k.help;
+        const rl::ConfigRange* r = rl::config_range_find(k.kind == Kind::IntList ? "hidden_width" : k.name);
+        if (r) os << " " << rl::config_range_text(*r);
+        os << "\n";
     }
     return os.str();
 }

@@ -3,6 +3,7 @@
 add_library(hsac_rl STATIC
     acting.cpp
     collapse_monitor.cpp
+    config_range.cpp
     episode_book.cpp
     evaluate.cpp
     learner.cpp

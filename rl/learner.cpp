@@ -12,6 +12,7 @@
 #include "kernels/categorical.h"
 #include "kernels/optim.h"
 #include "nn/blob.h"
+#include "rl/config_range.h"
 #include "rl/losses.h"
 
 namespace hsac::rl {
@@ -64,6 +65,14 @@ void zero_any(T* x, std::size_t n) {
 
 void learner_config_validate(const LearnerConfig& cfg) {
     auto bad = [](const std::string& what) { throw std::invalid_argument("learner config: " + what); };
+    // the ranges of rl/config_range.h, by config key
+    const auto range = [](const char* key, double v) {
+        try {
+            config_range_check(key, v);
+        } catch (const std::invalid_argument& e) {
+            throw std::invalid_argument(std::string("learner config: ") + e.what());
+        }
+    };
     nn::action_space_validate(cfg.space);
     if (cfg.space.discrete.size() > 1) {
         if (cfg.space.discrete.size() > 64) bad("at most 64 discrete components");
@@ -74,26 +83,37 @@ void learner_config_validate(const LearnerConfig& cfg) {
     }
     if (cfg.obs_dim < 1) bad("obs_dim must be at least 1");
     if (cfg.max_batch < 1) bad("max_batch must be at least 1");
-    for (int h : cfg.actor_hidden)
-        if (h < 1) bad("actor_hidden widths must be positive");
-    for (int h : cfg.critic_hidden)
-        if (h < 1) bad("critic_hidden widths must be positive");
-    if (!(cfg.gamma >= 0 && cfg.gamma <= 1)) bad("gamma must be in [0, 1]");
-    if (!(cfg.tau > 0 && cfg.tau <= 1)) bad("tau must be in (0, 1]");
-    if (!(cfg.reward_scale > 0) || !std::isfinite(cfg.reward_scale)) bad("reward_scale must be positive");
-    if (!(cfg.lr_actor > 0 && cfg.lr_critic > 0 && cfg.lr_alpha > 0)) bad("learning rates must be positive");
-    if (!(cfg.adam_eps > 0)) bad("adam_eps must be positive");
-    if (!(cfg.grad_clip >= 0)) bad("grad_clip must be ≥ 0 (0 disables)");
-    if (!(cfg.init_alpha_d > 0 && cfg.init_alpha_c > 0)) bad("initial temperatures must be positive");
-    if (!(cfg.target_entropy_d_eps > 0 && cfg.target_entropy_d_eps < 1))
-        bad("target_entropy_d_eps must be in (0, 1)");
-    if (!std::isfinite(cfg.target_entropy_c)) bad("target_entropy_c must be finite");
+    for (const auto* widths : {&cfg.actor_hidden, &cfg.critic_hidden}) {
+        const char* key = widths == &cfg.actor_hidden ? "actor_hidden" : "critic_hidden";
+        if (widths->empty() || widths->size() > std::size_t(config_range_find("hidden_layers")->hi))
+            bad("key '" + std::string(key) + "' needs 1 to " +
+                config_number_text(config_range_find("hidden_layers")->hi, true) + " layers, got " +
+                std::to_string(widths->size()));
+        for (int h : *widths)
+            if (h < 1 || h > config_range_find("hidden_width")->hi)
+                bad("key '" + std::string(key) + "' has a width " + std::to_string(h) + " outside " +
+                    config_range_text(*config_range_find("hidden_width")));
+    }
+    range("gamma", cfg.gamma);
+    range("tau", cfg.tau);
+    range("reward_scale", cfg.reward_scale);
+    range("lr_actor", double(cfg.lr_actor));
+    range("lr_critic", double(cfg.lr_critic));
+    range("lr_alpha", double(cfg.lr_alpha));
+    range("adam_eps", double(cfg.adam_eps));
+    range("grad_clip", double(cfg.grad_clip));
+    range("init_alpha_d", cfg.init_alpha_d);
+    range("init_alpha_c", cfg.init_alpha_c);
+    range("target_entropy_d_eps", cfg.target_entropy_d_eps);
+    range("target_entropy_c", cfg.target_entropy_c);
+    range("log_std_min", double(cfg.log_std_min));
+    range("log_std_max", double(cfg.log_std_max));
     if (!(cfg.log_std_min < cfg.log_std_max)) bad("log_std_min must be below log_std_max");
-    if (cfg.policy_delay < 1) bad("policy_delay must be at least 1");
+    range("policy_delay", cfg.policy_delay);
     if (cfg.best_of_n < 1) bad("best_of_n must be at least 1");
-    if (cfg.update_shards < 1 || cfg.update_shards > 64) bad("update_shards must be in [1, 64]");
-    if (!(cfg.weighting.floor >= 0 && cfg.weighting.floor <= 1)) bad("weighting floor must be in [0, 1]");
-    if (!(cfg.weighting.mix >= 0 && cfg.weighting.mix <= 1)) bad("weighting mix must be in [0, 1]");
+    range("update_shards", cfg.update_shards);
+    range("weighting_floor", cfg.weighting.floor);
+    range("weighting_mix", cfg.weighting.mix);
 }
 
 template <class T>

@@ -10,6 +10,7 @@
 #include <oneapi/tbb/parallel_for.h>
 
 #include "nn/blob.h"
+#include "rl/config_range.h"
 
 namespace hsac::rl {
 
@@ -34,17 +35,29 @@ constexpr int kEnvGrain = 4;
 
 void trainer_config_validate(const TrainerConfig& c) {
     auto bad = [](const std::string& what) { throw std::invalid_argument("trainer config: " + what); };
-    if (c.num_envs < 1 || c.num_envs > 4096) bad("num_envs must be in [1, 4096]");
-    if (c.total_env_steps < 1) bad("total_env_steps must be positive");
-    if (c.total_episodes < 0) bad("total_episodes must be ≥ 0");
-    if (c.warmup_steps < 0 || c.learning_starts < 0) bad("warmup_steps and learning_starts must be ≥ 0");
-    if (!(c.utd > 0 && c.utd <= 64)) bad("utd must be in (0, 64]");
-    if (c.batch < 1) bad("batch must be positive");
+    // the ranges of rl/config_range.h, by config key
+    const auto range = [](const char* key, double v) {
+        try {
+            config_range_check(key, v);
+        } catch (const std::invalid_argument& e) {
+            throw std::invalid_argument(std::string("trainer config: ") + e.what());
+        }
+    };
+    range("num_envs", c.num_envs);
+    range("total_env_steps", double(c.total_env_steps));
+    range("total_episodes", double(c.total_episodes));
+    range("warmup_steps", double(c.warmup_steps));
+    range("learning_starts", double(c.learning_starts));
+    range("utd", c.utd);
+    range("batch", c.batch);
+    range("buffer", double(c.buffer));
     if (c.buffer < std::size_t(c.batch)) bad("buffer must hold at least one batch");
-    if (c.eval_every < 0 || c.checkpoint_every < 0) bad("eval_every and checkpoint_every must be ≥ 0");
-    if (c.eval_episodes < 1 || c.final_eval_episodes < 1) bad("eval episodes must be positive");
-    if (c.eval_envs < 1 || c.eval_envs > 4096) bad("eval_envs must be in [1, 4096]");
-    if (c.threads < 1 || c.threads > 256) bad("threads must be in [1, 256]");
+    range("eval_every", double(c.eval_every));
+    range("eval_episodes", c.eval_episodes);
+    range("final_eval_episodes", c.final_eval_episodes);
+    range("eval_envs", c.eval_envs);
+    range("checkpoint_every", double(c.checkpoint_every));
+    range("threads", c.threads);
     if (c.eval_mode == ActMode::BestOfN) bad("eval_mode must be stochastic or deterministic");
 }
 

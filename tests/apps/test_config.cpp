@@ -40,8 +40,19 @@ TEST_CASE("unknown envs, presets, keys and bad values are refused by name", "[ap
                       Catch::Contains("unknown preset 'nope'"));
     ha::RunConfig c = ha::preset_config(he::env_default().name, "default");
     CHECK_THROWS_WITH(ha::config_set(c, "no_key", "1"), Catch::Contains("unknown config key 'no_key'"));
-    CHECK_THROWS_WITH(ha::config_set(c, "gamma", "2"), Catch::Contains("gamma"));
+    // a value of the right type outside its range is refused by the one validation, naming the key
+    ha::config_set(c, "gamma", "2");
+    CHECK_THROWS_WITH(ha::config_finalise(c), Catch::Contains("key 'gamma' = 2 is outside [0, 1]"));
+    c = ha::preset_config(he::env_default().name, "default");
+    ha::config_set(c, "init_alpha_d", "1e6");
+    CHECK_THROWS_WITH(ha::config_finalise(c), Catch::Contains("key 'init_alpha_d' = 1000000 is outside"));
+    c = ha::preset_config(he::env_default().name, "default");
+    CHECK_THROWS_WITH(ha::config_set(c, "num_envs", "99999999999"), Catch::Contains("is outside [1, 4096]"));
+    CHECK_THROWS_WITH(ha::config_set(c, "actor_hidden", std::string(40, '1')),
+                      Catch::Contains("actor_hidden"));
     CHECK_THROWS_WITH(ha::config_set(c, "batch", "1.5"), Catch::Contains("batch"));
+    CHECK_THROWS_WITH(ha::config_set(c, "actor_hidden", "8,8,8,8,8,8,8,8,8,8,8,8,8,8,8,8,8"),
+                      Catch::Contains("1 to 16 widths"));
     CHECK_THROWS_WITH(ha::config_set(c, "actor_hidden", "0"), Catch::Contains("actor_hidden"));
     CHECK_THROWS_WITH(ha::config_set(c, "weighting", "best"), Catch::Contains("weighting"));
 }
