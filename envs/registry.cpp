@@ -30,7 +30,9 @@ const EnvInfo* env_find(std::string_view name) {
 
 const EnvInfo& env_get(std::string_view name) {
     const EnvInfo* e = env_find(name);
-    if (!e) throw std::invalid_argument("unknown environment '" + std::string(name) + "' (known: " + env_names() + ")");
+    if (!e)
+        throw std::invalid_argument("unknown environment '" + std::string(name) + "' (known: " + env_names() +
+                                    ")");
     return *e;
 }
 

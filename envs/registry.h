@@ -32,13 +32,13 @@ struct PublishedResult {
 };
 
 struct EnvInfo {
-    const char* name;   // what --env takes
-    const char* help;   // one line for `hsac --help` and `hsac train --help`
+    const char* name;  // what --env takes
+    const char* help;  // one line for `hsac --help` and `hsac train --help`
     const EnvSpec* spec;
-    double reward_scale;          // multiplier of the reward the critic learns from (Goal: 1/50)
-    const char* success_label;    // the success metric's name ("P(goal)"), or null when the task has none
-    std::span<const EnvPreset> presets;  // the first is the default
-    std::optional<RefEnv> reference;  // the recorded trajectories `hsac replay` checks it against
+    double reward_scale;        // multiplier of the reward the critic learns from (Goal: 1/50)
+    const char* success_label;  // the success metric's name ("P(goal)"), or null when the task has none
+    std::span<const EnvPreset> presets;          // the first is the default
+    std::optional<RefEnv> reference;             // the recorded trajectories `hsac replay` checks it against
     std::span<const PublishedResult> published;  // success rate (or return) of published agents
     std::unique_ptr<AnyBatch> (*create)(int n, std::uint64_t seed);  // training envs from (seed, env id)
 };

@@ -36,8 +36,8 @@ std::vector<double> CsvTable::numbers(std::string_view name) const {
     std::vector<double> v;
     v.reserve(rows.size());
     for (std::size_t r = 0; r < rows.size(); r++)
-        v.push_back(csv_cell_number(rows[r][std::size_t(c)],
-                                    what + " row " + std::to_string(r + 1) + " column '" + std::string(name) + "'"));
+        v.push_back(csv_cell_number(rows[r][std::size_t(c)], what + " row " + std::to_string(r + 1) +
+                                                                 " column '" + std::string(name) + "'"));
     return v;
 }
 
@@ -66,7 +66,9 @@ CsvTable csv_parse(std::string_view text, const std::string& what) {
         std::vector<std::string> cells = split_cells(line);
         if (t.header.empty()) {
             for (std::size_t c = 0; c < cells.size(); c++) {
-                if (cells[c].empty()) throw std::runtime_error(what + ": header column " + std::to_string(c + 1) + " has no name");
+                if (cells[c].empty())
+                    throw std::runtime_error(what + ": header column " + std::to_string(c + 1) +
+                                             " has no name");
                 for (std::size_t d = 0; d < c; d++)
                     if (cells[d] == cells[c])
                         throw std::runtime_error(what + ": header names column '" + cells[c] + "' twice");
@@ -75,8 +77,9 @@ CsvTable csv_parse(std::string_view text, const std::string& what) {
             continue;
         }
         if (cells.size() != t.header.size())
-            throw std::runtime_error(what + ": line " + std::to_string(line_no) + " has " + std::to_string(cells.size()) +
-                                     " cells, the header " + std::to_string(t.header.size()));
+            throw std::runtime_error(what + ": line " + std::to_string(line_no) + " has " +
+                                     std::to_string(cells.size()) + " cells, the header " +
+                                     std::to_string(t.header.size()));
         t.rows.push_back(std::move(cells));
     }
     if (t.header.empty()) throw std::runtime_error(what + ": no header line");

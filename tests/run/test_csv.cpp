@@ -20,7 +20,8 @@ TEST_CASE("csv tables are read by column name", "[run]") {
 }
 
 TEST_CASE("malformed csv text is refused by line", "[run]") {
-    CHECK_THROWS_WITH(hr::csv_parse("a,b\n1,2,3\n", "m.csv"), Catch::Contains("m.csv: line 2 has 3 cells, the header 2"));
+    CHECK_THROWS_WITH(hr::csv_parse("a,b\n1,2,3\n", "m.csv"),
+                      Catch::Contains("m.csv: line 2 has 3 cells, the header 2"));
     CHECK_THROWS_WITH(hr::csv_parse("a,a\n", "m.csv"), Catch::Contains("names column 'a' twice"));
     CHECK_THROWS_WITH(hr::csv_parse("a,,b\n", "m.csv"), Catch::Contains("header column 2 has no name"));
     CHECK_THROWS_WITH(hr::csv_parse("\n\n", "m.csv"), Catch::Contains("no header"));
