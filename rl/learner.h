@@ -21,6 +21,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <numeric>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -107,6 +108,14 @@ public:
     double alpha_d(int i) const;
     double alpha_c() const;  // mean over the per-action temperatures
     double alpha_c(int k) const;
+
+    // the temperature steps' targets: H̄_d summed over the discrete components (as entropy_d is; 0
+    // without one), and H̄_c averaged over the continuous temperatures
+    double target_entropy_d() const { return std::accumulate(target_d_.begin(), target_d_.end(), 0.0); }
+
+    double target_entropy_c() const {
+        return std::accumulate(target_c_.begin(), target_c_.end(), 0.0) / double(target_c_.size());
+    }
 
     // temperature gradients of the last alpha_grads: [log α_d (1, or D per component), log α_c (1 or Kc)]
     const std::vector<double>& alpha_grad() const { return alpha_g_; }
