@@ -4,6 +4,8 @@ add_library(hsac_app STATIC
     cmd_train.cpp
     cmd_sweep.cpp
     sweep_stats.cpp
+    curves.cpp
+    run_wiring.cpp
     env_adapter.cpp
     train_config.cpp
     svg_plot.cpp

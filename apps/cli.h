@@ -7,11 +7,14 @@
 #include <string>
 #include <vector>
 
+#include "run/input_error.h"
+
 namespace hsac::apps {
 
-// a bad flag, value or input file: the message names the problem; exit code 2
-struct UsageError : std::runtime_error {
-    using std::runtime_error::runtime_error;
+// a bad flag, value or input file: the message names the problem; exit code 2 (main() treats the
+// run library's InputError, its base, the same way)
+struct UsageError : run::InputError {
+    using run::InputError::InputError;
 };
 
 // one option a command accepts, for parsing and for --help

@@ -1,61 +1,31 @@
 // `hsac train` and `hsac eval` (DESIGN.md §4): presets, config file and --set overrides, a run
-// directory (config.json, metrics.csv, curve.svg, checkpoints/, summary.json) written atomically,
-// a progress line, and resume from the last checkpoint.
+// directory (config.json, metrics.csv, curve.svg, checkpoints/, summary.json) written atomically
+// and locked while it trains, a progress line, and resume from the last checkpoint. The files
+// themselves are the run library's (run/checkpoint.h, run/metrics.h, run/summary.h).
 #include <algorithm>
 #include <cinttypes>
-#include <cmath>
 #include <cstdio>
-#include <sstream>
+#include <memory>
 #include <string>
-#include <vector>
 
 #include "apps/cli.h"
 #include "apps/commands.h"
+#include "apps/curves.h"
 #include "apps/env_adapter.h"
-#include "apps/svg_plot.h"
+#include "apps/run_wiring.h"
 #include "apps/train_config.h"
-#include "rl/blob.h"
 #include "rl/trainer.h"
+#include "run/checkpoint.h"
+#include "run/dir_lock.h"
 #include "run/files.h"
+#include "run/metrics.h"
+#include "run/summary.h"
 
 #include <nlohmann/json.hpp>
 
 namespace hsac::apps {
 
 namespace {
-
-constexpr char kCkptMagic[] = "hsac-checkpoint";
-constexpr std::uint32_t kCkptVersion = 1;
-
-std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state) {
-    rl::BlobWriter w(kCkptMagic, kCkptVersion);
-    w.put_string(config_to_json(cfg).dump());
-    w.put_string(trainer_state);
-    return w.finish();
-}
-
-// reads a checkpoint file: the run configuration and the trainer state
-void checkpoint_read(const std::string& path, RunConfig& cfg, std::string& trainer_state) {
-    std::string blob;
-    try {
-        blob = run::read_file(path);
-    } catch (const std::runtime_error& e) {
-        throw UsageError(e.what());
-    }
-    try {
-        rl::BlobReader rd(blob, kCkptMagic, kCkptVersion, "checkpoint '" + path + "'");
-        const nlohmann::json j = nlohmann::json::parse(rd.get_string());
-        trainer_state = rd.get_string();
-        rd.expect_end();
-        cfg = preset_config(j.at("env").get<std::string>(), j.at("preset").get<std::string>());
-        config_apply_json(cfg, j, "checkpoint '" + path + "' config");
-        config_finalise(cfg);
-    } catch (const UsageError&) {
-        throw;
-    } catch (const std::exception& e) {
-        throw UsageError(e.what());
-    }
-}
 
 std::unique_ptr<rl::Trainer> make_trainer(const RunConfig& cfg) {
     const envs::EnvInfo& env = env_info(cfg.env);
@@ -64,149 +34,12 @@ std::unique_ptr<rl::Trainer> make_trainer(const RunConfig& cfg) {
         [&env](std::uint64_t seed, int n) { return env_create(env, n, seed); });
 }
 
-struct CurveRow {
-    double env_steps, ret, goal;
-};
-
-std::string fmt_g(double v) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.5g", v);
-    return b;
-}
-
-class RunDir {
-public:
-    RunDir(std::string dir, const RunConfig& cfg) : dir_(std::move(dir)), cfg_(cfg) {
-        success_ = env_info(cfg.env).success_label;
-        header_ =
-            "env_steps,updates,wall_s,eval_return_mean,eval_return_std,eval_goal_rate,eval_length_mean,"
-            "train_return_mean,alpha_d,alpha_c,entropy_d,entropy_c,critic_loss,actor_loss,q_mean,"
-            "env_steps_per_s,updates_per_s";
-        // the collapse monitor: training choice frequency per discrete action, mean log-std per head
-        const nn::ActionLayout lay = nn::action_layout(cfg.learner.space);
-        for (int k = 0; k < (lay.D > 0 ? lay.K[0] : 0); k++)
-            header_.append(",freq_").append(std::to_string(k));
-        for (std::size_t h = 0; h < lay.heads.size(); h++)
-            header_.append(",log_std_").append(std::to_string(h));
-    }
-
-    const std::string& dir() const { return dir_; }
-
-    // keeps the rows of an earlier run (resume) up to the checkpoint's env steps
-    void load_metrics(std::int64_t up_to) {
-        const std::string path = dir_ + "/metrics.csv";
-        if (!run::path_exists(path)) return;
-        std::istringstream in(run::read_file(path));
-        std::string line;
-        std::getline(in, line);
-        while (std::getline(in, line)) {
-            if (line.empty()) continue;
-            const double steps = std::strtod(line.c_str(), nullptr);
-            if (steps > double(up_to)) continue;
-            rows_.push_back(line);
-            std::vector<double> f;
-            std::stringstream ss(line);
-            std::string cell;
-            while (std::getline(ss, cell, ',')) f.push_back(std::strtod(cell.c_str(), nullptr));
-            if (f.size() >= 6) curve_.push_back({f[0], f[3], f[5]});
-        }
-    }
-
-    void on_eval(const rl::TrainMetrics& m) {
-        char buf[1024];
-        const double w = std::max(m.wall_s, 1e-9);
-        std::snprintf(buf, sizeof buf,
-                      "%" PRId64 ",%" PRId64
-                      ",%.3f,%.6g,%.6g,%s,%.4g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.1f,%.1f",
-                      m.env_steps, m.updates, m.wall_s, m.eval.return_mean, m.eval.return_std,
-                      success_ ? std::to_string(m.eval.success_rate).c_str() : "", m.eval.length_mean,
-                      m.train_return_mean, m.last.alpha_d, m.last.alpha_c, m.last.entropy_d, m.last.entropy_c,
-                      m.last.critic_loss, m.last.actor_loss, m.last.q_mean, double(m.env_steps) / w,
-                      double(m.updates) / w);
-        std::string row = buf;
-        for (double f : m.action_freq) row.append(",").append(fmt_g(f));
-        for (double l : m.head_log_std) row.append(",").append(fmt_g(l));
-        rows_.push_back(row);
-        curve_.push_back({double(m.env_steps), m.eval.return_mean, m.eval.success_rate});
-        std::string csv = header_ + "\n";
-        for (const auto& r : rows_) csv += r + "\n";
-        run::atomic_write(dir_ + "/metrics.csv", csv);
-        write_curve();
-    }
-
-    void on_checkpoint(const std::string& state, std::int64_t steps) {
-        run::make_dirs(dir_ + "/checkpoints");
-        const std::string blob = checkpoint_blob(cfg_, state);
-        const std::string numbered = dir_ + "/checkpoints/ckpt-" + std::to_string(steps) + ".bin";
-        run::atomic_write(numbered, blob);
-        run::atomic_write(dir_ + "/checkpoints/latest.bin", blob);
-        // keep the three newest numbered checkpoints
-        written_.push_back(numbered);
-        while (written_.size() > 3) {
-            std::remove(written_.front().c_str());
-            written_.erase(written_.begin());
-        }
-    }
-
-private:
-    void write_curve() {
-        SvgPanel p;
-        p.title = cfg_.env + " (seed " + std::to_string(cfg_.seed) + ")";
-        p.xlabel = "env steps";
-        p.ylabel = std::string("evaluation ") + (success_ ? success_ : "return");
-        SvgSeries s;
-        s.label = success_ ? success_ : "return";
-        for (const auto& r : curve_) {
-            s.x.push_back(r.env_steps);
-            s.y.push_back(success_ ? r.goal : r.ret);
-        }
-        p.series.push_back(s);
-        run::atomic_write(dir_ + "/curve.svg", svg_render({p}, 1, 560, 340));
-    }
-
-    std::string dir_;
-    RunConfig cfg_;
-    const char* success_ = nullptr;  // the env's success metric, if it has one
-    std::string header_;
-    std::vector<std::string> rows_, written_;
-    std::vector<CurveRow> curve_;
-};
-
 // time left at the current rate, to whichever budget (env steps or episodes) is met first
 double eta_s(const rl::TrainerConfig& t, const rl::TrainMetrics& m) {
     double done = double(m.env_steps) / double(t.total_env_steps);
     if (t.total_episodes > 0) done = std::max(done, double(m.episodes) / double(t.total_episodes));
     if (done <= 0) return -1;
     return m.wall_s * (1 - std::min(done, 1.0)) / done;
-}
-
-nlohmann::json summary_json(const RunConfig& cfg, const rl::TrainMetrics& m) {
-    const double w = std::max(m.wall_s, 1e-9);
-    nlohmann::json j = {{"env", cfg.env},
-                        {"preset", cfg.preset},
-                        {"seed", cfg.seed},
-                        {"env_steps", m.env_steps},
-                        {"episodes", m.episodes},
-                        {"updates", m.updates},
-                        {"wall_s", m.wall_s},
-                        {"env_steps_per_s", double(m.env_steps) / w},
-                        {"updates_per_s", double(m.updates) / w},
-                        {"eval_episodes", m.eval.episodes},
-                        {"eval_return_mean", m.eval.return_mean},
-                        {"eval_return_std", m.eval.return_std},
-                        {"eval_length_mean", m.eval.length_mean},
-                        {"train_return_mean", m.train_return_mean},
-                        {"alpha_d", m.last.alpha_d},
-                        {"alpha_c", m.last.alpha_c},
-                        {"env_s", m.env_s},
-                        {"learn_s", m.learn_s},
-                        {"eval_s", m.eval_s},
-                        {"checkpoint_s", m.ckpt_s},
-                        // the training ticks alone (evaluations and checkpoints are serial)
-                        {"train_loop_s", std::max(0.0, m.wall_s - m.eval_s - m.ckpt_s)},
-                        {"overlap_ratio", (m.env_s + m.learn_s) / w}};
-    if (env_info(cfg.env).success_label) j["eval_goal_rate"] = m.eval.success_rate;
-    return j;
 }
 
 // every --set KEY=VALUE, in order
@@ -218,120 +51,132 @@ void apply_sets(RunConfig& cfg, const Args& args) {
     }
 }
 
-}  // namespace
+Args train_args(int argc, char** argv, int first) {
+    return Args("train",
+                {{"env", "NAME", envs::env_names(), envs::env_default().name},
+                 {"preset", "NAME",
+                  "the env's presets (hsac train --help lists them); the first is its default", "default"},
+                 {"config", "FILE", "JSON object of config keys, applied after the preset"},
+                 {"set", "KEY=VALUE", "override one config key (see --help-keys)", "", true},
+                 {"seed", "N", "random seed", "0"},
+                 {"out", "DIR", "run directory (refused if it holds a run)",
+                  "runs/<env>-s<seed>[-N], the first free"},
+                 {"resume", "DIR", "continue the run in DIR from its last checkpoint"},
+                 {"stop-at", "N", "stop after N env steps (a partial run that --resume continues)"},
+                 {"quiet", "", "no progress line"},
+                 {"help-keys", "", "list every config key"},
+                 {"json", "", "print the summary as one JSON object on the last line"}},
+                argc, argv, first);
+}
 
-int cmd_train(int argc, char** argv, int first) {
-    Args args("train",
-              {{"env", "NAME", envs::env_names(), envs::env_default().name},
-               {"preset", "NAME",
-                "the env's presets (hsac train --help lists them); the first is its default", "default"},
-               {"config", "FILE", "JSON object of config keys, applied after the preset"},
-               {"set", "KEY=VALUE", "override one config key (see --help-keys)", "", true},
-               {"seed", "N", "random seed", "0"},
-               {"out", "DIR", "run directory (refused if it holds a run)",
-                "runs/<env>-s<seed>[-N], the first free"},
-               {"resume", "DIR", "continue the run in DIR from its last checkpoint"},
-               {"stop-at", "N", "stop after N env steps (a partial run that --resume continues)"},
-               {"quiet", "", "no progress line"},
-               {"help-keys", "", "list every config key"},
-               {"json", "", "print the summary as one JSON object on the last line"}},
-              argc, argv, first);
-    if (args.help() || args.flag("help-keys")) {
-        if (args.flag("help-keys")) {
-            std::printf("config keys (--set KEY=VALUE or a --config JSON object):\n%s",
-                        config_keys_help().c_str());
-        } else {
-            std::printf(
-                "%s",
-                args.usage("Trains a Hybrid SAC agent. Writes DIR/config.json, metrics.csv, curve.svg,\n"
-                           "checkpoints/ and summary.json; --resume DIR continues a run bit-identically.\n\n"
-                           "environments:\n" +
-                           env_help_lines())
-                    .c_str());
-        }
-        return 0;
+int train_help(const Args& args) {
+    if (args.flag("help-keys")) {
+        std::printf("config keys (--set KEY=VALUE or a --config JSON object):\n%s",
+                    config_keys_help().c_str());
+    } else {
+        std::printf(
+            "%s",
+            args.usage("Trains a Hybrid SAC agent. Writes DIR/config.json, metrics.csv, curve.svg,\n"
+                       "checkpoints/ and summary.json; --resume DIR continues a run bit-identically.\n\n"
+                       "environments:\n" +
+                       env_help_lines())
+                .c_str());
     }
+    return 0;
+}
+
+// the run to train: its configuration, its directory (locked) and, when resuming, the state
+struct TrainSetup {
     RunConfig cfg;
     std::string dir, resume_state;
-    if (args.has("resume")) {
-        dir = args.str("resume", "");
-        const std::string ckpt = dir + "/checkpoints/latest.bin";
-        if (!run::path_exists(ckpt)) throw UsageError("train --resume: no checkpoint at '" + ckpt + "'");
-        checkpoint_read(ckpt, cfg, resume_state);
-        apply_sets(cfg, args);
-        config_finalise(cfg);
-    } else {
-        cfg = preset_config(args.str("env", envs::env_default().name), args.str("preset", "default"));
-        if (args.has("config")) {
-            const std::string path = args.str("config", "");
-            nlohmann::json j;
-            try {
-                j = nlohmann::json::parse(run::read_file(path));
-            } catch (const std::exception& e) {
-                throw UsageError("train --config '" + path + "': " + e.what());
-            }
-            if (j.contains("env") && j["env"] != cfg.env)
-                throw UsageError("train --config '" + path + "': written for env '" + j["env"].dump() +
-                                 "', not '" + cfg.env + "'");
-            config_apply_json(cfg, j, path);
-        }
-        apply_sets(cfg, args);
-        cfg.seed = std::uint64_t(args.integer("seed", 0, 0, (1LL << 62)));
-        config_finalise(cfg);
-        dir = args.str("out", "runs/" + cfg.env + "-s" + std::to_string(cfg.seed));
-        // the default directory never refuses: a second run takes the next free suffix
-        if (!args.has("out"))
-            for (int n = 2; run::path_exists(dir + "/checkpoints/latest.bin"); n++)
-                dir = "runs/" + cfg.env + "-s" + std::to_string(cfg.seed) + "-" + std::to_string(n);
-        if (run::path_exists(dir + "/checkpoints/latest.bin"))
-            throw UsageError("train: '" + dir + "' already holds a run (use --resume " + dir +
-                             " or another --out)");
-        run::make_dirs(dir);
-        run::atomic_write(dir + "/config.json", config_to_json(cfg).dump(2) + "\n");
-    }
-    const bool quiet = args.flag("quiet");
-    const std::int64_t stop_at = args.integer("stop-at", 0, 0, (1LL << 62));
+    run::DirLock lock;
+};
 
-    auto trainer = make_trainer(cfg);
-    RunDir run(dir, cfg);
-    if (!resume_state.empty()) {
+void setup_resume(TrainSetup& s, const Args& args) {
+    s.dir = args.str("resume", "");
+    const std::string ckpt = run::checkpoint_latest_path(s.dir);
+    if (!run::path_exists(ckpt)) throw UsageError("train --resume: no checkpoint at '" + ckpt + "'");
+    if (!s.lock.try_lock(s.dir, "train"))
+        throw UsageError("train --resume: another hsac train is running in '" + s.dir + "'");
+    s.cfg = checkpoint_load(ckpt, s.resume_state);
+    apply_sets(s.cfg, args);
+    config_finalise(s.cfg);
+}
+
+// preset, then --config, then --set, then the seed
+RunConfig config_from_flags(const Args& args) {
+    RunConfig cfg = preset_config(args.str("env", envs::env_default().name), args.str("preset", "default"));
+    if (args.has("config")) {
+        const std::string path = args.str("config", "");
+        nlohmann::json j;
         try {
-            trainer->load_state(resume_state);
+            j = nlohmann::json::parse(run::read_file(path));
         } catch (const std::exception& e) {
-            throw UsageError(std::string("train --resume: ") + e.what());
+            throw UsageError("train --config '" + path + "': " + e.what());
         }
-        run.load_metrics(trainer->env_steps());
-        if (!quiet)
-            std::fprintf(stderr, "resuming %s at %" PRId64 " env steps\n", dir.c_str(), trainer->env_steps());
+        if (j.contains("env") && j["env"] != cfg.env)
+            throw UsageError("train --config '" + path + "': written for env '" + j["env"].dump() +
+                             "', not '" + cfg.env + "'");
+        config_apply_json(cfg, j, path);
     }
-    const std::int64_t total = cfg.trainer.total_env_steps;
+    apply_sets(cfg, args);
+    cfg.seed = std::uint64_t(args.integer("seed", 0, 0, (1LL << 62)));
+    config_finalise(cfg);
+    return cfg;
+}
+
+// creates and locks dir; false when another training holds it
+bool claim_dir(run::DirLock& lock, const std::string& dir) {
+    run::make_dirs(dir);
+    return lock.try_lock(dir, "train");
+}
+
+void setup_fresh(TrainSetup& s, const Args& args) {
+    s.cfg = config_from_flags(args);
+    const std::string base = "runs/" + s.cfg.env + "-s" + std::to_string(s.cfg.seed);
+    if (args.has("out")) {
+        s.dir = args.str("out", "");
+        if (!claim_dir(s.lock, s.dir))
+            throw UsageError("train: another hsac train is running in '" + s.dir +
+                             "' (wait for it or use another --out)");
+        if (run::path_exists(run::checkpoint_latest_path(s.dir)))
+            throw UsageError("train: '" + s.dir + "' already holds a run (use --resume " + s.dir +
+                             " or another --out)");
+    } else {
+        // the default directory never refuses: a second run takes the next free suffix
+        for (int n = 1;; n++) {
+            s.dir = n == 1 ? base : base + "-" + std::to_string(n);
+            if (run::path_exists(run::checkpoint_latest_path(s.dir))) continue;
+            if (claim_dir(s.lock, s.dir) && !run::path_exists(run::checkpoint_latest_path(s.dir))) break;
+        }
+    }
+    run::atomic_write(s.dir + "/config.json", config_to_json(s.cfg).dump(2) + "\n");
+}
+
+void print_progress(const RunConfig& cfg, const rl::TrainMetrics& m) {
     const char* success = env_info(cfg.env).success_label;
-    rl::TrainerHooks hooks;
-    hooks.on_eval = [&](const rl::TrainMetrics& m) { run.on_eval(m); };
-    hooks.on_checkpoint = [&](const std::string& s, std::int64_t steps) { run.on_checkpoint(s, steps); };
-    if (!quiet)
-        hooks.on_progress = [&](const rl::TrainMetrics& m) {
-            const double w = std::max(m.wall_s, 1e-9), sps = double(m.env_steps) / w;
-            std::string ev = "-";
-            if (m.eval.episodes > 0) {
-                char b[64];
-                if (success)
-                    std::snprintf(b, sizeof b, "%s %.3f", success, m.eval.success_rate);
-                else
-                    std::snprintf(b, sizeof b, "return %.3f", m.eval.return_mean);
-                ev = b;
-            }
-            std::fprintf(stderr,
-                         "\r[%s] %" PRId64 "/%" PRId64 " steps  %" PRId64
-                         " episodes  %.0f steps/s  %.0f updates/s  eval %s  train %.3f  ETA %s   ",
-                         cfg.env.c_str(), m.env_steps, total, m.episodes, sps, double(m.updates) / w,
-                         ev.c_str(), m.train_return_mean, fmt_duration(eta_s(cfg.trainer, m)).c_str());
-            std::fflush(stderr);
-        };
-    const rl::TrainMetrics m = trainer->run(hooks, stop_at);
-    if (!quiet) std::fprintf(stderr, "\n");
-    const nlohmann::json summary = summary_json(cfg, m);
-    run::atomic_write(dir + "/summary.json", summary.dump(2) + "\n");
+    const double w = std::max(m.wall_s, 1e-9), sps = double(m.env_steps) / w;
+    std::string ev = "-";
+    if (m.eval.episodes > 0) {
+        char b[64];
+        if (success)
+            std::snprintf(b, sizeof b, "%s %.3f", success, m.eval.success_rate);
+        else
+            std::snprintf(b, sizeof b, "return %.3f", m.eval.return_mean);
+        ev = b;
+    }
+    std::fprintf(stderr,
+                 "\r[%s] %" PRId64 "/%" PRId64 " steps  %" PRId64
+                 " episodes  %.0f steps/s  %.0f updates/s  eval %s  train %.3f  ETA %s   ",
+                 cfg.env.c_str(), m.env_steps, cfg.trainer.total_env_steps, m.episodes, sps,
+                 double(m.updates) / w, ev.c_str(), m.train_return_mean,
+                 fmt_duration(eta_s(cfg.trainer, m)).c_str());
+    std::fflush(stderr);
+}
+
+void print_result(const RunConfig& cfg, const std::string& dir, const rl::TrainMetrics& m,
+                  const nlohmann::json& summary) {
+    const char* success = env_info(cfg.env).success_label;
     std::printf("%s: %" PRId64 " env steps, %" PRId64 " updates, %" PRId64
                 " episodes in %.1f s (%.0f steps/s, %.0f updates/s)\n",
                 cfg.env.c_str(), m.env_steps, m.updates, m.episodes, m.wall_s,
@@ -345,6 +190,52 @@ int cmd_train(int argc, char** argv, int first) {
     }
     std::printf("run directory: %s (config.json, metrics.csv, curve.svg, checkpoints/, summary.json)\n",
                 dir.c_str());
+}
+
+}  // namespace
+
+int cmd_train(int argc, char** argv, int first) {
+    const Args args = train_args(argc, argv, first);
+    if (args.help() || args.flag("help-keys")) return train_help(args);
+    TrainSetup s;
+    if (args.has("resume")) {
+        setup_resume(s, args);
+    } else {
+        setup_fresh(s, args);
+    }
+    const RunConfig& cfg = s.cfg;
+    const bool quiet = args.flag("quiet");
+    const std::int64_t stop_at = args.integer("stop-at", 0, 0, (1LL << 62));
+
+    auto trainer = make_trainer(cfg);
+    if (!s.resume_state.empty()) {
+        try {
+            trainer->load_state(s.resume_state);
+        } catch (const std::exception& e) {
+            throw UsageError(std::string("train --resume: ") + e.what());
+        }
+        if (!quiet)
+            std::fprintf(stderr, "resuming %s at %" PRId64 " env steps\n", s.dir.c_str(),
+                         trainer->env_steps());
+    }
+    // after load_state: the learner's temperatures now are those of rows before its next update
+    run::MetricsWriter metrics(s.dir + "/metrics.csv", metrics_spec(cfg, trainer->learner()));
+    if (!s.resume_state.empty()) metrics.resume(trainer->env_steps());
+    const char* success = env_info(cfg.env).success_label;
+    rl::TrainerHooks hooks;
+    hooks.on_eval = [&](const rl::TrainMetrics& m) {
+        metrics.append(m);
+        run::atomic_write(s.dir + "/curve.svg", run_curve_svg(metrics.table(), cfg.env, cfg.seed, success));
+    };
+    hooks.on_checkpoint = [&](const std::string& state, std::int64_t steps) {
+        run::checkpoint_write(s.dir, checkpoint_blob(cfg, state), steps);
+    };
+    if (!quiet) hooks.on_progress = [&](const rl::TrainMetrics& m) { print_progress(cfg, m); };
+    const rl::TrainMetrics m = trainer->run(hooks, stop_at);
+    if (!quiet) std::fprintf(stderr, "\n");
+    const nlohmann::json summary = run::summary_json(run_info(cfg), m);
+    run::atomic_write(s.dir + "/summary.json", summary.dump(2) + "\n");
+    print_result(cfg, s.dir, m, summary);
     if (args.flag("json")) std::printf("%s\n", summary.dump().c_str());
     return 0;
 }
@@ -364,9 +255,8 @@ int cmd_eval(int argc, char** argv, int first) {
         return 0;
     }
     if (!args.has("checkpoint")) throw UsageError("eval: --checkpoint PATH is required");
-    RunConfig cfg;
     std::string state;
-    checkpoint_read(args.str("checkpoint", ""), cfg, state);
+    RunConfig cfg = checkpoint_load(args.str("checkpoint", ""), state);
     if (args.flag("stochastic")) cfg.trainer.eval_mode = rl::ActMode::Stochastic;
     auto trainer = make_trainer(cfg);
     try {

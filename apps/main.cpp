@@ -7,6 +7,7 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/env_adapter.h"
+#include "run/input_error.h"
 
 namespace {
 
@@ -49,7 +50,7 @@ int main(int argc, char** argv) {
         if (std::strcmp(argv[1], c.name) != 0) continue;
         try {
             return c.run(argc, argv, 2);
-        } catch (const hsac::apps::UsageError& e) {
+        } catch (const hsac::run::InputError& e) {  // apps' UsageError too
             std::fprintf(stderr, "hsac: %s\n", e.what());
             return 2;
         } catch (const std::exception& e) {

@@ -74,11 +74,24 @@ target_include_directories(test_envs PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(test_envs PRIVATE HSAC_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/reference")
 catch_discover_tests(test_envs TEST_PREFIX "envs/")
 
-add_executable(test_apps
+# run/: the run library on its own (files, CSV, checkpoints, metrics.csv, the lock), without apps/ or any env
+add_executable(test_run
     support/main.cpp
     run/test_files.cpp
     run/test_csv.cpp
+    run/test_checkpoint.cpp
+    run/test_metrics.cpp
+    run/test_dir_lock.cpp
+)
+target_link_libraries(test_run PRIVATE hsac::run Catch2::Catch2 hsac_tests_warnings)
+target_include_directories(test_run PRIVATE ${PROJECT_SOURCE_DIR})
+catch_discover_tests(test_run TEST_PREFIX "run/")
+
+add_executable(test_apps
+    support/main.cpp
     apps/test_sweep_stats.cpp
+    apps/test_run_wiring.cpp
+    apps/test_svg_plot.cpp
 )
 target_link_libraries(test_apps PRIVATE hsac_app Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_apps PRIVATE ${PROJECT_SOURCE_DIR})

@@ -35,4 +35,15 @@ head -c 100 /dev/urandom > "$dir/garbage.bin"
 expect "wrong magic" "$hsac" eval --checkpoint "$dir/garbage.bin"
 expect "cannot open" "$hsac" eval --checkpoint "$dir/missing.bin"
 [ ! -e "$dir/a" ] || { echo "FAIL: a refused run created its directory"; fail=1; }
+# a run directory is locked while it trains: a second train or resume in it is refused by name
+"$hsac" train --env platform --quiet --set total_env_steps=100000000 --set checkpoint_every=100 \
+    --out "$dir/busy" > /dev/null 2>&1 &
+busy=$!
+for _ in $(seq 1 2000); do [ -f "$dir/busy/checkpoints/latest.bin" ] && break; sleep 0.01; done
+expect "another hsac train is running in '$dir/busy'" "$hsac" train --env platform --out "$dir/busy"
+expect "another hsac train is running in '$dir/busy'" "$hsac" train --resume "$dir/busy"
+kill -9 "$busy" 2>/dev/null
+wait "$busy" 2>/dev/null
+# ... and free again once it is gone (its checkpoint stays: a fresh run there is refused for that)
+expect "already holds a run" "$hsac" train --env platform --out "$dir/busy"
 exit $fail

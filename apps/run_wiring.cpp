@@ -1,0 +1,53 @@
+#include "apps/run_wiring.h"
+
+#include <exception>
+
+#include "apps/cli.h"
+#include "apps/env_adapter.h"
+#include "run/checkpoint.h"
+
+#include <nlohmann/json.hpp>
+
+namespace hsac::apps {
+
+std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state) {
+    return run::checkpoint_encode({config_to_json(cfg).dump(), trainer_state});
+}
+
+RunConfig checkpoint_load(const std::string& path, std::string& trainer_state) {
+    // InputError (a usage error: exit 2) naming the file when it is unreadable or damaged
+    const run::Checkpoint ckpt = run::checkpoint_read(path);
+    const std::string what = "checkpoint '" + path + "' config";
+    RunConfig cfg;
+    try {
+        const nlohmann::json j = nlohmann::json::parse(ckpt.config_json);
+        cfg = preset_config(j.at("env").get<std::string>(), j.at("preset").get<std::string>());
+        config_apply_json(cfg, j, what);
+        config_finalise(cfg);
+    } catch (const UsageError&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw UsageError(what + ": " + e.what());
+    }
+    trainer_state = ckpt.trainer_state;
+    return cfg;
+}
+
+run::MetricsSpec metrics_spec(const RunConfig& cfg, const rl::Learner& learner) {
+    run::MetricsSpec s;
+    const nn::ActionLayout& lay = learner.layout();
+    s.discrete_actions = lay.K;
+    s.heads = static_cast<int>(lay.heads.size());
+    s.has_success = env_info(cfg.env).success_label != nullptr;
+    s.target_entropy_d = learner.target_entropy_d();
+    s.target_entropy_c = learner.target_entropy_c();
+    s.start_alpha_d = learner.alpha_d();
+    s.start_alpha_c = learner.alpha_c();
+    return s;
+}
+
+run::RunInfo run_info(const RunConfig& cfg) {
+    return {cfg.env, cfg.preset, cfg.seed, env_info(cfg.env).success_label != nullptr};
+}
+
+}  // namespace hsac::apps

@@ -1,0 +1,30 @@
+// apps/'s side of the run library (run/): a RunConfig in and out of checkpoint files, and what the
+// run library needs to know about a run (its metrics columns, its summary header), read from the
+// configuration, the env registry and the learner.
+#pragma once
+
+#include <string>
+
+#include "apps/train_config.h"
+#include "rl/learner.h"
+#include "run/metrics.h"
+#include "run/summary.h"
+
+namespace hsac::apps {
+
+// a checkpoint of this configuration and trainer state (file bytes)
+std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state);
+
+// the configuration in a checkpoint file, finalised; its trainer state in trainer_state. Refuses
+// (UsageError naming the file) an unreadable or damaged file and a configuration this build
+// does not accept.
+RunConfig checkpoint_load(const std::string& path, std::string& trainer_state);
+
+// the metrics.csv columns of a run, and the learner's constants they hold (its entropy targets,
+// its temperatures now: call it before training)
+run::MetricsSpec metrics_spec(const RunConfig& cfg, const rl::Learner& learner);
+
+// the summary.json header of a run
+run::RunInfo run_info(const RunConfig& cfg);
+
+}  // namespace hsac::apps

@@ -1,0 +1,47 @@
+// The checkpoint file of a run and the checkpoints/ folder that holds them. A checkpoint is a blob
+// (rl/blob.h: magic "hsac-checkpoint", version, checksum) of two strings: the run's resolved
+// configuration as JSON text and the trainer's state. The run library keeps both opaque, so it
+// needs no apps/ type; apps/ turns the JSON back into its configuration.
+//
+//   DIR/checkpoints/ckpt-<env steps>.bin   the newest three, numbered by env steps
+//   DIR/checkpoints/latest.bin             a copy of the newest (what --resume and eval read)
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace hsac::run {
+
+inline constexpr char kCheckpointMagic[] = "hsac-checkpoint";
+inline constexpr std::uint32_t kCheckpointVersion = 1;
+inline constexpr int kCheckpointsKept = 3;  // numbered checkpoints kept beside latest.bin
+
+struct Checkpoint {
+    std::string config_json;    // the resolved configuration (what config.json holds), as JSON text
+    std::string trainer_state;  // rl::Trainer::save_state
+};
+
+// the checkpoint as file bytes
+std::string checkpoint_encode(const Checkpoint& ckpt);
+
+// the checkpoint in blob; throws InputError naming `what` (e.g. "checkpoint 'path'") for wrong
+// magic, an unsupported version, a checksum mismatch, truncation or trailing bytes
+Checkpoint checkpoint_decode(std::string_view blob, const std::string& what);
+
+// checkpoint_decode of a file; errors name the path (an unreadable file: "cannot open 'path': ...")
+Checkpoint checkpoint_read(const std::string& path);
+
+// DIR/checkpoints/latest.bin of a run directory
+std::string checkpoint_latest_path(const std::string& run_dir);
+
+// writes DIR/checkpoints/ckpt-<env_steps>.bin, then latest.bin (each atomically), then removes the
+// numbered checkpoints older than the newest kCheckpointsKept (those of an earlier, resumed part
+// included); throws std::runtime_error naming the file that could not be written
+void checkpoint_write(const std::string& run_dir, std::string_view blob, std::int64_t env_steps);
+
+// the env steps of DIR's numbered checkpoints, ascending (none: empty)
+std::vector<std::int64_t> checkpoint_list(const std::string& run_dir);
+
+}  // namespace hsac::run

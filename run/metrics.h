@@ -1,0 +1,71 @@
+// metrics.csv of a run: one row per evaluation (DESIGN.md §4), written by one writer and read back
+// through the one CSV reader (run/csv.h), by column name. Columns:
+//
+//   env_steps, updates, wall_s, eval_return_mean, eval_return_std,
+//   eval_goal_rate        always present; empty when the env has no success metric
+//   eval_length_mean, train_return_mean, alpha_d, alpha_c, entropy_d, entropy_c,
+//   target_entropy_d      H̄_d, summed over discrete components like entropy_d (0 without one)
+//   target_entropy_c      H̄_c, averaged over the continuous temperatures
+//   critic_loss, actor_loss, q_mean, env_steps_per_s, updates_per_s,
+//   freq_<k>              the share of training actions that chose discrete action k (flattened
+//                         component-major; cells the trainer does not report are empty)
+//   log_std_<h>           mean bounded log-std of continuous head h
+//
+// Each row is rewritten atomically with the whole file (a crash never leaves half a row), and a
+// resumed run keeps the rows up to its checkpoint's env steps, so its file reads as one run's.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "rl/trainer.h"
+#include "run/csv.h"
+
+namespace hsac::run {
+
+// what decides the columns of a run and the per-run constants some of them hold
+struct MetricsSpec {
+    std::vector<int> discrete_actions;  // K_i of each discrete component (freq_<k> columns)
+    int heads = 0;                      // continuous heads (log_std_<h> columns)
+    bool has_success = false;           // eval_goal_rate is filled
+    double target_entropy_d = 0, target_entropy_c = 0;
+    // the learner's temperatures when this process started: the alpha_d/alpha_c of rows written
+    // before its first update (whose update statistics are still all zero)
+    double start_alpha_d = 0, start_alpha_c = 0;
+};
+
+// the header's column names, in order
+std::vector<std::string> metrics_header(const MetricsSpec& spec);
+
+// one row's cells (as wide as the header); throws std::logic_error when m reports more choice
+// frequencies or heads than spec has columns for
+std::vector<std::string> metrics_row(const MetricsSpec& spec, const rl::TrainMetrics& m);
+
+// the table as file text: header and rows, comma-separated, one line each
+std::string metrics_text(const CsvTable& table);
+
+class MetricsWriter {
+public:
+    // writes nothing until the first append (or resume)
+    MetricsWriter(std::string path, MetricsSpec spec);
+
+    // keeps the rows of the file already at the path whose env_steps are at most up_to (the
+    // checkpoint a run resumes from), cells matched to this header by column name (a column the
+    // file lacks stays empty); no file: nothing is kept. Throws InputError naming the file when
+    // it is not a metrics table (no env_steps column, ragged rows).
+    void resume(std::int64_t up_to);
+
+    // appends a row for m and rewrites the file
+    void append(const rl::TrainMetrics& m);
+
+    // the header and every row so far, the cells as written
+    const CsvTable& table() const { return table_; }
+
+private:
+    std::string path_;
+    MetricsSpec spec_;
+    CsvTable table_;
+};
+
+}  // namespace hsac::run
