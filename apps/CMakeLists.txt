@@ -3,7 +3,6 @@ add_library(hsac_app STATIC
     cli.cpp
     cmd_train.cpp
     cmd_sweep.cpp
-    sweep_stats.cpp
     curves.cpp
     run_wiring.cpp
     env_adapter.cpp

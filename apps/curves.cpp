@@ -26,4 +26,43 @@ std::string run_curve_svg(const run::CsvTable& metrics, const std::string& env, 
     return svg_render({p}, 1, 560, 340);
 }
 
+std::string sweep_curve_svg(const run::SweepSpec& spec, const std::vector<run::SeedCurve>& curves) {
+    SvgPanel p;
+    p.title = spec.env + ": " + spec.metric_label + " over " + std::to_string(curves.size()) +
+              " seeds (mean, 95% CI)";
+    p.xlabel = "env steps";
+    p.ylabel = "evaluation " + spec.metric_label;
+    for (const auto& c : curves) {
+        SvgSeries s;
+        s.x = c.x;
+        s.y = c.y;
+        s.color = "#c8c8c8";
+        p.series.push_back(s);
+    }
+    const run::BandCurve b = run::curve_band(curves);
+    SvgSeries mean;
+    mean.label = "hsac, mean ± CI";
+    mean.color = "#1f77b4";
+    mean.x = b.x;
+    mean.y = b.mean;
+    mean.lo = b.lo;
+    mean.hi = b.hi;
+    p.series.push_back(mean);
+    if (!b.x.empty()) {
+        // the paper's final numbers as dashed levels (the legend has room for short names)
+        const char* names[] = {"MP-DQN (paper)", "HSAC (paper)"};
+        const char* colors[] = {"#d62728", "#2ca02c"};
+        for (std::size_t k = 0; k < spec.paper.size() && k < 2; k++) {
+            SvgSeries s;
+            s.label = names[k];
+            s.color = colors[k];
+            s.dashed = true;
+            s.x = {b.x.front(), b.x.back()};
+            s.y = {spec.paper[k].mean, spec.paper[k].mean};
+            p.series.push_back(s);
+        }
+    }
+    return svg_render({p}, 1, 640, 380);
+}
+
 }  // namespace hsac::apps

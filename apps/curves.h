@@ -1,11 +1,14 @@
-// The learning curve drawn as SVG (apps/svg_plot.h) beside a run's files: the one place a run's
-// curve.svg is drawn, so a new plot replaces this function and nothing else.
+// The learning curves drawn as SVG (apps/svg_plot.h) beside a run's and a sweep's files: the one
+// place each curve.svg is drawn, so a new plot replaces these two functions and nothing else.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "run/csv.h"
+#include "run/sweep_plan.h"
+#include "run/sweep_stats.h"
 
 namespace hsac::apps {
 
@@ -13,5 +16,9 @@ namespace hsac::apps {
 // else the return) against env steps, from the run's metrics table (run::MetricsWriter::table)
 std::string run_curve_svg(const run::CsvTable& metrics, const std::string& env, std::uint64_t seed,
                           const char* success_label);
+
+// DIR/curve.svg of a sweep: every seed's curve (thin grey), their mean with its 95% band, and the
+// paper's final numbers as dashed levels
+std::string sweep_curve_svg(const run::SweepSpec& spec, const std::vector<run::SeedCurve>& curves);
 
 }  // namespace hsac::apps

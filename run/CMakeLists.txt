@@ -8,6 +8,10 @@ add_library(hsac_run STATIC
     files.cpp
     metrics.cpp
     summary.cpp
+    sweep_plan.cpp
+    sweep_pool.cpp
+    sweep_report.cpp
+    sweep_stats.cpp
 )
 add_library(hsac::run ALIAS hsac_run)
 target_include_directories(hsac_run PUBLIC ${PROJECT_SOURCE_DIR})

@@ -74,7 +74,8 @@ target_include_directories(test_envs PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(test_envs PRIVATE HSAC_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/reference")
 catch_discover_tests(test_envs TEST_PREFIX "envs/")
 
-# run/: the run library on its own (files, CSV, checkpoints, metrics.csv, the lock), without apps/ or any env
+# run/: the run library on its own (files, CSV, checkpoints, metrics.csv, the lock, sweep plan and
+# statistics), without apps/ or any env
 add_executable(test_run
     support/main.cpp
     run/test_files.cpp
@@ -82,6 +83,8 @@ add_executable(test_run
     run/test_checkpoint.cpp
     run/test_metrics.cpp
     run/test_dir_lock.cpp
+    run/test_sweep_plan.cpp
+    run/test_sweep_stats.cpp
 )
 target_link_libraries(test_run PRIVATE hsac::run Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_run PRIVATE ${PROJECT_SOURCE_DIR})
@@ -89,7 +92,6 @@ catch_discover_tests(test_run TEST_PREFIX "run/")
 
 add_executable(test_apps
     support/main.cpp
-    apps/test_sweep_stats.cpp
     apps/test_run_wiring.cpp
     apps/test_svg_plot.cpp
 )

@@ -1,18 +1,11 @@
-// Statistics for `hsac sweep`: the seed list syntax, the Student t quantile behind the 95%
-// confidence intervals, summaries of per-seed values, and the learning-curve band over seeds.
-// Plain functions on plain data, so tests/apps/test_sweep_stats.cpp checks them without a sweep.
+// Statistics for `hsac sweep`: the Student t quantile behind the 95% confidence intervals,
+// summaries of per-seed values, and the learning-curve band over seeds. Plain functions on plain
+// data, so tests/run/test_sweep_stats.cpp checks them without a sweep.
 #pragma once
 
-#include <cstdint>
-#include <string>
 #include <vector>
 
-namespace hsac::apps {
-
-// seeds from "0-29", "0,3,5" or "0-4,10" (ranges inclusive, in the order written); throws
-// UsageError naming the bad item for empty items, non-integers, negative numbers, reversed
-// ranges, seeds listed twice, or more than 100,000 seeds
-std::vector<std::uint64_t> seed_spec_parse(const std::string& spec);
+namespace hsac::run {
 
 // the regularised incomplete beta function I_x(a, b) for a, b > 0 and x in [0, 1] (continued
 // fraction with modified Lentz, about 1e-14 relative; O(sqrt(max(a, b))) terms)
@@ -55,4 +48,4 @@ struct BandCurve {
 // no seeds: empty.
 BandCurve curve_band(const std::vector<SeedCurve>& seeds);
 
-}  // namespace hsac::apps
+}  // namespace hsac::run

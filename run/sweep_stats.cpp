@@ -1,18 +1,14 @@
-#include "apps/sweep_stats.h"
+#include "run/sweep_stats.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <set>
 
-#include "apps/cli.h"
-
-namespace hsac::apps {
+namespace hsac::run {
 
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr std::size_t kMaxSeeds = 100000;
 
 // the continued fraction of I_x(a, b) (Numerical Recipes' betacf, modified Lentz); converges fast
 // for x < (a + 1) / (a + b + 2)
@@ -48,45 +44,6 @@ double beta_continued_fraction(double a, double b, double x) {
 }
 
 }  // namespace
-
-std::vector<std::uint64_t> seed_spec_parse(const std::string& spec) {
-    const std::string what = "sweep --seeds";
-    if (spec.empty()) throw UsageError(what + ": empty seed list (e.g. 0-29, 0,3,5 or 0-4,10)");
-    std::vector<std::uint64_t> out;
-    std::set<std::uint64_t> seen;
-    auto number = [&](const std::string& s, const std::string& item) -> std::uint64_t {
-        if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos)
-            throw UsageError(what + ": '" + item + "' is not a seed or a range A-B of non-negative integers");
-        const long long v = parse_int(s, what);  // digits only, so only overflow can fail here
-        if (v > (1LL << 62)) throw UsageError(what + ": seed " + s + " is too large");
-        return std::uint64_t(v);
-    };
-    std::size_t start = 0;
-    while (true) {
-        const auto comma = spec.find(',', start);
-        const std::string item =
-            spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-        if (item.empty()) throw UsageError(what + ": empty item in '" + spec + "'");
-        std::uint64_t lo = 0, hi = 0;
-        if (const auto dash = item.find('-'); dash != std::string::npos) {
-            lo = number(item.substr(0, dash), item);
-            hi = number(item.substr(dash + 1), item);
-            if (hi < lo) throw UsageError(what + ": range '" + item + "' runs backwards");
-        } else {
-            lo = hi = number(item, item);
-        }
-        if (hi - lo >= kMaxSeeds || out.size() + (hi - lo + 1) > kMaxSeeds)
-            throw UsageError(what + ": more than " + std::to_string(kMaxSeeds) + " seeds");
-        for (std::uint64_t s = lo; s <= hi; s++) {
-            if (!seen.insert(s).second)
-                throw UsageError(what + ": seed " + std::to_string(s) + " is listed twice in '" + spec + "'");
-            out.push_back(s);
-        }
-        if (comma == std::string::npos) break;
-        start = comma + 1;
-    }
-    return out;
-}
 
 double incomplete_beta(double a, double b, double x) {
     if (!(a > 0) || !(b > 0) || !(x >= 0) || !(x <= 1)) return kNaN;
@@ -208,4 +165,4 @@ BandCurve curve_band(const std::vector<SeedCurve>& seeds) {
     return out;
 }
 
-}  // namespace hsac::apps
+}  // namespace hsac::run

@@ -3,11 +3,10 @@
 #include <string>
 #include <vector>
 
-#include "apps/cli.h"
-#include "apps/sweep_stats.h"
+#include "run/sweep_stats.h"
 #include "tests/support/catch.h"
 
-namespace ha = hsac::apps;
+namespace ha = hsac::run;
 
 namespace {
 
@@ -20,7 +19,7 @@ double rel_err(double got, double want) {
 
 }  // namespace
 
-TEST_CASE("sweep stats: the Student t quantile matches the textbook table", "[apps][sweep]") {
+TEST_CASE("sweep stats: the Student t quantile matches the textbook table", "[run][sweep]") {
     // t_{0.975, df} from the issue, to 7 decimals: within half a unit of the last one
     const double issue[][2] = {{1, 12.7062047}, {2, 4.3026527},  {4, 2.7764451},
                                {9, 2.2621572},  {29, 2.0452296}, {100, 1.9839715}};
@@ -52,7 +51,7 @@ TEST_CASE("sweep stats: the Student t quantile matches the textbook table", "[ap
     REQUIRE(std::isnan(ha::student_t_quantile(0.0, 3)));
 }
 
-TEST_CASE("sweep stats: the Student t quantile matches the closed forms for df 1, 2 and 4", "[apps][sweep]") {
+TEST_CASE("sweep stats: the Student t quantile matches the closed forms for df 1, 2 and 4", "[run][sweep]") {
     for (double p : {0.51, 0.6, 0.75, 0.9, 0.95, 0.975, 0.99, 0.999, 0.999999, 0.3, 0.01}) {
         INFO("p " << p);
         // df 1 is Cauchy: tan(pi (p - 1/2)) = cot(pi (1 - p)) (exact 1 - p: no loss near p = 1);
@@ -66,7 +65,7 @@ TEST_CASE("sweep stats: the Student t quantile matches the closed forms for df 1
     }
 }
 
-TEST_CASE("sweep stats: the Student t cdf inverts its quantile for df 1 to 1000", "[apps][sweep]") {
+TEST_CASE("sweep stats: the Student t cdf inverts its quantile for df 1 to 1000", "[run][sweep]") {
     for (int df = 1; df <= 1000; df += df < 40 ? 1 : 37) {
         for (double p : {0.975, 0.9, 0.995, 0.2}) {
             const double t = ha::student_t_quantile(p, df);
@@ -78,7 +77,7 @@ TEST_CASE("sweep stats: the Student t cdf inverts its quantile for df 1 to 1000"
     REQUIRE(std::fabs(ha::student_t_cdf(1, 1) - 0.75) < 1e-15);  // Cauchy: 1/2 + atan(1)/pi
 }
 
-TEST_CASE("sweep stats: the incomplete beta function matches closed forms", "[apps][sweep]") {
+TEST_CASE("sweep stats: the incomplete beta function matches closed forms", "[run][sweep]") {
     for (double x : {0.0, 0.01, 0.3, 0.5, 0.77, 0.999, 1.0}) {
         INFO("x " << x);
         REQUIRE(std::fabs(ha::incomplete_beta(1, 1, x) - x) < 1e-14);                         // uniform
@@ -91,7 +90,7 @@ TEST_CASE("sweep stats: the incomplete beta function matches closed forms", "[ap
     REQUIRE(std::isnan(ha::incomplete_beta(1, 1, 1.5)));
 }
 
-TEST_CASE("sweep stats: sample statistics: mean, n-1 std, t interval, median", "[apps][sweep]") {
+TEST_CASE("sweep stats: sample statistics: mean, n-1 std, t interval, median", "[run][sweep]") {
     const ha::SampleStats s = ha::sample_stats({2, 4, 4, 4, 5, 5, 7, 9});
     REQUIRE(s.n == 8);
     REQUIRE(s.mean == 5);
@@ -115,28 +114,8 @@ TEST_CASE("sweep stats: sample statistics: mean, n-1 std, t interval, median", "
     REQUIRE(std::isnan(none.mean));
 }
 
-TEST_CASE("sweep stats: seed lists: ranges, lists and their mixture", "[apps][sweep]") {
-    using V = std::vector<std::uint64_t>;
-    REQUIRE(ha::seed_spec_parse("0-4") == V{0, 1, 2, 3, 4});
-    REQUIRE(ha::seed_spec_parse("0,3,5") == V{0, 3, 5});
-    REQUIRE(ha::seed_spec_parse("0-4,10") == V{0, 1, 2, 3, 4, 10});
-    REQUIRE(ha::seed_spec_parse("7") == V{7});
-    REQUIRE(ha::seed_spec_parse("3-3") == V{3});
-    REQUIRE(ha::seed_spec_parse("0-29").size() == 30);
-    REQUIRE_THROWS_WITH(ha::seed_spec_parse(""), Catch::Contains("empty seed list"));
-    REQUIRE_THROWS_WITH(ha::seed_spec_parse("0,,3"), Catch::Contains("empty item"));
-    REQUIRE_THROWS_WITH(ha::seed_spec_parse("1,"), Catch::Contains("empty item"));
-    REQUIRE_THROWS_WITH(ha::seed_spec_parse("x"), Catch::Contains("'x' is not a seed"));
-    REQUIRE_THROWS_WITH(ha::seed_spec_parse("-3"), Catch::Contains("'-3' is not a seed"));
-    REQUIRE_THROWS_WITH(ha::seed_spec_parse("1-2-3"), Catch::Contains("'1-2-3' is not a seed"));
-    REQUIRE_THROWS_WITH(ha::seed_spec_parse("5-3"), Catch::Contains("runs backwards"));
-    REQUIRE_THROWS_WITH(ha::seed_spec_parse("0-4,2"), Catch::Contains("seed 2 is listed twice"));
-    REQUIRE_THROWS_WITH(ha::seed_spec_parse("0-1000000"), Catch::Contains("more than"));
-    REQUIRE_THROWS_AS(ha::seed_spec_parse("1.5"), ha::UsageError);
-}
-
 TEST_CASE("sweep stats: the learning-curve band uses shared evaluation points and the final evaluations",
-          "[apps][sweep]") {
+          "[run][sweep]") {
     // seed a ends early (an episode budget): its final evaluation is at 25; b and c share 10 and 20
     ha::SeedCurve a{{10, 20, 25}, {0.1, 0.2, 0.8}}, b{{10, 20, 30, 35}, {0.3, 0.4, 0.5, 0.9}},
         c{{10, 20, 30, 36}, {0.2, 0.3, 0.6, 1.0}};

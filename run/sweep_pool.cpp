@@ -1,0 +1,164 @@
+#include "run/sweep_pool.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstring>
+#include <fcntl.h>
+#include <map>
+#include <sched.h>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+#include <unistd.h>
+
+#include "run/files.h"
+
+#include <sys/prctl.h>
+#include <sys/wait.h>
+
+namespace hsac::run {
+
+namespace {
+
+double now_s() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// starts `hsac train` for one seed; returns its pid
+pid_t seed_spawn(const SweepSpec& spec, const SweepSeed& s, int devnull) {
+    if (!s.resume) make_dirs(s.dir);
+    std::vector<std::string> a = {"hsac"};
+    for (auto& x : seed_train_args(spec, s)) a.push_back(std::move(x));
+    std::vector<char*> argv;
+    for (auto& x : a) argv.push_back(x.data());
+    argv.push_back(nullptr);
+    const std::string log = s.dir + "/train.log";
+    // a resumed seed keeps the log of its first part
+    const int fd =
+        ::open(log.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC | (s.resume ? O_APPEND : O_TRUNC), 0644);
+    if (fd < 0) throw std::runtime_error("cannot create '" + log + "': " + std::strerror(errno));
+    const pid_t parent = ::getpid();
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+        const int err = errno;
+        ::close(fd);
+        throw std::runtime_error(std::string("fork: ") + std::strerror(err));
+    }
+    if (pid == 0) {
+        // the child: only async-signal-safe calls until exec
+        ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+        if (::getppid() != parent) ::_exit(127);
+        ::dup2(devnull, 0);
+        ::dup2(fd, 1);
+        ::dup2(fd, 2);
+        ::execv("/proc/self/exe", argv.data());
+        const char msg[] = "hsac sweep: cannot exec /proc/self/exe\n";
+        [[maybe_unused]] const ssize_t n = ::write(2, msg, sizeof msg - 1);
+        ::_exit(127);
+    }
+    ::close(fd);
+    return pid;
+}
+
+// the pool's loop: start up to jobs children, reap one, repeat
+void pool_loop(std::vector<SweepSeed>& seeds, const SweepSpec& spec, const PoolHooks& hooks,
+               std::map<pid_t, std::size_t>& running, int devnull) {
+    std::size_t next = 0;
+    double last_progress = 0;
+    auto pending = [&] {
+        while (next < seeds.size() && seeds[next].status != SeedStatus::Pending) next++;
+        return next < seeds.size();
+    };
+    while (true) {
+        while (int(running.size()) < spec.jobs && pending()) {
+            SweepSeed& s = seeds[next];
+            s.pid = seed_spawn(spec, s, devnull);
+            s.status = SeedStatus::Running;
+            s.ran = true;
+            running[s.pid] = next;
+        }
+        if (running.empty()) return;
+        int status = 0;
+        const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+        if (pid < 0 && errno != EINTR)
+            throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+        if (pid <= 0) {
+            if (now_s() - last_progress >= 1.0) {
+                if (hooks.on_progress) hooks.on_progress();
+                last_progress = now_s();
+            }
+            ::usleep(20000);
+            continue;
+        }
+        const auto it = running.find(pid);
+        if (it == running.end()) continue;
+        const std::size_t k = it->second;
+        running.erase(it);
+        seeds[k].pid = -1;
+        hooks.on_exit(seeds[k], status);
+        if (seeds[k].status == SeedStatus::Pending) next = std::min(next, k);
+        if (hooks.on_progress) hooks.on_progress();
+        last_progress = now_s();
+    }
+}
+
+}  // namespace
+
+int default_jobs() {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (::sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0) return CPU_COUNT(&set);
+    return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+std::vector<std::string> seed_train_args(const SweepSpec& spec, const SweepSeed& s) {
+    std::vector<std::string> a = {"train"};
+    if (s.resume) {
+        a.insert(a.end(), {"--resume", s.dir, "--quiet", "--set", "threads=" + std::to_string(spec.threads)});
+        return a;
+    }
+    a.insert(a.end(), {"--env", spec.env, "--preset", spec.preset, "--seed", std::to_string(s.seed), "--out",
+                       s.dir, "--quiet"});
+    for (const auto& kv : spec.child_sets) a.insert(a.end(), {"--set", kv});
+    return a;
+}
+
+void sweep_pool_run(std::vector<SweepSeed>& seeds, const SweepSpec& spec, const PoolHooks& hooks) {
+    const int devnull = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+    std::map<pid_t, std::size_t> running;
+    try {
+        pool_loop(seeds, spec, hooks, running, devnull);
+    } catch (...) {
+        // leave no orphans behind: they would keep writing into DIR
+        for (const auto& [pid, k] : running) ::kill(pid, SIGKILL);
+        for (const auto& [pid, k] : running) ::waitpid(pid, nullptr, 0);
+        if (devnull >= 0) ::close(devnull);
+        throw;
+    }
+    if (devnull >= 0) ::close(devnull);
+}
+
+std::string file_tail(const std::string& path, int n) {
+    std::string text;
+    try {
+        text = read_file(path);
+    } catch (const std::exception&) {
+        return "  (no log at " + path + ")\n";
+    }
+    // a progress line is \r-separated; keep only what a terminal would show
+    for (char& c : text)
+        if (c == '\r') c = '\n';
+    std::vector<std::string> lines;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);)
+        if (line.find_first_not_of(" \t") != std::string::npos) lines.push_back(line);
+    std::string out;
+    for (std::size_t k = lines.size() > std::size_t(n) ? lines.size() - std::size_t(n) : 0; k < lines.size();
+         k++)
+        out += "  | " + lines[k] + "\n";
+    return out.empty() ? "  (empty log)\n" : out;
+}
+
+}  // namespace hsac::run
