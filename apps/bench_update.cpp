@@ -51,6 +51,26 @@ double learner_update_flops(const rl::Learner& L, int B) {
     return f;
 }
 
+// the learner of one measurement: the action space (K parameterised actions, or one continuous
+// component of params[0] dims when K = 0) and equal actor and critic torsos
+rl::LearnerConfig update_learner_config(int obs, int K, const std::vector<int>& params,
+                                        const std::vector<int>& hidden, int flows) {
+    rl::LearnerConfig cfg;
+    if (K > 0) {
+        cfg.space = nn::action_space_parameterised(params, -1.0f, 1.0f, flows);
+    } else {
+        nn::ContinuousComponent c;
+        c.dims = params.at(0);
+        c.flows = flows;
+        cfg.space.continuous.push_back(c);
+    }
+    cfg.obs_dim = obs;
+    cfg.actor_hidden = hidden;
+    cfg.critic_hidden = hidden;
+    cfg.seed = 1;
+    return cfg;
+}
+
 }  // namespace
 
 int bench_update(int argc, char** argv, int first) {
@@ -91,21 +111,9 @@ int bench_update(int argc, char** argv, int first) {
         throw UsageError("bench update --params: " + std::to_string(params.size()) + " entries for " +
                          std::to_string(K) + " discrete actions");
 
-    rl::LearnerConfig cfg;
-    if (K > 0) {
-        cfg.space = nn::action_space_parameterised(params, -1.0f, 1.0f, flows);
-    } else {
-        nn::ContinuousComponent c;
-        c.dims = params.at(0);
-        c.flows = flows;
-        cfg.space.continuous.push_back(c);
-    }
-    cfg.obs_dim = obs;
-    cfg.actor_hidden = hidden;
-    cfg.critic_hidden = hidden;
+    rl::LearnerConfig cfg = update_learner_config(obs, K, params, hidden, flows);
     cfg.max_batch = B;
     cfg.multipass = !args.flag("single-pass");
-    cfg.seed = 1;
     cfg.update_shards = shards;
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(T));
     rl::Learner L(cfg);
