@@ -6,22 +6,13 @@
 #include "nn/blob.h"
 #include "run/files.h"
 #include "tests/support/catch.h"
+#include "tests/support/temp_dir.h"
 
 #include <sys/stat.h>
 
-namespace {
-
-std::string temp_dir() {
-    char tmpl[] = "/tmp/hsac_test_XXXXXX";
-    const char* d = ::mkdtemp(tmpl);
-    REQUIRE(d != nullptr);
-    return d;
-}
-
-}  // namespace
-
-TEST_CASE("atomic_write replaces a file and leaves no temporary", "[apps][files]") {
-    const std::string dir = temp_dir(), path = dir + "/a.txt";
+TEST_CASE("atomic_write replaces a file and leaves no temporary", "[run][files]") {
+    const hsac::tests::TempDir tmp;
+    const std::string dir = tmp.path(), path = dir + "/a.txt";
     hsac::run::atomic_write(path, "first");
     REQUIRE(hsac::run::read_file(path) == "first");
     hsac::run::atomic_write(path, "second, longer");
@@ -29,8 +20,9 @@ TEST_CASE("atomic_write replaces a file and leaves no temporary", "[apps][files]
     REQUIRE(::access((path + ".tmp." + std::to_string(::getpid())).c_str(), F_OK) != 0);
 }
 
-TEST_CASE("a full disk during atomic_write keeps the previous file intact", "[apps][files]") {
-    const std::string dir = temp_dir(), path = dir + "/ckpt.bin";
+TEST_CASE("a full disk during atomic_write keeps the previous file intact", "[run][files]") {
+    const hsac::tests::TempDir tmp;
+    const std::string dir = tmp.path(), path = dir + "/ckpt.bin";
     hsac::run::atomic_write(path, "the good checkpoint");
     ::setenv("HSAC_FAULT_WRITE_AFTER", "4", 1);
     REQUIRE_THROWS_WITH(hsac::run::atomic_write(path, "a new checkpoint that does not fit"),
@@ -40,12 +32,13 @@ TEST_CASE("a full disk during atomic_write keeps the previous file intact", "[ap
     REQUIRE(::access((path + ".tmp." + std::to_string(::getpid())).c_str(), F_OK) != 0);
 }
 
-TEST_CASE("file errors name the path", "[apps][files]") {
+TEST_CASE("file errors name the path", "[run][files]") {
     REQUIRE_THROWS_WITH(hsac::run::read_file("/nonexistent/x.json"),
                         Catch::Matchers::Contains("/nonexistent/x.json"));
     REQUIRE_THROWS_WITH(hsac::run::atomic_write("/nonexistent/dir/x.json", "x"),
                         Catch::Matchers::Contains("/nonexistent/dir"));
-    const std::string dir = temp_dir();
+    const hsac::tests::TempDir tmp;
+    const std::string dir = tmp.path();
     hsac::run::make_dirs(dir + "/a/b/c");
 
     struct stat st {};
@@ -55,7 +48,7 @@ TEST_CASE("file errors name the path", "[apps][files]") {
     REQUIRE_THROWS(hsac::run::make_dirs(dir + "/file/sub"));
 }
 
-TEST_CASE("fnv1a64 matches the published test vectors", "[apps][files]") {
+TEST_CASE("fnv1a64 matches the published test vectors", "[run][files]") {
     REQUIRE(hsac::nn::fnv1a64("") == 0xcbf29ce484222325ull);
     REQUIRE(hsac::nn::fnv1a64("a") == 0xaf63dc4c8601ec8cull);
     REQUIRE(hsac::nn::fnv1a64("foobar") == 0x85944171f73967e8ull);
