@@ -2,6 +2,7 @@
 add_library(hsac_app STATIC
     cli.cpp
     cmd_train.cpp
+    cmd_eval.cpp
     cmd_sweep.cpp
     curves.cpp
     run_wiring.cpp

@@ -27,13 +27,6 @@ namespace hsac::apps {
 
 namespace {
 
-std::unique_ptr<rl::Trainer> make_trainer(const RunConfig& cfg) {
-    const envs::EnvInfo& env = env_info(cfg.env);
-    return std::make_unique<rl::Trainer>(
-        cfg.learner, cfg.trainer, env_create(env, cfg.trainer.num_envs, cfg.seed),
-        [&env](std::uint64_t seed, int n) { return env_create(env, n, seed); });
-}
-
 // time left at the current rate, to whichever budget (env steps or episodes) is met first
 double eta_s(const rl::TrainerConfig& t, const rl::TrainMetrics& m) {
     double done = double(m.env_steps) / double(t.total_env_steps);
@@ -207,7 +200,7 @@ int cmd_train(int argc, char** argv, int first) {
     const bool quiet = args.flag("quiet");
     const std::int64_t stop_at = args.integer("stop-at", 0, 0, (1LL << 62));
 
-    auto trainer = make_trainer(cfg);
+    auto trainer = trainer_create(cfg);
     if (!s.resume_state.empty()) {
         try {
             trainer->load_state(s.resume_state);
@@ -236,51 +229,6 @@ int cmd_train(int argc, char** argv, int first) {
     run::atomic_write(s.dir + "/summary.json", summary.dump(2) + "\n");
     print_result(cfg, s.dir, m, summary);
     if (args.flag("json")) std::printf("%s\n", summary.dump().c_str());
-    return 0;
-}
-
-int cmd_eval(int argc, char** argv, int first) {
-    Args args("eval",
-              {{"checkpoint", "PATH", "a checkpoint file (DIR/checkpoints/latest.bin)"},
-               {"episodes", "N", "evaluation episodes", "1000"},
-               {"seed", "N", "evaluation seed", "12345"},
-               {"stochastic", "", "sample actions instead of the deterministic policy"},
-               {"json", "", "print one JSON object as the last line"}},
-              argc, argv, first);
-    if (args.help()) {
-        std::printf("%s",
-                    args.usage("Evaluates a checkpoint: argmax discrete action, tanh of the mean parameters.")
-                        .c_str());
-        return 0;
-    }
-    if (!args.has("checkpoint")) throw UsageError("eval: --checkpoint PATH is required");
-    std::string state;
-    RunConfig cfg = checkpoint_load(args.str("checkpoint", ""), state);
-    if (args.flag("stochastic")) cfg.trainer.eval_mode = rl::ActMode::Stochastic;
-    auto trainer = make_trainer(cfg);
-    try {
-        trainer->load_state(state);
-    } catch (const std::exception& e) {
-        throw UsageError(std::string("eval: ") + e.what());
-    }
-    const int episodes = static_cast<int>(args.integer("episodes", 1000, 1, 100000000));
-    const std::uint64_t seed = std::uint64_t(args.integer("seed", 12345, 0, (1LL << 62)));
-    const rl::EvalResult e = trainer->evaluate(episodes, seed);
-    std::printf("%s: %d episodes, return %.4f ± %.4f, length %.2f", cfg.env.c_str(), e.episodes,
-                e.return_mean, e.return_std, e.length_mean);
-    const char* success = env_info(cfg.env).success_label;
-    if (success) std::printf(", %s %.4f", success, e.success_rate);
-    std::printf("\n");
-    if (args.flag("json")) {
-        nlohmann::json j = {{"env", cfg.env},
-                            {"episodes", e.episodes},
-                            {"eval_return_mean", e.return_mean},
-                            {"eval_return_std", e.return_std},
-                            {"eval_length_mean", e.length_mean},
-                            {"env_steps", trainer->env_steps()}};
-        if (success) j["eval_goal_rate"] = e.success_rate;
-        std::printf("%s\n", j.dump().c_str());
-    }
     return 0;
 }
 

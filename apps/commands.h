@@ -7,6 +7,7 @@ namespace hsac::apps {
 int cmd_bench(int argc, char** argv, int first);
 int cmd_train(int argc, char** argv, int first);
 int cmd_eval(int argc, char** argv, int first);
+int cmd_export(int argc, char** argv, int first);
 int cmd_replay(int argc, char** argv, int first);
 int cmd_toy(int argc, char** argv, int first);
 int cmd_sweep(int argc, char** argv, int first);

@@ -10,6 +10,13 @@
 
 namespace hsac::apps {
 
+std::unique_ptr<rl::Trainer> trainer_create(const RunConfig& cfg) {
+    const envs::EnvInfo& env = env_info(cfg.env);
+    return std::make_unique<rl::Trainer>(
+        cfg.learner, cfg.trainer, env_create(env, cfg.trainer.num_envs, cfg.seed),
+        [&env](std::uint64_t seed, int n) { return env_create(env, n, seed); });
+}
+
 std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state) {
     return run::checkpoint_encode({config_to_json(cfg).dump(), trainer_state});
 }

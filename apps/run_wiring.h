@@ -3,14 +3,19 @@
 // configuration, the env registry and the learner.
 #pragma once
 
+#include <memory>
 #include <string>
 
 #include "apps/train_config.h"
 #include "rl/learner.h"
+#include "rl/trainer.h"
 #include "run/metrics.h"
 #include "run/summary.h"
 
 namespace hsac::apps {
+
+// the trainer of a configuration, on training envs from the registry (evaluations on fresh ones)
+std::unique_ptr<rl::Trainer> trainer_create(const RunConfig& cfg);
 
 // a checkpoint of this configuration and trainer state (file bytes)
 std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state);

@@ -22,6 +22,12 @@ inline int evaluate_num_envs(int max_envs, int episodes) {
     return std::min(max_envs, episodes);
 }
 
+// the seed of a run's evaluation after env_steps training steps (the trainer's periodic and final
+// evaluations, and `hsac eval`'s default, so it reproduces the run's number)
+inline std::uint64_t evaluation_seed(std::uint64_t run_seed, std::int64_t env_steps) {
+    return run_seed * 1000003 + std::uint64_t(env_steps);
+}
+
 // Runs `episodes` whole episodes of the policy pol with parameters params (pol's block, as
 // nn::policy_layout laid it out) on env, a freshly created batch of M = env.num_envs() envs
 // (reset here first). Env i runs episodes i, i + M, ..., so short episodes are not

@@ -230,7 +230,7 @@ void Trainer::commit(const TrainerHooks& hooks) {
         TrainMetrics m = metrics(now);
         const double te = now_s();
         m.eval = evaluate(final ? tcfg_.final_eval_episodes : tcfg_.eval_episodes,
-                          tcfg_.seed * 1000003 + std::uint64_t(count_.env_steps));
+                          evaluation_seed(tcfg_.seed, count_.env_steps));
         time_.eval_s += now_s() - te;
         m.eval_s = time_.eval_s;
         collapse_monitor_take(m.action_freq, m.head_log_std, monitor_, learner_->layout());

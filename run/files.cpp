@@ -80,6 +80,19 @@ std::string read_file(const std::string& path) {
     return ss.str();
 }
 
+std::string read_file(const std::string& path, std::size_t max_bytes) {
+    struct stat st {};
+
+    if (::stat(path.c_str(), &st) != 0) fail("cannot open", path, errno);
+    if (S_ISDIR(st.st_mode)) throw std::runtime_error("'" + path + "' is a directory, not a file");
+    if (!S_ISREG(st.st_mode)) throw std::runtime_error("'" + path + "' is not a regular file");
+    if (std::size_t(st.st_size) > max_bytes)
+        throw std::runtime_error("'" + path + "' has " + std::to_string(st.st_size) +
+                                 " bytes, more than the " + std::to_string(max_bytes) +
+                                 " such a file can have");
+    return read_file(path);
+}
+
 void make_dirs(const std::string& dir) {
     if (dir.empty()) return;
     std::string cur;

@@ -2,6 +2,7 @@
 // file behind: write to a temporary sibling, fsync, rename over the target, fsync the directory.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -14,6 +15,10 @@ void atomic_write(const std::string& path, std::string_view bytes);
 
 // the whole file; throws std::runtime_error naming the path when it cannot be read
 std::string read_file(const std::string& path);
+
+// the whole file when it is a regular file of at most max_bytes; refuses a directory, a device or
+// stream (/dev/zero), and a larger file by name before reading it (std::runtime_error)
+std::string read_file(const std::string& path, std::size_t max_bytes);
 
 // creates dir and its parents (mode 0755); throws on failure
 void make_dirs(const std::string& dir);

@@ -124,5 +124,6 @@ set_tests_properties(apps/kill_resume PROPERTIES TIMEOUT 600)
 # hsac sweep end to end: a tiny three-seed sweep, a rerun that trains nothing, a lost summary that
 # retrains one seed, a partial seed that resumes, a failing seed, and refused input (exit 2)
 add_test(NAME apps/registry_env COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/registry_env.sh $<TARGET_FILE:hsac>)
+add_test(NAME apps/policy_export COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/policy_export.sh $<TARGET_FILE:hsac>)
 add_test(NAME apps/sweep COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep.sh $<TARGET_FILE:hsac>)
 set_tests_properties(apps/sweep PROPERTIES TIMEOUT 600)

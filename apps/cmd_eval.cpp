@@ -1,0 +1,173 @@
+// `hsac eval` and `hsac export` (DESIGN.md §4). Both sources of a policy, a run's checkpoint and a
+// policy file, are evaluated by the same function on the same envs (evaluate_policy_file), so
+// `hsac export` then `hsac eval --policy` gives exactly the number of `hsac eval --checkpoint`; by
+// default with the run's final-evaluation protocol (episodes, envs, seed), which reproduces the
+// run's summary.json. Deterministic unless --mode stochastic.
+#include <cinttypes>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+
+#include "apps/cli.h"
+#include "apps/commands.h"
+#include "apps/env_adapter.h"
+#include "apps/run_wiring.h"
+#include "nn/policy_file.h"
+#include "rl/evaluate.h"
+#include "run/files.h"
+
+#include <nlohmann/json.hpp>
+
+namespace hsac::apps {
+
+namespace {
+
+// the policy of a checkpoint as a policy file holds it; env_steps receives the checkpoint's
+nn::PolicyFile policy_of_checkpoint(const std::string& path, std::int64_t& env_steps) {
+    std::string state;
+    const RunConfig cfg = checkpoint_load(path, state);
+    auto trainer = trainer_create(cfg);
+    try {
+        trainer->load_state(state);
+    } catch (const std::exception& e) {
+        throw UsageError("checkpoint '" + path + "': " + e.what());
+    }
+    env_steps = trainer->env_steps();
+    rl::Learner& learner = trainer->learner();
+    nn::PolicyFile f;
+    f.env = cfg.env;
+    f.eval.envs = cfg.trainer.eval_envs;
+    f.eval.episodes = cfg.trainer.final_eval_episodes;
+    f.eval.seed = rl::evaluation_seed(cfg.seed, env_steps);
+    f.spec = learner.policy().spec;
+    f.params.assign(learner.actor_params(), learner.actor_params() + learner.actor_size());
+    return f;
+}
+
+nn::PolicyFile policy_read(const std::string& path) {
+    try {
+        return nn::policy_file_decode(run::read_file(path, nn::kPolicyMaxBytes), "policy file '" + path + "'");
+    } catch (const std::runtime_error& e) {
+        throw UsageError(e.what());
+    }
+}
+
+// the env a policy file names, refused when its observation or actions differ from the env's
+const envs::EnvInfo& policy_env(const nn::PolicyFile& f) {
+    const envs::EnvInfo& env = env_info(f.env);
+    const nn::ActionSpace want = env_action_space(env, 0);
+    bool same = f.spec.obs == env.spec->obs_dim && f.spec.space.discrete == want.discrete &&
+                f.spec.space.continuous.size() == want.continuous.size();
+    for (std::size_t j = 0; same && j < want.continuous.size(); j++) {
+        const nn::ContinuousComponent &a = f.spec.space.continuous[j], &b = want.continuous[j];
+        same = a.dims == b.dims && a.mode == b.mode && a.discrete == b.discrete && a.action == b.action;
+    }
+    if (!same)
+        throw UsageError("policy file: its observation or action space is not that of env '" + f.env + "' (" +
+                         nn::action_space_describe(f.spec.space) + ")");
+    return env;
+}
+
+rl::EvalResult evaluate_policy_file(const nn::PolicyFile& f, int episodes, std::uint64_t seed, rl::ActMode mode) {
+    const envs::EnvInfo& env = policy_env(f);
+    nn::ParamLayout layout;
+    const nn::Policy pol = nn::policy_layout(layout, f.spec);
+    auto batch = env_create(env, rl::evaluate_num_envs(f.eval.envs, episodes), seed);
+    return rl::evaluate_policy(pol, f.params.data(), *batch, episodes, seed, mode);
+}
+
+rl::ActMode mode_arg(const Args& args) {
+    const std::string m = args.str("mode", "deterministic");
+    if (m == "deterministic") return rl::ActMode::Deterministic;
+    if (m == "stochastic") return rl::ActMode::Stochastic;
+    throw UsageError("eval --mode: '" + m.substr(0, 80) + "' is not deterministic or stochastic");
+}
+
+void print_eval(const nn::PolicyFile& f, const rl::EvalResult& e, const char* mode, std::uint64_t seed,
+                std::int64_t env_steps, bool json) {
+    const char* success = env_info(f.env).success_label;
+    std::printf("%s: %d episodes (%s, seed %" PRIu64 "), return %.4f ± %.4f, length %.2f", f.env.c_str(),
+                e.episodes, mode, seed, e.return_mean, e.return_std, e.length_mean);
+    if (success) std::printf(", %s %.4f", success, e.success_rate);
+    std::printf("\n");
+    if (!json) return;
+    nlohmann::json j = {{"env", f.env},
+                        {"mode", mode},
+                        {"seed", seed},
+                        {"episodes", e.episodes},
+                        {"eval_envs", rl::evaluate_num_envs(f.eval.envs, e.episodes)},
+                        {"eval_return_mean", e.return_mean},
+                        {"eval_return_std", e.return_std},
+                        {"eval_length_mean", e.length_mean}};
+    if (env_steps >= 0) j["env_steps"] = env_steps;
+    if (success) j["eval_goal_rate"] = e.success_rate;
+    std::printf("%s\n", j.dump().c_str());
+}
+
+}  // namespace
+
+int cmd_eval(int argc, char** argv, int first) {
+    Args args("eval",
+              {{"checkpoint", "PATH", "a checkpoint file (DIR/checkpoints/latest.bin)"},
+               {"policy", "FILE", "a policy file (hsac export)"},
+               {"episodes", "N", "evaluation episodes", "the run's final evaluation's"},
+               {"seed", "N", "evaluation seed", "the run's final evaluation's"},
+               {"mode", "M", "deterministic (argmax, mean action) or stochastic (sampled)", "deterministic"},
+               {"json", "", "print one JSON object as the last line"}},
+              argc, argv, first);
+    if (args.help()) {
+        std::printf("%s", args.usage("Evaluates a run's policy from a checkpoint or a policy file. By default with\n"
+                                     "the run's final-evaluation protocol (episodes, envs, seed), which reproduces\n"
+                                     "its summary.json; both sources give the same number for the same options.")
+                              .c_str());
+        return 0;
+    }
+    if (args.has("checkpoint") == args.has("policy"))
+        throw UsageError("eval: give one of --checkpoint PATH and --policy FILE");
+    const rl::ActMode mode = mode_arg(args);
+    std::int64_t env_steps = -1;
+    const nn::PolicyFile f = args.has("checkpoint") ? policy_of_checkpoint(args.str("checkpoint", ""), env_steps)
+                                                    : policy_read(args.str("policy", ""));
+    const int episodes = static_cast<int>(args.integer("episodes", f.eval.episodes, 1, 100000000));
+    const std::uint64_t seed = std::uint64_t(args.integer("seed", std::int64_t(f.eval.seed), 0, INT64_MAX));
+    const rl::EvalResult e = evaluate_policy_file(f, episodes, seed, mode);
+    print_eval(f, e, mode == rl::ActMode::Stochastic ? "stochastic" : "deterministic", seed, env_steps,
+               args.flag("json"));
+    return 0;
+}
+
+int cmd_export(int argc, char** argv, int first) {
+    Args args("export",
+              {{"checkpoint", "PATH", "a checkpoint file (DIR/checkpoints/latest.bin)"},
+               {"out", "FILE", "the policy file to write"},
+               {"json", "", "print one JSON object as the last line"}},
+              argc, argv, first);
+    if (args.help()) {
+        std::printf("%s", args.usage("Writes a run's policy alone (nn/policy_file.h): the env's name, observation\n"
+                                     "size, action space with bounds, network shape and actor parameters, with\n"
+                                     "the run's final-evaluation protocol; versioned and checksummed. hsac eval\n"
+                                     "--policy FILE evaluates it without a trainer.")
+                              .c_str());
+        return 0;
+    }
+    if (!args.has("checkpoint")) throw UsageError("export: --checkpoint PATH is required");
+    if (!args.has("out") || args.str("out", "").empty()) throw UsageError("export: --out FILE is required");
+    std::int64_t env_steps = -1;
+    const std::string out = args.str("out", "");
+    const nn::PolicyFile f = policy_of_checkpoint(args.str("checkpoint", ""), env_steps);
+    const std::string bytes = nn::policy_file_encode(f);
+    run::atomic_write(out, bytes);
+    std::printf("%s: policy of %s after %" PRId64 " env steps (%zu parameters, %zu bytes)\n", out.c_str(),
+                f.env.c_str(), env_steps, f.params.size(), bytes.size());
+    if (args.flag("json")) {
+        const nlohmann::json j = {{"out", out},
+                                  {"env", f.env},
+                                  {"env_steps", env_steps},
+                                  {"parameters", f.params.size()},
+                                  {"bytes", bytes.size()}};
+        std::printf("%s\n", j.dump().c_str());
+    }
+    return 0;
+}
+
+}  // namespace hsac::apps
