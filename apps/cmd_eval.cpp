@@ -46,7 +46,8 @@ nn::PolicyFile policy_of_checkpoint(const std::string& path, std::int64_t& env_s
 
 nn::PolicyFile policy_read(const std::string& path) {
     try {
-        return nn::policy_file_decode(run::read_file(path, nn::kPolicyMaxBytes), "policy file '" + path + "'");
+        return nn::policy_file_decode(run::read_file(path, nn::kPolicyMaxBytes),
+                                      "policy file '" + path + "'");
     } catch (const std::runtime_error& e) {
         throw UsageError(e.what());
     }
@@ -68,7 +69,8 @@ const envs::EnvInfo& policy_env(const nn::PolicyFile& f) {
     return env;
 }
 
-rl::EvalResult evaluate_policy_file(const nn::PolicyFile& f, int episodes, std::uint64_t seed, rl::ActMode mode) {
+rl::EvalResult evaluate_policy_file(const nn::PolicyFile& f, int episodes, std::uint64_t seed,
+                                    rl::ActMode mode) {
     const envs::EnvInfo& env = policy_env(f);
     nn::ParamLayout layout;
     const nn::Policy pol = nn::policy_layout(layout, f.spec);
@@ -116,18 +118,20 @@ int cmd_eval(int argc, char** argv, int first) {
                {"json", "", "print one JSON object as the last line"}},
               argc, argv, first);
     if (args.help()) {
-        std::printf("%s", args.usage("Evaluates a run's policy from a checkpoint or a policy file. By default with\n"
-                                     "the run's final-evaluation protocol (episodes, envs, seed), which reproduces\n"
-                                     "its summary.json; both sources give the same number for the same options.")
-                              .c_str());
+        std::printf(
+            "%s", args.usage("Evaluates a run's policy from a checkpoint or a policy file. By default with\n"
+                             "the run's final-evaluation protocol (episodes, envs, seed), which reproduces\n"
+                             "its summary.json; both sources give the same number for the same options.")
+                      .c_str());
         return 0;
     }
     if (args.has("checkpoint") == args.has("policy"))
         throw UsageError("eval: give one of --checkpoint PATH and --policy FILE");
     const rl::ActMode mode = mode_arg(args);
     std::int64_t env_steps = -1;
-    const nn::PolicyFile f = args.has("checkpoint") ? policy_of_checkpoint(args.str("checkpoint", ""), env_steps)
-                                                    : policy_read(args.str("policy", ""));
+    const nn::PolicyFile f = args.has("checkpoint")
+                                 ? policy_of_checkpoint(args.str("checkpoint", ""), env_steps)
+                                 : policy_read(args.str("policy", ""));
     const int episodes = static_cast<int>(args.integer("episodes", f.eval.episodes, 1, 100000000));
     const std::uint64_t seed = std::uint64_t(args.integer("seed", std::int64_t(f.eval.seed), 0, INT64_MAX));
     const rl::EvalResult e = evaluate_policy_file(f, episodes, seed, mode);
@@ -143,11 +147,12 @@ int cmd_export(int argc, char** argv, int first) {
                {"json", "", "print one JSON object as the last line"}},
               argc, argv, first);
     if (args.help()) {
-        std::printf("%s", args.usage("Writes a run's policy alone (nn/policy_file.h): the env's name, observation\n"
-                                     "size, action space with bounds, network shape and actor parameters, with\n"
-                                     "the run's final-evaluation protocol; versioned and checksummed. hsac eval\n"
-                                     "--policy FILE evaluates it without a trainer.")
-                              .c_str());
+        std::printf("%s",
+                    args.usage("Writes a run's policy alone (nn/policy_file.h): the env's name, observation\n"
+                               "size, action space with bounds, network shape and actor parameters, with\n"
+                               "the run's final-evaluation protocol; versioned and checksummed. hsac eval\n"
+                               "--policy FILE evaluates it without a trainer.")
+                        .c_str());
         return 0;
     }
     if (!args.has("checkpoint")) throw UsageError("export: --checkpoint PATH is required");

@@ -60,8 +60,10 @@ std::vector<std::string> metrics_row(const MetricsSpec& spec, const rl::TrainMet
                                " heads for " + std::to_string(nf) + " and " + std::to_string(spec.heads) +
                                " columns");
     const double w = std::max(m.wall_s, 1e-9);
-    // a temperature is never 0 after an update (it is clamped to [1e-6, 1e3]): zero means none yet
+    // a temperature is never 0 after an update (it is clamped to [1e-6, 1e3]): zero means none yet,
+    // and then the update statistics are empty cells, not zeros a plot would draw
     const bool updated = m.last.alpha_d != 0 || m.last.alpha_c != 0;
+    const auto stat = [updated](double v) { return updated ? fmt("%.6g", v) : std::string(); };
     // the formats of the first writer, so files from before and after compare cell by cell
     std::vector<std::string> r = {fmt_int(m.env_steps),
                                   fmt_int(m.updates),
@@ -73,13 +75,13 @@ std::vector<std::string> metrics_row(const MetricsSpec& spec, const rl::TrainMet
                                   fmt("%.6g", m.train_return_mean),
                                   fmt("%.6g", updated ? m.last.alpha_d : spec.start_alpha_d),
                                   fmt("%.6g", updated ? m.last.alpha_c : spec.start_alpha_c),
-                                  fmt("%.6g", m.last.entropy_d),
-                                  fmt("%.6g", m.last.entropy_c),
+                                  stat(m.last.entropy_d),
+                                  stat(m.last.entropy_c),
                                   fmt("%.6g", spec.target_entropy_d),
                                   fmt("%.6g", spec.target_entropy_c),
-                                  fmt("%.6g", m.last.critic_loss),
-                                  fmt("%.6g", m.last.actor_loss),
-                                  fmt("%.6g", m.last.q_mean),
+                                  stat(m.last.critic_loss),
+                                  stat(m.last.actor_loss),
+                                  stat(m.last.q_mean),
                                   fmt("%.1f", double(m.env_steps) / w),
                                   fmt("%.1f", double(m.updates) / w)};
     for (int k = 0; k < nf; k++)

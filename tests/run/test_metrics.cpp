@@ -84,13 +84,15 @@ TEST_CASE("metrics.csv: rows keep the first writer's number formats", "[run][met
                                            "-0.428149", "0.347952",  "1000.0",   "998.4",     "0.423",
                                            "0.57467",   "0.0023333", "-0.42319", "-1.2998",   "-1.107"};
     CHECK(r == want);
-    // a success rate as std::to_string writes it; temperatures before any update are the start ones
+    // a success rate as std::to_string writes it; before any update the temperatures are the start
+    // ones and the update statistics (entropies, losses, Q) empty cells
     const auto g = hr::metrics_row(platform_like(true), row_at(1000, false));
     CHECK(g[5] == "0.300000");
     CHECK(g[8] == "0.2");
     CHECK(g[9] == "0.25");
-    CHECK(g[10] == "0");
-    // frequencies the trainer does not report (components after the first) are empty cells
+    for (int c : {10, 11, 14, 15, 16}) CHECK(g[std::size_t(c)].empty());
+    CHECK(g[12] == "0.5");  // the targets are known before any update
+    // frequencies the trainer does not report are empty cells
     hr::MetricsSpec multi = platform_like(false);
     multi.discrete_actions = {3, 2};
     const auto pm = hr::metrics_row(multi, row_at(1000, true));
