@@ -354,7 +354,7 @@ void config_finalise(RunConfig& cfg) {
     cfg.learner.seed = cfg.seed;
     cfg.trainer.seed = cfg.seed;
     try {
-        rl::config_range_check("flows", cfg.flows);
+        rl::config_range_check("flows", cfg.flows, "config");
     } catch (const std::invalid_argument& e) {
         throw UsageError(e.what());
     }

@@ -30,8 +30,9 @@ std::string config_range_text(const ConfigRange& r);
 // a value as a config text: integers in full, others with up to 17 significant digits
 std::string config_number_text(double v, bool integer);
 
-// throws std::invalid_argument "key 'tau' = 2 is outside (0, 1]" for a value outside the key's range
-// or not finite; a key without a range is a logic error
-void config_range_check(std::string_view key, double v);
+// throws std::invalid_argument "<what>: key 'tau' = 2 is outside (0, 1]" for a value outside the
+// key's range or not finite ("what" names the config, e.g. "learner config"); a key without a range
+// is a logic error
+void config_range_check(std::string_view key, double v, std::string_view what);
 
 }  // namespace hsac::rl

@@ -66,13 +66,7 @@ void zero_any(T* x, std::size_t n) {
 void learner_config_validate(const LearnerConfig& cfg) {
     auto bad = [](const std::string& what) { throw std::invalid_argument("learner config: " + what); };
     // the ranges of rl/config_range.h, by config key
-    const auto range = [](const char* key, double v) {
-        try {
-            config_range_check(key, v);
-        } catch (const std::invalid_argument& e) {
-            throw std::invalid_argument(std::string("learner config: ") + e.what());
-        }
-    };
+    const auto range = [](const char* key, double v) { config_range_check(key, v, "learner config"); };
     nn::action_space_validate(cfg.space);
     if (cfg.space.discrete.size() > 1) {
         if (cfg.space.discrete.size() > 64) bad("at most 64 discrete components");

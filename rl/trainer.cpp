@@ -36,13 +36,7 @@ constexpr int kEnvGrain = 4;
 void trainer_config_validate(const TrainerConfig& c) {
     auto bad = [](const std::string& what) { throw std::invalid_argument("trainer config: " + what); };
     // the ranges of rl/config_range.h, by config key
-    const auto range = [](const char* key, double v) {
-        try {
-            config_range_check(key, v);
-        } catch (const std::invalid_argument& e) {
-            throw std::invalid_argument(std::string("trainer config: ") + e.what());
-        }
-    };
+    const auto range = [](const char* key, double v) { config_range_check(key, v, "trainer config"); };
     range("num_envs", c.num_envs);
     range("total_env_steps", double(c.total_env_steps));
     range("total_episodes", double(c.total_episodes));
