@@ -19,6 +19,10 @@
 //   reset(State&, Rng&)            starts an episode: the state must be a function of the stream
 //   step(State&, Rng&, const int32_t* ad, const double* params) → TaskStep
 //   observe(float* obs, const State&), unscale(double* params, const float* scaled)
+//   valid(const State&) → bool     a state read from a checkpoint can be stepped: every double finite
+//                                  and within the task's physical bounds, every counter in range
+//                                  (batch_load refuses the others by env; bounded values also bound
+//                                  every physics loop, see each task)
 //
 // Env lifecycle (envs/README.md "State that lives on the heap"). States are constructed and
 // destroyed with the batch, serially (env_batch_create and the destructor; Box2D worlds must not be
@@ -62,6 +66,11 @@ inline void seed_env_rng(StreamRng& r, std::uint64_t seed, std::uint64_t id) {
 
 inline void seed_env_rng(NumpyRng& r, std::uint64_t seed, std::uint64_t id) {
     r = numpy_rng_from_seed(seed + id);
+}
+
+// lo ≤ v ≤ hi, false for NaN (the tasks' valid() hooks)
+inline bool within(double v, double lo, double hi) {
+    return v >= lo && v <= hi;
 }
 
 template <class Task>
@@ -262,6 +271,9 @@ void batch_load(EnvBatch<Task, Rng>& b, std::string_view bytes) {
     detail::bytes_get(bytes, pos, rng.data(), un * sizeof(Rng), "the env streams");
     detail::bytes_get(bytes, pos, steps.data(), un * sizeof(int), "the step counters");
     for (int i = 0; i < n; i++)
+        if (!rng_valid(rng[std::size_t(i)]))
+            throw std::runtime_error("env state: env " + std::to_string(i) + "'s random stream is not valid");
+    for (int i = 0; i < n; i++)
         if (steps[i] < 0 || steps[i] >= spec.max_episode_steps)
             throw std::runtime_error("env state: env " + std::to_string(i) + " step counter " +
                                      std::to_string(steps[i]) + " is outside [0, " +
@@ -271,14 +283,28 @@ void batch_load(EnvBatch<Task, Rng>& b, std::string_view bytes) {
     nb.episode_step = steps;
     if constexpr (kPlainState<Task>) {
         detail::bytes_get(bytes, pos, nb.state.data(), un * sizeof(typename Task::State), "the env states");
+        for (int i = 0; i < n; i++)
+            if (!Task::valid(nb.state[std::size_t(i)]))
+                throw std::runtime_error("env state: env " + std::to_string(i) +
+                                         "'s state is not valid (non-finite, out of the task's bounds or "
+                                         "a counter out of range)");
     } else {
         detail::bytes_get(bytes, pos, nb.reset_rng.data(), un * sizeof(Rng), "the episode streams");
         detail::bytes_get(bytes, pos, nb.log_d.data(), nb.log_d.size() * sizeof(std::int32_t),
                           "the action log");
         detail::bytes_get(bytes, pos, nb.log_p.data(), nb.log_p.size() * sizeof(float), "the parameter log");
-        // rebuild each env: reset from its episode's stream, replay the episode's actions
+        // rebuild each env: reset from its episode's stream, replay the episode's actions (valid
+        // streams and actions, so the rebuilt state is one the task reached itself)
         const int dw = action_discrete_width(spec.action), np = spec.action.num_params;
         for (int i = 0; i < n; i++) {
+            if (!rng_valid(nb.reset_rng[std::size_t(i)]))
+                throw std::runtime_error("env state: env " + std::to_string(i) +
+                                         "'s episode stream is not valid");
+            const std::size_t p0 = std::size_t(i) * std::size_t(spec.max_episode_steps) * std::size_t(np);
+            for (std::size_t j = p0; j < p0 + std::size_t(steps[i]) * std::size_t(np); j++)
+                if (!within(nb.log_p[j], -1.0, 1.0))
+                    throw std::runtime_error("env state: env " + std::to_string(i) +
+                                             " logged parameter is not finite or outside [-1, 1]");
             for (int j = 0; j < (spec.action.num_discrete > 0 ? steps[i] * dw : 0); j++) {
                 const std::int32_t k =
                     nb.log_d[std::size_t(i) * std::size_t(spec.max_episode_steps) * dw + j];

@@ -65,6 +65,12 @@ struct ComboTask {
     }
 
     static void unscale(double* params, const float* scaled) { params[0] = scaled[0]; }
+
+    // the targets are choices (a < 3, b < 2), x in [−1, 1], the step counter within the episode
+    static bool valid(const State& s) {
+        return s.a >= 0 && s.a < 3 && s.b >= 0 && s.b < 2 && s.t >= 0 && s.t < kComboSpec.max_episode_steps &&
+               within(s.x, -1, 1);
+    }
 };
 
 HSAC_ENV_BATCH_EXTERN(ComboTask, StreamRng)

@@ -321,6 +321,11 @@ GoalStepResult goal_step(GoalState& state, Rng& rng, int k, const double* params
         r.reward = f.reward;
         r.terminal = f.end;
         if (f.end) break;
+        if (r.frames >= kGoalMaxFrames) {
+            r.reward = goal_penalty(s);
+            r.terminal = true;
+            break;
+        }
         // KICK_TO ends once the ball has (nearly) stopped within reach; a shot runs to the episode's end
         if (k == 0 && sqrt_less_equal(s.b.vx * s.b.vx + s.b.vy * s.b.vy, 0.1) && can_kick(s)) break;
     }

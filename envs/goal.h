@@ -38,6 +38,7 @@ struct GoalState {
 inline constexpr int kGoalRawObsDim = 14;
 inline constexpr int kGoalObsDim = 17;
 inline constexpr int kGoalTimeLimit = 100;
+inline constexpr int kGoalMaxFrames = 100000;
 inline constexpr double kGoalRewardScale = 1.0 / 50.0;
 
 inline constexpr float kGoalParamLow[] = {0, -15, -7.01f, -7.01f}, kGoalParamHigh[] = {40, 15, 7.01f, 7.01f};
@@ -71,6 +72,8 @@ template <class Rng>
 GoalFrame goal_frame(GoalState& s, Rng& rng, int k, double kick_x, double shoot_y);
 
 // one step (§4); params = (kickto_x, kickto_y, shoot1_y, shoot2_y), clipped here; k ∈ {0, 1, 2}
+// A step still running after kGoalMaxFrames frames (only from a non-finite input) ends the episode
+// there, with the distance penalty, so no input can keep the loop running.
 template <class Rng>
 GoalStepResult goal_step(GoalState& s, Rng& rng, int k, const double* params);
 
@@ -124,6 +127,16 @@ struct GoalTask {
     }
 
     static void observe(float* obs, const State& s) { goal_observe_mpdqn(obs, s); }
+
+    // every value finite and loosely bounded (the field is 40 × 30; |o| ≤ 1000 also bounds the angle
+    // normalisation's loops), the step counter in [0, 100)
+    static bool valid(const State& s) {
+        for (const GoalBody* b : {&s.p, &s.g, &s.b})
+            if (!(within(b->x, -1e3, 1e3) && within(b->y, -1e3, 1e3) && within(b->vx, -1e3, 1e3) &&
+                  within(b->vy, -1e3, 1e3) && within(b->o, -1e3, 1e3)))
+                return false;
+        return s.time >= 0 && s.time < kGoalTimeLimit;
+    }
 
     static void unscale(double* params, const float* scaled) { goal_unscale_params(params, scaled); }
 };

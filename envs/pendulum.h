@@ -68,6 +68,12 @@ struct PendulumTask {
 
     static void observe(float* obs, const State& s) { pendulum_observe(obs, s); }
 
+    // finite, the speed within its clip; the angle is not wrapped (it moves at most 80 rad an
+    // episode from [−π, π]), so loosely bounded
+    static bool valid(const State& s) {
+        return within(s.th, -1e3, 1e3) && within(s.thdot, -kPendulumMaxSpeed, kPendulumMaxSpeed);
+    }
+
     static void unscale(double* params, const float* scaled) { pendulum_unscale_params(params, scaled); }
 };
 

@@ -217,6 +217,10 @@ PlatformStepResult platform_step(PlatformState& state, Rng& rng, int k, const do
         r.reward = f.reward;
         r.terminal = f.terminal;
         if (f.terminal) break;
+        if (r.frames >= kPlatformMaxFrames) {
+            r.terminal = true;
+            break;
+        }
         if (k == 0) {
             // a float countdown: 20 subtractions of 0.05 leave −3.2e−16, so RUN lasts 20 frames
             t_left = t_left - kDt;

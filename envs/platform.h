@@ -29,6 +29,7 @@ struct PlatformState {
 };                          // 64 B
 
 inline constexpr int kPlatformObsDim = 9;
+inline constexpr int kPlatformMaxFrames = 100000;
 
 inline constexpr float kPlatformParamLow[] = {0, 0, 0}, kPlatformParamHigh[] = {30, 720, 430};
 inline constexpr int kPlatformParamDims[] = {1, 1, 1};
@@ -70,7 +71,9 @@ template <class Rng>
 PlatformFrame platform_frame(PlatformState& s, Rng& rng, int k, double p, double x_start);
 
 // one step (§5): clips params[k] (params holds all three, only the chosen one is read) and runs
-// frames until the action completes or the episode ends. k must be 0, 1 or 2.
+// frames until the action completes or the episode ends. k must be 0, 1 or 2. A step that has not
+// ended after kPlatformMaxFrames frames (a non-finite parameter or state: a valid step ends within a
+// few hundred) ends the episode there (terminal), so no input can keep the loop running.
 template <class Rng>
 PlatformStepResult platform_step(PlatformState& s, Rng& rng, int k, const double* params);
 
@@ -94,6 +97,14 @@ struct PlatformTask {
     }
 
     static void observe(float* obs, const State& s) { platform_observe_mpdqn(obs, s); }
+
+    // every value finite and within the range the frame's clips keep it in (px, vx, vy, edx); py and
+    // the enemies' x loosely bounded (a bounded height bounds the frames of a fall)
+    static bool valid(const State& s) {
+        return within(s.px, 0, 1035) && within(s.py, -1e4, 1e4) && within(s.vx, 0, 100) &&
+               within(s.vy, -200, 200) && within(s.ex[0], -1e4, 1e4) && within(s.ex[1], -1e4, 1e4) &&
+               within(s.edx[0], -30, 30) && within(s.edx[1], -30, 30);
+    }
 
     static void unscale(double* params, const float* scaled) { platform_unscale_params(params, scaled); }
 };

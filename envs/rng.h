@@ -18,8 +18,10 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 namespace hsac::envs {
@@ -73,6 +75,15 @@ struct NumpyRng {
     double gauss_draw();
 };
 
+// a stream read from a checkpoint can be used: MT19937's position in [0, 624], the cached-normal flag
+// a real bool (its byte 0 or 1; read through memcpy, never as a bool) and the cached normal finite
+inline bool rng_valid(const NumpyRng& r) {
+    unsigned char flag = 0;
+    static_assert(sizeof(bool) == 1);
+    std::memcpy(&flag, &r.has_gauss, 1);
+    return r.mt.pos >= 0 && r.mt.pos <= 624 && flag <= 1 && std::isfinite(r.gauss);
+}
+
 // a stream seeded like numpy's RandomState(key) (cache cleared)
 NumpyRng numpy_rng_from_key(const std::uint32_t* key, std::size_t n);
 // the stream gym's seeding.np_random(seed) gives (gym_mt_key then numpy_rng_from_key)
@@ -104,6 +115,11 @@ struct StreamRng {
     // standard normal (ziggurat): the rectangle test inline, the rare wedge and tail out of line
     double gauss_draw();
 };
+
+// every (key, counter) pair is a valid stream
+inline bool rng_valid(const StreamRng&) {
+    return true;
+}
 
 // the 256-layer ziggurat tables (rng.cpp), immutable after static initialisation
 struct ZigguratTables {

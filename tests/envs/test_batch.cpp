@@ -3,8 +3,11 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <new>
 #include <random>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "envs/batch.h"
@@ -324,3 +327,123 @@ TEST_CASE("batch: stepping allocates nothing", "[batch][alloc]") {
     CHECK(g_allocs.load() == before);
 }
 #endif
+
+namespace {
+
+// the batch's bytes with env i's state replaced (plain states: n, streams, step counters, states)
+template <class Task, class Rng = he::StreamRng>
+std::string with_state(const he::EnvBatch<Task, Rng>& b, int i, const typename Task::State& s) {
+    std::string bytes = he::batch_save(b);
+    const std::size_t off =
+        sizeof(int) + std::size_t(b.n) * (sizeof(Rng) + sizeof(int)) + std::size_t(i) * sizeof(s);
+    std::memcpy(bytes.data() + off, &s, sizeof s);
+    return bytes;
+}
+
+template <class Task, class Rng = he::StreamRng>
+he::EnvBatch<Task, Rng> fresh_batch(int n) {
+    auto b = he::env_batch_create<Task, Rng>(n, 3);
+    std::vector<float> obs(std::size_t(n * Task::spec.obs_dim));
+    he::reset_range(b, 0, n, obs.data());
+    return b;
+}
+
+template <class Task, class Rng = he::StreamRng>
+void require_refused(he::EnvBatch<Task, Rng>& b, const std::string& bytes, const char* what) {
+    try {
+        he::batch_load(b, bytes);
+        FAIL("accepted: " << what);
+    } catch (const std::runtime_error& e) {
+        CHECK_THAT(e.what(), Catch::Contains("env 1's"));
+    }
+}
+
+}  // namespace
+
+TEST_CASE("batch: a loaded task state must be valid (finite, in the task's bounds, counters in range)",
+          "[batch]") {
+    constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+    {
+        auto b = fresh_batch<he::PlatformTask>(3);
+        he::batch_load(b, he::batch_save(b));  // a real state loads
+        for (double he::PlatformState::*f : {&he::PlatformState::px, &he::PlatformState::py,
+                                             &he::PlatformState::vx, &he::PlatformState::vy}) {
+            he::PlatformState s = b.state[1];
+            s.*f = nan;
+            require_refused(b, with_state(b, 1, s), "platform NaN");
+        }
+        he::PlatformState s = b.state[1];
+        s.py = 1e300;  // finite, but a fall of ~1e299 frames
+        require_refused(b, with_state(b, 1, s), "platform py 1e300");
+    }
+    {
+        auto b = fresh_batch<he::GoalTask>(3);
+        he::batch_load(b, he::batch_save(b));
+        he::GoalState s = b.state[1];
+        s.time = he::kGoalTimeLimit;
+        require_refused(b, with_state(b, 1, s), "goal time 100");
+        s = b.state[1];
+        s.time = -5;
+        require_refused(b, with_state(b, 1, s), "goal time -5");
+        s = b.state[1];
+        s.p.o = 1e300;  // the angle normalisation would loop ~1e299 times
+        require_refused(b, with_state(b, 1, s), "goal orientation 1e300");
+        s = b.state[1];
+        s.b.vx = std::numeric_limits<double>::infinity();
+        require_refused(b, with_state(b, 1, s), "goal ball speed inf");
+    }
+    {
+        auto b = fresh_batch<he::PendulumTask>(3);
+        he::batch_load(b, he::batch_save(b));
+        he::PendulumState s = b.state[1];
+        s.thdot = nan;
+        require_refused(b, with_state(b, 1, s), "pendulum NaN");
+        s = b.state[1];
+        s.thdot = 9;
+        require_refused(b, with_state(b, 1, s), "pendulum speed beyond its clip");
+    }
+}
+
+TEST_CASE("batch: a loaded gym stream must be valid (MT19937 position in [0, 624])", "[batch]") {
+    auto b = fresh_batch<he::PlatformTask, he::NumpyRng>(3);
+    he::batch_load(b, he::batch_save(b));
+    std::string bytes = he::batch_save(b);
+    he::NumpyRng r = b.rng[1];
+    r.mt.pos = 100000;
+    std::memcpy(bytes.data() + sizeof(int) + sizeof(he::NumpyRng), &r, sizeof r);
+    require_refused(b, bytes, "mt pos 100000");
+}
+
+TEST_CASE("platform: a step with a non-finite parameter or state ends (the frame loop is bounded)",
+          "[batch]") {
+    constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+    he::StreamRng rng = he::stream_rng(1, 0);
+    for (int k = 0; k < 3; k++) {
+        he::PlatformState s;
+        he::platform_reset(s);
+        const double params[3] = {nan, nan, nan};
+        const he::PlatformStepResult r = he::platform_step(s, rng, k, params);
+        CHECK(r.terminal);
+        CHECK(r.frames <= he::kPlatformMaxFrames);
+    }
+    he::PlatformState s;
+    he::platform_reset(s);
+    s.py = nan;  // never below the platforms, never on one
+    const double params[3] = {10, 100, 100};
+    const he::PlatformStepResult r = he::platform_step(s, rng, 1, params);
+    CHECK(r.terminal);
+    CHECK(r.frames == he::kPlatformMaxFrames);
+}
+
+TEST_CASE("goal: a step with a non-finite parameter ends (the frame loop is bounded)", "[batch]") {
+    constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+    he::StreamRng rng = he::stream_rng(1, 0);
+    for (int k = 0; k < 3; k++) {
+        he::GoalState s;
+        he::goal_reset(s, rng);
+        const double params[4] = {nan, nan, nan, nan};
+        const he::GoalStepResult r = he::goal_step(s, rng, k, params);
+        CHECK(r.terminal);
+        CHECK(r.frames <= he::kGoalMaxFrames);
+    }
+}
