@@ -7,6 +7,7 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/env_adapter.h"
+#include "rl/trainer.h"
 
 namespace {
 
@@ -38,6 +39,14 @@ void print_help() {
     for (const auto& c : kCommands) std::printf("  %-10s %s\n", c.name, c.summary);
     std::printf("\nenvironments:\n%s", hsac::apps::env_help_lines().c_str());
     std::printf("\n'hsac <command> --help' describes each command's options.\n");
+    std::printf(
+        "\nexit codes:\n"
+        "  0  success\n"
+        "  1  internal error\n"
+        "  2  usage or input error (a bad flag, config key, value or file; nothing is written)\n"
+        "  3  training diverged (a non-finite loss, Q value or parameter, or a critic loss beyond\n"
+        "     1e20 x reward_scale^2); the diverged state is not checkpointed: the run's newest\n"
+        "     checkpoint is the last good one\n");
 }
 
 }  // namespace
@@ -54,6 +63,10 @@ int main(int argc, char** argv) {
         } catch (const hsac::apps::UsageError& e) {
             std::fprintf(stderr, "hsac: %s\n", e.what());
             return 2;
+        } catch (const hsac::rl::DivergenceError& e) {
+            // the last good checkpoint's path is the run directory's, which cmd_train knows
+            std::fprintf(stderr, "hsac %s: diverged: %s\n", c.name, e.what());
+            return 3;
         } catch (const std::exception& e) {
             std::fprintf(stderr, "hsac %s: error: %s\n", c.name, e.what());
             return 1;

@@ -732,6 +732,36 @@ void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, Ac
 }
 
 template <class T>
+std::string LearnerT<T>::nonfinite_state(double* value) const {
+    const auto finite = [value](const auto* p, std::size_t n) {
+        for (std::size_t i = 0; i < n; i++)
+            if (!std::isfinite(p[i])) {
+                *value = double(p[i]);
+                return false;
+            }
+        return true;
+    };
+
+    const struct {
+        const char* name;
+        bool ok;
+    } parts[] = {{"actor params", finite(actor_.p, actor_.n)},
+                 {"actor adam m", finite(actor_.m, actor_.n)},
+                 {"actor adam v", finite(actor_.v, actor_.n)},
+                 {"critic params", finite(critic_.p, critic_.n)},
+                 {"critic adam m", finite(critic_.m, critic_.n)},
+                 {"critic adam v", finite(critic_.v, critic_.n)},
+                 {"target critics", finite(target_.data(), target_.size())},
+                 {"temperatures", finite(log_alpha_.data(), log_alpha_.size())},
+                 {"temperature adam m", finite(alpha_m_.data(), alpha_m_.size())},
+                 {"temperature adam v", finite(alpha_v_.data(), alpha_v_.size())}};
+
+    for (const auto& p : parts)
+        if (!p.ok) return p.name;
+    return "";
+}
+
+template <class T>
 std::string LearnerT<T>::save_state() const {
     nn::BlobWriter w(kStateMagic, kStateVersion);
     w.put<std::uint32_t>(sizeof(T));

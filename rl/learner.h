@@ -113,6 +113,11 @@ public:
 
     std::uint64_t updates() const { return updates_; }
 
+    // the name of the first piece of state holding a non-finite value ("actor params", "critic adam
+    // v", "target critics", "temperatures", ... as load_state names them) with that value in *value,
+    // or "" when all are finite; O(parameters), for the trainer's checks before a checkpoint
+    std::string nonfinite_state(double* value) const;
+
     // every piece of state (parameters, targets, Adam moments and steps, temperatures, counters,
     // RNG position) as one versioned blob with a checksum, and back. load_state throws
     // std::runtime_error naming the problem (wrong magic, version, shape or checksum) and leaves

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include <oneapi/tbb/flow_graph.h>
@@ -31,7 +32,40 @@ double now_s() {
 // env slices for parallel_for: at least 4 envs per task so the scheduling cost stays small
 constexpr int kEnvGrain = 4;
 
+// A critic loss this far above the squared reward scale is divergence even while finite. A reward
+// of |r| ≤ R per step gives |Q| ≤ reward_scale · R · H, H = min(1 / (1 − γ), episode length), so the
+// mean squared TD error is at most (2 · reward_scale · R · H)². Every registered env has R ≤ 1e3
+// (Goal's 50 is the largest) and H ≤ 1e4, bounding the loss by 4e14 · reward_scale²: 1e20 ·
+// reward_scale² is five orders of magnitude above anything a learning critic can reach. (For
+// reward_scale ≳ 1e9 the bound passes float's range, and only non-finite values count.)
+constexpr double kDivergedCriticLoss = 1e20;
+
+// true if every p[0, n) is finite; otherwise false with the first non-finite value in *bad
+template <class T>
+bool all_finite(const T* p, std::size_t n, double* bad) {
+    for (std::size_t i = 0; i < n; i++)
+        if (!std::isfinite(p[i])) {
+            *bad = double(p[i]);
+            return false;
+        }
+    return true;
+}
+
+std::string number(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return buf;
+}
+
 }  // namespace
+
+DivergenceError::DivergenceError(std::string quantity, double value, std::int64_t update,
+                                 std::int64_t env_steps)
+    : std::runtime_error(quantity + " is " + number(value) + " at update " + std::to_string(update) +
+                         " (env steps " + std::to_string(env_steps) + ")"),
+      quantity_(std::move(quantity)),
+      update_(update),
+      env_steps_(env_steps) {}
 
 void trainer_config_validate(const TrainerConfig& c) {
     auto bad = [](const std::string& what) { throw std::invalid_argument("trainer config: " + what); };
@@ -195,6 +229,11 @@ TrainMetrics Trainer::metrics(double now) const {
 void Trainer::commit(const TrainerHooks& hooks) {
     act_done_.load(std::memory_order_acquire);
     learn_done_.load(std::memory_order_acquire);
+    // the tick's last update first: a diverged learner is never published, evaluated or checkpointed
+    if (diverged_stats()) {
+        commit_done_.fetch_add(1, std::memory_order_release);
+        return;
+    }
     const std::size_t od = std::size_t(obs_dim_);
     Tick& t = tick_;
     // the transition's s' is the true last observation when the episode ended
@@ -226,7 +265,13 @@ void Trainer::commit(const TrainerHooks& hooks) {
 
     const double now = now_s();
     const bool final = finished();
-    if (count_.env_steps >= count_.next_eval || final) {
+    const bool eval_due = count_.env_steps >= count_.next_eval || final;
+    const bool ckpt_due = count_.env_steps >= count_.next_ckpt || final;
+    if ((eval_due || ckpt_due) && diverged_params(ckpt_due)) {
+        commit_done_.fetch_add(1, std::memory_order_release);
+        return;
+    }
+    if (eval_due) {
         TrainMetrics m = metrics(now);
         const double te = now_s();
         m.eval = evaluate(final ? tcfg_.final_eval_episodes : tcfg_.eval_episodes,
@@ -239,7 +284,7 @@ void Trainer::commit(const TrainerHooks& hooks) {
         while (count_.next_eval <= count_.env_steps)
             count_.next_eval += tcfg_.eval_every > 0 ? tcfg_.eval_every : tcfg_.total_env_steps;
     }
-    if (count_.env_steps >= count_.next_ckpt || final) {
+    if (ckpt_due) {
         const double tc = now_s();
         if (hooks.on_checkpoint) hooks.on_checkpoint(save_state(), count_.env_steps);
         time_.ckpt_s += now_s() - tc;
@@ -252,6 +297,47 @@ void Trainer::commit(const TrainerHooks& hooks) {
     }
     if (final || (stop_at_ > 0 && count_.env_steps >= stop_at_)) stop_ = true;
     commit_done_.fetch_add(1, std::memory_order_release);
+}
+
+bool Trainer::diverged_stats() {
+    const UpdateStats& s = learn_.last;
+
+    const struct {
+        const char* name;
+        double v;
+    } q[] = {{"critic loss", s.critic_loss},
+             {"actor loss", s.actor_loss},
+             {"mean Q", s.q_mean},
+             {"critic gradient norm", s.critic_grad_norm},
+             {"actor gradient norm", s.actor_grad_norm}};
+
+    for (const auto& x : q)
+        if (!std::isfinite(x.v)) {
+            diverged_ = std::make_unique<DivergenceError>(x.name, x.v, count_.updates, count_.env_steps);
+            break;
+        }
+    const double rs = lcfg_.reward_scale;
+    if (!diverged_ && s.critic_loss > kDivergedCriticLoss * rs * rs)
+        diverged_ = std::make_unique<DivergenceError>("critic loss (above 1e20 · reward_scale²)",
+                                                      s.critic_loss, count_.updates, count_.env_steps);
+    if (diverged_) stop_ = true;
+    return bool(diverged_);
+}
+
+bool Trainer::diverged_params(bool whole) {
+    double bad = 0;
+    if (!all_finite(learner_->actor_params(), learner_->actor_size(), &bad)) {
+        diverged_ =
+            std::make_unique<DivergenceError>("actor parameters", bad, count_.updates, count_.env_steps);
+    } else if (whole) {
+        // a checkpoint must load again: every parameter, target and Adam moment finite (a gradient
+        // whose square overflows leaves an infinite second moment behind finite parameters)
+        if (const std::string part = learner_->nonfinite_state(&bad); !part.empty())
+            diverged_ = std::make_unique<DivergenceError>("learner state (" + part + ")", bad, count_.updates,
+                                                          count_.env_steps);
+    }
+    if (diverged_) stop_ = true;
+    return bool(diverged_);
 }
 
 bool Trainer::finished() const {
@@ -294,6 +380,7 @@ TrainMetrics Trainer::run(const TrainerHooks& hooks, std::int64_t stop_at) {
         g.wait_for_all();
         commit_done_.load(std::memory_order_acquire);  // the last tick's state → this thread
     }
+    if (diverged_) throw DivergenceError(*diverged_);
     time_.wall_offset += now_s() - time_.wall0;
     time_.wall0 = now_s();
     TrainMetrics& m = last_metrics_;

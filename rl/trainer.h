@@ -34,6 +34,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -88,6 +89,28 @@ struct TrainMetrics {
     std::vector<double> action_freq, head_log_std;
 };
 
+// A run that diverged: a loss, the batch's mean Q or a gradient norm of the tick's last update, or
+// the actor's parameters (before an evaluation; before a checkpoint, any parameter, target or Adam
+// moment of the learner) became non-finite, or the critic
+// loss left every reachable range. Trainer::run throws it at the end of the first tick (or before the
+// evaluation or checkpoint) that shows it, before the diverged state is published to the acting
+// policy, evaluated or checkpointed: the newest checkpoint written is the last good state. what():
+// "<quantity> is <value> at update <u> (env steps <s>)".
+class DivergenceError : public std::runtime_error {
+public:
+    DivergenceError(std::string quantity, double value, std::int64_t update, std::int64_t env_steps);
+
+    const std::string& quantity() const { return quantity_; }
+
+    std::int64_t update() const { return update_; }
+
+    std::int64_t env_steps() const { return env_steps_; }
+
+private:
+    std::string quantity_;
+    std::int64_t update_ = 0, env_steps_ = 0;
+};
+
 // evaluation: a fresh env batch for a seed (called once per evaluation, not on the hot path)
 using EnvFactory = std::function<std::unique_ptr<BatchEnv>(std::uint64_t seed, int n)>;
 
@@ -111,7 +134,7 @@ public:
     Trainer& operator=(const Trainer&) = delete;
 
     // trains until a budget is met (or stop_at, if smaller and > 0), then runs the final evaluation
-    // when the budget is reached; returns the last metrics
+    // when the budget is reached; returns the last metrics. Throws DivergenceError (see there).
     TrainMetrics run(const TrainerHooks& hooks, std::int64_t stop_at = 0);
 
     // evaluate_policy of the learner's current actor on fresh envs from the EnvFactory
@@ -165,6 +188,11 @@ private:
     void act_step();
     void learn();
     void commit(const TrainerHooks& hooks);
+    // records the first divergence (see DivergenceError) and stops the run; true if diverged
+    bool diverged_stats();
+    // the actor's parameters (before an evaluation), and with whole the learner's entire state
+    // (before a checkpoint)
+    bool diverged_params(bool whole);
     // the metrics row of now (no evaluation, no collapse monitor)
     TrainMetrics metrics(double now) const;
     ReplaySpec replay_spec() const;
@@ -190,6 +218,7 @@ private:
     TrainMetrics last_metrics_;
     bool stop_ = false;
     std::int64_t stop_at_ = 0;
+    std::unique_ptr<DivergenceError> diverged_;  // set by commit, thrown by run
     // release/acquire stamps at every cross-thread handoff of a tick: oneTBB's own synchronisation
     // lives in an uninstrumented library, and these make the order visible to ThreadSanitizer
     // (a few atomics per tick; the handoffs themselves are the flow graph's)

@@ -40,6 +40,15 @@ expect "no $dir/metrics.csv" "$hsac" plot "$dir"
 mkdir "$dir/run"
 printf 'env_steps,alpha_d\n1000,0.1,7\n' > "$dir/run/metrics.csv"
 expect "run/metrics.csv: line 2" "$hsac" plot "$dir/run"
+# a diverging run (issue 13's settings) stops with exit 3, naming the update and the quantity
+out=$("$hsac" train --env pendulum --set lr_critic=1 --set lr_actor=1 --set reward_scale=1e9 --set gamma=1 \
+    --set tau=1 --set total_env_steps=4000 --quiet --out "$dir/div" 2>&1)
+rc=$?
+if [ $rc -ne 3 ] || ! grep -q "hsac train: diverged: .* at update [0-9]* (env steps [0-9]*)" <<<"$out"; then
+    echo "FAIL (rc $rc): a diverging run -> $out"
+    fail=1
+fi
+[ ! -e "$dir/div/summary.json" ] || { echo "FAIL: a diverged run wrote summary.json"; fail=1; }
 [ ! -e "$dir/run/plot.svg" ] || { echo "FAIL: a refused plot wrote plot.svg"; fail=1; }
 [ ! -e "$dir/a" ] || { echo "FAIL: a refused run created its directory"; fail=1; }
 exit $fail

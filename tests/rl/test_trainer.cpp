@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -568,4 +569,132 @@ TEST_CASE("acting with two discrete components: one uniform per component, logp_
         CHECK(rad[std::size_t(r) * 2 + 1] == std::int32_t(wb.uniform_below(2)));
         CHECK(rac[std::size_t(r)] == 2.0f * wb.uniform_float() - 1.0f);
     }
+}
+
+namespace {
+
+// every value of p[0, n) finite
+bool finite_all(const float* p, std::size_t n) {
+    for (std::size_t i = 0; i < n; i++)
+        if (!std::isfinite(p[i])) return false;
+    return true;
+}
+
+// the line task whose rewards blow up to 1e30 (finite in float) from the 300th tick on: the first
+// update that samples such a row has an infinite critic loss, and its step leaves NaN parameters
+class BlowupEnv final : public hr::BatchEnv {
+public:
+    BlowupEnv(int n, std::uint64_t seed) : line_(n, seed) {}
+
+    int num_envs() const override { return line_.num_envs(); }
+
+    int obs_dim() const override { return line_.obs_dim(); }
+
+    void reset_range(int b, int e, float* obs) override { line_.reset_range(b, e, obs); }
+
+    void step_range(int b, int e, const std::int32_t* ad, const float* ac, const hr::EnvStepIO& io) override {
+        line_.step_range(b, e, ad, ac, io);
+        if (b == 0) ticks_++;
+        if (ticks_ > 300)
+            for (int i = b; i < e; i++) io.reward[i] = 1e30f;
+    }
+
+    std::string save_state() const override { return line_.save_state(); }
+
+    void load_state(const std::string& blob) override { line_.load_state(blob); }
+
+private:
+    LineEnv line_;
+    int ticks_ = 0;
+};
+
+// the issue's diverging settings (learning rates 1, γ = τ = 1) on the line task, blowing up
+struct Diverging : Setup {
+    Diverging() : Setup(1, 6000) {
+        l.lr_actor = 1.0f;
+        l.lr_critic = 1.0f;
+        l.gamma = 1.0;
+        l.tau = 1.0;
+        t.checkpoint_every = 6;  // one checkpoint per tick
+        t.eval_every = 60;
+    }
+
+    std::unique_ptr<hr::Trainer> make() const {
+        return std::make_unique<hr::Trainer>(
+            l, t, std::make_unique<BlowupEnv>(t.num_envs, t.seed),
+            [](std::uint64_t s, int n) { return std::make_unique<LineEnv>(n, s); });
+    }
+};
+
+}  // namespace
+
+TEST_CASE("a diverging run stops with DivergenceError at the first bad tick, checkpoints only good states",
+          "[trainer][divergence]") {
+    const Diverging s;
+    std::vector<std::pair<std::string, std::int64_t>> ckpts;
+    hr::TrainerHooks hooks;
+    hooks.on_checkpoint = [&](const std::string& b, std::int64_t steps) { ckpts.emplace_back(b, steps); };
+    auto tr = s.make();
+    std::string quantity;
+    std::int64_t at_steps = 0, at_update = 0;
+    try {
+        tr->run(hooks);
+        FAIL("the run did not diverge");
+    } catch (const hr::DivergenceError& e) {
+        quantity = e.quantity();
+        at_steps = e.env_steps();
+        at_update = e.update();
+        const std::string msg = e.what();
+        CHECK_THAT(msg, Catch::Contains(quantity) &&
+                            Catch::Contains("at update " + std::to_string(at_update)) &&
+                            Catch::Contains("(env steps " + std::to_string(at_steps) + ")"));
+    }
+    INFO(quantity << " at update " << at_update << ", env steps " << at_steps);
+    // the first symptom here: a gradient whose square overflows float leaves an infinite Adam second
+    // moment behind finite parameters (found before the checkpoint), or the next tick's infinite loss
+    CHECK((quantity == "learner state (critic adam v)" || quantity == "critic loss" ||
+           quantity == "critic gradient norm"));
+    CHECK(at_update > 0);
+    CHECK(at_steps < s.t.total_env_steps);
+    // within one tick: the same run stopped one tick earlier is still whole (every parameter finite)
+    auto before = s.make();
+    before->run({}, at_steps - s.t.num_envs);
+    CHECK(before->env_steps() == at_steps - s.t.num_envs);
+    CHECK(finite_all(before->learner().actor_params(), before->learner().actor_size()));
+    CHECK(finite_all(before->learner().critic_params(), before->learner().critic_size()));
+    // no checkpoint of the diverged state: every one written is older and loads (load_state refuses
+    // non-finite values); the newest resumes (its replay holds the 1e30 rewards, so it diverges
+    // again, by DivergenceError), and the newest one before the blow-up trains to the end
+    REQUIRE(!ckpts.empty());
+    CHECK(ckpts.back().second < at_steps);
+    for (const auto& c : ckpts) {
+        auto t = s.make();
+        REQUIRE_NOTHROW(t->load_state(c.first));
+    }
+    auto again = s.make();
+    again->load_state(ckpts.back().first);
+    CHECK(again->env_steps() == ckpts.back().second);
+    CHECK_THROWS_AS(again->run({}), hr::DivergenceError);
+    const std::int64_t blowup = 300 * s.t.num_envs;
+    const auto good =
+        std::find_if(ckpts.rbegin(), ckpts.rend(), [&](const auto& c) { return c.second <= blowup; });
+    REQUIRE(good != ckpts.rend());
+    Setup sane(1, 6000);
+    auto resumed = sane.make();
+    resumed->load_state(good->first);
+    CHECK(resumed->env_steps() == good->second);
+    const hr::TrainMetrics m = resumed->run({});
+    CHECK(resumed->finished());
+    CHECK(std::isfinite(m.eval.return_mean));
+}
+
+TEST_CASE("divergence checks only read: an ordinary run is unchanged and never flagged",
+          "[trainer][divergence]") {
+    // the same bits as without the checks is proved end to end (hsac train's reference numbers);
+    // here: an ordinary run with a huge reward scale is not mistaken for a diverged one
+    Setup s(1, 1200);
+    s.l.reward_scale = 1e6;
+    auto tr = s.make();
+    REQUIRE_NOTHROW(tr->run({}));
+    CHECK(tr->finished());
 }
