@@ -87,7 +87,8 @@ std::string config_range_text(const ConfigRange& r) {
 void config_range_check(std::string_view key, double v) {
     const ConfigRange* r = config_range_find(key);
     if (!r) throw std::logic_error("config: no range for key '" + std::string(key) + "'");
-    const bool ok = std::isfinite(v) && (r->lo_open ? v > r->lo : v >= r->lo) && (r->hi_open ? v < r->hi : v <= r->hi);
+    const bool ok =
+        std::isfinite(v) && (r->lo_open ? v > r->lo : v >= r->lo) && (r->hi_open ? v < r->hi : v <= r->hi);
     if (!ok)
         throw std::invalid_argument("key '" + std::string(key) + "' = " + config_number_text(v, false) +
                                     " is outside " + config_range_text(*r));
