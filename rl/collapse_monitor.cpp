@@ -1,6 +1,9 @@
 #include "rl/collapse_monitor.h"
 
 #include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
 
 namespace hsac::rl {
 
@@ -55,6 +58,14 @@ CollapseMonitor collapse_monitor_read(nn::BlobReader& rd, const nn::ActionLayout
     rd.get_array(m.count.data(), m.count.size(), "collapse monitor counts");
     rd.get_array(m.rho_sum.data(), m.rho_sum.size(), "collapse monitor log-stds");
     m.rho_rows = rd.get<double>();
+    const auto bad = [](const char* what) {
+        throw std::runtime_error(std::string("checkpoint: collapse monitor ") + what);
+    };
+    for (double v : m.count)
+        if (!(v >= 0 && v < 9e15)) bad("count is negative, not finite or not below 2^53");
+    for (double v : m.rho_sum)
+        if (!std::isfinite(v)) bad("log-std sum is not finite");
+    if (!(m.rho_rows >= 0 && m.rho_rows < 9e15)) bad("row count is negative, not finite or not below 2^53");
     return m;
 }
 

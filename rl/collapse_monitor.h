@@ -30,7 +30,8 @@ void collapse_monitor_add(CollapseMonitor& m, const std::int32_t* ad, const floa
 void collapse_monitor_take(std::vector<double>& freq, std::vector<double>& log_std, CollapseMonitor& m,
                            const nn::ActionLayout& lay);
 
-// checkpoint fields (read checks the shapes against lay and throws std::runtime_error through rd)
+// checkpoint fields (read checks the shapes against lay and the values: counts in [0, 2^53), sums
+// finite; throws std::runtime_error naming the field)
 void collapse_monitor_write(nn::BlobWriter& w, const CollapseMonitor& m);
 CollapseMonitor collapse_monitor_read(nn::BlobReader& rd, const nn::ActionLayout& lay);
 

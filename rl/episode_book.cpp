@@ -1,6 +1,9 @@
 #include "rl/episode_book.h"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace hsac::rl {
 
@@ -55,9 +58,23 @@ EpisodeBook episode_book_read(nn::BlobReader& rd, int N) {
     if (n > kRecentReturns) throw std::runtime_error("checkpoint: corrupt recent-return count");
     b.recent.resize(std::size_t(n));
     rd.get_array(b.recent.data(), b.recent.size(), "recent returns");
-    b.recent_pos = std::size_t(rd.get<std::uint64_t>());
-    if (b.episodes < 0 || b.recent_pos >= kRecentReturns)
-        throw std::runtime_error("checkpoint: corrupt episode book");
+    const auto pos = rd.get<std::uint64_t>();
+    const auto bad = [](const std::string& what) {
+        throw std::runtime_error("checkpoint: episode book: " + what);
+    };
+    if (b.episodes < 0) bad("episodes = " + std::to_string(b.episodes) + " is negative");
+    // the ring fills first (pos = count), then wraps (count = 100, pos < 100)
+    if (n != std::uint64_t(std::min<std::int64_t>(b.episodes, std::int64_t(kRecentReturns))))
+        bad("recent-return count " + std::to_string(n) + " is not min(episodes, " +
+            std::to_string(kRecentReturns) + ")");
+    if (pos >= kRecentReturns || (n < kRecentReturns && pos != n))
+        bad("recent_pos = " + std::to_string(pos) + " is out of range for " + std::to_string(n) +
+            " recent returns");
+    b.recent_pos = std::size_t(pos);
+    for (double r : b.ret)
+        if (!std::isfinite(r)) bad("a running episode's return is not finite");
+    for (double r : b.recent)
+        if (!std::isfinite(r)) bad("a recent return is not finite");
     return b;
 }
 

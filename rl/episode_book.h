@@ -30,7 +30,9 @@ void episode_book_step(EpisodeBook& book, const float* reward, const std::uint8_
 // mean of the recent returns (0 before the first episode ends)
 double episode_book_recent_mean(const EpisodeBook& book);
 
-// checkpoint fields; read checks the shapes against N and throws std::runtime_error (through rd)
+// checkpoint fields; read checks the shapes against N, the values (finite returns, episodes ≥ 0,
+// the recent ring's count and position consistent with episodes) and throws std::runtime_error
+// naming the field
 void episode_book_write(nn::BlobWriter& w, const EpisodeBook& book);
 EpisodeBook episode_book_read(nn::BlobReader& rd, int N);
 

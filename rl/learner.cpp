@@ -819,6 +819,33 @@ void LearnerT<T>::load_state(std::string_view blob) {
     const auto seed = rd.get<std::uint64_t>(), stream = rd.get<std::uint64_t>(),
                pos = rd.get<std::uint64_t>();
     rd.expect_end();
+    // values: parameters, targets and Adam moments finite (second moments ≥ 0), step counts ≥ 0,
+    // temperatures within the clamp of the update, the stream this learner's
+    const auto refuse = [](const std::string& what) { throw std::runtime_error("learner state: " + what); };
+    const auto finite = [&](const auto& v, const char* what, bool nonneg) {
+        for (const auto x : v)
+            if (!std::isfinite(x) || (nonneg && x < 0))
+                refuse(std::string(what) +
+                       (nonneg ? " has a negative or non-finite value" : " is not finite"));
+    };
+    finite(ap, "actor params", false);
+    finite(am, "actor adam m", false);
+    finite(av, "actor adam v", true);
+    finite(cp, "critic params", false);
+    finite(cm, "critic adam m", false);
+    finite(cv, "critic adam v", true);
+    finite(tg, "target critics", false);
+    finite(lm, "temperature adam m", false);
+    finite(lv, "temperature adam v", true);
+    for (double x : la)
+        if (!(x >= std::log(1e-6) && x <= std::log(1e3)))
+            refuse("a log-temperature is not finite or outside [log 1e-6, log 1e3]");
+    constexpr std::int64_t kMaxSteps = std::int64_t(1) << 62;
+    if (at_ < 0 || at_ > kMaxSteps) refuse("actor adam step " + std::to_string(at_) + " is out of range");
+    if (ct < 0 || ct > kMaxSteps) refuse("critic adam step " + std::to_string(ct) + " is out of range");
+    if (lt < 0 || lt > kMaxSteps) refuse("temperature adam step " + std::to_string(lt) + " is out of range");
+    if (upd > std::uint64_t(kMaxSteps)) refuse("update count " + std::to_string(upd) + " is out of range");
+    if (stream != rng_.stream()) refuse("the stream " + std::to_string(stream) + " is not the learner's");
     std::copy(ap.begin(), ap.end(), actor_.p);
     std::copy(am.begin(), am.end(), actor_.m);
     std::copy(av.begin(), av.end(), actor_.v);

@@ -57,6 +57,11 @@ std::string number(double v) {
     return buf;
 }
 
+// refuses a checkpoint field by name
+[[noreturn]] void refuse(const std::string& what) {
+    throw std::runtime_error("checkpoint: " + what);
+}
+
 }  // namespace
 
 DivergenceError::DivergenceError(std::string quantity, double value, std::int64_t update,
@@ -457,13 +462,68 @@ void Trainer::load_state(const std::string& blob) {
     for (double* v : {&le.return_mean, &le.return_std, &le.success_rate, &le.length_mean})
         *v = rd.get<double>();
     rd.expect_end();
+    double bad = 0;
+    if (!all_finite(obs.data(), obs.size(), &bad)) refuse("an observation is " + number(bad));
+    // the counters: every tick adds N env steps and N replay rows, so env_steps = committed =
+    // N · ticks; updates stay within what utd allows (a resume may lower utd: one update per env step
+    // of slack); the next evaluation and checkpoint lie ahead, at most one interval behind (a resume
+    // may change the interval); 2^62 keeps every sum below overflow
+    const std::int64_t N = N_, kMax = std::int64_t(1) << 62;
+    const auto counter = [&](const char* name, std::int64_t v, std::int64_t lo, std::int64_t hi) {
+        if (v < lo || v > hi)
+            refuse(std::string(name) + " = " + std::to_string(v) + " is outside [" + std::to_string(lo) +
+                   ", " + std::to_string(hi) + "]");
+    };
+    counter("env_steps", c.env_steps, 0, kMax);
+    if (c.env_steps % N != 0)
+        refuse("env_steps = " + std::to_string(c.env_steps) +
+               " is not a multiple of num_envs = " + std::to_string(N));
+    counter("ticks", c.ticks, c.env_steps / N, c.env_steps / N);
+    if (c.committed != std::uint64_t(c.env_steps))
+        refuse("committed = " + std::to_string(c.committed) +
+               " differs from env_steps = " + std::to_string(c.env_steps) + " (one replay row per env step)");
+    const auto max_updates = static_cast<std::int64_t>(
+        std::min(std::floor(tcfg_.utd * double(c.env_steps)) + double(c.env_steps), double(kMax)));
+    counter("updates", c.updates, 0, max_updates);
+    const std::int64_t eval_iv = tcfg_.eval_every > 0 ? tcfg_.eval_every : tcfg_.total_env_steps;
+    const std::int64_t ckpt_iv = tcfg_.checkpoint_every > 0 ? tcfg_.checkpoint_every : tcfg_.total_env_steps;
+    counter("next_eval", c.next_eval, c.env_steps - eval_iv + 1, kMax);
+    counter("next_ckpt", c.next_ckpt, c.env_steps - ckpt_iv + 1, kMax);
     if (ring->total_inserted() != c.committed)
         throw std::runtime_error("checkpoint: the replay ends at transition " +
                                  std::to_string(ring->total_inserted()) + ", the counters say " +
                                  std::to_string(c.committed));
-    // everything parsed and shape-checked: now apply (the learner and env check their own blobs)
+    // the learn node samples the ring's window ending at committed once it holds a batch
+    if (ring->size() < std::min<std::uint64_t>(c.committed, std::uint64_t(tcfg_.batch)))
+        refuse("the replay holds " + std::to_string(ring->size()) + " rows of the " +
+               std::to_string(c.committed) + " committed (fewer than a batch)");
+    // episode ids: the running episodes' ids are below episodes + N
+    for (std::size_t r = 0; r < book.id.size(); r++)
+        counter("episode id", book.id[r], 0, book.episodes + N - 1);
+    // the streams are this run's, keyed by (seed, purpose); any position is a valid one
+    if (rs[0] != tcfg_.seed || rs[1] != kStreamAct || rs[3] != tcfg_.seed || rs[4] != kStreamSample)
+        refuse("the acting or sampling stream is not this run's (seed " + std::to_string(tcfg_.seed) + ")");
+    if (!(tm.wall_offset >= 0 && tm.env_s >= 0 && tm.learn_s >= 0 && tm.eval_s >= 0 && tm.ckpt_s >= 0 &&
+          std::isfinite(tm.wall_offset + tm.env_s + tm.learn_s + tm.eval_s + tm.ckpt_s)))
+        refuse("a timer is negative or not finite");
+    if (le.episodes < 0 || !std::isfinite(le.return_mean) || !std::isfinite(le.return_std) ||
+        !std::isfinite(le.success_rate) || !std::isfinite(le.length_mean))
+        refuse("the last evaluation has a negative episode count or a non-finite value");
+    // everything parsed and checked: now apply (the learner and env check their own blobs; a
+    // failure of the env's leaves the learner loaded, so keep a copy to restore)
+    const std::string before = learner_->save_state();
     learner_->load_state(lstate);
-    env_->load_state(estate);
+    if (const std::uint64_t lu = learner_->updates(); lu != std::uint64_t(c.updates)) {
+        learner_->load_state(before);
+        refuse("the learner made " + std::to_string(lu) + " updates, the counters say " +
+               std::to_string(c.updates));
+    }
+    try {
+        env_->load_state(estate);
+    } catch (...) {
+        learner_->load_state(before);
+        throw;
+    }
     ring_ = std::move(ring);
     tick_.obs = std::move(obs);
     book_ = std::move(book);

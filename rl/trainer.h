@@ -143,6 +143,9 @@ public:
 
     // the whole training state (learner, ring contents, envs, counters, streams) as one blob
     std::string save_state() const;
+    // Every field is checked against this trainer's config and spec (shapes, actions < K, finite
+    // values, counters consistent with each other and with the replay); a bad one is refused with
+    // std::runtime_error naming it, and the trainer is left unchanged.
     void load_state(const std::string& blob);
 
     Learner& learner() { return *learner_; }

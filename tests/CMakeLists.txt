@@ -61,6 +61,16 @@ target_link_libraries(test_research PRIVATE hsac::research Catch2::Catch2 hsac_t
 target_include_directories(test_research PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_research TEST_PREFIX "research/")
 
+# well-formed but wrong checkpoints of registered envs' trainers (a seeded mutation loop; the long
+# run is hidden: HSAC_FUZZ_CASES=100000 bin/test_checkpoint "[.fuzz]")
+add_executable(test_checkpoint
+    support/main.cpp
+    rl/test_checkpoint_fuzz.cpp
+)
+target_link_libraries(test_checkpoint PRIVATE hsac::rl hsac::envs Catch2::Catch2 Threads::Threads hsac_tests_warnings)
+target_include_directories(test_checkpoint PRIVATE ${PROJECT_SOURCE_DIR})
+catch_discover_tests(test_checkpoint TEST_PREFIX "rl/" PROPERTIES TIMEOUT 300)
+
 add_executable(test_envs
     support/main.cpp
     envs/test_batch.cpp
@@ -69,6 +79,7 @@ add_executable(test_envs
     envs/test_pendulum.cpp
     envs/test_platform.cpp
     envs/test_rng.cpp
+    envs/test_reference_fuzz.cpp
 )
 target_link_libraries(test_envs PRIVATE hsac::envs Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_envs PRIVATE ${PROJECT_SOURCE_DIR})

@@ -2,6 +2,8 @@
 // name, also when its checksum was recomputed after the damage (a seeded mutation loop).
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <random>
 #include <stdexcept>
@@ -96,11 +98,18 @@ TEST_CASE("a well-formed but wrong policy file is refused by field", "[nn]") {
     CHECK_THROWS_WITH(hn::policy_file_decode("hsac-checkpoint......", "p"), Catch::Contains("p:"));
 }
 
-TEST_CASE("mutated policy files with recomputed checksums never crash", "[nn]") {
+namespace {
+
+struct MutationCounts {
+    long refused = 0, accepted = 0;
+};
+
+// n seeded mutations (overwritten bytes, cuts, inserts; checksum recomputed) of a valid policy file
+MutationCounts mutate_policy_files(long n, std::uint64_t seed) {
     const std::string good = hn::policy_file_encode(sample_policy());
-    std::mt19937_64 g(2024);
-    int refused = 0, accepted = 0;
-    for (int t = 0; t < 3000; t++) {
+    std::mt19937_64 g(seed);
+    MutationCounts c;
+    for (long t = 0; t < n; t++) {
         std::string b = good;
         const int edits = 1 + int(g() % 4);
         for (int e = 0; e < edits; e++) {
@@ -119,12 +128,29 @@ TEST_CASE("mutated policy files with recomputed checksums never crash", "[nn]") 
         }
         try {
             const hn::PolicyFile f = hn::policy_file_decode(rechecksum(b), "p");
-            accepted++;
+            c.accepted++;
             for (float p : f.params) REQUIRE(std::isfinite(p));
         } catch (const std::runtime_error&) {
-            refused++;
+            c.refused++;
         }
     }
-    CHECK(refused > 2500);  // almost every mutation breaks a field; the few accepted ones are valid files
-    CHECK(refused + accepted == 3000);
+    return c;
+}
+
+}  // namespace
+
+TEST_CASE("mutated policy files with recomputed checksums never crash", "[nn]") {
+    const MutationCounts c = mutate_policy_files(3000, 2024);
+    CHECK(c.refused > 2500);  // almost every mutation breaks a field; the few accepted ones are valid files
+    CHECK(c.refused + c.accepted == 3000);
+}
+
+// the long run: HSAC_FUZZ_CASES=100000 build-dev/bin/test_nn "[.fuzz]"
+TEST_CASE("policy file fuzz, long: HSAC_FUZZ_CASES mutations (default 1e5)", "[.fuzz]") {
+    const char* env = std::getenv("HSAC_FUZZ_CASES");
+    const long n = env ? std::atol(env) : 100000;
+    const MutationCounts c = mutate_policy_files(n, 20261216);
+    std::printf("policy file fuzz: %ld mutations, %ld refused, %ld accepted, 0 crashes\n", n, c.refused,
+                c.accepted);
+    CHECK(c.refused + c.accepted == n);
 }
