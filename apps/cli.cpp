@@ -1,11 +1,17 @@
 #include "apps/cli.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
 namespace hsac::apps {
+
+std::string clip(const std::string& text, std::size_t max_chars) {
+    if (text.size() <= max_chars) return text;
+    return text.substr(0, max_chars) + "... (" + std::to_string(text.size()) + " characters)";
+}
 
 Args::Args(std::string command, std::vector<OptionSpec> spec, int argc, char** argv, int first)
     : command_(std::move(command)), spec_(std::move(spec)) {
@@ -15,7 +21,7 @@ Args::Args(std::string command, std::vector<OptionSpec> spec, int argc, char** a
             help_ = true;
             continue;
         }
-        if (a.rfind("--", 0) != 0) throw UsageError(command_ + ": unexpected argument '" + a + "'");
+        if (a.rfind("--", 0) != 0) throw UsageError(command_ + ": unexpected argument '" + clip(a) + "'");
         std::string name = a.substr(2), value;
         bool inline_value = false;
         if (const auto eq = name.find('='); eq != std::string::npos) {
@@ -27,14 +33,22 @@ Args::Args(std::string command, std::vector<OptionSpec> spec, int argc, char** a
         for (const auto& s : spec_)
             if (s.name == name) opt = &s;
         if (!opt)
-            throw UsageError(command_ + ": unknown option '--" + name + "' (see hsac " + command_ +
+            throw UsageError(command_ + ": unknown option '--" + clip(name) + "' (see hsac " + command_ +
                              " --help)");
         if (opt->value_name.empty()) {
             if (inline_value) throw UsageError(command_ + ": option '--" + name + "' takes no value");
         } else if (!inline_value) {
             if (k + 1 >= argc) throw UsageError(command_ + ": option '--" + name + "' needs a value");
             value = argv[++k];
+            // `--out --quiet`: the value was forgotten, the next flag is not it (--out=--x is a value)
+            if (value.rfind("--", 0) == 0)
+                throw UsageError(command_ + ": option '--" + name + "' needs a value, not the option '" +
+                                 clip(value) + "' (write --" + name + "=" + clip(value) +
+                                 " if that is the value)");
         }
+        // an empty value is never meant: an empty --out joined with '/config.json' writes into '/'
+        if (!opt->value_name.empty() && value.empty())
+            throw UsageError(command_ + ": option '--" + name + "' needs a non-empty " + opt->value_name);
         auto& slot = values_[name];
         if (!slot.empty() && !opt->repeatable)
             throw UsageError(command_ + ": option '--" + name + "' given more than once");
@@ -55,16 +69,20 @@ std::vector<std::string> Args::all(const std::string& name) const {
 long long parse_int(const std::string& text, const std::string& what) {
     long long v = 0;
     const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec == std::errc::result_out_of_range && p == text.data() + text.size())
+        throw UsageError(what + ": '" + clip(text) + "' is out of range (a 64-bit integer)");
     if (ec != std::errc() || p != text.data() + text.size() || text.empty())
-        throw UsageError(what + ": '" + text + "' is not an integer");
+        throw UsageError(what + ": '" + clip(text) + "' is not an integer");
     return v;
 }
 
 double parse_real(const std::string& text, const std::string& what) {
     double v = 0;
     const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec == std::errc::result_out_of_range && p == text.data() + text.size())
+        throw UsageError(what + ": '" + clip(text) + "' is out of range (a double)");
     if (ec != std::errc() || p != text.data() + text.size() || text.empty() || !std::isfinite(v))
-        throw UsageError(what + ": '" + text + "' is not a finite number");
+        throw UsageError(what + ": '" + clip(text) + "' is not a finite number");
     return v;
 }
 
@@ -100,7 +118,7 @@ std::vector<int> Args::int_list(const std::string& name, const std::string& fall
             text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
         const long long v = parse_int(item, command_ + " --" + name);
         if (v < 1 || v > 1 << 20)
-            throw UsageError(command_ + " --" + name + ": '" + item + "' must be positive");
+            throw UsageError(command_ + " --" + name + ": '" + clip(item) + "' must be positive");
         out.push_back(static_cast<int>(v));
         if (comma == std::string::npos) break;
         start = comma + 1;
@@ -111,15 +129,24 @@ std::vector<int> Args::int_list(const std::string& name, const std::string& fall
 std::string Args::usage(const std::string& summary) const {
     std::ostringstream os;
     os << "usage: hsac " << command_ << " [options]\n\n" << summary << "\n\noptions:\n";
+    std::vector<std::string> lefts;
+    std::size_t width = std::string("  --help").size();
     for (const auto& s : spec_) {
-        std::string left = "  --" + s.name + (s.value_name.empty() ? "" : " " + s.value_name);
-        if (left.size() < 28) left.resize(28, ' ');
-        os << left << " " << s.help;
-        if (!s.default_value.empty()) os << " (default " << s.default_value << ")";
+        lefts.push_back("  --" + s.name + (s.value_name.empty() ? "" : " " + s.value_name));
+        width = std::max(width, lefts.back().size());
+    }
+    for (std::size_t k = 0; k < spec_.size(); k++) {
+        const OptionSpec& s = spec_[k];
+        std::string left = lefts[k];
+        left.resize(width, ' ');
+        os << left << "  " << s.help;
+        if (!s.default_value.empty()) os << " [default: " << s.default_value << "]";
         if (s.repeatable) os << " (repeatable)";
         os << "\n";
     }
-    os << "  --help                       this text\n";
+    std::string help = "  --help";
+    help.resize(width, ' ');
+    os << help << "  this text\n";
     return os.str();
 }
 

@@ -56,6 +56,9 @@ private:
 // a duration for progress lines: "4m05s", "1h02m"; "?" when not finite or negative
 std::string fmt_duration(double seconds);
 
+// text for a message: at most max_chars of it, then how long it was (a 5 MB value is not echoed)
+std::string clip(const std::string& text, std::size_t max_chars = 80);
+
 // strict number parsing with a message naming `what` on failure
 long long parse_int(const std::string& text, const std::string& what);
 double parse_real(const std::string& text, const std::string& what);

@@ -36,18 +36,19 @@ constexpr Command kCommands[] = {
      hsac::apps::cmd_toy},
 };
 
-void print_help() {
-    std::printf("usage: hsac <command> [options]\n\nHybrid Soft Actor-Critic trainer.\n\ncommands:\n");
-    for (const auto& c : kCommands) std::printf("  %-10s %s\n", c.name, c.summary);
-    std::printf("\nenvironments:\n%s", hsac::apps::env_help_lines().c_str());
-    std::printf("\n'hsac <command> --help' describes each command's options.\n");
+// to stdout for --help; to stderr when no command was given (a usage error: exit 2)
+void print_help(std::FILE* to) {
+    std::fprintf(to, "usage: hsac <command> [options]\n\nHybrid Soft Actor-Critic trainer.\n\ncommands:\n");
+    for (const auto& c : kCommands) std::fprintf(to, "  %-10s %s\n", c.name, c.summary);
+    std::fprintf(to, "\nenvironments:\n%s", hsac::apps::env_help_lines().c_str());
+    std::fprintf(to, "\n'hsac <command> --help' describes each command's options.\n");
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
     if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
-        print_help();
+        print_help(argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 0;
     }
     for (const auto& c : kCommands) {
