@@ -55,11 +55,16 @@ Checkpoint checkpoint_decode(std::string_view blob, const std::string& what) {
 Checkpoint checkpoint_read(const std::string& path) {
     std::string blob;
     try {
-        blob = read_file(path);
+        blob = read_file(path, kCheckpointMaxBytes);
     } catch (const std::runtime_error& e) {
         throw InputError(e.what());
     }
     return checkpoint_decode(blob, "checkpoint '" + path + "'");
+}
+
+void checkpoint_clean_stale(const std::string& run_dir) {
+    remove_stale_temporaries(run_dir);
+    remove_stale_temporaries(run_dir + "/checkpoints");
 }
 
 std::string checkpoint_latest_path(const std::string& run_dir) {

@@ -7,6 +7,7 @@
 //   DIR/checkpoints/latest.bin             a copy of the newest (what --resume and eval read)
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -17,6 +18,9 @@ namespace hsac::run {
 inline constexpr char kCheckpointMagic[] = "hsac-checkpoint";
 inline constexpr std::uint32_t kCheckpointVersion = 1;
 inline constexpr int kCheckpointsKept = 3;  // numbered checkpoints kept beside latest.bin
+// the largest checkpoint file read: apps/ refuses a replay over 8 GiB, and the networks, their Adam
+// moments and the env states are far smaller than the 4 GiB of slack on top
+inline constexpr std::size_t kCheckpointMaxBytes = std::size_t(12) << 30;
 
 struct Checkpoint {
     std::string config_json;    // the resolved configuration (what config.json holds), as JSON text
@@ -30,8 +34,12 @@ std::string checkpoint_encode(const Checkpoint& ckpt);
 // magic, an unsupported version, a checksum mismatch, truncation or trailing bytes
 Checkpoint checkpoint_decode(std::string_view blob, const std::string& what);
 
-// checkpoint_decode of a file; errors name the path (an unreadable file: "cannot open 'path': ...")
+// checkpoint_decode of a file; errors name the path (an unreadable file: "cannot open 'path': ...";
+// a directory, a device or a file over kCheckpointMaxBytes is refused before it is read)
 Checkpoint checkpoint_read(const std::string& path);
+
+// removes what a killed writer left in DIR and DIR/checkpoints (run/files.h remove_stale_temporaries)
+void checkpoint_clean_stale(const std::string& run_dir);
 
 // DIR/checkpoints/latest.bin of a run directory
 std::string checkpoint_latest_path(const std::string& run_dir);

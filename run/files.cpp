@@ -5,9 +5,12 @@
 #include <cstdlib>
 #include <cstring>
 #include <fcntl.h>
+#include <filesystem>
 #include <fstream>
+#include <signal.h>
 #include <sstream>
 #include <stdexcept>
+#include <system_error>
 #include <unistd.h>
 
 #include <sys/stat.h>
@@ -107,6 +110,30 @@ void make_dirs(const std::string& dir) {
     struct stat st {};
 
     if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) fail("not a directory:", dir, ENOTDIR);
+}
+
+bool is_directory(const std::string& path) {
+    struct stat st {};
+
+    return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+void remove_stale_temporaries(const std::string& dir) {
+    std::error_code ec;
+    for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        const auto at = name.rfind(".tmp.");
+        if (at == std::string::npos || at == 0) continue;
+        const std::string digits = name.substr(at + 5);
+        if (digits.empty() || digits.size() > 9 ||
+            digits.find_first_not_of("0123456789") != std::string::npos)
+            continue;
+        const pid_t pid = static_cast<pid_t>(std::stol(digits));
+        // alive (or not ours to signal) unless kill says there is no such process
+        if (pid != ::getpid() && (::kill(pid, 0) == 0 || errno != ESRCH)) continue;
+        std::error_code rm;
+        std::filesystem::remove(it->path(), rm);
+    }
 }
 
 bool path_exists(const std::string& path) {

@@ -26,4 +26,11 @@ void make_dirs(const std::string& dir);
 // a file or directory exists at path
 bool path_exists(const std::string& path);
 
+// a directory exists at path
+bool is_directory(const std::string& path);
+
+// removes the temporaries "NAME.tmp.<pid>" that atomic_write leaves in dir when its process was
+// killed mid-write: those of processes no longer alive (call it holding the directory's lock)
+void remove_stale_temporaries(const std::string& dir);
+
 }  // namespace hsac::run

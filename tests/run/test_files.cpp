@@ -9,6 +9,7 @@
 #include "tests/support/temp_dir.h"
 
 #include <sys/stat.h>
+#include <sys/wait.h>
 
 TEST_CASE("atomic_write replaces a file and leaves no temporary", "[run][files]") {
     const hsac::tests::TempDir tmp;
@@ -52,4 +53,31 @@ TEST_CASE("fnv1a64 matches the published test vectors", "[run][files]") {
     REQUIRE(hsac::nn::fnv1a64("") == 0xcbf29ce484222325ull);
     REQUIRE(hsac::nn::fnv1a64("a") == 0xaf63dc4c8601ec8cull);
     REQUIRE(hsac::nn::fnv1a64("foobar") == 0x85944171f73967e8ull);
+}
+
+TEST_CASE("remove_stale_temporaries removes a dead writer's temporaries and keeps the rest", "[run][files]") {
+    const hsac::tests::TempDir tmp;
+    const std::string dir = tmp.path();
+    // a pid that has just exited (and been reaped): no process has it now
+    const pid_t child = ::fork();
+    if (child == 0) ::_exit(0);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    const std::string dead = dir + "/latest.bin.tmp." + std::to_string(child);
+    const std::string alive = dir + "/config.json.tmp.1";  // init: alive, and not ours to signal
+    for (const std::string& p : {dead, alive, dir + "/ckpt-10.bin", dir + "/notes.tmp.x"})
+        hsac::run::atomic_write(p, "x");
+    hsac::run::remove_stale_temporaries(dir);
+    CHECK(!hsac::run::path_exists(dead));
+    CHECK(hsac::run::path_exists(alive));
+    CHECK(hsac::run::path_exists(dir + "/ckpt-10.bin"));
+    CHECK(hsac::run::path_exists(dir + "/notes.tmp.x"));
+}
+
+TEST_CASE("is_directory tells a directory from a file and a missing path", "[run][files]") {
+    const hsac::tests::TempDir tmp;
+    hsac::run::atomic_write(tmp.path() + "/f", "x");
+    CHECK(hsac::run::is_directory(tmp.path()));
+    CHECK(!hsac::run::is_directory(tmp.path() + "/f"));
+    CHECK(!hsac::run::is_directory(tmp.path() + "/missing"));
 }
