@@ -64,6 +64,9 @@ std::vector<std::string> metrics_row(const MetricsSpec& spec, const rl::TrainMet
     // and then the update statistics are empty cells, not zeros a plot would draw
     const bool updated = m.last.alpha_d != 0 || m.last.alpha_c != 0;
     const auto stat = [updated](double v) { return updated ? fmt("%.6g", v) : std::string(); };
+    // no discrete component (Pendulum): no discrete temperature, entropy or target to report
+    const bool discrete = !spec.discrete_actions.empty();
+    const auto disc = [discrete](std::string cell) { return discrete ? cell : std::string(); };
     // the formats of the first writer, so files from before and after compare cell by cell
     std::vector<std::string> r = {fmt_int(m.env_steps),
                                   fmt_int(m.updates),
@@ -73,11 +76,11 @@ std::vector<std::string> metrics_row(const MetricsSpec& spec, const rl::TrainMet
                                   spec.has_success ? std::to_string(m.eval.success_rate) : "",
                                   fmt("%.4g", m.eval.length_mean),
                                   fmt("%.6g", m.train_return_mean),
-                                  fmt("%.6g", updated ? m.last.alpha_d : spec.start_alpha_d),
+                                  disc(fmt("%.6g", updated ? m.last.alpha_d : spec.start_alpha_d)),
                                   fmt("%.6g", updated ? m.last.alpha_c : spec.start_alpha_c),
-                                  stat(m.last.entropy_d),
+                                  disc(stat(m.last.entropy_d)),
                                   stat(m.last.entropy_c),
-                                  fmt("%.6g", spec.target_entropy_d),
+                                  disc(fmt("%.6g", spec.target_entropy_d)),
                                   fmt("%.6g", spec.target_entropy_c),
                                   stat(m.last.critic_loss),
                                   stat(m.last.actor_loss),

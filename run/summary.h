@@ -2,6 +2,8 @@
 // (budget counters, wall time and rates, the final evaluation, the temperatures, where the time went).
 // Keys other tools rely on: env, seed, env_steps, episodes, updates, wall_s, env_steps_per_s,
 // updates_per_s, eval_episodes, eval_return_mean, and eval_goal_rate for envs with a success metric.
+// alpha_d is kept for an env without a discrete component (Pendulum), where it is the unused initial
+// temperature (a number, for readers that expect one); metrics.csv leaves its column empty there.
 #pragma once
 
 #include <cstdint>
