@@ -14,6 +14,7 @@
 #include "perf/baselines/peak.h"
 #include "perf/baselines/timing.h"
 #include "rl/learner.h"
+#include "run/sweep_pool.h"
 
 #include <nlohmann/json.hpp>
 
@@ -107,6 +108,9 @@ int bench_update(int argc, char** argv, int first) {
     const int shards = args.has("shards") ? static_cast<int>(args.integer("shards", T, 1, 64)) : T;
     const int reps = static_cast<int>(args.integer("reps", 5, 1, 1000));
     const double rep_s = args.real("rep-seconds", 0.5, 1e-3, 60.0);
+    if (K == 0 && params.size() != 1)
+        throw UsageError("bench update --params: " + std::to_string(params.size()) +
+                         " entries; with --discrete 0 it takes one (the continuous action's dims)");
     if (K > 0 && int(params.size()) != K)
         throw UsageError("bench update --params: " + std::to_string(params.size()) + " entries for " +
                          std::to_string(K) + " discrete actions");
@@ -135,8 +139,9 @@ int bench_update(int argc, char** argv, int first) {
     auto update = [&] { L.update(batch, B); };
     const double peak_before = perf::measure_peak_gflops();
     const perf::TimingStats st = perf::time_calls(update, reps, rep_s);
-    // the peak of T cores: T × the measured one-core FMA peak
-    const double peak = T * std::max(peak_before, perf::measure_peak_gflops());
+    // the peak of the cores T threads can use: min(T, usable cores) × the measured one-core FMA peak
+    const int cores = std::min(T, run::default_jobs());
+    const double peak = cores * std::max(peak_before, perf::measure_peak_gflops());
     const double flops = learner_update_flops(L, B);
     const double ups = 1.0 / st.median_s, gflops = flops / st.median_s * 1e-9;
     std::printf("update: %s, hidden", nn::action_space_describe(cfg.space).c_str());
@@ -146,8 +151,9 @@ int bench_update(int argc, char** argv, int first) {
     std::printf("  %.1f updates/s [%.1f, %.1f] (median of %d), %.3f ms each\n", ups, 1.0 / st.max_s,
                 1.0 / st.min_s, reps, st.median_s * 1e3);
     std::printf(
-        "  %.2f GFLOP per update, %.1f GFLOP/s, %.1f%% of the measured %.1f GFLOP/s peak (%d core%s)\n",
-        flops * 1e-9, gflops, 100 * gflops / peak, peak, T, T > 1 ? "s" : "");
+        "  %.2f GFLOP per update, %.1f GFLOP/s, %.1f%% of the measured %.1f GFLOP/s peak (%d core%s this "
+        "process may use)\n",
+        flops * 1e-9, gflops, 100 * gflops / peak, peak, cores, cores > 1 ? "s" : "");
     if (args.flag("json")) {
         nlohmann::json j = {{"updates_per_s", ups},
                             {"updates_per_s_range", {1.0 / st.max_s, 1.0 / st.min_s}},
@@ -158,6 +164,7 @@ int bench_update(int argc, char** argv, int first) {
                             {"peak_gflops", peak},
                             {"batch", B},
                             {"threads", T},
+                            {"cores", cores},
                             {"reps", reps}};
         std::printf("%s\n", j.dump().c_str());
     }

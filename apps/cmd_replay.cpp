@@ -7,6 +7,7 @@
 #include "apps/commands.h"
 #include "envs/reference.h"
 #include "envs/registry.h"
+#include "run/files.h"
 
 #include <nlohmann/json.hpp>
 
@@ -69,6 +70,10 @@ int cmd_replay(int argc, char** argv, int first) {
         throw UsageError("replay: --env must be one with recorded trajectories (" + known + ")");
     if (!args.has("traj")) throw UsageError("replay: --traj FILE is required");
     if (!args.has("episodes")) throw UsageError("replay: --episodes FILE is required");
+    for (const char* flag : {"traj", "episodes"})
+        if (run::is_directory(args.str(flag, "")))
+            throw UsageError(std::string("replay --") + flag + " '" + args.str(flag, "") +
+                             "': is a directory, not a file");
     const std::string source = args.str("source", "draws");
     if (source != "draws" && source != "seed" && source != "both")
         throw UsageError("replay: --source must be draws, seed or both");

@@ -17,7 +17,9 @@
 #include "apps/commands.h"
 #include "apps/svg.h"
 #include "research/toy.h"
+#include "rl/config_range.h"
 #include "rl/rng.h"
+#include "run/files.h"
 
 #include <nlohmann/json.hpp>
 
@@ -496,9 +498,19 @@ int cmd_toy(int argc, char** argv, int first) {
     }
 
     if (args.flag("grid")) {
+        // every input checked before the first of the grid's fits
+        const std::vector<double> alphas = parse_reals(args.str("alphas", "0.5,1,2,4,8"), "toy --alphas");
+        for (double a : alphas)
+            if (a < 1e-3 || a > 1e3)
+                throw UsageError("toy --alphas: " + rl::config_number_text(a, false) +
+                                 " is out of range [0.001, 1000]");
         const std::string dir = args.str("out", ".");
-        std::filesystem::create_directories(dir);
-        write_grid(dir, cfg, parse_reals(args.str("alphas", "0.5,1,2,4,8"), "--alphas"));
+        if (run::path_exists(dir) && !run::is_directory(dir))
+            throw UsageError("toy --out '" + dir + "': exists and is not a directory");
+        std::error_code ec;
+        std::filesystem::create_directories(dir, ec);
+        if (ec) throw UsageError("toy --out '" + dir + "': cannot create the directory: " + ec.message());
+        write_grid(dir, cfg, alphas);
         return 0;
     }
     const CellResult r = run_cell(cfg);
