@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <unistd.h>
 #include <vector>
 
 #include "apps/cli.h"
@@ -95,7 +96,7 @@ void resolve_config(run::SweepSpec& spec, const Args& args) {
     RunConfig cfg = preset_config(spec.env, spec.preset);
     for (const auto& kv : spec.child_sets) {
         const auto eq = kv.find('=');
-        if (eq == std::string::npos) throw UsageError("sweep --set: '" + kv + "' is not KEY=VALUE");
+        if (eq == std::string::npos) throw UsageError("sweep --set: '" + clip(kv) + "' is not KEY=VALUE");
         try {
             config_set(cfg, kv.substr(0, eq), kv.substr(eq + 1));
         } catch (const UsageError& e) {
@@ -146,8 +147,9 @@ void write_outputs(const run::SweepSpec& spec, const std::vector<run::SweepSeed>
     run::atomic_write(spec.dir + "/curve.svg", sweep_curve_svg(spec, run::sweep_curves(spec, seeds)));
 }
 
+// the progress line: redrawn in place on a terminal, a plain line as each seed ends on a pipe or file
 void print_progress(const run::SweepSpec& spec, const std::vector<run::SweepSeed>& seeds,
-                    const run::SweepSeed* last, double t0) {
+                    const run::SweepSeed* last, double t0, bool in_place) {
     int done = 0, running = 0, failed = 0;
     for (const auto& s : seeds) {
         done += s.status == run::SeedStatus::Done;
@@ -162,39 +164,42 @@ void print_progress(const run::SweepSpec& spec, const std::vector<run::SweepSeed
     if (last)
         lastv = "seed " + std::to_string(last->seed) + " " +
                 run::fmt_fixed(last->summary.value(spec.metric, std::nan("")));
-    std::fprintf(stderr, "\r[sweep %s] %d/%zu done  %d running%s  last %s  mean %s  elapsed %s  ETA %s   ",
-                 spec.env.c_str(), done, seeds.size(), running,
+    std::fprintf(stderr, "%s[sweep %s] %d/%zu done  %d running%s  last %s  mean %s  elapsed %s  ETA %s%s",
+                 in_place ? "\r" : "", spec.env.c_str(), done, seeds.size(), running,
                  failed ? ("  " + std::to_string(failed) + " failed").c_str() : "", lastv.c_str(),
                  run::fmt_fixed(m.mean).c_str(), fmt_duration(now_s() - t0).c_str(),
-                 fmt_duration(eta).c_str());
+                 fmt_duration(eta).c_str(), in_place ? "   " : "\n");
     std::fflush(stderr);
 }
 
 // trains the pending seeds, reporting each as it ends
 void train_seeds(const run::SweepSpec& spec, std::vector<run::SweepSeed>& seeds, bool quiet, double t0) {
     const run::SweepSeed* last = nullptr;
+    const bool tty = ::isatty(STDERR_FILENO) == 1;
+    const char* nl = tty ? "\n" : "";  // ends a progress line drawn in place
     run::PoolHooks hooks;
     hooks.on_exit = [&](run::SweepSeed& s, int status) {
         const bool retry = run::seed_finish(s, spec, status);
         if (retry) {
             if (!quiet)
-                std::fprintf(stderr, "\nseed %" PRIu64 ": resumed run has no final evaluation; retraining\n",
-                             s.seed);
+                std::fprintf(stderr, "%sseed %" PRIu64 ": resumed run has no final evaluation; retraining\n",
+                             nl, s.seed);
             return;
         }
         if (s.status == run::SeedStatus::Done) {
             last = &s;
         } else {
-            std::fprintf(stderr, "\nseed %" PRIu64 " failed (%s); the end of %s/train.log:\n%s", s.seed,
+            std::fprintf(stderr, "%sseed %" PRIu64 " failed (%s); the end of %s/train.log:\n%s", nl, s.seed,
                          s.failure.c_str(), s.dir.c_str(), run::file_tail(s.dir + "/train.log", 12).c_str());
         }
         write_outputs(spec, seeds, t0);
+        if (!quiet && !tty) print_progress(spec, seeds, last, t0, false);
     };
     hooks.on_progress = [&] {
-        if (!quiet) print_progress(spec, seeds, last, t0);
+        if (!quiet && tty) print_progress(spec, seeds, last, t0, true);
     };
     run::sweep_pool_run(seeds, spec, hooks);
-    if (!quiet) std::fprintf(stderr, "\n");
+    if (!quiet && tty) std::fprintf(stderr, "\n");
 }
 
 // the closing lines; returns the exit code (1 when a seed failed)

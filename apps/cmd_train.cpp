@@ -3,10 +3,13 @@
 // and locked while it trains, a progress line, and resume from the last checkpoint. The files
 // themselves are the run library's (run/checkpoint.h, run/metrics.h, run/summary.h).
 #include <algorithm>
+#include <chrono>
 #include <cinttypes>
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <unistd.h>
+#include <vector>
 
 #include "apps/cli.h"
 #include "apps/commands.h"
@@ -39,41 +42,52 @@ double eta_s(const rl::TrainerConfig& t, const rl::TrainMetrics& m) {
 void apply_sets(RunConfig& cfg, const Args& args) {
     for (const auto& s : args.all("set")) {
         const auto eq = s.find('=');
-        if (eq == std::string::npos) throw UsageError("train --set: '" + s + "' is not KEY=VALUE");
+        if (eq == std::string::npos) throw UsageError("train --set: '" + clip(s) + "' is not KEY=VALUE");
         config_set(cfg, s.substr(0, eq), s.substr(eq + 1));
     }
 }
 
 Args train_args(int argc, char** argv, int first) {
-    return Args("train",
-                {{"env", "NAME", envs::env_names(), envs::env_default().name},
-                 {"preset", "NAME",
-                  "the env's presets (hsac train --help lists them); the first is its default", "default"},
-                 {"config", "FILE", "JSON object of config keys, applied after the preset"},
-                 {"set", "KEY=VALUE", "override one config key (see --help-keys)", "", true},
-                 {"seed", "N", "random seed", "0"},
-                 {"out", "DIR", "run directory (refused if it holds a run)",
-                  "runs/<env>-s<seed>[-N], the first free"},
-                 {"resume", "DIR", "continue the run in DIR from its last checkpoint"},
-                 {"stop-at", "N", "stop after N env steps (a partial run that --resume continues)"},
-                 {"quiet", "", "no progress line"},
-                 {"help-keys", "", "list every config key"},
-                 {"json", "", "print the summary as one JSON object on the last line"}},
-                argc, argv, first);
+    return Args(
+        "train",
+        {{"env", "NAME", envs::env_names() + "; or the --config file's \"env\"", envs::env_default().name},
+         {"preset", "NAME",
+          "one of the env's presets (under environments); or the --config file's \"preset\"",
+          "the preset named default"},
+         {"config", "FILE",
+          "JSON object of config keys (a run's config.json reproduces the run: its env, "
+          "preset and seed too)"},
+         {"set", "KEY=VALUE", "override one config key (see --help-keys)", "", true},
+         {"seed", "N", "random seed; or the --config file's \"seed\"", "0"},
+         {"out", "DIR", "run directory (refused if it holds a run)",
+          "runs/<env>-s<seed>[-N], the first free"},
+         {"resume", "DIR",
+          "continue the run in DIR from its last checkpoint; only --set of a budget, interval or "
+          "threads key, --stop-at, --quiet and --json go with it"},
+         {"stop-at", "N",
+          "stop after N env steps, with a checkpoint (a partial run that --resume "
+          "continues)"},
+         {"quiet", "", "no progress line"},
+         {"help-keys", "", "list every config key with its default for --env (and --preset)"},
+         {"json", "", "print the summary as one JSON object on the last line"}},
+        argc, argv, first);
 }
 
 int train_help(const Args& args) {
     if (args.flag("help-keys")) {
-        std::printf("config keys (--set KEY=VALUE or a --config JSON object):\n%s",
-                    config_keys_help().c_str());
+        const RunConfig defaults =
+            preset_config(args.str("env", envs::env_default().name), args.str("preset", "default"));
+        std::printf("config keys (--set KEY=VALUE or a --config JSON object); defaults of %s, preset %s:\n%s",
+                    defaults.env.c_str(), defaults.preset.c_str(), config_keys_help(defaults).c_str());
     } else {
         std::printf(
-            "%s",
-            args.usage("Trains a Hybrid SAC agent. Writes DIR/config.json, metrics.csv, curve.svg,\n"
-                       "checkpoints/ and summary.json; --resume DIR continues a run bit-identically.\n\n"
-                       "environments:\n" +
-                       env_help_lines())
-                .c_str());
+            "%s", args.usage("Trains a Hybrid SAC agent. Writes DIR/config.json, metrics.csv, curve.svg,\n"
+                             "checkpoints/ and summary.json; --resume DIR continues a run bit-identically.\n"
+                             "A configuration is built in this order, each step over the one before: the\n"
+                             "preset < the --config file < the flags (--env, --preset, --seed) < --set.\n\n"
+                             "environments:\n" +
+                             env_help_lines())
+                      .c_str());
     }
     return 0;
 }
@@ -83,9 +97,32 @@ struct TrainSetup {
     RunConfig cfg;
     std::string dir, resume_state;
     run::DirLock lock;
+    std::vector<std::string> warnings;  // also in summary.json
 };
 
+// keys a resumed run may change: budgets, intervals and threads, none of which changes what has
+// been learned or what the next update computes
+bool resumable_key(const std::string& key) {
+    static const char* const keys[] = {
+        "total_env_steps",     "total_episodes",   "eval_every",         "eval_episodes",
+        "final_eval_episodes", "checkpoint_every", "checkpoint_every_s", "threads"};
+    for (const char* k : keys)
+        if (key == k) return true;
+    return false;
+}
+
 void setup_resume(TrainSetup& s, const Args& args) {
+    for (const char* flag : {"seed", "env", "preset", "out", "config"})
+        if (args.has(flag))
+            throw UsageError(std::string("train --resume: --") + flag +
+                             " cannot change on resume (the run's own is in its config.json)");
+    for (const auto& kv : args.all("set")) {
+        const std::string key = kv.substr(0, kv.find('='));
+        if (!resumable_key(key))
+            throw UsageError("train --resume: --set " + clip(key) +
+                             " would change the run mid-way; only budgets, intervals and threads may "
+                             "change on resume");
+    }
     s.dir = args.str("resume", "");
     const std::string ckpt = run::checkpoint_latest_path(s.dir);
     if (!run::path_exists(ckpt)) throw UsageError("train --resume: no checkpoint at '" + ckpt + "'");
@@ -94,26 +131,38 @@ void setup_resume(TrainSetup& s, const Args& args) {
     s.cfg = checkpoint_load(ckpt, s.resume_state);
     apply_sets(s.cfg, args);
     config_finalise(s.cfg);
+    run::checkpoint_clean_stale(s.dir);
+    // what --set changed (a budget) is the run's configuration from now on
+    if (!args.all("set").empty())
+        run::atomic_write(s.dir + "/config.json", config_to_json(s.cfg).dump(2) + "\n");
 }
 
-// preset, then --config, then --set, then the seed
-RunConfig config_from_flags(const Args& args) {
-    RunConfig cfg = preset_config(args.str("env", envs::env_default().name), args.str("preset", "default"));
-    if (args.has("config")) {
-        const std::string path = args.str("config", "");
-        nlohmann::json j;
-        try {
-            j = nlohmann::json::parse(run::read_file(path));
-        } catch (const std::exception& e) {
-            throw UsageError("train --config '" + path + "': " + e.what());
-        }
-        if (j.contains("env") && j["env"] != cfg.env)
-            throw UsageError("train --config '" + path + "': written for env '" + j["env"].dump() +
-                             "', not '" + cfg.env + "'");
-        config_apply_json(cfg, j, path);
+// the --config file as a JSON object (bounded, duplicate keys refused)
+nlohmann::json read_config_file(const std::string& path) {
+    try {
+        return config_parse_text(run::read_file(path, kConfigMaxBytes));
+    } catch (const std::exception& e) {
+        throw UsageError("train --config '" + path + "': " + e.what());
     }
+}
+
+// preset < --config < flags (--env, --preset, --seed) < --set
+RunConfig config_from_flags(const Args& args) {
+    nlohmann::json file = nlohmann::json::object();
+    const std::string path = args.str("config", "");
+    if (args.has("config")) file = read_config_file(path);
+    if (!file.is_object()) throw UsageError("train --config '" + path + "': must be a JSON object");
+    for (const char* k : {"env", "preset"})
+        if (file.contains(k) && !file[k].is_string())
+            throw UsageError("train --config '" + path + "': key '" + k + "' must be a string");
+    std::string env = args.str("env", file.value("env", envs::env_default().name));
+    if (file.contains("env") && file["env"] != env)
+        throw UsageError("train --config '" + path + "': written for env " + clip(file["env"].dump()) +
+                         ", not '" + env + "'");
+    RunConfig cfg = preset_config(env, args.str("preset", file.value("preset", "default")));
+    config_apply_json(cfg, file, "train --config '" + path + "'");
     apply_sets(cfg, args);
-    cfg.seed = std::uint64_t(args.integer("seed", 0, 0, (1LL << 62)));
+    cfg.seed = std::uint64_t(args.integer("seed", std::int64_t(cfg.seed), 0, (1LL << 62)));
     config_finalise(cfg);
     return cfg;
 }
@@ -129,6 +178,8 @@ void setup_fresh(TrainSetup& s, const Args& args) {
     const std::string base = "runs/" + s.cfg.env + "-s" + std::to_string(s.cfg.seed);
     if (args.has("out")) {
         s.dir = args.str("out", "");
+        if (run::path_exists(s.dir) && !run::is_directory(s.dir))
+            throw UsageError("train --out '" + s.dir + "': exists and is not a directory");
         if (!claim_dir(s.lock, s.dir))
             throw UsageError("train: another hsac train is running in '" + s.dir +
                              "' (wait for it or use another --out)");
@@ -143,10 +194,12 @@ void setup_fresh(TrainSetup& s, const Args& args) {
             if (claim_dir(s.lock, s.dir) && !run::path_exists(run::checkpoint_latest_path(s.dir))) break;
         }
     }
+    run::checkpoint_clean_stale(s.dir);
     run::atomic_write(s.dir + "/config.json", config_to_json(s.cfg).dump(2) + "\n");
 }
 
-void print_progress(const RunConfig& cfg, const rl::TrainMetrics& m) {
+// the progress line: redrawn in place on a terminal, one plain line per evaluation on a pipe or file
+void print_progress(const RunConfig& cfg, const rl::TrainMetrics& m, bool in_place) {
     const char* success = env_info(cfg.env).success_label;
     const double w = std::max(m.wall_s, 1e-9), sps = double(m.env_steps) / w;
     std::string ev = "-";
@@ -159,12 +212,28 @@ void print_progress(const RunConfig& cfg, const rl::TrainMetrics& m) {
         ev = b;
     }
     std::fprintf(stderr,
-                 "\r[%s] %" PRId64 "/%" PRId64 " steps  %" PRId64
-                 " episodes  %.0f steps/s  %.0f updates/s  eval %s  train %.3f  ETA %s   ",
-                 cfg.env.c_str(), m.env_steps, cfg.trainer.total_env_steps, m.episodes, sps,
-                 double(m.updates) / w, ev.c_str(), m.train_return_mean,
-                 fmt_duration(eta_s(cfg.trainer, m)).c_str());
+                 "%s[%s] %" PRId64 "/%" PRId64 " steps  %" PRId64
+                 " episodes  %.0f steps/s  %.0f updates/s  eval %s  train %.3f  ETA %s%s",
+                 in_place ? "\r" : "", cfg.env.c_str(), m.env_steps, cfg.trainer.total_env_steps, m.episodes,
+                 sps, double(m.updates) / w, ev.c_str(), m.train_return_mean,
+                 fmt_duration(eta_s(cfg.trainer, m)).c_str(), in_place ? "   " : "\n");
     std::fflush(stderr);
+}
+
+// what the budget means before training: rounded up to whole ticks; ending before learning starts
+std::vector<std::string> budget_warnings(const RunConfig& cfg, std::int64_t done_steps) {
+    std::vector<std::string> w;
+    const rl::TrainerConfig& t = cfg.trainer;
+    const std::int64_t n = t.num_envs, ticks = (t.total_env_steps + n - 1) / n, total = ticks * n;
+    if (total != t.total_env_steps)
+        w.push_back("total_env_steps=" + std::to_string(t.total_env_steps) + " is rounded up to " +
+                    std::to_string(total) + ", a multiple of num_envs=" + std::to_string(n));
+    // learn(t) sees the rows committed before tick t: the last tick learns on total - num_envs rows
+    if (total - n < t.learning_starts && done_steps < total)
+        w.push_back("the budget of " + std::to_string(total) + " env steps ends before learning starts (" +
+                    "learning_starts=" + std::to_string(t.learning_starts) +
+                    "): no update will be made, the evaluation is of the initial policy");
+    return w;
 }
 
 void print_result(const RunConfig& cfg, const std::string& dir, const rl::TrainMetrics& m,
@@ -185,11 +254,38 @@ void print_result(const RunConfig& cfg, const std::string& dir, const rl::TrainM
                 dir.c_str());
 }
 
+// the checkpoints of a run: the trainer's own (checkpoint_every, the end), every checkpoint_every_s
+// of wall time (from the progress hook, which runs in commit where the state is whole) and at --stop-at
+struct Checkpointer {
+    const RunConfig& cfg;
+    const std::string& dir;
+    rl::Trainer& trainer;
+    std::int64_t last_steps = -1;
+    double last_s = now_s();  // this process's clock: a resumed run waits a whole interval too
+
+    static double now_s() {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+    }
+
+    void write(const std::string& state, std::int64_t steps) {
+        run::checkpoint_write(dir, checkpoint_blob(cfg, state), steps);
+        last_steps = steps;
+        last_s = now_s();
+    }
+
+    void maybe_timed(const rl::TrainMetrics& m) {
+        if (cfg.checkpoint_every_s <= 0 || trainer.finished() || m.env_steps == last_steps) return;
+        if (now_s() - last_s >= cfg.checkpoint_every_s) write(trainer.save_state(), m.env_steps);
+    }
+};
+
 }  // namespace
 
 int cmd_train(int argc, char** argv, int first) {
     const Args args = train_args(argc, argv, first);
     if (args.help() || args.flag("help-keys")) return train_help(args);
+    const bool quiet = args.flag("quiet"), tty = ::isatty(STDERR_FILENO) == 1;
+    const std::int64_t stop_at = args.integer("stop-at", 0, 0, (1LL << 62));  // before anything is made
     TrainSetup s;
     if (args.has("resume")) {
         setup_resume(s, args);
@@ -197,8 +293,6 @@ int cmd_train(int argc, char** argv, int first) {
         setup_fresh(s, args);
     }
     const RunConfig& cfg = s.cfg;
-    const bool quiet = args.flag("quiet");
-    const std::int64_t stop_at = args.integer("stop-at", 0, 0, (1LL << 62));
 
     auto trainer = trainer_create(cfg);
     if (!s.resume_state.empty()) {
@@ -211,21 +305,39 @@ int cmd_train(int argc, char** argv, int first) {
             std::fprintf(stderr, "resuming %s at %" PRId64 " env steps\n", s.dir.c_str(),
                          trainer->env_steps());
     }
+    s.warnings = budget_warnings(cfg, trainer->env_steps());
+    const bool no_learning_warned = std::any_of(
+        s.warnings.begin(), s.warnings.end(),
+        [](const std::string& w) { return w.find("before learning starts") != std::string::npos; });
+    for (const auto& w : s.warnings) std::fprintf(stderr, "hsac train: warning: %s\n", w.c_str());
     // after load_state: the learner's temperatures now are those of rows before its next update
     run::MetricsWriter metrics(s.dir + "/metrics.csv", metrics_spec(cfg, trainer->learner()));
     if (!s.resume_state.empty()) metrics.resume(trainer->env_steps());
+    Checkpointer ckpt{cfg, s.dir, *trainer};
     rl::TrainerHooks hooks;
     hooks.on_eval = [&](const rl::TrainMetrics& m) {
         metrics.append(m);
         run::atomic_write(s.dir + "/curve.svg", run_curve_svg(metrics.table(), cfg.env, cfg.seed));
+        if (!quiet && !tty) print_progress(cfg, m, false);
     };
-    hooks.on_checkpoint = [&](const std::string& state, std::int64_t steps) {
-        run::checkpoint_write(s.dir, checkpoint_blob(cfg, state), steps);
+    hooks.on_checkpoint = [&](const std::string& state, std::int64_t steps) { ckpt.write(state, steps); };
+    hooks.on_progress = [&](const rl::TrainMetrics& m) {
+        ckpt.maybe_timed(m);
+        if (!quiet && tty) print_progress(cfg, m, true);
     };
-    if (!quiet) hooks.on_progress = [&](const rl::TrainMetrics& m) { print_progress(cfg, m); };
     const rl::TrainMetrics m = trainer->run(hooks, stop_at);
-    if (!quiet) std::fprintf(stderr, "\n");
-    const nlohmann::json summary = run::summary_json(run_info(cfg), m);
+    if (!trainer->finished() && ckpt.last_steps != m.env_steps)
+        ckpt.write(trainer->save_state(), m.env_steps);
+    if (!quiet && tty) std::fprintf(stderr, "\n");
+    if (m.updates == 0 && trainer->finished() && !no_learning_warned) {
+        // another budget (total_episodes) ended the run first
+        s.warnings.push_back(
+            "the run ended before learning started: no update was made, the evaluation is of "
+            "the initial policy");
+        std::fprintf(stderr, "hsac train: warning: %s\n", s.warnings.back().c_str());
+    }
+    nlohmann::json summary = run::summary_json(run_info(cfg), m);
+    summary["warnings"] = s.warnings;
     run::atomic_write(s.dir + "/summary.json", summary.dump(2) + "\n");
     print_result(cfg, s.dir, m, summary);
     if (args.flag("json")) std::printf("%s\n", summary.dump().c_str());

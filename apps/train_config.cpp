@@ -1,10 +1,14 @@
 #include "apps/train_config.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <limits>
+#include <set>
 #include <sstream>
 #include <stdexcept>
+#include <unistd.h>
 
 #include "apps/cli.h"
 #include "apps/env_adapter.h"
@@ -194,6 +198,9 @@ const std::vector<Key>& keys() {
                               [](L& c) { return &c.trainer.eval_mode; }),
         int_key("checkpoint_every", "env steps between checkpoints (0: at the end)",
                 [](L& c) { return &c.trainer.checkpoint_every; }),
+        real_key("checkpoint_every_s",
+                 "wall-time seconds between checkpoints (0: off; results do not depend on it)",
+                 [](L& c) { return &c.checkpoint_every_s; }),
         int_key("threads", "worker threads (results do not depend on it)",
                 [](L& c) { return &c.trainer.threads; }),
     };
@@ -203,7 +210,7 @@ const std::vector<Key>& keys() {
 const Key& find_key(const std::string& name) {
     for (const Key& k : keys())
         if (name == k.name) return k;
-    throw UsageError("unknown config key '" + name + "' (see hsac train --help-keys)");
+    throw UsageError("unknown config key '" + clip(name) + "' (see hsac train --help-keys)");
 }
 
 // checks a JSON value against the key's type and range, naming the key
@@ -240,7 +247,7 @@ void check_value(const Key& k, const nlohmann::json& v, const std::string& sourc
                 ok = ok || c == v.get<std::string>();
                 all += (all.empty() ? "" : ", ") + c;
             }
-            if (!ok) fail("= '" + v.get<std::string>() + "' is not one of: " + all);
+            if (!ok) fail("= '" + clip(v.get<std::string>()) + "' is not one of: " + all);
             break;
         }
         case Kind::IntList: {
@@ -266,7 +273,7 @@ nlohmann::json parse_value(const Key& k, const std::string& text) {
         case Kind::Bool:
             if (text == "true" || text == "1") return true;
             if (text == "false" || text == "0") return false;
-            throw UsageError(what + ": '" + text + "' is not true or false");
+            throw UsageError(what + ": '" + clip(text) + "' is not true or false");
         case Kind::Enum:
             return nlohmann::json(text);
         case Kind::IntList: {
@@ -358,6 +365,9 @@ void config_finalise(RunConfig& cfg) {
     } catch (const std::invalid_argument& e) {
         throw UsageError(e.what());
     }
+    if (!(cfg.checkpoint_every_s >= 0))
+        throw UsageError("key 'checkpoint_every_s' = " +
+                         rl::config_number_text(cfg.checkpoint_every_s, false) + " must be >= 0");
     cfg.learner.max_batch = cfg.trainer.batch;
     try {
         rl::learner_config_validate(cfg.learner);
@@ -365,9 +375,49 @@ void config_finalise(RunConfig& cfg) {
     } catch (const std::invalid_argument& e) {
         throw UsageError(e.what());
     }
+    // before anything is allocated: a bare std::bad_alloc names nothing
+    const double bytes = replay_memory_bytes(cfg), limit = double(replay_memory_limit());
+    if (bytes > limit) {
+        char b[200];
+        std::snprintf(b, sizeof b,
+                      "key 'buffer' = %zu: the replay would need about %.1f GiB, more than the %.1f GiB "
+                      "allowed (8 GiB or 3/4 of this machine's memory)",
+                      cfg.trainer.buffer, bytes / double(1 << 30), limit / double(1 << 30));
+        throw UsageError(b);
+    }
 }
 
-std::string config_keys_help() {
+std::size_t replay_memory_limit() {
+    std::size_t limit = std::size_t(8) << 30;
+    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
+    if (pages > 0 && page > 0) limit = std::min(limit, std::size_t(pages) / 4 * 3 * std::size_t(page));
+    return limit;
+}
+
+double replay_memory_bytes(const RunConfig& cfg) {
+    const envs::EnvSpec& spec = *env_info(cfg.env).spec;
+    // obs and next obs, discrete (int32) and continuous columns, reward, two log-probs (float),
+    // terminated and truncated (bytes), the episode id (8 bytes)
+    const double floats = 2.0 * spec.obs_dim + envs::action_discrete_width(spec.action) +
+                          std::max(envs::action_param_columns(spec.action), 1) + 3;
+    return double(cfg.trainer.buffer) * (4 * floats + 2 + 8);
+}
+
+nlohmann::json config_parse_text(const std::string& text) {
+    std::vector<std::set<std::string>> seen;  // the keys of each open object
+    const auto check = [&seen](int depth, nlohmann::json::parse_event_t ev, nlohmann::json& parsed) {
+        using E = nlohmann::json::parse_event_t;
+        if (depth > 64) throw UsageError("nested deeper than 64 levels");
+        if (ev == E::object_start) seen.emplace_back();
+        if (ev == E::object_end && !seen.empty()) seen.pop_back();
+        if (ev == E::key && !seen.empty() && !seen.back().insert(parsed.get<std::string>()).second)
+            throw UsageError("duplicate key '" + clip(parsed.get<std::string>()) + "'");
+        return true;
+    };
+    return nlohmann::json::parse(text, check);
+}
+
+std::string config_keys_help(const RunConfig& defaults) {
     std::ostringstream os;
     for (const Key& k : keys()) {
         std::string type;
@@ -393,7 +443,14 @@ std::string config_keys_help() {
         os << left << " " << k.help;
         const rl::ConfigRange* r = rl::config_range_find(k.kind == Kind::IntList ? "hidden_width" : k.name);
         if (r) os << " " << rl::config_range_text(*r);
-        os << "\n";
+        const nlohmann::json d = k.get(defaults);
+        std::string text = d.is_string() ? d.get<std::string>() : d.dump();
+        if (d.is_number_float()) {  // the float the field holds, without its double noise
+            char b[32];
+            std::snprintf(b, sizeof b, "%.7g", d.get<double>());
+            text = b;
+        }
+        os << " [default: " << clip(text) << "]\n";
     }
     return os.str();
 }

@@ -4,6 +4,7 @@
 // are refused by name (UsageError: exit 2).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -20,6 +21,9 @@ struct RunConfig {
     std::string preset = "default";
     std::uint64_t seed = 0;
     int flows = 0;  // radial flows per parameter head
+    // wall-time seconds between checkpoints (0: off), besides the trainer's checkpoint_every;
+    // checkpoints only read the state, so this changes no result
+    double checkpoint_every_s = 60;
     rl::LearnerConfig learner;
     rl::TrainerConfig trainer;
 };
@@ -43,7 +47,19 @@ nlohmann::json config_to_json(const RunConfig& cfg);
 // trainer configs (UsageError with the learner's or trainer's message)
 void config_finalise(RunConfig& cfg);
 
-// "key  type  [range]  help" lines for --help
-std::string config_keys_help();
+// "key  type  help  [range]  [default: value]" lines for --help, the defaults those of `defaults`
+std::string config_keys_help(const RunConfig& defaults);
+
+// the most bytes a --config file may have
+inline constexpr std::size_t kConfigMaxBytes = std::size_t(1) << 20;
+
+// the most replay memory a configuration may ask for (bytes): 8 GiB, or 3/4 of physical memory
+std::size_t replay_memory_limit();
+
+// the replay's memory of a finalised configuration (bytes): buffer x one transition's columns
+double replay_memory_bytes(const RunConfig& cfg);
+
+// JSON text as a value; refuses a duplicate key in an object and nesting deeper than 64, by name
+nlohmann::json config_parse_text(const std::string& text);
 
 }  // namespace hsac::apps

@@ -121,6 +121,11 @@ set_tests_properties(envs/hsac_replay_rejects_truncated_file PROPERTIES
 add_test(NAME apps/cli_errors COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/cli_errors.sh $<TARGET_FILE:hsac>)
 add_test(NAME apps/kill_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/kill_resume.sh $<TARGET_FILE:hsac>)
 set_tests_properties(apps/kill_resume PROPERTIES TIMEOUT 600)
+# run directories that cannot lose work or lie (issue 13): config.json reproduces its run, --resume
+# records a changed budget, --stop-at and killed default runs resume, no stale temporaries, budget
+# warnings, plain progress lines on a pipe
+add_test(NAME apps/run_dirs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/run_dirs.sh $<TARGET_FILE:hsac>)
+set_tests_properties(apps/run_dirs PROPERTIES TIMEOUT 600)
 # hsac sweep end to end: a tiny three-seed sweep, a rerun that trains nothing, a lost summary that
 # retrains one seed, a partial seed that resumes, a failing seed, and refused input (exit 2)
 add_test(NAME apps/registry_env COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/registry_env.sh $<TARGET_FILE:hsac>)

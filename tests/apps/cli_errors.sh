@@ -2,7 +2,7 @@
 # Bad input gets a message naming the problem and exit code 2, and writes nothing.
 # Usage: cli_errors.sh path/to/hsac
 set -uo pipefail
-hsac=$1
+hsac=$(realpath "$1")
 dir=$(mktemp -d /tmp/hsac_cli_XXXXXX)
 trap 'rm -rf "$dir"' EXIT
 fail=0
@@ -41,6 +41,67 @@ mkdir "$dir/run"
 printf 'env_steps,alpha_d\n1000,0.1,7\n' > "$dir/run/metrics.csv"
 expect "run/metrics.csv: line 2" "$hsac" plot "$dir/run"
 [ ! -e "$dir/run/plot.svg" ] || { echo "FAIL: a refused plot wrote plot.svg"; fail=1; }
+# issue 13 (1): an empty path or a forgotten value never writes into '/' or a folder named '--quiet'
+# (should that regress, the tiny budget and the simulated full disk keep what it writes to lock files)
+tiny=(--set total_env_steps=8 --set final_eval_episodes=1)
+expect "option '--out' needs a non-empty DIR" env HSAC_FAULT_WRITE_AFTER=0 "$hsac" train "${tiny[@]}" --out ""
+expect "option '--resume' needs a non-empty DIR" env HSAC_FAULT_WRITE_AFTER=0 "$hsac" train --resume ""
+expect "option '--out' needs a non-empty DIR" env HSAC_FAULT_WRITE_AFTER=0 "$hsac" sweep --env platform \
+    --seeds 0 --protocol preset "${tiny[@]}" --out ""
+expect "option '--out' needs a value, not the option '--quiet'" env -C "$dir" "$hsac" train "${tiny[@]}" --out --quiet
+[ ! -e "$dir/--quiet" ] || { echo "FAIL: --out --quiet created a folder named --quiet"; fail=1; }
+expect "option '--config' needs a non-empty FILE" "$hsac" train --env platform --config=
+(cd "$dir" && "$hsac" train --env platform --out=--x --stop-at -1 > /dev/null 2>&1)
+[ ! -e "$dir/--x" ] || { echo "FAIL: --out=--x with a bad --stop-at created its directory"; fail=1; }
+# (12) a refused command leaves nothing: not the default run directory, not config.json
+(cd "$dir" && "$hsac" train --stop-at -1 > /dev/null 2>&1)
+[ ! -e "$dir/runs" ] || { echo "FAIL: train --stop-at -1 left $(find "$dir/runs")"; fail=1; }
+expect "key 'buffer' = 1000000000: the replay would need about" "$hsac" train --env platform \
+    --set buffer=1000000000 --out "$dir/a"
+# (11) unbounded inputs: a device, a directory, a big file and a 5 MB bad value are refused by name
+expect "'/dev/zero' is not a regular file" "$hsac" eval --checkpoint /dev/zero
+expect "is a directory" "$hsac" eval --checkpoint "$dir"
+expect "is a directory" "$hsac" train --env platform --config "$dir" --out "$dir/a"
+expect "is a directory" "$hsac" replay --env platform --traj "$dir" --episodes "$dir"
+head -c 2000000 /dev/zero | tr '\0' ' ' > "$dir/big.json"
+expect "big.json' has 2000000 bytes, more than" "$hsac" train --env platform --config "$dir/big.json" --out "$dir/a"
+long=$(head -c 5000000 /dev/zero | tr '\0' 9)
+for cmd in "train --env platform --set gamma=$long" "train --env platform --set $long=1" "train --seed x$long" \
+           "train --$long" "train --env platform --set weighting=$long"; do
+    # shellcheck disable=SC2086
+    n=$("$hsac" $cmd --out "$dir/a" 2>&1 | wc -c)
+    [ "$n" -lt 400 ] || { echo "FAIL: hsac ${cmd:0:40}... echoed $n characters"; fail=1; }
+done
+# (14) duplicate keys, out-of-range integers, help on stderr without a command
+echo '{"gamma": 0.9, "gamma": 0.8}' > "$dir/dup.json"
+expect "duplicate key 'gamma'" "$hsac" train --env platform --config "$dir/dup.json" --out "$dir/a"
+expect "'99999999999999999999' is out of range" "$hsac" train --seed 99999999999999999999
+expect "usage: hsac <command>" "$hsac"
+[ -z "$("$hsac" 2>/dev/null)" ] || { echo "FAIL: hsac without a command printed to stdout"; fail=1; }
+"$hsac" --help | grep -c "usage: hsac <command>" > /dev/null || { echo "FAIL: hsac --help is not on stdout"; fail=1; }
+"$hsac" train --help | grep -c -- "--preset NAME .*\[default: " > /dev/null || { echo "FAIL: no [default: X] in help"; fail=1; }
+! "$hsac" train --help | grep -c "(default default)" > /dev/null || { echo "FAIL: help says (default default)"; fail=1; }
+# every option's help starts in the same column
+cols=$("$hsac" train --help | grep -E '^  --' | awk '{ match($0, /^  --[^ ]+( [A-Z=_]+)? +/); print RLENGTH }' | sort -u)
+[ "$(wc -l <<<"$cols")" = 1 ] || { echo "FAIL: train --help columns are misaligned: $cols"; fail=1; }
+"$hsac" train --help-keys | grep -c "gamma .*\[default: 0.9\]" > /dev/null || { echo "FAIL: --help-keys shows no default"; fail=1; }
+"$hsac" train --env pendulum --preset rltools --help-keys | grep -c "defaults of pendulum, preset rltools" > /dev/null ||
+    { echo "FAIL: --help-keys does not name its env and preset"; fail=1; }
+expect "with --discrete 0 it takes one" "$hsac" bench update --discrete 0 --params 1,2
+# (6) --resume takes no flag that cannot change, and no --set of a key that would change results
+"$hsac" train --env platform --quiet --set total_env_steps=200 --set warmup_steps=100 \
+    --set final_eval_episodes=2 --out "$dir/done" > /dev/null 2>&1 || { echo "FAIL: a tiny run failed"; fail=1; }
+for f in "--seed 3" "--env goal" "--preset paper" "--out $dir/x" "--config $dir/dup.json"; do
+    # shellcheck disable=SC2086
+    expect "train --resume: ${f%% *} cannot change on resume" "$hsac" train --resume "$dir/done" $f
+done
+expect "train --resume: --set lr_actor would change the run" "$hsac" train --resume "$dir/done" --set lr_actor=1
+expect "train --resume: --set actor_hidden would change the run" "$hsac" train --resume "$dir/done" \
+    --set actor_hidden=8
+# (16) the toy grid checks its input before the first of its 24 fits
+touch "$dir/file"
+expect "toy --alphas: -1 is out of range" timeout 10 "$hsac" toy --grid --alphas 0.5,-1
+expect "toy --out '$dir/file': exists and is not a directory" timeout 10 "$hsac" toy --grid --out "$dir/file"
 [ ! -e "$dir/a" ] || { echo "FAIL: a refused run created its directory"; fail=1; }
 # a run directory is locked while it trains: a second train or resume in it is refused by name
 "$hsac" train --env platform --quiet --set total_env_steps=100000000 --set checkpoint_every=100 \

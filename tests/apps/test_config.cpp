@@ -94,3 +94,36 @@ TEST_CASE("the env adapter saves and restores a training batch, refusing other e
         CHECK_THROWS_WITH(a->load_state(w.finish()), Catch::Contains("version 1"));
     }
 }
+
+TEST_CASE("config_parse_text refuses duplicate keys and deep nesting by name", "[apps]") {
+    REQUIRE_THROWS_WITH(ha::config_parse_text(R"({"gamma": 0.9, "gamma": 0.8})"),
+                        Catch::Matchers::Contains("duplicate key 'gamma'"));
+    REQUIRE_THROWS_WITH(ha::config_parse_text(R"({"a": {"b": 1, "b": 2}})"),
+                        Catch::Matchers::Contains("duplicate key 'b'"));
+    REQUIRE_THROWS_WITH(ha::config_parse_text(std::string(100, '[') + std::string(100, ']')),
+                        Catch::Matchers::Contains("deeper than 64"));
+    // the same key in sibling objects is fine
+    CHECK(ha::config_parse_text(R"({"a": {"k": 1}, "b": {"k": 2}})").size() == 2);
+}
+
+TEST_CASE("a replay too large for memory is refused by key with its estimate", "[apps]") {
+    ha::RunConfig c = ha::preset_config("platform", "default");
+    ha::config_set(c, "buffer", "1000000000");
+    REQUIRE_THROWS_WITH(ha::config_finalise(c),
+                        Catch::Matchers::Contains("key 'buffer'") && Catch::Matchers::Contains("GiB"));
+    ha::RunConfig d = ha::preset_config("platform", "default");
+    ha::config_finalise(d);
+    CHECK(ha::replay_memory_bytes(d) < double(ha::replay_memory_limit()));
+}
+
+TEST_CASE("clip echoes at most 80 characters of a value", "[apps]") {
+    const std::string big(5000000, '9');
+    CHECK(ha::clip(big).size() < 120);
+    CHECK(ha::clip("short") == "short");
+}
+
+TEST_CASE("an out-of-range integer is said to be out of range, not 'not an integer'", "[apps]") {
+    REQUIRE_THROWS_WITH(ha::parse_int("99999999999999999999", "--seed"),
+                        Catch::Matchers::Contains("out of range"));
+    REQUIRE_THROWS_WITH(ha::parse_int("12x", "--seed"), Catch::Matchers::Contains("not an integer"));
+}
