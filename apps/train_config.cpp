@@ -196,7 +196,9 @@ const std::vector<Key>& keys() {
                 [](L& c) { return &c.trainer.eval_envs; }),
         enum_key<rl::ActMode>("eval_mode", {"stochastic", "deterministic"}, "evaluation policy",
                               [](L& c) { return &c.trainer.eval_mode; }),
-        int_key("checkpoint_every", "env steps between checkpoints (0: at the end)",
+        int_key("checkpoint_every",
+                "env steps between checkpoints (0: none by steps; checkpoint_every_s, --stop-at and the end "
+                "still write one)",
                 [](L& c) { return &c.trainer.checkpoint_every; }),
         real_key("checkpoint_every_s",
                  "wall-time seconds between checkpoints (0: off; results do not depend on it)",

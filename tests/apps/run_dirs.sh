@@ -89,4 +89,9 @@ grep -q '"warnings": \[\]' "$dir/full/summary.json" || fail "a normal run's summ
 "$hsac" train --env platform "${small[@]}" --out "$dir/piped" > /dev/null 2> "$dir/piped.err" || fail "piped run"
 ! grep -q $'\r' "$dir/piped.err" || fail "progress on a pipe uses carriage returns"
 [ "$(grep -c '^\[platform\] ' "$dir/piped.err")" = 2 ] || fail "not one progress line per evaluation: $(cat "$dir/piped.err")"
+# ... and for hsac sweep: a plain line as each seed ends
+"$hsac" sweep --env platform --seeds 0-1 --protocol preset "${small[@]}" --jobs 2 --out "$dir/sweep" \
+    > /dev/null 2> "$dir/sweep.err" || fail "piped sweep: $(cat "$dir/sweep.err")"
+! grep -q $'\r' "$dir/sweep.err" || fail "sweep progress on a pipe uses carriage returns"
+[ "$(grep -c '^\[sweep platform\] ' "$dir/sweep.err")" = 2 ] || fail "not one sweep line per seed: $(cat "$dir/sweep.err")"
 echo "run directories: reproduce, resume, checkpoints, warnings and piped progress as they should"
