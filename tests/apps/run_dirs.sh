@@ -43,6 +43,9 @@ out=$("$hsac" train --config "$dir/r1/config.json" --env platform --out "$dir/r4
 # (6) --resume --set of a budget is recorded in config.json
 "$hsac" train --resume "$dir/r1" --set total_env_steps=2400 --quiet > /dev/null 2>&1 || fail "resume with a budget"
 grep -q '"total_env_steps": 2400' "$dir/r1/config.json" || fail "the resumed budget is not in config.json"
+# ... and adds no checkpoint at the end of the old budget: the end's of each part, nothing between
+ckpts=$(ls "$dir/r1/checkpoints" | grep '^ckpt-' | sort -V | tr '\n' ' ')
+[ "$ckpts" = "ckpt-2000.bin ckpt-2400.bin " ] || fail "checkpoints after a resume with a larger budget: $ckpts"
 
 # (7) --stop-at leaves a checkpoint that --resume continues to the uninterrupted run's result
 "$hsac" train --env platform "${small[@]}" --quiet --json --out "$dir/full" > "$dir/full.out" 2>&1 ||
