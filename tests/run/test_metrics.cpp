@@ -165,3 +165,24 @@ TEST_CASE("metrics.csv: a file from before a column existed resumes with that co
     CHECK_THROWS_WITH(w.resume(150), Catch::Contains(path) && Catch::Contains("env_steps"));
     CHECK_THROWS_AS(w.resume(150), hr::InputError);
 }
+
+TEST_CASE("metrics.csv: without a discrete component the discrete temperature, entropy and target are empty",
+          "[run][metrics]") {
+    hr::MetricsSpec cont;  // Pendulum: one continuous head, no discrete component
+    cont.heads = 1;
+    cont.target_entropy_c = -1;
+    cont.start_alpha_c = 0.2;
+    hsac::rl::TrainMetrics m = row_at(2000, true);
+    m.action_freq.clear();
+    m.head_log_std = {-0.5};
+    const auto header = hr::metrics_header(cont);
+    const auto row = hr::metrics_row(cont, m);
+    REQUIRE(row.size() == header.size());
+    for (std::size_t c = 0; c < header.size(); c++) {
+        INFO(header[c]);
+        if (header[c] == "alpha_d" || header[c] == "entropy_d" || header[c] == "target_entropy_d")
+            CHECK(row[c].empty());
+        if (header[c] == "alpha_c" || header[c] == "entropy_c" || header[c] == "target_entropy_c")
+            CHECK(!row[c].empty());
+    }
+}
