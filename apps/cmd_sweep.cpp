@@ -125,7 +125,7 @@ run::SweepSpec sweep_spec(const Args& args, int hw, std::vector<std::uint64_t>& 
     spec.preset = args.str("preset", "default");
     spec.protocol = args.str("protocol", "mpdqn");
     if (spec.protocol != "mpdqn" && spec.protocol != "preset")
-        throw UsageError("sweep --protocol: '" + spec.protocol + "' is not one of: mpdqn, preset");
+        throw UsageError("sweep --protocol: '" + clip(spec.protocol) + "' is not one of: mpdqn, preset");
     spec.seeds_spec = args.str("seeds", "0-29");
     seeds = run::seed_spec_parse(spec.seeds_spec);
     spec.jobs = static_cast<int>(args.integer("jobs", hw, 1, 4096));

@@ -66,7 +66,7 @@ private:
 
 const envs::EnvInfo& env_info(const std::string& name) {
     const envs::EnvInfo* e = envs::env_find(name);
-    if (!e) throw UsageError("unknown environment '" + name + "' (known: " + envs::env_names() + ")");
+    if (!e) throw UsageError("unknown environment '" + clip(name) + "' (known: " + envs::env_names() + ")");
     return *e;
 }
 

@@ -307,7 +307,7 @@ RunConfig preset_config(const std::string& env, const std::string& preset) {
     const envs::EnvInfo& info = env_info(env);
     const envs::EnvPreset* p = envs::env_preset_find(info, preset);
     if (!p)
-        throw UsageError("unknown preset '" + preset + "' for " + env +
+        throw UsageError("unknown preset '" + clip(preset) + "' for " + env +
                          " (known: " + envs::env_preset_names(info) + ")");
     RunConfig c;
     c.env = env;

@@ -22,7 +22,7 @@ using Json = nlohmann::json;
 constexpr std::size_t kMaxSeeds = 100000;
 
 // resolved keys that change how a run is executed or saved, not what it computes
-const char* const kNeutralKeys[] = {"threads", "checkpoint_every"};
+const char* const kNeutralKeys[] = {"threads", "checkpoint_every", "checkpoint_every_s"};
 
 std::string json_short(const Json& v) {
     return v.is_null() ? "(none)" : v.dump();
@@ -30,10 +30,11 @@ std::string json_short(const Json& v) {
 
 std::uint64_t seed_number(const std::string& what, const std::string& s, const std::string& item) {
     if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos)
-        throw InputError(what + ": '" + item + "' is not a seed or a range A-B of non-negative integers");
+        throw InputError(what + ": '" + item.substr(0, 80) +
+                         "' is not a seed or a range A-B of non-negative integers");
     // digits only: at most 19 of them fit before the comparison below can overflow
     if (s.size() > 19 || std::stoull(s) > (1ULL << 62))
-        throw InputError(what + ": seed " + s + " is too large");
+        throw InputError(what + ": seed " + s.substr(0, 80) + " is too large");
     return std::stoull(s);
 }
 
@@ -49,12 +50,12 @@ std::vector<std::uint64_t> seed_spec_parse(const std::string& spec) {
         const auto comma = spec.find(',', start);
         const std::string item =
             spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-        if (item.empty()) throw InputError(what + ": empty item in '" + spec + "'");
+        if (item.empty()) throw InputError(what + ": empty item in '" + spec.substr(0, 80) + "'");
         std::uint64_t lo = 0, hi = 0;
         if (const auto dash = item.find('-'); dash != std::string::npos) {
             lo = seed_number(what, item.substr(0, dash), item);
             hi = seed_number(what, item.substr(dash + 1), item);
-            if (hi < lo) throw InputError(what + ": range '" + item + "' runs backwards");
+            if (hi < lo) throw InputError(what + ": range '" + item.substr(0, 80) + "' runs backwards");
         } else {
             lo = hi = seed_number(what, item, item);
         }
@@ -62,7 +63,8 @@ std::vector<std::uint64_t> seed_spec_parse(const std::string& spec) {
             throw InputError(what + ": more than " + std::to_string(kMaxSeeds) + " seeds");
         for (std::uint64_t s = lo; s <= hi; s++) {
             if (!seen.insert(s).second)
-                throw InputError(what + ": seed " + std::to_string(s) + " is listed twice in '" + spec + "'");
+                throw InputError(what + ": seed " + std::to_string(s) + " is listed twice in '" +
+                                 spec.substr(0, 80) + "'");
             out.push_back(s);
         }
         if (comma == std::string::npos) break;

@@ -67,7 +67,9 @@ head -c 2000000 /dev/zero | tr '\0' ' ' > "$dir/big.json"
 expect "big.json' has 2000000 bytes, more than" "$hsac" train --env platform --config "$dir/big.json" --out "$dir/a"
 long=$(head -c 5000000 /dev/zero | tr '\0' 9)
 for cmd in "train --env platform --set gamma=$long" "train --env platform --set $long=1" "train --seed x$long" \
-           "train --$long" "train --env platform --set weighting=$long"; do
+           "train --$long" "train --env platform --set weighting=$long" "train --env $long" \
+           "train --env platform --preset $long" "sweep --env platform --seeds $long" \
+           "sweep --env platform --seeds 1-$long" "sweep --env platform --protocol $long"; do
     # shellcheck disable=SC2086
     n=$("$hsac" $cmd --out "$dir/a" 2>&1 | wc -c)
     [ "$n" -lt 400 ] || { echo "FAIL: hsac ${cmd:0:40}... echoed $n characters"; fail=1; }
