@@ -337,10 +337,12 @@ void config_set(RunConfig& cfg, const std::string& key, const std::string& value
 void config_apply_json(RunConfig& cfg, const nlohmann::json& j, const std::string& source) {
     if (!j.is_object()) throw UsageError(source + ": the configuration must be a JSON object");
     for (auto it = j.begin(); it != j.end(); ++it) {
-        if (it.key() == "env" || it.key() == "preset") continue;  // chosen on the command line
+        // the base the caller built cfg from (hsac train reads them from the file first)
+        if (it.key() == "env" || it.key() == "preset") continue;
         if (it.key() == "seed") {
-            if (!it.value().is_number_unsigned())
-                throw UsageError(source + ": key 'seed' must be a non-negative integer");
+            if (!it.value().is_number_unsigned() ||
+                it.value().get<std::uint64_t>() > (std::uint64_t(1) << 62))
+                throw UsageError(source + ": key 'seed' must be an integer in [0, 2^62]");
             cfg.seed = it.value().get<std::uint64_t>();
             continue;
         }

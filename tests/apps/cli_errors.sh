@@ -76,6 +76,8 @@ for cmd in "train --env platform --set gamma=$long" "train --env platform --set 
 done
 # (14) duplicate keys, out-of-range integers, help on stderr without a command
 echo '{"gamma": 0.9, "gamma": 0.8}' > "$dir/dup.json"
+echo '{"seed": -1}' > "$dir/seed.json"
+expect "key 'seed' must be an integer" "$hsac" train --env platform --config "$dir/seed.json" --out "$dir/a"
 expect "duplicate key 'gamma'" "$hsac" train --env platform --config "$dir/dup.json" --out "$dir/a"
 expect "'99999999999999999999' is out of range" "$hsac" train --seed 99999999999999999999
 expect "usage: hsac <command>" "$hsac"
