@@ -8,9 +8,10 @@ set -uo pipefail
 hsac=$1
 dir=$(mktemp -d /tmp/hsac_rundirs_XXXXXX)
 trap 'rm -rf "$dir"' EXIT
-fail() {
+status=0
+fail() {  # reports and goes on, so that every defect a binary has is listed
     echo "FAIL: $*"
-    exit 1
+    status=1
 }
 small=(--set total_env_steps=2000 --set warmup_steps=400 --set learning_starts=400 --set eval_every=1000
        --set eval_episodes=5 --set final_eval_episodes=10)
@@ -18,7 +19,10 @@ small=(--set total_env_steps=2000 --set warmup_steps=400 --set learning_starts=4
 same_summary() {
     python3 - "$1" "$2" <<'PY'
 import json, sys
-a, b = (json.loads(open(p).read().splitlines()[-1]) for p in sys.argv[1:3])
+try:
+    a, b = (json.loads(open(p).read().splitlines()[-1]) for p in sys.argv[1:3])
+except (IndexError, ValueError) as e:
+    sys.exit(f"no summary to compare: {e}")
 timing = lambda k: k.endswith("_s") or k.endswith("_per_s") or k == "overlap_ratio"
 diff = {k: (a.get(k), b.get(k)) for k in set(a) | set(b) if not timing(k) and a.get(k) != b.get(k)}
 sys.exit(f"summaries differ: {diff}" if diff else 0)
@@ -72,12 +76,13 @@ wait "$pid" 2>/dev/null
 sleep 0 &
 dead=$!
 wait "$dead"
-touch "$dir/killed/checkpoints/latest.bin.tmp.$dead" "$dir/killed/summary.json.tmp.$dead"
-before=$(ls "$dir/killed/checkpoints" | grep -c '^ckpt-')
-"$hsac" train --resume "$dir/killed" --stop-at 1 --quiet > /dev/null 2>&1 || fail "resume of the killed run"
-stray=$(find "$dir/killed" -name "*.tmp.*")
+touch "$dir/full/checkpoints/latest.bin.tmp.$dead" "$dir/full/summary.json.tmp.$dead"
+"$hsac" train --resume "$dir/full" --quiet > /dev/null 2>&1 || fail "resume of a finished run"
+stray=$(find "$dir/full" -name "*.tmp.*")
 [ -z "$stray" ] || fail "stale temporaries left: $stray"
-after=$(ls "$dir/killed/checkpoints" | grep -c '^ckpt-')
+before=$(ls "$dir/killed/checkpoints" 2>/dev/null | grep -c '^ckpt-')
+"$hsac" train --resume "$dir/killed" --stop-at 1 --quiet > /dev/null 2>&1 || fail "resume of the killed run"
+after=$(ls "$dir/killed/checkpoints" 2>/dev/null | grep -c '^ckpt-')
 [ "$after" -le 3 ] && [ "$after" -ge "$before" ] || fail "checkpoints/ holds $after numbered checkpoints"
 
 # (13) a budget that ends before learning starts, or is rounded up, is said on stderr and in summary.json
@@ -97,4 +102,5 @@ grep -q '"warnings": \[\]' "$dir/full/summary.json" || fail "a normal run's summ
     > /dev/null 2> "$dir/sweep.err" || fail "piped sweep: $(cat "$dir/sweep.err")"
 ! grep -q $'\r' "$dir/sweep.err" || fail "sweep progress on a pipe uses carriage returns"
 [ "$(grep -c '^\[sweep platform\] ' "$dir/sweep.err")" = 2 ] || fail "not one sweep line per seed: $(cat "$dir/sweep.err")"
-echo "run directories: reproduce, resume, checkpoints, warnings and piped progress as they should"
+[ $status = 0 ] && echo "run directories: reproduce, resume, checkpoints, warnings and piped progress as they should"
+exit $status
