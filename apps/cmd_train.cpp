@@ -330,7 +330,18 @@ int cmd_train(int argc, char** argv, int first) {
         ckpt.maybe_timed(m);
         if (!quiet && tty) print_progress(cfg, m, true);
     };
-    const rl::TrainMetrics m = trainer->run(hooks, stop_at);
+    rl::TrainMetrics m;
+    try {
+        m = trainer->run(hooks, stop_at);
+    } catch (const rl::DivergenceError& e) {
+        // nothing of the diverged state was written: the newest checkpoint is the last good one
+        const std::string latest = run::checkpoint_latest_path(s.dir);
+        std::fprintf(stderr, "%shsac train: diverged: %s; %s\n", !quiet && tty ? "\n" : "", e.what(),
+                     run::path_exists(latest)
+                         ? ("last good checkpoint: " + latest + " (resume with --resume " + s.dir + ")").c_str()
+                         : "no checkpoint was written before it");
+        return 3;
+    }
     if (!trainer->finished() && ckpt.last_steps != m.env_steps)
         ckpt.write(trainer->save_state(), m.env_steps);
     if (!quiet && tty) std::fprintf(stderr, "\n");
