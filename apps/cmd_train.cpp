@@ -336,10 +336,11 @@ int cmd_train(int argc, char** argv, int first) {
     } catch (const rl::DivergenceError& e) {
         // nothing of the diverged state was written: the newest checkpoint is the last good one
         const std::string latest = run::checkpoint_latest_path(s.dir);
-        std::fprintf(stderr, "%shsac train: diverged: %s; %s\n", !quiet && tty ? "\n" : "", e.what(),
-                     run::path_exists(latest)
-                         ? ("last good checkpoint: " + latest + " (resume with --resume " + s.dir + ")").c_str()
-                         : "no checkpoint was written before it");
+        std::fprintf(
+            stderr, "%shsac train: diverged: %s; %s\n", !quiet && tty ? "\n" : "", e.what(),
+            run::path_exists(latest)
+                ? ("last good checkpoint: " + latest + " (resume with --resume " + s.dir + ")").c_str()
+                : "no checkpoint was written before it");
         return 3;
     }
     if (!trainer->finished() && ckpt.last_steps != m.env_steps)
@@ -354,6 +355,10 @@ int cmd_train(int argc, char** argv, int first) {
     }
     nlohmann::json summary = run::summary_json(run_info(cfg), m);
     summary["warnings"] = s.warnings;
+    // the final training state, timers aside: a resumed run and an uninterrupted one agree on it
+    char hash[24];
+    std::snprintf(hash, sizeof hash, "%016" PRIx64, trainer->state_hash());
+    summary["state_hash"] = hash;
     run::atomic_write(s.dir + "/summary.json", summary.dump(2) + "\n");
     print_result(cfg, s.dir, m, summary);
     if (args.flag("json")) std::printf("%s\n", summary.dump().c_str());

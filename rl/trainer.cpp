@@ -20,7 +20,7 @@ namespace {
 constexpr char kTrainerMagic[] = "hsac-trainer";
 // 2: evaluation and checkpoint times, the last evaluation; 3: the replay as its own blob (every
 // column by name, rl/replay_ring.h), episode book-keeping and the collapse monitor's accumulators
-constexpr std::uint32_t kTrainerVersion = 3;
+constexpr std::uint32_t kTrainerVersion = 4;  // 4: the last update's statistics
 
 // random streams by purpose (the learner has its own)
 constexpr std::uint64_t kStreamAct = 11, kStreamSample = 12;
@@ -284,11 +284,13 @@ void Trainer::commit(const TrainerHooks& hooks) {
             count_.next_eval += tcfg_.eval_every > 0 ? tcfg_.eval_every : tcfg_.total_env_steps;
     }
     if (ckpt_due) {
+        // the next checkpoint is scheduled before this one is saved, so a run resumed from it does
+        // not take the same checkpoint again one tick later
+        while (count_.next_ckpt <= count_.env_steps)
+            count_.next_ckpt += tcfg_.checkpoint_every > 0 ? tcfg_.checkpoint_every : tcfg_.total_env_steps;
         const double tc = now_s();
         if (hooks.on_checkpoint) hooks.on_checkpoint(save_state(), count_.env_steps);
         time_.ckpt_s += now_s() - tc;
-        while (count_.next_ckpt <= count_.env_steps)
-            count_.next_ckpt += tcfg_.checkpoint_every > 0 ? tcfg_.checkpoint_every : tcfg_.total_env_steps;
     }
     if (hooks.on_progress && now - time_.last_progress >= 1.0) {
         time_.last_progress = now;
@@ -403,6 +405,14 @@ EvalResult Trainer::evaluate(int episodes, std::uint64_t seed) {
 }
 
 std::string Trainer::save_state() const {
+    return save_state_impl(true);
+}
+
+std::uint64_t Trainer::state_hash() const {
+    return nn::fnv1a64(save_state_impl(false));
+}
+
+std::string Trainer::save_state_impl(bool timers) const {
     nn::BlobWriter w(kTrainerMagic, kTrainerVersion);
     w.put_string(learner_->save_state());
     w.put_string(env_->save_state());
@@ -419,12 +429,18 @@ std::string Trainer::save_state() const {
         w.put<std::uint64_t>(r->position());
     }
     collapse_monitor_write(w, monitor_);
-    w.put<double>(time_.wall_offset + (now_s() - time_.wall0));
-    for (double v : {time_.env_s, time_.learn_s, time_.eval_s, time_.ckpt_s}) w.put<double>(v);
+    w.put<double>(timers ? time_.wall_offset + (now_s() - time_.wall0) : 0.0);
+    for (double v : {time_.env_s, time_.learn_s, time_.eval_s, time_.ckpt_s}) w.put<double>(timers ? v : 0.0);
     // the last evaluation, so a resumed finished run still reports it
     const EvalResult& le = last_metrics_.eval;
     w.put<std::int32_t>(le.episodes);
     for (double v : {le.return_mean, le.return_std, le.success_rate, le.length_mean}) w.put<double>(v);
+    // the last update's statistics, so metrics rows after a resume equal an uninterrupted run's
+    const UpdateStats& u = learn_.last;
+    for (double v : {u.critic_loss, u.actor_loss, u.q_mean, u.alpha_d, u.alpha_c, u.entropy_d, u.entropy_c,
+                     u.critic_grad_norm, u.actor_grad_norm})
+        w.put<double>(v);
+    w.put<std::uint8_t>(u.actor_stepped ? 1 : 0);
     return w.finish();
 }
 
@@ -455,7 +471,18 @@ void Trainer::load_state(const std::string& blob) {
     le.episodes = rd.get<std::int32_t>();
     for (double* v : {&le.return_mean, &le.return_std, &le.success_rate, &le.length_mean})
         *v = rd.get<double>();
+    UpdateStats last;
+    for (double* v : {&last.critic_loss, &last.actor_loss, &last.q_mean, &last.alpha_d, &last.alpha_c,
+                      &last.entropy_d, &last.entropy_c, &last.critic_grad_norm, &last.actor_grad_norm})
+        *v = rd.get<double>();
+    const auto stepped = rd.get<std::uint8_t>();
     rd.expect_end();
+    if (stepped > 1) refuse("the last update's actor flag is " + std::to_string(stepped));
+    last.actor_stepped = stepped == 1;
+    for (double v : {last.critic_loss, last.actor_loss, last.q_mean, last.alpha_d, last.alpha_c,
+                     last.entropy_d, last.entropy_c, last.critic_grad_norm, last.actor_grad_norm})
+        if (!std::isfinite(v)) refuse("the last update's statistics hold " + number(v));
+    if (last.alpha_d < 0 || last.alpha_c < 0) refuse("the last update's temperatures are negative");
     double bad = 0;
     if (!all_finite(obs.data(), obs.size(), &bad)) refuse("an observation is " + number(bad));
     // the counters: every tick adds N env steps and N replay rows, so env_steps = committed =
@@ -535,6 +562,7 @@ void Trainer::load_state(const std::string& blob) {
     tm.last_progress = time_.last_progress;
     time_ = tm;
     last_metrics_.eval = le;
+    learn_.last = last;
 }
 
 }  // namespace hsac::rl

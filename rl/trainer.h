@@ -143,6 +143,10 @@ public:
 
     // the whole training state (learner, ring contents, envs, counters, streams) as one blob
     std::string save_state() const;
+
+    // FNV-1a of the state save_state writes, with its timers zeroed: equal for two runs that computed
+    // the same (a resumed run and an uninterrupted one), whatever their wall times
+    std::uint64_t state_hash() const;
     // Every field is checked against this trainer's config and spec (shapes, actions < K, finite
     // values, counters consistent with each other and with the replay); a bad one is refused with
     // std::runtime_error naming it, and the trainer is left unchanged.
@@ -161,6 +165,8 @@ public:
     bool finished() const;
 
 private:
+    std::string save_state_impl(bool timers) const;
+
     // one tick's env I/O (N rows; ad (N, max(D, 1)), ac (N, max(C, 1)))
     struct Tick {
         std::vector<float> obs, next_obs, final_obs, reward, ac, logp_d, logp_c;

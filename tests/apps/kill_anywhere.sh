@@ -9,12 +9,12 @@ hsac=$1
 kills=${2:-20}
 RANDOM=${3:-1}
 dir=$(mktemp -d /tmp/hsac_killany_XXXXXX)
-trap 'rm -rf "$dir"' EXIT
+[ -n "${KEEP:-}" ] || trap 'rm -rf "$dir"' EXIT
 fail() {
     echo "FAIL: $*"
     exit 1
 }
-args=(--env platform --seed 3 --quiet --set total_env_steps=6000 --set warmup_steps=500 --set learning_starts=500
+args=(--env platform --seed 3 --quiet --set total_env_steps=12000 --set warmup_steps=500 --set learning_starts=500
       --set checkpoint_every=200 --set eval_every=500 --set eval_episodes=20 --set final_eval_episodes=50)
 "$hsac" train "${args[@]}" --out "$dir/full" > "$dir/full.log" 2>&1 || fail "uninterrupted run exited $?"
 # the killed run: start, then resume after every kill until it has finished
@@ -22,7 +22,7 @@ args=(--env platform --seed 3 --quiet --set total_env_steps=6000 --set warmup_st
 pid=$!
 done_kills=0
 for k in $(seq 1 "$kills"); do
-    sleep "0.$((RANDOM % 60 + 5))"
+    sleep "$(printf "0.%02d" $((RANDOM % 30 + 5)))"
     if kill -9 "$pid" 2>/dev/null; then done_kills=$((done_kills + 1)); fi
     wait "$pid" 2>/dev/null
     [ -f "$dir/killed/summary.json" ] && break
@@ -37,7 +37,7 @@ done
 wait "$pid" 2>/dev/null
 [ -f "$dir/killed/summary.json" ] || "$hsac" train --resume "$dir/killed" --quiet > "$dir/last.log" 2>&1 ||
     fail "the last resume exited $?: $(tail -3 "$dir/last.log")"
-[ "$done_kills" -ge 3 ] || fail "only $done_kills kills landed before the run finished; nothing much tested"
+[ "$done_kills" -ge "$((kills / 2))" ] || fail "only $done_kills kills landed before the run finished; nothing much tested"
 python3 - "$dir/full" "$dir/killed" <<'PY' || exit 1
 import csv, json, os, sys
 a, b = sys.argv[1:3]

@@ -204,7 +204,7 @@ std::string with_batch_bytes(const std::string& trainer, const std::string& byte
 struct Field {
     std::string name;
     std::size_t off;
-    char type;  // 'i' int64, 'u' uint64, 'd' double, 'f' float, 'w' int32
+    char type;  // 'i' int64, 'u' uint64, 'd' double, 'f' float, 'w' int32, 'b' byte
 };
 
 std::vector<Field> trainer_fields(const std::string& b) {
@@ -237,6 +237,12 @@ std::vector<Field> trainer_fields(const std::string& b) {
     for (const char* c : {"wall", "env_s", "learn_s", "eval_s", "ckpt_s"}) scalar(c, 'd');
     scalar("eval_episodes", 'w');
     for (const char* c : {"eval_mean", "eval_std", "eval_success", "eval_length"}) scalar(c, 'd');
+    for (const char* c :
+         {"last_critic_loss", "last_actor_loss", "last_q_mean", "last_alpha_d", "last_alpha_c",
+          "last_entropy_d", "last_entropy_c", "last_critic_grad_norm", "last_actor_grad_norm"})
+        scalar(c, 'd');
+    f.push_back({"last_actor_stepped", pos, 'b'});
+    pos += 1;
     REQUIRE(pos + 8 == b.size());  // the layout above is the whole blob
     return f;
 }
@@ -364,7 +370,7 @@ std::string mutate(std::mt19937_64& g, const std::string& good) {
         case 1: {  // a named trainer field set to an interesting value
             const std::vector<Field> f = trainer_fields(good);
             const Field& x = f[g() % f.size()];
-            const std::size_t w = x.type == 'w' || x.type == 'f' ? 4 : 8;
+            const std::size_t w = x.type == 'b' ? 1 : x.type == 'w' || x.type == 'f' ? 4 : 8;
             std::uint64_t old = 0;
             std::string b = good;
             std::memcpy(&old, b.data() + x.off, w);
