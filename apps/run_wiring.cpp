@@ -50,6 +50,8 @@ run::MetricsSpec metrics_spec(const RunConfig& cfg, const rl::Learner& learner) 
     s.target_entropy_c = learner.target_entropy_c();
     s.start_alpha_d = learner.alpha_d();
     s.start_alpha_c = learner.alpha_c();
+    s.total_env_steps = cfg.trainer.total_env_steps;
+    s.total_episodes = cfg.trainer.total_episodes;
     return s;
 }
 

@@ -49,6 +49,8 @@ std::vector<std::string> metrics_header(const MetricsSpec& spec) {
         for (int k = 0; k < spec.discrete_actions[i]; k++)
             h.push_back("freq_" + (D > 1 ? std::to_string(i) + "_" : std::string()) + std::to_string(k));
     for (int k = 0; k < spec.heads; k++) h.push_back("log_std_" + std::to_string(k));
+    h.push_back("total_env_steps");
+    h.push_back("total_episodes");
     return h;
 }
 
@@ -92,6 +94,8 @@ std::vector<std::string> metrics_row(const MetricsSpec& spec, const rl::TrainMet
     for (int h = 0; h < spec.heads; h++)
         r.push_back(std::size_t(h) < m.head_log_std.size() ? fmt("%.5g", m.head_log_std[std::size_t(h)])
                                                            : "");
+    r.push_back(fmt_int(spec.total_env_steps));
+    r.push_back(fmt_int(spec.total_episodes));
     return r;
 }
 

@@ -11,6 +11,7 @@
 //   freq_<k>              the share of training actions that chose discrete action k; with several
 //                         discrete components freq_<i>_<k>, component-major
 //   log_std_<h>           mean bounded log-std of continuous head h
+//   total_env_steps, total_episodes   the budgets the row was trained under (a resume may raise them)
 //
 // Each row is rewritten atomically with the whole file (a crash never leaves half a row), and a
 // resumed run keeps the rows up to its checkpoint's env steps, so its file reads as one run's.
@@ -34,6 +35,8 @@ struct MetricsSpec {
     // the learner's temperatures when this process started: the alpha_d/alpha_c of rows written
     // before its first update (whose update statistics are still all zero)
     double start_alpha_d = 0, start_alpha_c = 0;
+    // the budgets in force for this process's rows (a resume may raise them: the rows record it)
+    std::int64_t total_env_steps = 0, total_episodes = 0;
 };
 
 // the header's column names, in order

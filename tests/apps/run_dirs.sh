@@ -47,6 +47,10 @@ out=$("$hsac" train --config "$dir/r1/config.json" --env platform --out "$dir/r4
 # (6) --resume --set of a budget is recorded in config.json
 "$hsac" train --resume "$dir/r1" --set total_env_steps=2400 --quiet > /dev/null 2>&1 || fail "resume with a budget"
 grep -q '"total_env_steps": 2400' "$dir/r1/config.json" || fail "the resumed budget is not in config.json"
+# ... and in metrics.csv: rows of the first part under 2000, the resumed part's under 2400
+col=$(head -1 "$dir/r1/metrics.csv" | tr ',' '\n' | grep -n '^total_env_steps$' | cut -d: -f1)
+budgets=$(tail -n +2 "$dir/r1/metrics.csv" | cut -d, -f"$col" | sort -u | tr '\n' ' ')
+[ "$budgets" = "2000 2400 " ] || fail "metrics.csv records the budgets as '$budgets', expected '2000 2400 '"
 # ... and adds no checkpoint at the end of the old budget: the end's of each part, nothing between
 ckpts=$(ls "$dir/r1/checkpoints" | grep '^ckpt-' | sort -V | tr '\n' ' ')
 [ "$ckpts" = "ckpt-2000.bin ckpt-2400.bin " ] || fail "checkpoints after a resume with a larger budget: $ckpts"

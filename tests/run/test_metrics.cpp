@@ -23,6 +23,7 @@ hr::MetricsSpec platform_like(bool success) {
     s.target_entropy_c = -1;
     s.start_alpha_d = 0.2;
     s.start_alpha_c = 0.25;
+    s.total_env_steps = 20000;
     return s;
 }
 
@@ -59,7 +60,8 @@ TEST_CASE("metrics.csv: the header follows the action layout and the success met
     const std::string want =
         "env_steps,updates,wall_s,eval_return_mean,eval_return_std,eval_goal_rate,eval_length_mean,"
         "train_return_mean,alpha_d,alpha_c,entropy_d,entropy_c,target_entropy_d,target_entropy_c,critic_loss,"
-        "actor_loss,q_mean,env_steps_per_s,updates_per_s,freq_0,freq_1,freq_2,log_std_0,log_std_1,log_std_2";
+        "actor_loss,q_mean,env_steps_per_s,updates_per_s,freq_0,freq_1,freq_2,log_std_0,log_std_1,log_std_2,"
+        "total_env_steps,total_episodes";
     hr::CsvTable t;
     t.header = h;
     CHECK(hr::metrics_text(t) == want + "\n");
@@ -67,22 +69,22 @@ TEST_CASE("metrics.csv: the header follows the action layout and the success met
     hr::MetricsSpec multi;
     multi.discrete_actions = {2, 3};
     const auto hm = hr::metrics_header(multi);
-    CHECK(hm[hm.size() - 5] == "freq_0_0");
-    CHECK(hm.back() == "freq_1_2");
-    CHECK(hm.size() == 19 + 5);
+    CHECK(hm[hm.size() - 7] == "freq_0_0");
+    CHECK(hm[hm.size() - 3] == "freq_1_2");
+    CHECK(hm.size() == 19 + 5 + 2);
     hr::MetricsSpec cont;
     cont.heads = 1;
-    CHECK(hr::metrics_header(cont).back() == "log_std_0");
-    CHECK(hr::metrics_header(cont).size() == 20);
+    CHECK(hr::metrics_header(cont)[19] == "log_std_0");
+    CHECK(hr::metrics_header(cont).size() == 22);
 }
 
 TEST_CASE("metrics.csv: rows keep the first writer's number formats", "[run][metrics]") {
     const auto r = hr::metrics_row(platform_like(false), row_at(5000, true));
-    const std::vector<std::string> want = {"5000",      "4992",      "5.000",    "0.13",      "0.5",
-                                           "",          "7.25",      "-1.5",     "0.0244608", "0.00379295",
-                                           "0.279048",  "-0.918635", "0.5",      "-1",        "0.00209084",
-                                           "-0.428149", "0.347952",  "1000.0",   "998.4",     "0.423",
-                                           "0.57467",   "0.0023333", "-0.42319", "-1.2998",   "-1.107"};
+    const std::vector<std::string> want = {
+        "5000",       "4992",      "5.000",      "0.13",     "0.5",       "",      "7.25",
+        "-1.5",       "0.0244608", "0.00379295", "0.279048", "-0.918635", "0.5",   "-1",
+        "0.00209084", "-0.428149", "0.347952",   "1000.0",   "998.4",     "0.423", "0.57467",
+        "0.0023333",  "-0.42319",  "-1.2998",    "-1.107",   "20000",     "0"};
     CHECK(r == want);
     // a success rate as std::to_string writes it; before any update the temperatures are the start
     // ones and the update statistics (entropies, losses, Q) empty cells
