@@ -107,6 +107,7 @@ add_executable(test_apps
     support/main.cpp
     apps/test_run_wiring.cpp
     apps/test_config.cpp
+    apps/test_config_fuzz.cpp
     apps/test_svg.cpp
     apps/test_plot.cpp
 )
