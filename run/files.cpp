@@ -35,6 +35,10 @@ void atomic_write(const std::string& path, std::string_view bytes) {
     // HSAC_FAULT_WRITE_AFTER=N simulates a full disk after N bytes of any atomic write (for tests)
     std::size_t limit = bytes.size() + 1;
     if (const char* f = std::getenv("HSAC_FAULT_WRITE_AFTER")) limit = std::strtoull(f, nullptr, 10);
+    // HSAC_FAULT_WRITE_PAUSE_MS=M pauses every atomic write halfway through its temporary file, so a
+    // test can kill the process inside a write (tests/apps/kill_anywhere.sh)
+    const char* pause = std::getenv("HSAC_FAULT_WRITE_PAUSE_MS");
+    const std::size_t pause_at = pause ? bytes.size() / 2 : bytes.size() + 1;
     const std::string tmp = path + ".tmp." + std::to_string(::getpid());
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd < 0) fail("cannot create", tmp, errno);
@@ -45,7 +49,9 @@ void atomic_write(const std::string& path, std::string_view bytes) {
             ::unlink(tmp.c_str());
             fail("cannot write", path, ENOSPC);
         }
-        const std::size_t chunk = std::min(bytes.size() - done, limit > done ? limit - done : std::size_t(0));
+        if (done == pause_at) ::usleep(static_cast<useconds_t>(1000 * std::strtoul(pause, nullptr, 10)));
+        std::size_t chunk = std::min(bytes.size() - done, limit > done ? limit - done : std::size_t(0));
+        if (done < pause_at) chunk = std::min(chunk, pause_at - done);
         const ssize_t n = ::write(fd, bytes.data() + done, chunk);
         if (n < 0) {
             if (errno == EINTR) continue;

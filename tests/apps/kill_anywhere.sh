@@ -17,10 +17,20 @@ fail() {
 args=(--env platform --seed 3 --quiet --set total_env_steps=12000 --set warmup_steps=500 --set learning_starts=500
       --set checkpoint_every=200 --set eval_every=500 --set eval_episodes=20 --set final_eval_episodes=50)
 "$hsac" train "${args[@]}" --out "$dir/full" > "$dir/full.log" 2>&1 || fail "uninterrupted run exited $?"
-# the killed run: start, then resume after every kill until it has finished
-"$hsac" train "${args[@]}" --out "$dir/killed" > "$dir/k0.log" 2>&1 &
+# the killed run: first killed inside a checkpoint write for certain (every atomic write pauses
+# halfway through its temporary file), then at random moments, resumed after every kill
+HSAC_FAULT_WRITE_PAUSE_MS=400 "$hsac" train "${args[@]}" --out "$dir/killed" > "$dir/k0.log" 2>&1 &
 pid=$!
-done_kills=0
+for _ in $(seq 1 400); do
+    ls "$dir/killed/checkpoints/"*.tmp.* > /dev/null 2>&1 && [ -f "$dir/killed/checkpoints/latest.bin" ] && break
+    sleep 0.01
+done
+ls "$dir/killed/checkpoints/"*.tmp.* > /dev/null 2>&1 || fail "no checkpoint write was caught in progress"
+kill -9 "$pid"
+wait "$pid" 2>/dev/null
+"$hsac" train --resume "$dir/killed" --quiet > "$dir/k0r.log" 2>&1 &
+pid=$!
+done_kills=1
 for k in $(seq 1 "$kills"); do
     sleep "$(printf "0.%02d" $((RANDOM % 30 + 5)))"
     if kill -9 "$pid" 2>/dev/null; then done_kills=$((done_kills + 1)); fi
