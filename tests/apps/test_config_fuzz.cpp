@@ -29,16 +29,41 @@ struct Counts {
 
 // a byte-level and token-level mutation of text
 std::string mutate_text(std::mt19937_64& g, std::string t) {
-    static const char* const tokens[] = {"1e308", "-1", "0", "null", "true", "\"x\"", "[]", "{}", "[1,2,3]",
-                                         "9999999999999999999999", "NaN", "-0", "1.5", ",", ":", "\"", "{", "}",
-                                         "\"seed\": 7", "\"env\": \"goal\"", "\"preset\": \"paper\"", "\n"};
+    static const char* const tokens[] = {"1e308",
+                                         "-1",
+                                         "0",
+                                         "null",
+                                         "true",
+                                         "\"x\"",
+                                         "[]",
+                                         "{}",
+                                         "[1,2,3]",
+                                         "9999999999999999999999",
+                                         "NaN",
+                                         "-0",
+                                         "1.5",
+                                         ",",
+                                         ":",
+                                         "\"",
+                                         "{",
+                                         "}",
+                                         "\"seed\": 7",
+                                         "\"env\": \"goal\"",
+                                         "\"preset\": \"paper\"",
+                                         "\n"};
     const int edits = 1 + int(g() % 4);
     for (int e = 0; e < edits && !t.empty(); e++) {
         const std::size_t at = g() % t.size();
         switch (g() % 4) {
-            case 0: t[at] = char(g() % 128); break;
-            case 1: t.erase(at, 1 + g() % 6); break;
-            case 2: t.insert(at, tokens[g() % std::size(tokens)]); break;
+            case 0:
+                t[at] = char(g() % 128);
+                break;
+            case 1:
+                t.erase(at, 1 + g() % 6);
+                break;
+            case 2:
+                t.insert(at, tokens[g() % std::size(tokens)]);
+                break;
             default: {  // replace a number or string-ish run with a token
                 std::size_t end = at;
                 while (end < t.size() && t[end] != ',' && t[end] != '\n' && t[end] != '}') end++;
@@ -69,21 +94,26 @@ Counts fuzz_configs(long n, std::uint64_t seed) {
             } catch (const nlohmann::json::exception& e) {
                 throw ha::UsageError(e.what());
             }
-            if (!j.is_object() || !j.contains("env") || !j["env"].is_string())
+            // as hsac train resolves it: env and preset strings, the preset under the file
+            if (!j.is_object() || !j.contains("env") || !j["env"].is_string() ||
+                (j.contains("preset") && !j["preset"].is_string()))
                 throw ha::UsageError("not a run configuration");
-            ha::RunConfig c = ha::preset_config(j["env"].get<std::string>(),
-                                                j.value("preset", std::string("default")));
+            ha::RunConfig c =
+                ha::preset_config(j["env"].get<std::string>(),
+                                  j.contains("preset") ? j["preset"].get<std::string>() : "default");
             ha::config_apply_json(c, j, "fuzz.json");
             ha::config_finalise(c);
             k.accepted++;
         } catch (const ha::UsageError&) {
             k.refused++;
-        } catch (const std::runtime_error&) {  // nlohmann's type errors are caught by the caller as input errors
+        } catch (
+            const std::runtime_error&) {  // nlohmann's type errors are caught by the caller as input errors
             k.refused++;
         } catch (const std::invalid_argument&) {
             k.refused++;
         }
-        k.max_s = std::max(k.max_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        k.max_s =
+            std::max(k.max_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
     return k;
 }
@@ -92,7 +122,8 @@ Counts fuzz_metrics(long n, std::uint64_t seed) {
     std::mt19937_64 g(seed);
     const std::string good =
         "env_steps,updates,eval_return_mean,eval_return_std,eval_goal_rate,train_return_mean,alpha_d,alpha_c,"
-        "entropy_d,entropy_c,target_entropy_d,target_entropy_c,critic_loss,actor_loss,freq_0,freq_1,log_std_0\n"
+        "entropy_d,entropy_c,target_entropy_d,target_entropy_c,critic_loss,actor_loss,freq_0,freq_1,log_std_"
+        "0\n"
         "1000,992,0.5,0.1,0.3,0.4,0.2,0.2,0.6,-1,0.5,-1,0.01,-0.3,0.5,0.5,-1\n"
         "2000,1992,0.7,0.1,0.5,0.6,0.1,0.05,0.4,-1.2,0.5,-1,0.005,-0.4,0.6,0.4,-1.3\n"
         "3000,2992,0.9,0.05,,0.8,0.08,0.01,0.3,-1.1,0.5,-1,0.002,-0.5,0.7,0.3,-1.5\n";
@@ -108,7 +139,8 @@ Counts fuzz_metrics(long n, std::uint64_t seed) {
         } catch (const std::runtime_error&) {
             k.refused++;
         }
-        k.max_s = std::max(k.max_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        k.max_s =
+            std::max(k.max_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
     return k;
 }
@@ -139,8 +171,9 @@ TEST_CASE("config and metrics fuzz, long: HSAC_FUZZ_CASES mutations each (defaul
     const Counts c = fuzz_configs(n, 20261216), m = fuzz_metrics(n, 20261217);
     std::printf("config fuzz: %ld mutations, %ld refused, %ld accepted, 0 crashes, max %.3f s per case\n", n,
                 c.refused, c.accepted, c.max_s);
-    std::printf("metrics csv fuzz: %ld mutations, %ld refused, %ld accepted, 0 crashes, max %.3f s per case\n",
-                n, m.refused, m.accepted, m.max_s);
+    std::printf(
+        "metrics csv fuzz: %ld mutations, %ld refused, %ld accepted, 0 crashes, max %.3f s per case\n", n,
+        m.refused, m.accepted, m.max_s);
     CHECK(c.refused + c.accepted == n);
     CHECK(m.refused + m.accepted == n);
 }
