@@ -21,7 +21,7 @@ args=(--env platform --seed 3 --quiet --set total_env_steps=12000 --set warmup_s
 # halfway through its temporary file), then at random moments, resumed after every kill
 HSAC_FAULT_WRITE_PAUSE_MS=400 "$hsac" train "${args[@]}" --out "$dir/killed" > "$dir/k0.log" 2>&1 &
 pid=$!
-for _ in $(seq 1 400); do
+for _ in $(seq 1 3000); do  # up to 30 s on a loaded machine
     ls "$dir/killed/checkpoints/"*.tmp.* > /dev/null 2>&1 && [ -f "$dir/killed/checkpoints/latest.bin" ] && break
     sleep 0.01
 done

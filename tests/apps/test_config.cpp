@@ -127,3 +127,17 @@ TEST_CASE("an out-of-range integer is said to be out of range, not 'not an integ
                         Catch::Matchers::Contains("out of range"));
     REQUIRE_THROWS_WITH(ha::parse_int("12x", "--seed"), Catch::Matchers::Contains("not an integer"));
 }
+
+TEST_CASE("config.json writes the value the user gave, not float noise", "[apps]") {
+    ha::RunConfig c = ha::preset_config(he::env_default().name, "default");
+    ha::config_set(c, "lr_actor", "0.0003");
+    ha::config_set(c, "adam_eps", "1e-8");
+    const nlohmann::json j = ha::config_to_json(c);
+    CHECK(j["lr_actor"].dump() == "0.0003");
+    CHECK(j["adam_eps"].dump() == "1e-08");
+    // and it reads back as the same float
+    ha::RunConfig d = ha::preset_config(he::env_default().name, "default");
+    ha::config_apply_json(d, j, "config.json");
+    CHECK(d.learner.lr_actor == c.learner.lr_actor);
+    CHECK(d.learner.adam_eps == c.learner.adam_eps);
+}
