@@ -144,6 +144,7 @@ int cmd_export(int argc, char** argv, int first) {
     Args args("export",
               {{"checkpoint", "PATH", "a checkpoint file (DIR/checkpoints/latest.bin)"},
                {"out", "FILE", "the policy file to write"},
+               {"format", "F", "the file format: hsac (nn/policy_file.h), the one this build writes", "hsac"},
                {"json", "", "print one JSON object as the last line"}},
               argc, argv, first);
     if (args.help()) {
@@ -156,6 +157,9 @@ int cmd_export(int argc, char** argv, int first) {
         return 0;
     }
     if (!args.has("checkpoint")) throw UsageError("export: --checkpoint PATH is required");
+    if (const std::string fmt = args.str("format", "hsac"); fmt != "hsac")
+        throw UsageError("export --format: '" + fmt.substr(0, 80) +
+                         "' is not a format this build writes (known: hsac)");
     if (!args.has("out") || args.str("out", "").empty()) throw UsageError("export: --out FILE is required");
     std::int64_t env_steps = -1;
     const std::string out = args.str("out", "");

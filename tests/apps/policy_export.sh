@@ -26,7 +26,7 @@ expect_refused() {  # expect_refused "what it must say" command...
     --set final_eval_episodes=200 --quiet --json --out "$dir/run" > "$dir/train.out" 2>&1 ||
     fail "train exited $?: $(tail -3 "$dir/train.out")"
 ckpt=$dir/run/checkpoints/latest.bin
-"$hsac" export --checkpoint "$ckpt" --out "$dir/p.hsac" --json > "$dir/export.out" || fail "export exited $?"
+"$hsac" export --checkpoint "$ckpt" --out "$dir/p.hsac" --format hsac --json > "$dir/export.out" || fail "export exited $?"
 [ -s "$dir/p.hsac" ] || fail "export wrote no file"
 # the run's own number by default, from either source
 "$hsac" eval --checkpoint "$ckpt" --json > "$dir/c.out" || fail "eval --checkpoint exited $?"
@@ -56,4 +56,6 @@ expect_refused "cannot open" "$hsac" eval --policy "$dir/missing.hsac"
 expect_refused "one of --checkpoint" "$hsac" eval --policy "$dir/p.hsac" --checkpoint "$ckpt"
 expect_refused "not deterministic or stochastic" "$hsac" eval --policy "$dir/p.hsac" --mode greedy
 expect_refused "--out FILE is required" "$hsac" export --checkpoint "$ckpt"
+expect_refused "not a format this build writes" "$hsac" export --checkpoint "$ckpt" --out "$dir/x" --format pdf
+[ ! -e "$dir/x" ] || fail "a refused export wrote its file"
 echo "policy export: eval --checkpoint = eval --policy = the run's $want; damaged files refused"
