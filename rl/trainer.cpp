@@ -384,17 +384,12 @@ TrainMetrics Trainer::run(const TrainerHooks& hooks, std::int64_t stop_at) {
     if (diverged_) throw DivergenceError(*diverged_);
     time_.wall_offset += now_s() - time_.wall0;
     time_.wall0 = now_s();
-    TrainMetrics& m = last_metrics_;
-    m.env_steps = count_.env_steps;
-    m.updates = count_.updates;
-    m.episodes = book_.episodes;
-    m.wall_s = time_.wall_offset;
-    m.env_s = time_.env_s;
-    m.learn_s = time_.learn_s;
-    m.eval_s = time_.eval_s;
-    m.ckpt_s = time_.ckpt_s;
-    m.last = learn_.last;
-    return m;
+    // the counters and timers now, with the last evaluation and its collapse-monitor window
+    TrainMetrics m = metrics(time_.wall0);
+    m.action_freq = std::move(last_metrics_.action_freq);
+    m.head_log_std = std::move(last_metrics_.head_log_std);
+    last_metrics_ = std::move(m);
+    return last_metrics_;
 }
 
 EvalResult Trainer::evaluate(int episodes, std::uint64_t seed) {
