@@ -320,12 +320,7 @@ int cmd_train(int argc, char** argv, int first) {
         run::atomic_write(s.dir + "/curve.svg", run_curve_svg(metrics.table(), cfg.env, cfg.seed));
         if (!quiet && !tty) print_progress(cfg, m, false);
     };
-    hooks.on_checkpoint = [&](const std::string& state, std::int64_t steps) {
-        // without checkpoint_every the trainer's only checkpoint is the end; one before it comes from
-        // the end of the budget a resumed run raised (the trainer keeps its old next checkpoint)
-        if (cfg.trainer.checkpoint_every == 0 && !trainer->finished()) return;
-        ckpt.write(state, steps);
-    };
+    hooks.on_checkpoint = [&](const std::string& state, std::int64_t steps) { ckpt.write(state, steps); };
     hooks.on_progress = [&](const rl::TrainMetrics& m) {
         ckpt.maybe_timed(m);
         if (!quiet && tty) print_progress(cfg, m, true);

@@ -553,6 +553,10 @@ void Trainer::load_state(const std::string& blob) {
     learn_.rng = RngStream(rs[3], rs[4], rs[5]);
     monitor_ = std::move(monitor);
     count_ = c;
+    // an interval of 0 means "only at the end": the end of this run's budget, which a resume may
+    // have raised (the saved schedule points at the old end)
+    if (tcfg_.eval_every == 0) count_.next_eval = std::max(count_.next_eval, tcfg_.total_env_steps);
+    if (tcfg_.checkpoint_every == 0) count_.next_ckpt = std::max(count_.next_ckpt, tcfg_.total_env_steps);
     tm.wall0 = time_.wall0;
     tm.last_progress = time_.last_progress;
     time_ = tm;
