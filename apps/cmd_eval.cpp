@@ -82,7 +82,7 @@ rl::ActMode mode_arg(const Args& args) {
     const std::string m = args.str("mode", "deterministic");
     if (m == "deterministic") return rl::ActMode::Deterministic;
     if (m == "stochastic") return rl::ActMode::Stochastic;
-    throw UsageError("eval --mode: '" + m.substr(0, 80) + "' is not deterministic or stochastic");
+    throw UsageError("eval --mode: '" + clip(m) + "' is not deterministic or stochastic");
 }
 
 void print_eval(const nn::PolicyFile& f, const rl::EvalResult& e, const char* mode, std::uint64_t seed,
@@ -158,7 +158,7 @@ int cmd_export(int argc, char** argv, int first) {
     }
     if (!args.has("checkpoint")) throw UsageError("export: --checkpoint PATH is required");
     if (const std::string fmt = args.str("format", "hsac"); fmt != "hsac")
-        throw UsageError("export --format: '" + fmt.substr(0, 80) +
+        throw UsageError("export --format: '" + clip(fmt) +
                          "' is not a format this build writes (known: hsac)");
     if (!args.has("out") || args.str("out", "").empty()) throw UsageError("export: --out FILE is required");
     std::int64_t env_steps = -1;

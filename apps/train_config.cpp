@@ -30,18 +30,6 @@ struct Key {
     std::function<void(RunConfig&, const nlohmann::json&)> set;
 };
 
-// the shortest decimal that reads back as the same value of the field's type: a float field set
-// to 0.001 is written as 0.001 (not 0.0010000000474974513), and reading it back gives the same bits
-template <class T>
-double shortest_real(T v) {
-    char b[40];
-    for (int digits = 1; digits <= 17; digits++) {
-        std::snprintf(b, sizeof b, "%.*g", digits, double(v));
-        if (static_cast<T>(std::strtod(b, nullptr)) == v) return std::strtod(b, nullptr);
-    }
-    return double(v);
-}
-
 template <class F>
 Key real_key(const char* name, const char* help, F field) {
     return {name,
@@ -51,7 +39,11 @@ Key real_key(const char* name, const char* help, F field) {
             {},
             help,
             [field](const RunConfig& c) {
-                return nlohmann::json(shortest_real(*field(const_cast<RunConfig&>(c))));
+                // the value as the user gave it (a float field's 0.001 is written 0.001)
+                using T = std::remove_reference_t<decltype(*field(const_cast<RunConfig&>(c)))>;
+                const double v = double(*field(const_cast<RunConfig&>(c)));
+                return nlohmann::json(
+                    std::strtod(rl::config_shortest_text(v, std::is_same_v<T, float>).c_str(), nullptr));
             },
             [field](RunConfig& c, const nlohmann::json& v) {
                 using T = std::remove_reference_t<decltype(*field(c))>;

@@ -65,18 +65,24 @@ const ConfigRange* config_range_find(std::string_view key) {
     return nullptr;
 }
 
-std::string config_number_text(double v, bool integer) {
+std::string config_shortest_text(double v, bool single) {
     char b[64];
+    for (int digits = 1; digits <= 17; digits++) {
+        std::snprintf(b, sizeof b, "%.*g", digits, v);
+        const double r = std::strtod(b, nullptr);
+        if (single ? static_cast<float>(r) == static_cast<float>(v) : r == v) break;
+    }
+    return b;
+}
+
+std::string config_number_text(double v, bool integer) {
     // whole numbers in full (never 1e+12); others as the shortest text that reads back the same
     if ((integer || v == std::floor(v)) && std::fabs(v) < 9e15) {
+        char b[64];
         std::snprintf(b, sizeof b, "%.0f", v);
         return b;
     }
-    for (int digits = 1; digits <= 17; digits++) {
-        std::snprintf(b, sizeof b, "%.*g", digits, v);
-        if (std::strtod(b, nullptr) == v) break;
-    }
-    return b;
+    return config_shortest_text(v, false);
 }
 
 std::string config_range_text(const ConfigRange& r) {

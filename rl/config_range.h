@@ -24,6 +24,10 @@ std::span<const ConfigRange> config_ranges();
 // the range of a key, or null (keys without a numeric range: booleans, choices, lists)
 const ConfigRange* config_range_find(std::string_view key);
 
+// the shortest decimal text that reads back as v, as a double, or as a float when single (a float
+// field set to 0.001 is written 0.001, not 0.0010000000474974513)
+std::string config_shortest_text(double v, bool single);
+
 // "[0, 1]", "(0, 1]", "[1, 1000000000000]" (integers in full, never 1e+12)
 std::string config_range_text(const ConfigRange& r);
 
