@@ -26,6 +26,8 @@ public:
 
     int obs_dim() const override { return env_.spec->obs_dim; }
 
+    int max_episode_steps() const override { return env_.spec->max_episode_steps; }
+
     void reset_range(int begin, int end, float* obs) override { b_->reset_range(begin, end, obs); }
 
     void step_range(int begin, int end, const std::int32_t* ad, const float* ac,

@@ -178,7 +178,15 @@ const std::vector<Key>& keys() {
             "update_shards",
             "split each update's batch into N row shards run in parallel (bits depend on N, not on threads)",
             [](L& c) { return &c.learner.update_shards; }),
+        real_key("mc_beta", "Monte-Carlo mixing: target = beta*G + (1-beta)*TD (stages whole episodes)",
+                 [](L& c) { return &c.learner.mc_beta; }),
+        enum_key<rl::ReturnEntropy>("return_entropy", {"none", "collect", "update"},
+                                    "entropy bonuses in n-step and Monte-Carlo returns: none, alphas when "
+                                    "collected, or alphas at the update",
+                                    [](L& c) { return &c.learner.return_entropy; }),
         // trainer
+        int_key("nstep", "n-step returns (1: one-step TD; > 1 stages whole episodes)",
+                [](L& c) { return &c.trainer.nstep; }),
         int_key("num_envs", "training environments stepped per tick",
                 [](L& c) { return &c.trainer.num_envs; }),
         int_key("total_env_steps", "training budget in env steps",

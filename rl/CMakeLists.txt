@@ -10,6 +10,7 @@ add_library(hsac_rl STATIC
     losses.cpp
     policy_snapshot.cpp
     replay_ring.cpp
+    staging.cpp
     trainer.cpp
 )
 add_library(hsac::rl ALIAS hsac_rl)

@@ -22,6 +22,10 @@ public:
     virtual ~BatchEnv() = default;
     virtual int num_envs() const = 0;
     virtual int obs_dim() const = 0;
+
+    // the longest episode (its time limit), for per-episode staging; 0: unknown (staging refused)
+    virtual int max_episode_steps() const { return 0; }
+
     // starts episodes in [begin, end) and writes their first observations
     virtual void reset_range(int begin, int end, float* obs) = 0;
     // Steps envs [begin, end) with discrete actions ad (N, D) row-major, D = max(1, number of

@@ -35,6 +35,7 @@ constexpr ConfigRange kRanges[] = {
     {"flows", 0, 16, false, false, true},
     {"hidden_width", 1, 4096, false, false, true},
     {"hidden_layers", 1, 16, false, false, true},
+    {"mc_beta", 0, 1},
     // trainer
     {"num_envs", 1, 4096, false, false, true},
     {"total_env_steps", 1, kBig, false, false, true},
@@ -50,6 +51,7 @@ constexpr ConfigRange kRanges[] = {
     {"eval_envs", 1, 4096, false, false, true},
     {"checkpoint_every", 0, kBig, false, false, true},
     {"threads", 1, 256, false, false, true},
+    {"nstep", 1, 1000, false, false, true},
 };
 // clang-format on
 

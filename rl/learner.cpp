@@ -108,6 +108,8 @@ void learner_config_validate(const LearnerConfig& cfg) {
     range("update_shards", cfg.update_shards);
     range("weighting_floor", cfg.weighting.floor);
     range("weighting_mix", cfg.weighting.mix);
+    range("mc_beta", cfg.mc_beta);
+    if (int(cfg.return_entropy) < 0 || int(cfg.return_entropy) > 2) bad("return_entropy is not a mode");
 }
 
 template <class T>
@@ -335,6 +337,11 @@ double LearnerT<T>::sharded(const LearnerBatch<T>& batch, int B, const T* eps, b
                              batch.action_c ? batch.action_c + o(cd) : nullptr,
                              batch.reward + r0,
                              batch.terminated + r0};
+        if (batch.ret.discount) {
+            const StagedReturns<T>& rt = batch.ret;
+            part.ret = {rt.discount + r0,  rt.pen_d + r0,    rt.pen_c + r0,
+                        rt.mc_return + r0, rt.mc_pen_d + r0, rt.mc_pen_c + r0};
+        }
         out[std::size_t(sh)] = piece(*sh_[std::size_t(sh)], part, r1 - r0, eps ? eps + o(C_) : nullptr);
     });
     // gradients: g_0 ← Σ_s (rows_s / B)·g_s, blended in shard order (a fixed order: the bits depend
@@ -403,15 +410,8 @@ double LearnerT<T>::entropy_sum(const Work& w, int b) const {
 
 template <class T>
 double LearnerT<T>::critic_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next) {
-    const std::size_t nq = std::size_t(B) * std::size_t(md_.n_out);
-    nn::policy_forward(w.pc, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B, packed(0));
-    nn::critic_forward_actions(w.cc, batch.next_obs, w.pc.b, target_.data(), critic_net_, B, packed(2));
-    for (std::size_t i = 0; i < nq; i++) w.qmin[i] = std::min(w.cc.qsel[0][i], w.cc.qsel[1][i]);
-    for (int i = 0; i < D_; i++) w.alpha_di[i] = static_cast<T>(alpha_d(i));
-    multi_soft_value(w.v, w.pc.p, w.pc.logp, w.qmin, ell_column(w, B), w.alpha_di, static_cast<T>(alpha_c(0)),
-                     md_, B);
-    td_targets(w.y, batch.reward, batch.terminated, w.v, static_cast<T>(cfg_.gamma),
-               static_cast<T>(cfg_.reward_scale), B);
+    target_values(w, batch.next_obs, B, eps_next);
+    targets(w, batch, B);
     if (cc_ > 0) to_slots(w.slots, batch.action_c, tmp_ad_.data(), B);
     zero_any(w.cg, critic_.n);
     nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr), nullptr,
@@ -478,21 +478,73 @@ void LearnerT<T>::to_slots(T* dst, const T* b, const std::int32_t* taken, int B)
 }
 
 template <class T>
-double LearnerT<T>::critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next) {
-    if (D_ > 1) return critic_grads_multi(w, batch, B, eps_next);
+void LearnerT<T>::target_values(Work& w, const T* next_obs, int B, const T* eps_next) {
+    nn::policy_forward(w.pc, next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B, packed(0));
+    nn::critic_forward_actions(w.cc, next_obs, w.pc.b, target_.data(), critic_net_, B, packed(2));
+    if (D_ > 1) {
+        const std::size_t nq = std::size_t(B) * std::size_t(md_.n_out);
+        for (std::size_t i = 0; i < nq; i++) w.qmin[i] = std::min(w.cc.qsel[0][i], w.cc.qsel[1][i]);
+        for (int i = 0; i < D_; i++) w.alpha_di[i] = static_cast<T>(alpha_d(i));
+        multi_soft_value(w.v, w.pc.p, w.pc.logp, w.qmin, ell_column(w, B), w.alpha_di,
+                         static_cast<T>(alpha_c(0)), md_, B);
+        return;
+    }
     const nn::ActionLayout& lay = policy_.lay;
     const std::size_t nk = std::size_t(B) * Kc_;
-    // target: the current actor at s', the target critics, exact over the discrete actions
-    nn::policy_forward(w.pc, batch.next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B, packed(0));
     const T* p = lay.D > 0 ? w.pc.p : tmp_p_;
     const T* logp = lay.D > 0 ? w.pc.logp : tmp_logp_;
-    nn::critic_forward_actions(w.cc, batch.next_obs, w.pc.b, target_.data(), critic_net_, B, packed(2));
     for (std::size_t i = 0; i < nk; i++) w.qmin[i] = std::min(w.cc.qsel[0][i], w.cc.qsel[1][i]);
     for (int k = 0; k < Kc_; k++) w.alpha_ck[k] = static_cast<T>(alpha_c(k));
     soft_value(w.v, p, logp, w.qmin, C_ > 0 ? w.pc.ellk : static_cast<const T*>(nullptr),
                static_cast<T>(alpha_d()), w.alpha_ck, B, Kc_);
-    td_targets(w.y, batch.reward, batch.terminated, w.v, static_cast<T>(cfg_.gamma),
-               static_cast<T>(cfg_.reward_scale), B);
+}
+
+template <class T>
+void LearnerT<T>::penalty_weights(T* w_d, T* w_c) const {
+    switch (cfg_.return_entropy) {
+        case ReturnEntropy::None:
+            *w_d = *w_c = T(0);
+            return;
+        case ReturnEntropy::Collect:
+            *w_d = *w_c = T(1);
+            return;
+        case ReturnEntropy::Update:
+            // means over per-component / per-action temperatures: exact for the scalar ones of
+            // every preset (staging.h)
+            *w_d = static_cast<T>(alpha_d());
+            *w_c = C_ > 0 ? static_cast<T>(alpha_c()) : T(0);
+            return;
+    }
+}
+
+template <class T>
+void LearnerT<T>::targets(Work& w, const LearnerBatch<T>& batch, int B) {
+    if (!batch.ret.discount) {
+        td_targets(w.y, batch.reward, batch.terminated, w.v, static_cast<T>(cfg_.gamma),
+                   static_cast<T>(cfg_.reward_scale), B);
+        return;
+    }
+    T wd, wc;
+    penalty_weights(&wd, &wc);
+    staged_targets(w.y, batch.reward, batch.terminated, w.v, batch.ret, static_cast<T>(cfg_.reward_scale), wd,
+                   wc, static_cast<T>(cfg_.mc_beta), B);
+}
+
+template <class T>
+void LearnerT<T>::soft_values(T* v, const T* obs, int B, const T* eps) {
+    if (B < 1 || B > cfg_.max_batch) throw std::invalid_argument("soft_values: B outside [1, max_batch]");
+    Work& w = *sh_[0];
+    target_values(w, obs, B, eps);
+    std::copy(w.v, w.v + B, v);
+}
+
+template <class T>
+double LearnerT<T>::critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next) {
+    if (D_ > 1) return critic_grads_multi(w, batch, B, eps_next);
+    const nn::ActionLayout& lay = policy_.lay;
+    // target: the current actor at s', the target critics, exact over the discrete actions
+    target_values(w, batch.next_obs, B, eps_next);
+    targets(w, batch, B);
 
     // the online critics at the stored action, regressed at the taken discrete index
     const std::int32_t* ad = lay.D > 0 ? batch.action_d : tmp_ad_.data();

@@ -43,6 +43,8 @@ struct LearnerBatch {
     const T* action_c = nullptr;               // (B, C) (unused without continuous heads)
     const T* reward = nullptr;                 // (B)
     const std::uint8_t* terminated = nullptr;  // (B)
+    // staged returns (n-step and Monte-Carlo, rl/staging.h); null discount: one-step rows, γ
+    StagedReturns<T> ret{};
 };
 
 struct UpdateStats {
@@ -80,6 +82,15 @@ public:
     // any of the three may be null. Stochastic mode draws from rng. Shares its caches with update():
     // never call both at once on one learner (the trainer acts through its own PolicySnapshot copy).
     void act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, ActMode mode, RngStream& rng);
+
+    // The soft value the critic step bootstraps from, V̄(s) = Σ_k π_k (min_i Q̄_i − α_d log π_k −
+    // α_c ℓ_k), of B ≤ max_batch states with the current actor and the target critics; eps (B, C)
+    // is the continuous noise (unused without continuous heads). For the bootstrapped tails of
+    // truncated Monte-Carlo returns. Shares caches with update(): never call both at once.
+    void soft_values(T* v, const T* obs, int B, const T* eps);
+
+    // the weights (w_d, w_c) of the staged entropy penalties (losses.h staged_targets) now
+    void penalty_weights(T* w_d, T* w_c) const;
 
     // parameter blocks (params, grads) and their sizes
     T* actor_params() { return actor_.p; }
@@ -188,6 +199,10 @@ private:
     void normals(T* dst, std::size_t n);
     // case 6 (D ≥ 2): the same steps with multi-component losses
     double critic_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next);
+    // w.v = V̄(next_obs) (the target network's soft value of the current actor)
+    void target_values(Work& w, const T* next_obs, int B, const T* eps_next);
+    // w.y: the TD targets of the batch from w.v (one-step or staged returns)
+    void targets(Work& w, const LearnerBatch<T>& batch, int B);
     double actor_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps);
     // ell (B) of the single independent continuous sample, gathered from the policy cache
     const T* ell_column(Work& w, int B);

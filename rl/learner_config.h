@@ -24,6 +24,14 @@ enum class ActMode : int {
     BestOfN = 2,        // N stochastic candidates, the one with the largest min-Q
 };
 
+// which entropy bonuses a staged return (n-step and Monte-Carlo, rl/staging.h) carries for the
+// steps after its first: eq. 3's −α_d log π_d − α_c ℓ of each later action
+enum class ReturnEntropy : int {
+    None = 0,     // rewards only
+    Collect = 1,  // with the temperatures of the moment each action was taken
+    Update = 2,   // with the temperatures at the update that reads the row
+};
+
 struct LearnerConfig {
     nn::ActionSpace space;
     int obs_dim = 0;
@@ -64,6 +72,11 @@ struct LearnerConfig {
     // the update's batch is split into this many row shards, computed in parallel (oneTBB) and
     // combined in a fixed order: the bits depend on the number of shards, not on the threads
     int update_shards = 1;
+
+    // Monte-Carlo mixing: y = β·G + (1 − β)·y_n (G the soft discounted return of the rest of the
+    // episode; the trainer stages whole episodes when β > 0 or nstep > 1)
+    double mc_beta = 0.0;
+    ReturnEntropy return_entropy = ReturnEntropy::Update;
 
     std::uint64_t seed = 0;
 };

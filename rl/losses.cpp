@@ -81,6 +81,21 @@ void td_targets(T* y, const T* r, const std::uint8_t* terminated, const T* vbar,
 }
 
 template <class T>
+void staged_targets(T* y, const T* r, const std::uint8_t* terminated, const T* vbar,
+                    const StagedReturns<T>& s, T reward_scale, T w_d, T w_c, T beta, int B) {
+    for (int b = 0; b < B; b++) {
+        const T y1 = reward_scale * r[b] - w_d * s.pen_d[b] - w_c * s.pen_c[b] +
+                     (terminated[b] ? T(0) : s.discount[b] * vbar[b]);
+        if (beta == T(0)) {
+            y[b] = y1;
+        } else {
+            const T g = s.mc_return[b] - w_d * s.mc_pen_d[b] - w_c * s.mc_pen_c[b];
+            y[b] = beta * g + (T(1) - beta) * y1;
+        }
+    }
+}
+
+template <class T>
 T critic_loss(T* dq, const T* q, const std::int32_t* action, const T* y, int B, int K) {
     const T inv_b = T(1) / T(B);
     double loss = 0;
@@ -300,6 +315,8 @@ T multi_actor_loss(T* dp, T* dlogp, T* dell, T* dq1, T* dq2, const T* p, const T
     template void cont_weights<T>(T*, T*, const T*, const ContWeightingConfig&, int, int);                   \
     template void soft_value<T>(T*, const T*, const T*, const T*, const T*, T, const T*, int, int);          \
     template void td_targets<T>(T*, const T*, const std::uint8_t*, const T*, T, T, int);                     \
+    template void staged_targets<T>(T*, const T*, const std::uint8_t*, const T*, const StagedReturns<T>&, T, \
+                                    T, T, T, int);                                                           \
     template T critic_loss<T>(T*, const T*, const std::int32_t*, const T*, int, int);                        \
     template T actor_loss<T>(T*, T*, T*, T*, T*, const T*, const T*, const T*, const T*, const T*, T,        \
                              const T*, bool, const ContWeightingConfig&, int, int);                          \

@@ -50,6 +50,27 @@ template <class T>
 void td_targets(T* y, const T* r, const std::uint8_t* terminated, const T* vbar, T gamma, T reward_scale,
                 int B);
 
+// The staged-return columns of a minibatch (rl/staging.h), (B) each.
+template <class T>
+struct StagedReturns {
+    const T* discount = nullptr;  // γ^m: s' lies m steps after s (m = 1 for one-step rows)
+    const T* pen_d = nullptr;     // entropy penalties of the m − 1 intermediate steps (see staging.h)
+    const T* pen_c = nullptr;
+    const T* mc_return = nullptr;  // G: reward_scale · Σ γ^k r (+ the bootstrapped tail), critic units
+    const T* mc_pen_d = nullptr;   // entropy penalties of every later step of the episode
+    const T* mc_pen_c = nullptr;
+};
+
+// Targets from staged returns, per row b:
+//   y1 = reward_scale·r − w_d·pen_d − w_c·pen_c + (terminated ? 0 : discount·vbar)
+//   y  = β·(mc_return − w_d·mc_pen_d − w_c·mc_pen_c) + (1 − β)·y1
+// (w_d, w_c) weigh the penalties: (α_d, α_c) now for penalties stored as log-probability sums,
+// (1, 1) for penalties stored with the temperatures of collection time, (0, 0) for none. With
+// β = 0 the Monte-Carlo columns are not read. y (B) is written.
+template <class T>
+void staged_targets(T* y, const T* r, const std::uint8_t* terminated, const T* vbar,
+                    const StagedReturns<T>& s, T reward_scale, T w_d, T w_c, T beta, int B);
+
 // DQN-style critic loss at the taken action only: returns mean_b ½(q[b, a_b] − y_b)² and writes
 // dq (B, K) = (q[b, a_b] − y_b)/B at a_b, 0 elsewhere.
 template <class T>

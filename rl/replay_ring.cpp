@@ -54,6 +54,7 @@ void validate(const ReplaySpec& s) {
     if (s.obs_dim < 1) fail("obs_dim must be at least 1");
     if (s.n_discrete < 0) fail("n_discrete must be non-negative");
     if (s.cont_dim < 0) fail("cont_dim must be non-negative");
+    if (s.returns != 0 && s.returns != 1) fail("returns must be 0 or 1");
 }
 
 }  // namespace
@@ -225,7 +226,7 @@ void ReplayRing::restore_start(std::uint64_t first) {
 namespace {
 
 constexpr char kReplayMagic[] = "hsac-replay";
-constexpr std::uint32_t kReplayVersion = 1;
+constexpr std::uint32_t kReplayVersion = 2;  // 2: the staged-return columns
 
 // one column of a replay blob: its name and width first, so a blob of another layout is refused
 // by column rather than misread

@@ -6,7 +6,8 @@
 // (HSAC_REPLAY_COLUMNS below) as a structure of arrays over P = capacity + guard physical slots
 // (guard = spec.max_insert): obs and next_obs (P × obs_dim f32), action_d (P × n_discrete i32),
 // action_c (P × cont_dim f32), reward, logp_d, logp_c (P f32), terminated, truncated (P u8),
-// episode (P i64), plus one u64 stamp per slot. Transition number
+// episode (P i64), with staged returns (spec.returns = 1) discount, pen_d, pen_c, mc_return,
+// mc_pen_d, mc_pen_c (P f32 each), plus one u64 stamp per slot. Transition number
 // `seq` (0, 1, 2, … over the ring's lifetime, or from start() after restore_start) lives in slot seq mod P.
 //
 // Protocol (a per-slot seqlock under a published prefix):
@@ -85,6 +86,7 @@ struct ReplaySpec {
     int n_discrete = 0;            // discrete action components per transition (int32 each)
     int cont_dim = 0;              // continuous parameters per transition, all flattened (f32)
     std::size_t max_insert = 256;  // guard rows: the writer publishes after at most this many rows
+    int returns = 0;               // 1: the staged-return columns (discount … mc_pen_c) are present
 };
 
 // The column table: X(name, element type, elements per row as an expression of the ReplaySpec `s`,
@@ -104,7 +106,13 @@ struct ReplaySpec {
     X(truncated, std::uint8_t, 1, "1 if the episode was cut at s' (bootstrap)")        \
     X(logp_d, float, 1, "behaviour log-probability of a^d (summed over components)")   \
     X(logp_c, float, 1, "behaviour log-density of a^c")                                \
-    X(episode, std::int64_t, 1, "episode id")
+    X(episode, std::int64_t, 1, "episode id")                                          \
+    X(discount, float, s.returns, "bootstrap discount of s' (gamma^m after m steps)")  \
+    X(pen_d, float, s.returns, "n-step discrete entropy penalty (rl/staging.h)")       \
+    X(pen_c, float, s.returns, "n-step continuous entropy penalty")                    \
+    X(mc_return, float, s.returns, "Monte-Carlo return in critic units")               \
+    X(mc_pen_d, float, s.returns, "Monte-Carlo discrete entropy penalty")              \
+    X(mc_pen_c, float, s.returns, "Monte-Carlo continuous entropy penalty")
 
 namespace detail {
 // replay_width_<column>(spec): elements per row of that column

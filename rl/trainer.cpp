@@ -20,10 +20,12 @@ namespace {
 constexpr char kTrainerMagic[] = "hsac-trainer";
 // 2: evaluation and checkpoint times, the last evaluation; 3: the replay as its own blob (every
 // column by name, rl/replay_ring.h), episode book-keeping and the collapse monitor's accumulators
-constexpr std::uint32_t kTrainerVersion = 4;  // 4: the last update's statistics
+// 4: the last update's statistics; 5: staged episodes and the tails' stream (the replay has the
+// staged-return columns)
+constexpr std::uint32_t kTrainerVersion = 5;
 
 // random streams by purpose (the learner has its own)
-constexpr std::uint64_t kStreamAct = 11, kStreamSample = 12;
+constexpr std::uint64_t kStreamAct = 11, kStreamSample = 12, kStreamTail = 13;
 
 double now_s() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -91,6 +93,7 @@ void trainer_config_validate(const TrainerConfig& c) {
     range("eval_envs", c.eval_envs);
     range("checkpoint_every", double(c.checkpoint_every));
     range("threads", c.threads);
+    range("nstep", c.nstep);
     if (c.eval_mode == ActMode::BestOfN) bad("eval_mode must be stochastic or deterministic");
 }
 
@@ -113,6 +116,13 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
     dd_ = std::max(lay.D, 1);
     action_bounds_ = lay.D > 0 ? lay.K : std::vector<int>{1};
 
+    if (tcfg_.nstep > 1 || lcfg_.mc_beta > 0) {
+        stage_.rows = std::make_unique<Staging>(staging_create(staging_spec()));
+        stage_.tail_obs.assign(std::size_t(N_) * std::size_t(obs_dim_), 0.0f);
+        stage_.tail_eps.assign(std::size_t(N_) * std::size_t(std::max(lay.C, 1)), 0.0f);
+        stage_.tail_v.assign(std::size_t(N_), 0.0f);
+        stage_.rng = RngStream(tcfg_.seed, kStreamTail);
+    }
     ring_ = std::make_unique<ReplayRing>(replay_spec());
     learn_.batch = std::make_unique<BatchStorage>(replay_spec(), std::size_t(tcfg_.batch));
     learn_.rng = RngStream(tcfg_.seed, kStreamSample);
@@ -150,7 +160,22 @@ ReplaySpec Trainer::replay_spec() const {
     rs.n_discrete = dd_;
     rs.cont_dim = cd_;
     rs.max_insert = std::size_t(N_);
+    rs.returns = stage_.rows ? 1 : 0;
     return rs;
+}
+
+StagingSpec Trainer::staging_spec() const {
+    StagingSpec s;
+    s.num_envs = N_;
+    s.max_steps = env_->max_episode_steps();
+    s.obs_dim = obs_dim_;
+    s.n_discrete = dd_;
+    s.cont_dim = cd_;
+    s.nstep = tcfg_.nstep;
+    s.gamma = lcfg_.gamma;
+    s.reward_scale = lcfg_.reward_scale;
+    s.entropy = lcfg_.return_entropy;
+    return s;
 }
 
 void Trainer::act_step() {
@@ -158,8 +183,11 @@ void Trainer::act_step() {
     const double t0 = now_s();
     const nn::ActionLayout& lay = learner_->layout();
     if (count_.env_steps < tcfg_.warmup_steps) {
-        // warm-up: uniform discrete actions and uniform parameters in [−1, 1]
+        // warm-up: uniform discrete actions and uniform parameters in [−1, 1] (not the policy's:
+        // no behaviour log-probabilities, so staged returns give them no entropy bonus)
         acting_random(tick_.ad.data(), tick_.ac.data(), act_.rng, lay, cd_, N_);
+        std::fill(tick_.logp_d.begin(), tick_.logp_d.end(), 0.0f);
+        std::fill(tick_.logp_c.begin(), tick_.logp_c.end(), 0.0f);
     } else {
         // the newest published actor (one tick behind the learner at most)
         SnapshotRead info;
@@ -201,7 +229,8 @@ void Trainer::learn() {
     for (std::int64_t u = 0; u < due; u++) {
         if (!ring_->sample_at(v, std::size_t(tcfg_.batch), learn_.rng, count_.committed))
             throw std::logic_error("trainer: replay sample lapped while the writer was idle");
-        const LearnerBatch<float> lb{v.obs, v.next_obs, v.action_d, v.action_c, v.reward, v.terminated};
+        LearnerBatch<float> lb{v.obs, v.next_obs, v.action_d, v.action_c, v.reward, v.terminated};
+        if (stage_.rows) lb.ret = {v.discount, v.pen_d, v.pen_c, v.mc_return, v.mc_pen_d, v.mc_pen_c};
         learn_.last = learner_->update(lb, tcfg_.batch);
         count_.updates++;
     }
@@ -233,29 +262,8 @@ void Trainer::commit(const TrainerHooks& hooks) {
         commit_done_.fetch_add(1, std::memory_order_release);
         return;
     }
-    const std::size_t od = std::size_t(obs_dim_);
     Tick& t = tick_;
-    // the transition's s' is the true last observation when the episode ended
-    for (std::size_t r = 0; r < std::size_t(N_); r++) {
-        const bool done = t.term[r] || t.trunc[r];
-        const float* src = done ? &t.final_obs[r * od] : &t.next_obs[r * od];
-        std::copy(src, src + od, &t.ins_next_obs[r * od]);
-        t.ins_ep[r] = book_.id[r];
-    }
-    TransitionView tv;
-    tv.rows = std::size_t(N_);
-    tv.obs = t.obs.data();
-    tv.next_obs = t.ins_next_obs.data();
-    tv.action_d = t.ad.data();
-    tv.action_c = t.ac.data();
-    tv.reward = t.reward.data();
-    tv.terminated = t.term.data();
-    tv.truncated = t.trunc.data();
-    tv.logp_d = t.logp_d.data();
-    tv.logp_c = t.logp_c.data();
-    tv.episode = t.ins_ep.data();
-    ring_->insert(tv);
-    count_.committed += std::uint64_t(N_);
+    insert_tick();
     count_.env_steps += N_;
     count_.ticks++;
     std::swap(t.obs, t.next_obs);
@@ -298,6 +306,66 @@ void Trainer::commit(const TrainerHooks& hooks) {
     }
     if (final || (stop_at_ > 0 && count_.env_steps >= stop_at_)) stop_ = true;
     commit_done_.fetch_add(1, std::memory_order_release);
+}
+
+void Trainer::insert_tick() {
+    const std::size_t od = std::size_t(obs_dim_);
+    Tick& t = tick_;
+    // the transition's s' is the true last observation when the episode ended
+    for (std::size_t r = 0; r < std::size_t(N_); r++) {
+        const bool done = t.term[r] || t.trunc[r];
+        const float* src = done ? &t.final_obs[r * od] : &t.next_obs[r * od];
+        std::copy(src, src + od, &t.ins_next_obs[r * od]);
+        t.ins_ep[r] = book_.id[r];
+    }
+    if (!stage_.rows) {
+        TransitionView tv;
+        tv.rows = std::size_t(N_);
+        tv.obs = t.obs.data();
+        tv.next_obs = t.ins_next_obs.data();
+        tv.action_d = t.ad.data();
+        tv.action_c = t.ac.data();
+        tv.reward = t.reward.data();
+        tv.terminated = t.term.data();
+        tv.truncated = t.trunc.data();
+        tv.logp_d = t.logp_d.data();
+        tv.logp_c = t.logp_c.data();
+        tv.episode = t.ins_ep.data();
+        ring_->insert(tv);
+        count_.committed += std::uint64_t(N_);
+        return;
+    }
+    // staged: every row waits for its episode's end; the envs' rows enter the ring in env order
+    Staging& st = *stage_.rows;
+    const std::size_t dd = std::size_t(dd_), cd = std::size_t(cd_);
+    const bool cont = learner_->layout().C > 0;
+    const double alpha_d = learner_->alpha_d(), alpha_c = cont ? learner_->alpha_c() : 0.0;
+    int tails = 0;
+    for (std::size_t r = 0; r < std::size_t(N_); r++) {
+        staging_push(st, int(r), &t.obs[r * od], &t.ins_next_obs[r * od], &t.ad[r * dd], &t.ac[r * cd],
+                     t.reward[r], t.logp_d[r], t.logp_c[r], alpha_d, alpha_c, t.ins_ep[r]);
+        if (t.trunc[r] && lcfg_.mc_beta > 0) {
+            std::copy(&t.ins_next_obs[r * od], &t.ins_next_obs[r * od] + od,
+                      &stage_.tail_obs[std::size_t(tails) * od]);
+            tails++;
+        }
+    }
+    // the cut episodes' Monte-Carlo tails V̄(s'), one learner call for the tick (the learner is idle
+    // in commit)
+    if (tails > 0) {
+        const int C = learner_->layout().C;
+        if (C > 0) rng_fill_normals(stage_.tail_eps.data(), std::size_t(tails) * std::size_t(C), stage_.rng);
+        learner_->soft_values(stage_.tail_v.data(), stage_.tail_obs.data(), tails, stage_.tail_eps.data());
+    }
+    int tail = 0;
+    for (std::size_t r = 0; r < std::size_t(N_); r++) {
+        if (!t.term[r] && !t.trunc[r]) continue;
+        const bool cut = !t.term[r];
+        const double v = cut && lcfg_.mc_beta > 0 ? double(stage_.tail_v[std::size_t(tail++)]) : 0.0;
+        const TransitionView tv = staging_finish(st, int(r), !cut, v);
+        ring_->insert(tv);
+        count_.committed += tv.rows;
+    }
 }
 
 bool Trainer::diverged_stats() {
@@ -436,6 +504,12 @@ std::string Trainer::save_state_impl(bool timers) const {
                      u.critic_grad_norm, u.actor_grad_norm})
         w.put<double>(v);
     w.put<std::uint8_t>(u.actor_stepped ? 1 : 0);
+    // staged episodes and the tails' stream (version 5)
+    w.put<std::uint8_t>(stage_.rows ? 1 : 0);
+    if (stage_.rows) {
+        staging_write(w, *stage_.rows);
+        w.put<std::uint64_t>(stage_.rng.position());
+    }
     return w.finish();
 }
 
@@ -471,6 +545,16 @@ void Trainer::load_state(const std::string& blob) {
                       &last.entropy_d, &last.entropy_c, &last.critic_grad_norm, &last.actor_grad_norm})
         *v = rd.get<double>();
     const auto stepped = rd.get<std::uint8_t>();
+    const auto staged = rd.get<std::uint8_t>();
+    if (staged != (stage_.rows ? 1 : 0))
+        refuse(staged ? "it stages episodes (nstep > 1 or mc_beta > 0) and this run does not"
+                      : "it does not stage episodes and this run does (nstep > 1 or mc_beta > 0)");
+    std::unique_ptr<Staging> stage;
+    std::uint64_t tail_pos = 0;
+    if (staged) {
+        stage = std::make_unique<Staging>(staging_read(rd, staging_spec(), action_bounds_, book.id));
+        tail_pos = rd.get<std::uint64_t>();
+    }
     rd.expect_end();
     if (stepped > 1) refuse("the last update's actor flag is " + std::to_string(stepped));
     last.actor_stepped = stepped == 1;
@@ -495,9 +579,11 @@ void Trainer::load_state(const std::string& blob) {
         refuse("env_steps = " + std::to_string(c.env_steps) +
                " is not a multiple of num_envs = " + std::to_string(N));
     counter("ticks", c.ticks, c.env_steps / N, c.env_steps / N);
-    if (c.committed != std::uint64_t(c.env_steps))
-        refuse("committed = " + std::to_string(c.committed) +
-               " differs from env_steps = " + std::to_string(c.env_steps) + " (one replay row per env step)");
+    const std::int64_t waiting = stage ? staging_rows(*stage) : 0;
+    if (c.committed + std::uint64_t(waiting) != std::uint64_t(c.env_steps))
+        refuse("committed = " + std::to_string(c.committed) + " plus " + std::to_string(waiting) +
+               " staged rows differs from env_steps = " + std::to_string(c.env_steps) +
+               " (one replay row per env step)");
     const auto max_updates = static_cast<std::int64_t>(
         std::min(std::floor(tcfg_.utd * double(c.env_steps)) + double(c.env_steps), double(kMax)));
     counter("updates", c.updates, 0, max_updates);
@@ -552,6 +638,10 @@ void Trainer::load_state(const std::string& blob) {
     act_.rng = RngStream(rs[0], rs[1], rs[2]);
     learn_.rng = RngStream(rs[3], rs[4], rs[5]);
     monitor_ = std::move(monitor);
+    if (stage) {
+        stage_.rows = std::move(stage);
+        stage_.rng = RngStream(tcfg_.seed, kStreamTail, tail_pos);
+    }
     count_ = c;
     // an interval of 0 means "only at the end": the end of this run's budget, which a resume may
     // have raised (the saved schedule points at the old end)

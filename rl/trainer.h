@@ -47,6 +47,7 @@
 #include "rl/policy_snapshot.h"
 #include "rl/replay_ring.h"
 #include "rl/rng.h"
+#include "rl/staging.h"
 
 namespace hsac::rl {
 
@@ -68,6 +69,9 @@ struct TrainerConfig {
     ActMode eval_mode = ActMode::Deterministic;
     std::int64_t checkpoint_every = 0;  // env steps between checkpoints (0: only at the end)
     int threads = 2;
+    // n-step returns: each row bootstraps from the state n steps on (rl/staging.h); with nstep > 1
+    // or the learner's mc_beta > 0, episodes are staged and enter the replay when they end
+    int nstep = 1;
     std::uint64_t seed = 0;
 };
 
@@ -188,6 +192,13 @@ private:
         std::uint64_t committed = 0;  // rows inserted into the ring (learn samples below it)
     };
 
+    // per-episode staging (null when rows go straight to the ring) and the truncated tails' V̄
+    struct Stage {
+        std::unique_ptr<Staging> rows;
+        std::vector<float> tail_obs, tail_eps, tail_v;
+        RngStream rng{0, 0};  // the tails' continuous noise
+    };
+
     // seconds: spent in the nodes, and the run's wall clock (across resumes)
     struct Timers {
         double env_s = 0, learn_s = 0, eval_s = 0, ckpt_s = 0;
@@ -197,6 +208,8 @@ private:
     void act_step();
     void learn();
     void commit(const TrainerHooks& hooks);
+    // the tick's rows into the ring: straight, or through staging as their episodes end
+    void insert_tick();
     // records the first divergence (see DivergenceError) and stops the run; true if diverged
     bool diverged_stats();
     // the actor's parameters (before an evaluation), and with whole the learner's entire state
@@ -205,6 +218,7 @@ private:
     // the metrics row of now (no evaluation, no collapse monitor)
     TrainMetrics metrics(double now) const;
     ReplaySpec replay_spec() const;
+    StagingSpec staging_spec() const;
 
     LearnerConfig lcfg_;
     TrainerConfig tcfg_;
@@ -220,6 +234,7 @@ private:
     ActingState act_;
     Tick tick_;
     Learn learn_;
+    Stage stage_;
     CollapseMonitor monitor_;
     EpisodeBook book_;
     Counters count_;

@@ -85,9 +85,10 @@ void insert_stamped(hr::ReplayRing& ring, std::uint64_t n) {
 TEST_CASE("the column table lists every column with its width and element size", "[rl][replay][columns]") {
     const hr::ReplaySpec s = spec_of(16, 2, 3);
     const std::vector<hr::ReplayColumn> cols = hr::replay_columns(s);
-    REQUIRE(cols.size() == 10);
-    const std::vector<std::string> names = {"obs",        "next_obs",  "action_d", "action_c", "reward",
-                                            "terminated", "truncated", "logp_d",   "logp_c",   "episode"};
+    REQUIRE(cols.size() == 16);
+    const std::vector<std::string> names = {
+        "obs",    "next_obs", "action_d", "action_c", "reward", "terminated", "truncated", "logp_d",
+        "logp_c", "episode",  "discount", "pen_d",    "pen_c",  "mc_return",  "mc_pen_d",  "mc_pen_c"};
     for (std::size_t c = 0; c < cols.size(); c++) CHECK(cols[c].name == names[c]);
     CHECK(cols[0].width == 4);
     CHECK(cols[2].width == 2);
@@ -95,6 +96,12 @@ TEST_CASE("the column table lists every column with its width and element size",
     CHECK(cols[3].width == 3);
     CHECK(cols[5].elem_bytes == 1);
     CHECK(cols[9].elem_bytes == 8);
+    // the staged-return columns are absent unless the spec asks for them
+    for (std::size_t c = 10; c < 16; c++) CHECK(cols[c].width == 0);
+    hr::ReplaySpec sr = s;
+    sr.returns = 1;
+    for (const hr::ReplayColumn& c : hr::replay_columns(sr))
+        if (c.name == std::string("mc_return")) CHECK(c.width == 1);
     // BatchStorage sizes every column from the same widths
     hr::BatchStorage st(s, 5);
     CHECK(st.obs.size() == 20);
@@ -106,7 +113,8 @@ TEST_CASE("the column table lists every column with its width and element size",
 TEST_CASE("every column round-trips through insert, sample_at and read_range", "[rl][replay][columns]") {
     for (int nd : {0, 1, 3}) {
         CAPTURE(nd);
-        const hr::ReplaySpec s = spec_of(50, nd, nd == 0 ? 0 : 2);
+        hr::ReplaySpec s = spec_of(50, nd, nd == 0 ? 0 : 2);
+        s.returns = nd == 1 ? 1 : 0;  // with and without the staged-return columns
         hr::ReplayRing ring(s);
         insert_stamped(ring, 137);  // wraps twice
         hr::BatchStorage out(s, 64);
@@ -127,7 +135,8 @@ TEST_CASE("every column round-trips through insert, sample_at and read_range", "
 
 TEST_CASE("replay_ring_save and replay_ring_load keep every column and the transition numbers",
           "[rl][replay][columns][resume]") {
-    const hr::ReplaySpec s = spec_of(50, 2, 3);
+    hr::ReplaySpec s = spec_of(50, 2, 3);
+    s.returns = 1;
     hr::ReplayRing a(s);
     insert_stamped(a, 173);
     const std::string blob = hr::replay_ring_save(a);
