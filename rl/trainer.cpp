@@ -480,6 +480,8 @@ std::string Trainer::save_state_impl(bool timers) const {
     w.put_string(learner_->save_state());
     w.put_string(env_->save_state());
     w.put_string(replay_ring_save(*ring_));
+    // whether the run stages episodes (it decides the replay's layout: checked before the replay)
+    w.put<std::uint8_t>(stage_.rows ? 1 : 0);
     w.put_array(tick_.obs.data(), tick_.obs.size());
     episode_book_write(w, book_);
     for (std::int64_t v :
@@ -505,7 +507,6 @@ std::string Trainer::save_state_impl(bool timers) const {
         w.put<double>(v);
     w.put<std::uint8_t>(u.actor_stepped ? 1 : 0);
     // staged episodes and the tails' stream (version 5)
-    w.put<std::uint8_t>(stage_.rows ? 1 : 0);
     if (stage_.rows) {
         staging_write(w, *stage_.rows);
         w.put<std::uint64_t>(stage_.rng.position());
@@ -519,10 +520,15 @@ void Trainer::load_state(const std::string& blob) {
         throw std::runtime_error("checkpoint: trainer state version " + std::to_string(rd.version()) +
                                  " was written by an older hsac (the replay format changed in version " +
                                  std::to_string(kTrainerVersion) + "); it cannot be resumed");
-    const std::string lstate = rd.get_string(), estate = rd.get_string();
+    const std::string lstate = rd.get_string(), estate = rd.get_string(), rstate = rd.get_string();
+    const auto staged = rd.get<std::uint8_t>();
+    if (staged > 1) refuse("the staging flag is " + std::to_string(staged));
+    if (staged != (stage_.rows ? 1 : 0))
+        refuse(staged ? "it stages episodes (nstep > 1 or mc_beta > 0) and this run does not"
+                      : "it does not stage episodes and this run does (nstep > 1 or mc_beta > 0)");
     // every discrete action in the ring must be one the learner can index (a checkpoint of another
     // action space is refused here, by the replay's action_d)
-    std::unique_ptr<ReplayRing> ring = replay_ring_load(replay_spec(), rd.get_string(), action_bounds_);
+    std::unique_ptr<ReplayRing> ring = replay_ring_load(replay_spec(), rstate, action_bounds_);
     std::vector<float> obs(tick_.obs.size());
     rd.get_array(obs.data(), obs.size(), "observations");
     EpisodeBook book = episode_book_read(rd, N_);
@@ -545,10 +551,6 @@ void Trainer::load_state(const std::string& blob) {
                       &last.entropy_d, &last.entropy_c, &last.critic_grad_norm, &last.actor_grad_norm})
         *v = rd.get<double>();
     const auto stepped = rd.get<std::uint8_t>();
-    const auto staged = rd.get<std::uint8_t>();
-    if (staged != (stage_.rows ? 1 : 0))
-        refuse(staged ? "it stages episodes (nstep > 1 or mc_beta > 0) and this run does not"
-                      : "it does not stage episodes and this run does (nstep > 1 or mc_beta > 0)");
     std::unique_ptr<Staging> stage;
     std::uint64_t tail_pos = 0;
     if (staged) {

@@ -165,6 +165,12 @@ public:
 
     std::int64_t episodes() const { return book_.episodes; }
 
+    // rows waiting in per-episode staging (0 when rows go straight to the ring)
+    std::int64_t staged_rows() const { return stage_.rows ? staging_rows(*stage_.rows) : 0; }
+
+    // rows inserted into the replay so far (env steps minus staged rows)
+    std::uint64_t committed() const { return count_.committed; }
+
     // a budget is met: the run is over (its final evaluation is done)
     bool finished() const;
 

@@ -41,6 +41,7 @@ add_executable(test_rl
     rl/test_losses.cpp
     rl/test_policy_snapshot.cpp
     rl/test_replay_columns.cpp
+    rl/test_staging.cpp
     rl/test_replay_ring.cpp
     rl/test_rl_perf.cpp
     rl/test_rng.cpp

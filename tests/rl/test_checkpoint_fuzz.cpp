@@ -211,6 +211,8 @@ std::vector<Field> trainer_fields(const std::string& b) {
     std::vector<Field> f;
     const std::vector<StringAt> s = leading_strings(b, 3);
     std::size_t pos = s[2].count_off + 8 + s[2].len;
+    f.push_back({"staged", pos, 'b'});  // these setups do not stage: no staging block at the end
+    pos += 1;
     const auto scalar = [&](const std::string& name, char type) {
         f.push_back({name, pos, type});
         pos += type == 'w' || type == 'f' ? 4 : 8;

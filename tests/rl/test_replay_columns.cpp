@@ -160,7 +160,9 @@ TEST_CASE("replay_ring_save and replay_ring_load keep every column and the trans
     // a ring that never wrapped, a ring of a larger capacity, and an empty ring
     hr::ReplayRing young(s);
     insert_stamped(young, 20);
-    auto y = hr::replay_ring_load(spec_of(80, 2, 3), hr::replay_ring_save(young));
+    hr::ReplaySpec larger = spec_of(80, 2, 3);
+    larger.returns = 1;
+    auto y = hr::replay_ring_load(larger, hr::replay_ring_save(young));
     CHECK(y->start() == 0);
     CHECK(y->size() == 20);
     hr::ReplayRing empty(s);

@@ -28,6 +28,8 @@ public:
 
     int obs_dim() const override { return 2; }
 
+    int max_episode_steps() const override { return 20; }
+
     void reset_range(int b, int e, float* obs) override {
         for (int i = b; i < e; i++) {
             x_[std::size_t(i)] = 0.0;
@@ -697,4 +699,95 @@ TEST_CASE("divergence checks only read: an ordinary run is unchanged and never f
     auto tr = s.make();
     REQUIRE_NOTHROW(tr->run({}));
     CHECK(tr->finished());
+}
+
+// Staged returns (nstep, mc_beta): the per-episode staging keeps every trainer guarantee
+TEST_CASE("staged returns: the same bits at 1, 2 and 8 threads", "[trainer][determinism][threads][staging]") {
+    for (hr::ReturnEntropy mode : {hr::ReturnEntropy::Update, hr::ReturnEntropy::Collect}) {
+        CAPTURE(int(mode));
+        std::uint64_t reference = 0;
+        for (int threads : {1, 2, 8}) {
+            CAPTURE(threads);
+            Setup s(threads, 600);
+            s.t.nstep = 3;
+            s.l.mc_beta = 0.3;
+            s.l.return_entropy = mode;
+            auto tr = s.make();
+            const hr::TrainMetrics m = tr->run({});
+            REQUIRE(m.env_steps == 600);
+            // every env step is in the ring or waits for its episode's end
+            REQUIRE(std::int64_t(tr->committed()) + tr->staged_rows() == m.env_steps);
+            if (threads == 1) reference = tr->state_hash();
+            REQUIRE(tr->state_hash() == reference);
+        }
+    }
+}
+
+TEST_CASE("staged returns: the update-to-data ratio counts env steps, not staged rows",
+          "[trainer][staging]") {
+    Setup s(2, 600);
+    s.l.mc_beta = 0.2;
+    auto tr = s.make();
+    const hr::TrainMetrics m = tr->run({});
+    REQUIRE(m.updates == static_cast<std::int64_t>(std::floor(s.t.utd * double(m.env_steps - s.t.num_envs))));
+    REQUIRE(tr->staged_rows() > 0);
+}
+
+TEST_CASE("staged returns: a run resumed mid-episode continues bit-identically",
+          "[trainer][resume][staging]") {
+    Setup s(2, 600);
+    s.t.nstep = 2;
+    s.l.mc_beta = 0.25;
+    auto full = s.make();
+    full->run({});
+    std::string ckpt;
+    hr::TrainerHooks hooks;
+    hooks.on_checkpoint = [&](const std::string& blob, std::int64_t) { ckpt = blob; };
+    Setup half = s;
+    half.t.checkpoint_every = 294;  // 49 ticks of 6 envs: episodes of up to 20 steps are under way
+    auto first = half.make();
+    first->run(hooks, 294);
+    REQUIRE(first->staged_rows() > 0);
+    auto resumed = half.make();
+    resumed->load_state(ckpt);
+    REQUIRE(resumed->staged_rows() == first->staged_rows());
+    REQUIRE(resumed->state_hash() == first->state_hash());
+    resumed->run({});
+    REQUIRE(resumed->learner().save_state() == full->learner().save_state());
+    REQUIRE(resumed->committed() == full->committed());
+    REQUIRE(resumed->staged_rows() == full->staged_rows());
+    // a run that does not stage refuses the checkpoint, and the other way round
+    auto plain = Setup(2, 600).make();
+    REQUIRE_THROWS_WITH(plain->load_state(ckpt), Catch::Matchers::Contains("stages episodes"));
+    std::string plain_ckpt;
+    hr::TrainerHooks keep;
+    keep.on_checkpoint = [&](const std::string& blob, std::int64_t) { plain_ckpt = blob; };
+    Setup p = Setup(2, 600);
+    p.t.checkpoint_every = 300;
+    p.make()->run(keep, 300);
+    REQUIRE_THROWS_WITH(half.make()->load_state(plain_ckpt), Catch::Matchers::Contains("does not stage"));
+}
+
+TEST_CASE("staged returns need the env's episode limit", "[trainer][staging]") {
+    Setup s(1, 600);
+    s.t.nstep = 2;
+
+    // an env that does not say its limit cannot be staged
+    class NoLimit final : public hr::BatchEnv {
+    public:
+        int num_envs() const override { return 6; }
+
+        int obs_dim() const override { return 2; }
+
+        void reset_range(int, int, float*) override {}
+
+        void step_range(int, int, const std::int32_t*, const float*, const hr::EnvStepIO&) override {}
+
+        std::string save_state() const override { return {}; }
+
+        void load_state(const std::string&) override {}
+    };
+
+    REQUIRE_THROWS_WITH(hr::Trainer(s.l, s.t, std::make_unique<NoLimit>(), nullptr),
+                        Catch::Matchers::Contains("episode limit"));
 }
