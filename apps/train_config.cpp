@@ -18,7 +18,7 @@ namespace hsac::apps {
 
 namespace {
 
-enum class Kind { Int, Real, Bool, Enum, IntList };
+enum class Kind { Int, Real, Bool, Enum, IntList, RealList };
 
 struct Key {
     const char* name;
@@ -124,6 +124,18 @@ Key list_key(const char* name, const char* help, F field) {
             [field](RunConfig& c, const nlohmann::json& v) { *field(c) = v.get<std::vector<int>>(); }};
 }
 
+template <class F>
+Key real_list_key(const char* name, const char* help, F field) {
+    return {name,
+            Kind::RealList,
+            -1,
+            1,
+            {},
+            help,
+            [field](const RunConfig& c) { return nlohmann::json(*field(const_cast<RunConfig&>(c))); },
+            [field](RunConfig& c, const nlohmann::json& v) { *field(c) = v.get<std::vector<double>>(); }};
+}
+
 const std::vector<Key>& keys() {
     using L = RunConfig;
     static const std::vector<Key> k = {
@@ -133,6 +145,10 @@ const std::vector<Key>& keys() {
         enum_key<kernels::Act>("hidden_act", {"identity", "relu", "leaky_relu", "tanh"}, "hidden activation",
                                [](L& c) { return &c.learner.hidden_act; }),
         int_key("flows", "radial flows per parameter head", [](L& c) { return &c.flows; }),
+        real_list_key("init_params",
+                      "initial parameter policy: each parameter's mean in [-1, 1] at the start, output "
+                      "weights zero (MP-DQN's initialise_params; empty: off)",
+                      [](L& c) { return &c.learner.init_params; }),
         real_key("gamma", "discount", [](L& c) { return &c.learner.gamma; }),
         real_key("tau", "Polyak rate of the target critics", [](L& c) { return &c.learner.tau; }),
         real_key("reward_scale", "reward multiplier seen by the critic",
@@ -153,6 +169,11 @@ const std::vector<Key>& keys() {
                  [](L& c) { return &c.learner.init_alpha_c; }),
         real_key("target_entropy_d_eps", "discrete target entropy: that of eps-greedy with this eps",
                  [](L& c) { return &c.learner.target_entropy_d_eps; }),
+        real_key("target_entropy_d_eps_start", "annealed discrete target: eps at update 0",
+                 [](L& c) { return &c.learner.target_entropy_d_eps_start; }),
+        int_key("entropy_anneal_updates",
+                "updates over which the discrete target's eps falls to target_entropy_d_eps (0: fixed)",
+                [](L& c) { return &c.learner.entropy_anneal_updates; }),
         real_key("target_entropy_c", "continuous target entropy = -this x mean parameter dims",
                  [](L& c) { return &c.learner.target_entropy_c; }),
         real_key("log_std_min", "lower bound of the smooth log-std rescale",
@@ -275,6 +296,13 @@ void check_value(const Key& k, const nlohmann::json& v, const std::string& sourc
                     fail("widths must be positive integers");
             break;
         }
+        case Kind::RealList: {
+            if (!v.is_array()) fail("must be a list of numbers");
+            for (const auto& e : v)
+                if (!e.is_number() || !(e.get<double>() > -1 && e.get<double>() < 1))
+                    fail("values must be numbers in (-1, 1)");
+            break;
+        }
     }
 }
 
@@ -298,6 +326,20 @@ nlohmann::json parse_value(const Key& k, const std::string& text) {
             while (true) {
                 const auto comma = text.find(',', start);
                 a.push_back(parse_int(
+                    text.substr(start, comma == std::string::npos ? std::string::npos : comma - start),
+                    what));
+                if (comma == std::string::npos) break;
+                start = comma + 1;
+            }
+            return a;
+        }
+        case Kind::RealList: {
+            nlohmann::json a = nlohmann::json::array();
+            if (text.empty()) return a;
+            std::size_t start = 0;
+            while (true) {
+                const auto comma = text.find(',', start);
+                a.push_back(parse_real(
                     text.substr(start, comma == std::string::npos ? std::string::npos : comma - start),
                     what));
                 if (comma == std::string::npos) break;
@@ -451,6 +493,9 @@ std::string config_keys_help(const RunConfig& defaults) {
                 break;
             case Kind::IntList:
                 type = "widths";
+                break;
+            case Kind::RealList:
+                type = "reals";
                 break;
             case Kind::Enum:
                 for (const auto& c : k.choices) type += (type.empty() ? "" : "|") + c;

@@ -25,6 +25,8 @@ constexpr ConfigRange kRanges[] = {
     {"init_alpha_d", 1e-6, 1e3},  // the learner keeps every temperature in [1e-6, 1e3]
     {"init_alpha_c", 1e-6, 1e3},
     {"target_entropy_d_eps", 0, 1, true, true},
+    {"target_entropy_d_eps_start", 0, 1, true, true},
+    {"entropy_anneal_updates", 0, kBig, false, false, true},
     {"target_entropy_c", -100, 100},
     {"log_std_min", -20, 20},
     {"log_std_max", -20, 20},

@@ -109,6 +109,10 @@ void learner_config_validate(const LearnerConfig& cfg) {
     range("weighting_floor", cfg.weighting.floor);
     range("weighting_mix", cfg.weighting.mix);
     range("mc_beta", cfg.mc_beta);
+    for (double v : cfg.init_params)
+        if (!(v > -1 && v < 1)) bad("init_params values must lie in (-1, 1)");
+    range("target_entropy_d_eps_start", cfg.target_entropy_d_eps_start);
+    range("entropy_anneal_updates", double(cfg.entropy_anneal_updates));
     if (int(cfg.return_entropy) < 0 || int(cfg.return_entropy) > 2) bad("return_entropy is not a mode");
 }
 
@@ -175,6 +179,23 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     const nn::ActionLayout& lay = policy_.lay;
     Kc_ = lay.Kc;
     C_ = lay.C;
+    if (!cfg_.init_params.empty()) {
+        // the head's outputs are [logits | mean | raw log-std]: mean j is output n_logits + j of
+        // the last layer, whose W is (outputs, inputs) row-major
+        if (int(cfg_.init_params.size()) != C_)
+            throw std::invalid_argument("learner config: init_params has " +
+                                        std::to_string(cfg_.init_params.size()) + " values for " +
+                                        std::to_string(C_) + " continuous parameters");
+        const nn::Mlp& net = policy_.net;
+        const int last = net.layers() - 1, in = net.dims[std::size_t(last)];
+        for (int j = 0; j < C_; j++) {
+            const std::size_t o = std::size_t(lay.n_logits + j);
+            T* w = actor_.p + net.w[std::size_t(last)] + o * std::size_t(in);
+            std::fill(w, w + in, T(0));
+            actor_.p[net.b[std::size_t(last)] + o] =
+                static_cast<T>(std::atanh(cfg_.init_params[std::size_t(j)]));
+        }
+    }
     obs_ = cfg_.obs_dim;
     cc_ = lay.critic_cont;
 
@@ -214,8 +235,7 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     alpha_v_.assign(log_alpha_.size(), 0.0);
     alpha_g_.assign(log_alpha_.size(), 0.0);
     target_d_.assign(std::size_t(nd_), 0.0);
-    for (int i = 0; i < D_; i++)
-        target_d_[std::size_t(i)] = epsgreedy_entropy(lay.K[std::size_t(i)], cfg_.target_entropy_d_eps);
+    discrete_targets(0);
     std::vector<double> dims_k(std::size_t(Kc_), 0.0);
     for (const auto& h : lay.heads)
         for (int k = 0; k < Kc_; k++)
@@ -617,8 +637,25 @@ void LearnerT<T>::alpha_grads_on(Work& w, int B) {
 }
 
 template <class T>
+double LearnerT<T>::target_eps(std::uint64_t u) const {
+    const double n = double(cfg_.entropy_anneal_updates);
+    if (n <= 0) return cfg_.target_entropy_d_eps;
+    const double left = std::max(0.0, 1.0 - double(u) / n);
+    return cfg_.target_entropy_d_eps + (cfg_.target_entropy_d_eps_start - cfg_.target_entropy_d_eps) * left;
+}
+
+template <class T>
+void LearnerT<T>::discrete_targets(std::uint64_t u) {
+    const double eps = target_eps(u);
+    for (int i = 0; i < D_; i++)
+        target_d_[std::size_t(i)] = epsgreedy_entropy(policy_.lay.K[std::size_t(i)], eps);
+}
+
+template <class T>
 UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
     UpdateStats st;
+    // the discrete target entropy of this update (annealed from target_entropy_d_eps_start)
+    if (cfg_.entropy_anneal_updates > 0) discrete_targets(updates_);
     const bool actor_turn = updates_ % std::uint64_t(cfg_.policy_delay) == 0;
     const bool simultaneous = cfg_.order == UpdateOrder::Simultaneous;
     if (C_ > 0) {

@@ -199,6 +199,9 @@ private:
     void normals(T* dst, std::size_t n);
     // case 6 (D ≥ 2): the same steps with multi-component losses
     double critic_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next);
+    // the discrete target's ε at update u, and the targets H̄_d set from it
+    double target_eps(std::uint64_t u) const;
+    void discrete_targets(std::uint64_t u);
     // w.v = V̄(next_obs) (the target network's soft value of the current actor)
     void target_values(Work& w, const T* next_obs, int B, const T* eps_next);
     // w.y: the TD targets of the batch from w.v (one-step or staged returns)

@@ -56,7 +56,16 @@ struct LearnerConfig {
     double init_alpha_c = 0.2;
     double target_entropy_d_eps =
         0.1;  // discrete target: entropy of eps-greedy (per component, each its own α_d)
+    // a schedule for it: ε falls linearly from target_entropy_d_eps_start to target_entropy_d_eps
+    // over the first entropy_anneal_updates updates (0: no schedule)
+    double target_entropy_d_eps_start = 0.5;
+    std::int64_t entropy_anneal_updates = 0;
     double target_entropy_c = 1.0;  // continuous target = −target_entropy_c × mean head dims
+
+    // MP-DQN's initial parameter policy: when not empty (one value per continuous column, in (−1, 1)),
+    // the actor's mean outputs start with zero weights and the bias atanh(value), so every
+    // parameter starts at that normalised value whatever the state
+    std::vector<double> init_params;
 
     float log_std_min = -5.0f;
     float log_std_max = 2.0f;

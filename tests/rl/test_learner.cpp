@@ -491,3 +491,86 @@ TEST_CASE("a sharded update equals the whole-batch update and its bits do not de
         }
     }
 }
+
+TEST_CASE("the critic loss with staged returns matches finite differences and the target by hand",
+          "[learner][fd][staging]") {
+    const std::vector<Rep> reps = representations();
+    for (int which : {4, 10})  // parameterised (case 5), and three discrete components with a 2-D aim
+        for (hr::ReturnEntropy mode :
+             {hr::ReturnEntropy::Update, hr::ReturnEntropy::Collect, hr::ReturnEntropy::None}) {
+            const Rep& rep = reps[std::size_t(which)];
+            INFO(rep.name << ", entropy mode " << int(mode));
+            hr::LearnerConfig cfg = tiny_config(rep);
+            cfg.mc_beta = 0.3;
+            cfg.return_entropy = mode;
+            hr::LearnerT<double> L(cfg);
+            const int B = 3, C = L.layout().C;
+            auto batch = random_batch<double>(B, 3, L.layout(), 200);
+            const auto disc = ht::random_vec<double>(std::size_t(B), 210, 0.1, 0.9);
+            const auto pd = ht::random_vec<double>(std::size_t(B), 211),
+                       pc = ht::random_vec<double>(std::size_t(B), 212);
+            const auto G = ht::random_vec<double>(std::size_t(B), 213, -3, 3);
+            const auto Pd = ht::random_vec<double>(std::size_t(B), 214),
+                       Pc = ht::random_vec<double>(std::size_t(B), 215);
+            hr::LearnerBatch<double> v = batch.view();
+            v.ret = {disc.data(), pd.data(), pc.data(), G.data(), Pd.data(), Pc.data()};
+            const auto eps = ht::random_vec<double>(std::size_t(B) * std::max(C, 1), 300);
+            L.critic_grads(v, B, eps.data());
+            std::vector<double> gc(L.critic_grad(), L.critic_grad() + L.critic_size());
+            auto critic_loss = [&] { return L.critic_grads(v, B, eps.data()); };
+            require_fd_composite(critic_loss, L.critic_params(), gc.data(), L.critic_size(),
+                                 "staged critic loss");
+            // the target it regresses to: y = β(G − w·P) + (1 − β)(c r − w·p + γ^m V̄(s')), V̄ from soft_values
+            std::vector<double> vbar(static_cast<std::size_t>(B));
+            L.soft_values(vbar.data(), v.next_obs, B, eps.data());
+            double wd = 0, wc = 0;
+            L.penalty_weights(&wd, &wc);
+            const double ad = mode == hr::ReturnEntropy::Update    ? L.alpha_d()
+                              : mode == hr::ReturnEntropy::Collect ? 1
+                                                                   : 0;
+            CHECK(wd == ad);
+            std::vector<double> y(static_cast<std::size_t>(B));
+            hr::staged_targets(y.data(), v.reward, v.terminated, vbar.data(), v.ret, cfg.reward_scale, wd, wc,
+                               0.3, B);
+            for (int b = 0; b < B; b++) {
+                const std::size_t i = std::size_t(b);
+                const double y1 = cfg.reward_scale * v.reward[i] - wd * pd[i] - wc * pc[i] +
+                                  (v.terminated[i] ? 0.0 : disc[i] * vbar[i]);
+                CHECK(y[i] == Approx(0.3 * (G[i] - wd * Pd[i] - wc * Pc[i]) + 0.7 * y1).epsilon(1e-14));
+            }
+        }
+}
+
+TEST_CASE("MP-DQN's initial parameter policy and the annealed discrete target", "[learner]") {
+    hr::LearnerConfig cfg = bandit_config(4);
+    cfg.init_params = {-0.8, -0.9722, 0.8605};
+    hr::Learner L(cfg);
+    // every state starts at the given normalised parameters
+    const auto obs = ht::random_vec<float>(16 * 2, 7, -3, 3);
+    std::vector<std::int32_t> ad(16);
+    std::vector<float> b(16 * 3);
+    hr::RngStream rng(1, 1);
+    L.act(ad.data(), b.data(), nullptr, obs.data(), 16, hr::ActMode::Deterministic, rng);
+    for (int r = 0; r < 16; r++)
+        for (int j = 0; j < 3; j++)
+            CHECK(b[std::size_t(r * 3 + j)] == Approx(cfg.init_params[std::size_t(j)]).margin(1e-6));
+    hr::LearnerConfig wrong = cfg;
+    wrong.init_params = {0.5};
+    REQUIRE_THROWS_WITH(hr::Learner(wrong), Catch::Matchers::Contains("init_params has 1 values for 3"));
+    wrong.init_params = {0.5, 1.0, 0.0};
+    REQUIRE_THROWS_WITH(hr::Learner(wrong), Catch::Matchers::Contains("init_params"));
+
+    // ε falls linearly from 0.5 to 0.1 over 10 updates, then stays
+    hr::LearnerConfig an = bandit_config(4);
+    an.target_entropy_d_eps = 0.1;
+    an.target_entropy_d_eps_start = 0.5;
+    an.entropy_anneal_updates = 10;
+    hr::Learner A(an);
+    CHECK(A.target_entropy_d() == Approx(hr::epsgreedy_entropy(3, 0.5)));
+    auto data = random_batch<float>(8, 2, A.layout(), 40);
+    for (int u = 0; u < 6; u++) A.update(data.view(), 8);
+    // the sixth update (u = 5) used ε = 0.1 + 0.4 · (1 − 5/10) = 0.3
+    CHECK(A.target_entropy_d() == Approx(hr::epsgreedy_entropy(3, 0.3)));
+    for (int u = 0; u < 10; u++) A.update(data.view(), 8);
+    CHECK(A.target_entropy_d() == Approx(hr::epsgreedy_entropy(3, 0.1)));
+}
