@@ -205,6 +205,10 @@ const std::vector<Key>& keys() {
                                     "entropy bonuses in n-step and Monte-Carlo returns: none, alphas when "
                                     "collected, or alphas at the update",
                                     [](L& c) { return &c.learner.return_entropy; }),
+        int_key("reset_every", "periodic resets: every N updates redraw the last layers (0: never)",
+                [](L& c) { return &c.learner.reset_every; }),
+        int_key("reset_layers", "layers (from the output) a periodic reset redraws",
+                [](L& c) { return &c.learner.reset_layers; }),
         // trainer
         int_key("nstep", "n-step returns (1: one-step TD; > 1 stages whole episodes)",
                 [](L& c) { return &c.trainer.nstep; }),

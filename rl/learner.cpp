@@ -109,6 +109,8 @@ void learner_config_validate(const LearnerConfig& cfg) {
     range("weighting_floor", cfg.weighting.floor);
     range("weighting_mix", cfg.weighting.mix);
     range("mc_beta", cfg.mc_beta);
+    range("reset_every", double(cfg.reset_every));
+    range("reset_layers", cfg.reset_layers);
     for (double v : cfg.init_params)
         if (!(v > -1 && v < 1)) bad("init_params values must lie in (-1, 1)");
     range("target_entropy_d_eps_start", cfg.target_entropy_d_eps_start);
@@ -180,21 +182,11 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     Kc_ = lay.Kc;
     C_ = lay.C;
     if (!cfg_.init_params.empty()) {
-        // the head's outputs are [logits | mean | raw log-std]: mean j is output n_logits + j of
-        // the last layer, whose W is (outputs, inputs) row-major
         if (int(cfg_.init_params.size()) != C_)
             throw std::invalid_argument("learner config: init_params has " +
                                         std::to_string(cfg_.init_params.size()) + " values for " +
                                         std::to_string(C_) + " continuous parameters");
-        const nn::Mlp& net = policy_.net;
-        const int last = net.layers() - 1, in = net.dims[std::size_t(last)];
-        for (int j = 0; j < C_; j++) {
-            const std::size_t o = std::size_t(lay.n_logits + j);
-            T* w = actor_.p + net.w[std::size_t(last)] + o * std::size_t(in);
-            std::fill(w, w + in, T(0));
-            actor_.p[net.b[std::size_t(last)] + o] =
-                static_cast<T>(std::atanh(cfg_.init_params[std::size_t(j)]));
-        }
+        init_param_policy();
     }
     obs_ = cfg_.obs_dim;
     cc_ = lay.critic_cont;
@@ -212,6 +204,7 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     critic_net_ = nn::critic_layout(lc, cs, cfg_.space);
     block_create(critic_, lc.size);
     nn::critic_init(critic_.p, critic_net_, cfg_.seed * 3 + 2);
+    if (cfg_.reset_every > 0) reset_tmp_.assign(std::max(actor_.n, critic_.n), T(0));
     target_.assign(critic_.p, critic_.p + critic_.n);
     D_ = lay.D;
     nd_ = std::max(D_, 1);
@@ -724,9 +717,53 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
         polyak_any(target_.data() + b, critic_.p + b, e - b, cfg_.tau);
     });
     updates_++;
+    if (cfg_.reset_every > 0 && updates_ % std::uint64_t(cfg_.reset_every) == 0) reset_layers();
     st.alpha_d = alpha_d();
     st.alpha_c = alpha_c();
     return st;
+}
+
+template <class T>
+void LearnerT<T>::reset_layers() {
+    // a fresh draw of every network from a seed of (seed, update count), of which the last
+    // reset_layers layers are kept, with zero Adam moments; the targets take the new critic layers
+    const std::uint64_t s = cfg_.seed * 0x9E3779B97F4A7C15ull + updates_;
+    const auto keep_last = [&](Block& blk, const nn::Mlp& net, T* also) {
+        const int L = net.layers();
+        for (int l = std::max(0, L - cfg_.reset_layers); l < L; l++) {
+            const std::size_t I = std::size_t(net.dims[std::size_t(l)]),
+                              O = std::size_t(net.dims[std::size_t(l) + 1]);
+            for (const auto& [off, n] :
+                 {std::pair{net.w[std::size_t(l)], O * I}, std::pair{net.b[std::size_t(l)], O}}) {
+                std::copy(reset_tmp_.data() + off, reset_tmp_.data() + off + n, blk.p + off);
+                std::fill(blk.m + off, blk.m + off + n, T(0));
+                std::fill(blk.v + off, blk.v + off + n, T(0));
+                if (also) std::copy(blk.p + off, blk.p + off + n, also + off);
+            }
+        }
+    };
+    nn::policy_init(reset_tmp_.data(), policy_, s * 3 + 1);
+    keep_last(actor_, policy_.net, nullptr);
+    init_param_policy();
+    nn::critic_init(reset_tmp_.data(), critic_net_, s * 3 + 2);
+    keep_last(critic_, critic_net_.q[0], target_.data());
+    keep_last(critic_, critic_net_.q[1], target_.data());
+    invalidate_packs();
+}
+
+template <class T>
+void LearnerT<T>::init_param_policy() {
+    if (cfg_.init_params.empty()) return;
+    // the head's outputs are [logits | mean | raw log-std]: mean j is output n_logits + j of the last
+    // layer, whose W is (outputs, inputs) row-major
+    const nn::Mlp& net = policy_.net;
+    const int last = net.layers() - 1, in = net.dims[std::size_t(last)];
+    for (int j = 0; j < C_; j++) {
+        const std::size_t o = std::size_t(policy_.lay.n_logits + j);
+        T* w = actor_.p + net.w[std::size_t(last)] + o * std::size_t(in);
+        std::fill(w, w + in, T(0));
+        actor_.p[net.b[std::size_t(last)] + o] = static_cast<T>(std::atanh(cfg_.init_params[std::size_t(j)]));
+    }
 }
 
 template <class T>

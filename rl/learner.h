@@ -199,6 +199,10 @@ private:
     void normals(T* dst, std::size_t n);
     // case 6 (D ≥ 2): the same steps with multi-component losses
     double critic_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next);
+    // periodic resets: the last reset_layers layers of the actor and both critics redrawn
+    void reset_layers();
+    // MP-DQN's initial parameter policy on the actor's mean outputs (cfg.init_params)
+    void init_param_policy();
     // the discrete target's ε at update u, and the targets H̄_d set from it
     double target_eps(std::uint64_t u) const;
     void discrete_targets(std::uint64_t u);
@@ -236,6 +240,7 @@ private:
     nn::Workspace<T> scratch_;
     T *eps_a_ = nullptr, *eps_b_ = nullptr, *tmp_p_ = nullptr, *tmp_logp_ = nullptr;
     std::vector<std::int32_t> tmp_ad_, cand_;
+    std::vector<T> reset_tmp_;  // a fresh draw of a block (periodic resets; empty without them)
 };
 
 using Learner = LearnerT<float>;

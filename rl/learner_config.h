@@ -87,6 +87,12 @@ struct LearnerConfig {
     double mc_beta = 0.0;
     ReturnEntropy return_entropy = ReturnEntropy::Update;
 
+    // periodic resets (Nikishin et al. 2022): every reset_every updates (0: never) the last
+    // reset_layers layers of the actor and both critics are redrawn, their Adam moments zeroed and
+    // the target critics given the new layers; the replay and temperatures stay
+    std::int64_t reset_every = 0;
+    int reset_layers = 1;
+
     std::uint64_t seed = 0;
 };
 

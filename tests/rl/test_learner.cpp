@@ -574,3 +574,32 @@ TEST_CASE("MP-DQN's initial parameter policy and the annealed discrete target", 
     for (int u = 0; u < 10; u++) A.update(data.view(), 8);
     CHECK(A.target_entropy_d() == Approx(hr::epsgreedy_entropy(3, 0.1)));
 }
+
+TEST_CASE("periodic resets redraw only the last layers, and the targets take them", "[learner][reset]") {
+    hr::LearnerConfig a = bandit_config(6), b = a;
+    a.reset_every = 3;
+    hr::Learner A(a), B(b);
+    auto data = random_batch<float>(8, 2, A.layout(), 41);
+    for (int u = 0; u < 3; u++) {
+        A.update(data.view(), 8);
+        B.update(data.view(), 8);
+    }
+    // three identical updates, then A's reset: the first layer is B's, the last layer is not
+    const hn::Mlp& an = A.policy().net;
+    const std::size_t w0 = an.w[0], b0 = an.b[0], wl = an.w[std::size_t(an.layers() - 1)];
+    for (std::size_t k = w0; k < b0; k++) REQUIRE(A.actor_params()[k] == B.actor_params()[k]);
+    int same = 0;
+    for (std::size_t k = wl; k < an.end; k++) same += A.actor_params()[k] == B.actor_params()[k];
+    CHECK(same < int(an.end - wl) / 10);
+    const hn::Mlp& q = A.critic().q[0];
+    const std::size_t ql = q.w[std::size_t(q.layers() - 1)];
+    for (std::size_t k = ql; k < q.end; k++) REQUIRE(A.target_params()[k] == A.critic_params()[k]);
+    for (std::size_t k = q.w[0]; k < q.b[0]; k++) REQUIRE(A.critic_params()[k] == B.critic_params()[k]);
+    // the reset is a function of (seed, update count): a second run gives the same bits
+    hr::Learner A2(a);
+    for (int u = 0; u < 5; u++) {
+        A2.update(data.view(), 8);
+        if (u >= 3) A.update(data.view(), 8);
+    }
+    CHECK(A2.save_state() == A.save_state());
+}
