@@ -180,6 +180,8 @@ const std::vector<Key>& keys() {
                  [](L& c) { return &c.learner.log_std_min; }),
         real_key("log_std_max", "upper bound of the smooth log-std rescale",
                  [](L& c) { return &c.learner.log_std_max; }),
+        bool_key("critic_layer_norm", "layer norm on every hidden layer of the critics",
+                 [](L& c) { return &c.learner.critic_layer_norm; }),
         bool_key("multipass", "MP-DQN critic: pass k sees only action k's parameters",
                  [](L& c) { return &c.learner.multipass; }),
         bool_key("discrete_target_includes_cont_entropy", "keep alpha_c*ell_k in the discrete step's target",

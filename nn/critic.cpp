@@ -61,6 +61,7 @@ Critic critic_layout(ParamLayout& layout, const CriticSpec& spec, const ActionSp
     ms.out_act = kernels::Act::Identity;
     ms.init = spec.init;
     ms.out_gain = 1.0f;
+    ms.layer_norm = spec.layer_norm;
     cr.begin = layout.size;
     cr.q[0] = mlp_layout(layout, ms);
     cr.q[1] = mlp_layout(layout, ms);

@@ -44,6 +44,7 @@ struct CriticSpec {
     Init init = Init::Orthogonal;
     bool multipass = false;
     CriticHeads heads = CriticHeads::Joint;
+    bool layer_norm = false;  // layer norm on every hidden layer (nn/mlp.h)
 };
 
 struct Critic {

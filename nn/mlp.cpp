@@ -44,13 +44,62 @@ Eigen::MatrixXd orthogonal(int O, int I, std::mt19937_64& rng) {
     return q.transpose();  // (O, I), orthonormal rows
 }
 
+constexpr double kLayerNormEps = 1e-5;
+
+// y = act(g ⊙ n + β), n = (z − μ)/σ per row, from z in y (B, O) in place; keeps n and 1/σ
+template <class T>
+void layer_norm_forward(T* y, T* norm, T* rstd, const T* g, const T* beta, int B, int O, kernels::Act act) {
+    for (int r = 0; r < B; r++) {
+        T* z = y + std::size_t(r) * O;
+        T* n = norm + std::size_t(r) * O;
+        double mu = 0;
+        for (int o = 0; o < O; o++) mu += double(z[o]);
+        mu /= O;
+        double var = 0;
+        for (int o = 0; o < O; o++) var += (double(z[o]) - mu) * (double(z[o]) - mu);
+        const double rs = 1.0 / std::sqrt(var / O + kLayerNormEps);
+        rstd[r] = T(rs);
+        for (int o = 0; o < O; o++) {
+            n[o] = T((double(z[o]) - mu) * rs);
+            z[o] = kernels::act_apply<T>(g[o] * n[o] + beta[o], act);
+        }
+    }
+}
+
+// dz (B, O) = dL/dz from dy and the forward's y, n, 1/σ; adds dL/dg and dL/dβ (null: skipped).
+// dz may alias dy (each row is read before it is written).
+template <class T>
+void layer_norm_backward(T* dz, T* dg, T* dbeta, const T* dy, const T* y, const T* norm, const T* rstd,
+                         const T* g, int B, int O, kernels::Act act) {
+    for (int r = 0; r < B; r++) {
+        const std::size_t row = std::size_t(r) * O;
+        const T* n = norm + row;
+        double s1 = 0, s2 = 0;  // mean of dn and of dn ⊙ n
+        for (int o = 0; o < O; o++) {
+            const double dp = double(dy[row + std::size_t(o)]) *
+                              double(kernels::act_grad_from_output<T>(y[row + std::size_t(o)], act));
+            if (dg) dg[o] += T(dp * double(n[o]));
+            if (dbeta) dbeta[o] += T(dp);
+            const double dn = dp * double(g[o]);
+            s1 += dn;
+            s2 += dn * double(n[o]);
+            dz[row + std::size_t(o)] = T(dn);  // dn for now
+        }
+        s1 /= O;
+        s2 /= O;
+        for (int o = 0; o < O; o++)
+            dz[row + std::size_t(o)] =
+                T(double(rstd[r]) * (double(dz[row + std::size_t(o)]) - s1 - double(n[o]) * s2));
+    }
+}
+
 }  // namespace
 
 std::size_t mlp_param_count(const MlpSpec& spec) {
     std::size_t n = 0;
     int prev = spec.in;
     for (int h : spec.hidden) {
-        n += std::size_t(prev) * h + h;
+        n += std::size_t(prev) * h + h + (spec.layer_norm ? 2 * std::size_t(h) : 0);
         prev = h;
     }
     return n + std::size_t(prev) * spec.out + spec.out;
@@ -72,6 +121,11 @@ Mlp mlp_layout(ParamLayout& layout, const MlpSpec& spec) {
     for (std::size_t l = 0; l + 1 < net.dims.size(); l++) {
         net.w.push_back(layout_reserve(layout, std::size_t(net.dims[l]) * net.dims[l + 1]));
         net.b.push_back(layout_reserve(layout, std::size_t(net.dims[l + 1])));
+        const bool hidden = l + 2 < net.dims.size();
+        net.ln_g.push_back(spec.layer_norm && hidden ? layout_reserve(layout, std::size_t(net.dims[l + 1]))
+                                                     : 0);
+        net.ln_b.push_back(spec.layer_norm && hidden ? layout_reserve(layout, std::size_t(net.dims[l + 1]))
+                                                     : 0);
     }
     net.end = layout.size;
     for (int d : net.dims) net.max_width = d > net.max_width ? d : net.max_width;
@@ -98,6 +152,11 @@ void mlp_init(T* params, const Mlp& net, std::uint64_t seed) {
             for (std::size_t k = 0; k < std::size_t(O) * I; k++) w[k] = T(u(rng));
             for (int o = 0; o < O; o++) b[o] = T(u(rng));
         }
+        if (net.spec.layer_norm && !last)
+            for (int o = 0; o < O; o++) {
+                params[net.ln_g[std::size_t(l)] + std::size_t(o)] = T(1);
+                params[net.ln_b[std::size_t(l)] + std::size_t(o)] = T(0);
+            }
     }
 }
 
@@ -110,6 +169,14 @@ MlpCache<T> mlp_cache_create(const Mlp& net, int max_batch) {
         for (int l = 0; l < net.layers(); l++)
             c.act[std::size_t(l)] =
                 workspace_alloc(ws, std::size_t(max_batch) * net.dims[std::size_t(l) + 1]);
+        c.norm.assign(std::size_t(net.layers()), nullptr);
+        c.rstd.assign(std::size_t(net.layers()), nullptr);
+        if (net.spec.layer_norm)
+            for (int l = 0; l + 1 < net.layers(); l++) {
+                c.norm[std::size_t(l)] =
+                    workspace_alloc(ws, std::size_t(max_batch) * net.dims[std::size_t(l) + 1]);
+                c.rstd[std::size_t(l)] = workspace_alloc(ws, std::size_t(max_batch));
+            }
         const std::size_t wide = std::size_t(max_batch) * net.max_width;
         c.dz = workspace_alloc(ws, wide);
         c.g0 = workspace_alloc(ws, wide);
@@ -128,14 +195,19 @@ const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp&
     const T* in = x;
     for (int l = 0; l < net.layers(); l++) {
         const auto L = std::size_t(l);
+        const bool ln = net.spec.layer_norm && l + 1 < net.layers();
         const kernels::Act act = l + 1 == net.layers() ? net.spec.out_act : net.spec.act;
+        const kernels::Act dense_act = ln ? kernels::Act::Identity : act;  // layer norm comes first
         const int I = net.dims[L], O = net.dims[L + 1];
         if (packed) {
-            kern::dense_forward_packed(cache.act[L], in, packed, params + net.b[L], B, I, O, act);
+            kern::dense_forward_packed(cache.act[L], in, packed, params + net.b[L], B, I, O, dense_act);
             packed += kernels::dense_packed_size(I, O);
         } else {
-            kern::dense_forward(cache.act[L], in, params + net.w[L], params + net.b[L], B, I, O, act);
+            kern::dense_forward(cache.act[L], in, params + net.w[L], params + net.b[L], B, I, O, dense_act);
         }
+        if (ln)
+            layer_norm_forward(cache.act[L], cache.norm[L], cache.rstd[L], params + net.ln_g[L],
+                               params + net.ln_b[L], B, O, act);
         in = cache.act[L];
     }
     return in;
@@ -174,8 +246,18 @@ void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, 
         }
         // dz never overwrites the caller's dy
         T* dz = gown ? gown : cache.dz;
+        const bool ln = net.spec.layer_norm && l + 1 < net.layers();
+        if (ln) {
+            // through the activation and the norm: dz = dL/d(pre-norm), in the free scratch
+            T* dpre = gown ? gown : cache.dz;
+            layer_norm_backward(dpre, grads ? grads + net.ln_g[L] : nullptr,
+                                grads ? grads + net.ln_b[L] : nullptr, g, cache.act[L], cache.norm[L],
+                                cache.rstd[L], params + net.ln_g[L], B, O, act);
+            g = dpre;
+        }
         kern::dense_backward(gin, grads ? grads + net.w[L] : nullptr, grads ? grads + net.b[L] : nullptr, dz,
-                             g, cache.act[L], l > 0 ? cache.act[L - 1] : x, params + net.w[L], B, I, O, act);
+                             g, cache.act[L], l > 0 ? cache.act[L - 1] : x, params + net.w[L], B, I, O,
+                             ln ? kernels::Act::Identity : act);
         g = gin;
         gown = gin;
     }

@@ -29,14 +29,18 @@ struct MlpSpec {
     kernels::Act out_act = kernels::Act::Identity;  // last layer
     Init init = Init::Orthogonal;
     float out_gain = 1.0f;  // orthogonal gain of the last layer (hidden layers: sqrt 2 for (leaky) ReLU)
+    // layer norm on every hidden layer, before its activation: y = act(g ⊙ (z − μ)/σ + β), with a
+    // gain g (init 1) and bias β (init 0) per unit, σ = sqrt(var + 1e-5) over the row's units
+    bool layer_norm = false;
 };
 
 struct Mlp {
     MlpSpec spec;
-    std::vector<int> dims;           // in, hidden..., out (layers() + 1 entries)
-    std::vector<std::size_t> w, b;   // per layer: offsets of W (O, I) and b (O) in the block
-    std::size_t begin = 0, end = 0;  // the block range this network occupies
-    int max_width = 0;               // widest layer input or output
+    std::vector<int> dims;                // in, hidden..., out (layers() + 1 entries)
+    std::vector<std::size_t> w, b;        // per layer: offsets of W (O, I) and b (O) in the block
+    std::vector<std::size_t> ln_g, ln_b;  // per hidden layer with layer norm: offsets of g and β (O)
+    std::size_t begin = 0, end = 0;       // the block range this network occupies
+    int max_width = 0;                    // widest layer input or output
 
     int layers() const { return static_cast<int>(w.size()); }
 };
@@ -55,9 +59,10 @@ void mlp_init(T* params, const Mlp& net, std::uint64_t seed);
 template <class T>
 struct MlpCache {
     int max_batch = 0;
-    std::vector<T*> act;  // act[l]: output of layer l, (B, dims[l + 1])
-    T* dz = nullptr;      // (max_batch, max_width) backward scratch
-    T* g0 = nullptr;      // ping-pong gradients between layers
+    std::vector<T*> act;         // act[l]: output of layer l, (B, dims[l + 1])
+    std::vector<T*> norm, rstd;  // layer norm: normalised pre-activations (B, O) and 1/σ (B) per hidden layer
+    T* dz = nullptr;             // (max_batch, max_width) backward scratch
+    T* g0 = nullptr;             // ping-pong gradients between layers
     T* g1 = nullptr;
     Workspace<T> mem;
 };

@@ -197,6 +197,7 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     cs.obs = obs_;
     cs.hidden = cfg_.critic_hidden;
     cs.act = cfg_.hidden_act;
+    cs.layer_norm = cfg_.critic_layer_norm;
     cs.multipass =
         lay.depends_on_discrete && lay.D == 1 && Kc_ > 1 && (cfg_.multipass || lay.has_conditioned);
     cs.heads = cfg_.critic_heads;

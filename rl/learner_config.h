@@ -70,7 +70,8 @@ struct LearnerConfig {
     float log_std_min = -5.0f;
     float log_std_max = 2.0f;
 
-    bool multipass = true;  // MP-DQN critic: pass k sees only action k's parameters
+    bool critic_layer_norm = false;  // layer norm on the critics' hidden layers (nn/mlp.h)
+    bool multipass = true;           // MP-DQN critic: pass k sees only action k's parameters
     // several discrete components (case 6): joint outputs (exact, Π K_i) or factored branching heads
     nn::CriticHeads critic_heads = nn::CriticHeads::Joint;
     bool discrete_target_includes_cont_entropy = false;

@@ -603,3 +603,28 @@ TEST_CASE("periodic resets redraw only the last layers, and the targets take the
     }
     CHECK(A2.save_state() == A.save_state());
 }
+
+TEST_CASE("critics with layer norm: the full critic and actor losses match finite differences",
+          "[learner][fd][layer_norm]") {
+    const std::vector<Rep> reps = representations();
+    for (int which : {4, 6}) {  // parameterised (multi-pass), and discrete with an independent aim
+        const Rep& rep = reps[std::size_t(which)];
+        INFO(rep.name);
+        hr::LearnerConfig cfg = tiny_config(rep);
+        cfg.critic_layer_norm = true;
+        hr::LearnerT<double> L(cfg);
+        const int B = 3, C = L.layout().C;
+        const auto warm = random_batch<double>(B, 3, L.layout(), 100);
+        for (int k = 0; k < 3; k++) L.update(warm.view(), B);
+        const auto batch = random_batch<double>(B, 3, L.layout(), 200);
+        const auto eps = ht::random_vec<double>(std::size_t(B) * std::max(C, 1), 300);
+        L.critic_grads(batch.view(), B, eps.data());
+        std::vector<double> gc(L.critic_grad(), L.critic_grad() + L.critic_size());
+        auto critic_loss = [&] { return L.critic_grads(batch.view(), B, eps.data()); };
+        require_fd_composite(critic_loss, L.critic_params(), gc.data(), L.critic_size(), "critic loss");
+        L.actor_grads(batch.view(), B, eps.data());
+        std::vector<double> ga(L.actor_grad(), L.actor_grad() + L.actor_size());
+        auto actor_loss = [&] { return L.actor_grads(batch.view(), B, eps.data()); };
+        require_fd_composite(actor_loss, L.actor_params(), ga.data(), L.actor_size(), "actor loss");
+    }
+}
