@@ -149,6 +149,10 @@ const std::vector<Key>& keys() {
                       "initial parameter policy: each parameter's mean in [-1, 1] at the start, output "
                       "weights zero (MP-DQN's initialise_params; empty: off)",
                       [](L& c) { return &c.learner.init_params; }),
+        real_list_key("init_passthrough",
+                      "MP-DQN's frozen passthrough: C x (obs + 1) values [W | b], a linear parameter policy "
+                      "added to the means (empty: off)",
+                      [](L& c) { return &c.learner.init_passthrough; }),
         real_key("gamma", "discount", [](L& c) { return &c.learner.gamma; }),
         real_key("tau", "Polyak rate of the target critics", [](L& c) { return &c.learner.tau; }),
         real_key("reward_scale", "reward multiplier seen by the critic",
@@ -305,8 +309,7 @@ void check_value(const Key& k, const nlohmann::json& v, const std::string& sourc
         case Kind::RealList: {
             if (!v.is_array()) fail("must be a list of numbers");
             for (const auto& e : v)
-                if (!e.is_number() || !(e.get<double>() > -1 && e.get<double>() < 1))
-                    fail("values must be numbers in (-1, 1)");
+                if (!e.is_number() || !std::isfinite(e.get<double>())) fail("values must be finite numbers");
             break;
         }
     }

@@ -1,5 +1,7 @@
 #include "nn/policy.h"
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -19,6 +21,15 @@ Policy policy_layout(ParamLayout& layout, const PolicySpec& spec) {
     Policy pol;
     pol.spec = spec;
     pol.lay = action_layout(spec.space);
+    if (!spec.passthrough.empty()) {
+        const std::size_t want = std::size_t(pol.lay.C) * std::size_t(spec.obs + 1);
+        if (spec.passthrough.size() != want)
+            throw std::invalid_argument("policy: the passthrough has " +
+                                        std::to_string(spec.passthrough.size()) +
+                                        " values, C × (obs + 1) = " + std::to_string(want));
+        for (float v : spec.passthrough)
+            if (!std::isfinite(v)) throw std::invalid_argument("policy: a passthrough value is not finite");
+    }
     pol.n_head = pol.lay.n_logits + 2 * pol.lay.C;
     pol.begin = layout.size;
     MlpSpec ms;
@@ -168,6 +179,37 @@ inline bool head_used_by(const ActionHead& h, int k) {
 
 namespace {
 
+// mean (B, C) += atanh(clamp(W obs + b)) of the frozen passthrough (PolicySpec::passthrough)
+template <class T>
+void passthrough_add(T* mean, const T* obs, const Policy& pol, int B) {
+    const int C = pol.lay.C, O = pol.spec.obs;
+    const float* P = pol.spec.passthrough.data();
+    for (int r = 0; r < B; r++)
+        for (int j = 0; j < C; j++) {
+            const float* w = P + std::size_t(j) * std::size_t(O + 1);
+            double u = double(w[O]);
+            for (int i = 0; i < O; i++) u += double(w[i]) * double(obs[std::size_t(r) * O + i]);
+            mean[std::size_t(r) * C + j] +=
+                T(std::atanh(std::clamp(u, -kPassthroughClamp, kPassthroughClamp)));
+        }
+}
+
+// dobs (B, obs) += the passthrough's share of dL/dobs, dmean · W_j / (1 − u²) (0 where u is clamped)
+template <class T>
+void passthrough_backward(T* dobs, const T* dmean, const T* obs, const Policy& pol, int B) {
+    const int C = pol.lay.C, O = pol.spec.obs;
+    const float* P = pol.spec.passthrough.data();
+    for (int r = 0; r < B; r++)
+        for (int j = 0; j < C; j++) {
+            const float* w = P + std::size_t(j) * std::size_t(O + 1);
+            double u = double(w[O]);
+            for (int i = 0; i < O; i++) u += double(w[i]) * double(obs[std::size_t(r) * O + i]);
+            if (std::fabs(u) >= kPassthroughClamp) continue;
+            const double g = double(dmean[std::size_t(r) * C + j]) / (1.0 - u * u);
+            for (int i = 0; i < O; i++) dobs[std::size_t(r) * O + i] += T(g * double(w[i]));
+        }
+}
+
 template <class T>
 void policy_forward_impl(PolicyCache<T>& c, const T* obs, const T* eps, const T* params, const Policy& pol,
                          int B, bool grouped, const T* packed = nullptr) {
@@ -190,6 +232,7 @@ void policy_forward_impl(PolicyCache<T>& c, const T* obs, const T* eps, const T*
     // continuous heads: Gaussian sample, flows, squash, bounds (all elementwise stages over B·C at once)
     const int n = B * L.C;
     gather_cols(c.mean, head, B, pol.n_head, L.n_logits, L.C);
+    if (!pol.spec.passthrough.empty()) passthrough_add(c.mean, obs, pol, B);
     gather_cols(c.lsraw, head, B, pol.n_head, L.n_logits + L.C, L.C);
     c.eps = eps ? eps : c.eps_zero;
     kern::gaussian_forward(c.u, c.rho, c.lg, c.mean, c.lsraw, c.eps, n, T(pol.spec.log_std_min),
@@ -318,6 +361,7 @@ void policy_backward(T* dobs, T* grads, PolicyCache<T>& c, const PolicyGrad<T>& 
                                 T(pol.spec.log_std_min), T(pol.spec.log_std_max));
         scatter_add_cols(c.dhead, c.dmean, B, pol.n_head, L.n_logits, L.C);
         scatter_add_cols(c.dhead, c.dlsraw, B, pol.n_head, L.n_logits + L.C, L.C);
+        if (dobs && !pol.spec.passthrough.empty()) passthrough_backward(dobs, c.dmean, obs, pol, B);
     }
     mlp_backward(dobs, grads, c.mlp, c.dhead, obs, params, pol.net, B);
 }

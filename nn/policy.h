@@ -38,7 +38,14 @@ struct PolicySpec {
     Init init = Init::Orthogonal;
     float head_gain = 0.01f;   // orthogonal gain of the head: near-uniform p and near-zero means at start
     float flow_z0_std = 0.1f;  // flow centres start at N(0, std²); flows start at the identity (y = x = 0)
+    // MP-DQN's frozen passthrough layer (its initial parameter policy): empty, or C × (obs + 1)
+    // row-major [W | b] in normalised action units. Each Gaussian mean gets a constant (not learned)
+    // offset atanh(clamp(W_j · obs + b_j, ±kPassthroughClamp)), so a network whose mean outputs are
+    // 0 acts the passthrough's parameters tanh(atanh(·)) = W_j · obs + b_j.
+    std::vector<float> passthrough;
 };
+
+inline constexpr double kPassthroughClamp = 0.999;
 
 struct Policy {
     PolicySpec spec;

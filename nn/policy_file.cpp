@@ -11,7 +11,7 @@ namespace hsac::nn {
 namespace {
 
 constexpr char kPolicyMagic[] = "hsac-policy";
-constexpr std::uint32_t kPolicyVersion = 1;
+constexpr std::uint32_t kPolicyVersion = 2;  // 2: the passthrough
 
 [[noreturn]] void bad(const std::string& what, const std::string& why) {
     throw std::runtime_error(what + ": " + why);
@@ -39,6 +39,7 @@ std::string policy_file_encode(const PolicyFile& f) {
         w.put_array(c.lo.data(), c.lo.size());
         w.put_array(c.hi.data(), c.hi.size());
     }
+    w.put_array(s.passthrough.data(), s.passthrough.size());
     w.put_array(f.params.data(), f.params.size());
     return w.finish();
 }
@@ -99,6 +100,7 @@ PolicyFile policy_file_decode(std::string_view bytes, const std::string& what) {
         c.hi = rd.get_vector<float>(256, "continuous hi");
         s.space.continuous.push_back(c);
     }
+    if (rd.version() >= 2) s.passthrough = rd.get_vector<float>(std::size_t(256) * 4097, "passthrough");
     // the space's own checks (references, flows, bounds), then the parameter count of this shape
     Policy pol;
     ParamLayout layout;

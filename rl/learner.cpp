@@ -174,6 +174,7 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     ps.space = cfg_.space;
     ps.log_std_min = cfg_.log_std_min;
     ps.log_std_max = cfg_.log_std_max;
+    ps.passthrough.assign(cfg_.init_passthrough.begin(), cfg_.init_passthrough.end());
     nn::ParamLayout la;
     policy_ = nn::policy_layout(la, ps);
     block_create(actor_, la.size);

@@ -66,6 +66,9 @@ struct LearnerConfig {
     // the actor's mean outputs start with zero weights and the bias atanh(value), so every
     // parameter starts at that normalised value whatever the state
     std::vector<double> init_params;
+    // MP-DQN's frozen passthrough layer (nn/policy.h PolicySpec::passthrough): empty, or
+    // C × (obs_dim + 1) values [W | b], a linear initial parameter policy that stays as an offset
+    std::vector<double> init_passthrough;
 
     float log_std_min = -5.0f;
     float log_std_max = 2.0f;

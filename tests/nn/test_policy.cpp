@@ -61,11 +61,19 @@ struct Probe {
     std::vector<double> cp, cl, ch, cs, cell, cek, c1, c2;
 };
 
-void end_to_end(const char* name, const hn::ActionSpace& space, bool multipass, hn::CriticHeads heads) {
+void end_to_end(const char* name, const hn::ActionSpace& space, bool multipass, hn::CriticHeads heads,
+                bool passthrough = false) {
     INFO(name);
     const int B = 3;
     hn::ParamLayout lay;
-    const hn::Policy pol = hn::policy_layout(lay, tiny_policy(space));
+    hn::PolicySpec spec = tiny_policy(space);
+    if (passthrough) {
+        // MP-DQN's frozen passthrough: C × (obs + 1) values, small enough that no row is clamped
+        const int C = hn::action_layout(space).C;
+        const auto v = ht::random_vec<double>(std::size_t(C) * (kObs + 1), 13, -0.15, 0.15);
+        spec.passthrough.assign(v.begin(), v.end());
+    }
+    const hn::Policy pol = hn::policy_layout(lay, spec);
     hn::CriticSpec cs;
     cs.obs = kObs;
     cs.hidden = {5};
@@ -165,6 +173,8 @@ TEST_CASE("each action representation is differentiated correctly end to end", "
                true, hn::CriticHeads::Joint);
     end_to_end("case 5: parameterised (2, 1, 1), P-DQN critic", hn::action_space_parameterised({2, 1, 1}),
                false, hn::CriticHeads::Joint);
+    end_to_end("case 5: parameterised (2, 1, 1) with a passthrough, P-DQN critic",
+               hn::action_space_parameterised({2, 1, 1}), false, hn::CriticHeads::Joint, true);
     end_to_end("case 5: parameterised (2, 0, 1) with flows, MP-DQN critic",
                hn::action_space_parameterised({2, 0, 1}, -1.0f, 1.0f, 2), true, hn::CriticHeads::Joint);
     end_to_end("case 6: three discrete components, joint critic", {{2, 3, 2}, {}}, false,
@@ -326,4 +336,44 @@ TEST_CASE("acting with grouped flow heads gives what the training forward gives"
         REQUIRE(ht::max_scaled_error(ca.ellk, ef.data(), ef.size(), ht::kSimdAbsTol, ht::kSimdRelTol) <= 1.0);
         for (int k = 0; k < B * pol.lay.C; k++) REQUIRE(ca.z[k] != ca.u[k]);  // the flows did act
     }
+}
+
+TEST_CASE("a passthrough is MP-DQN's initial parameter policy: zero mean outputs act W obs + b",
+          "[nn][policy][passthrough]") {
+    hn::PolicySpec spec = tiny_policy(hn::action_space_parameterised({2, 1}));
+    const int C = 3, B = 5;
+    spec.passthrough.assign(std::size_t(C) * (kObs + 1), 0.0f);
+    spec.passthrough[0] = 0.5f;                      // column 0 follows obs 0
+    spec.passthrough[kObs] = -0.25f;                 // ... with a bias
+    spec.passthrough[(kObs + 1) + kObs] = 0.75f;     // column 1: a constant
+    spec.passthrough[2 * (kObs + 1) + kObs] = 5.0f;  // column 2: clamped at 0.999
+    hn::ParamLayout lay;
+    const hn::Policy pol = hn::policy_layout(lay, spec);
+    std::vector<float> params(lay.size, 0.0f);
+    hn::policy_init(params.data(), pol, 3);
+    // zero the head's mean rows (weights and biases): the mean is the passthrough's alone
+    const hn::Mlp& net = pol.net;
+    const int last = net.layers() - 1, in = net.dims[std::size_t(last)];
+    for (int j = 0; j < C; j++) {
+        const std::size_t o = std::size_t(pol.lay.n_logits + j);
+        for (int i = 0; i < in; i++)
+            params[net.w[std::size_t(last)] + o * std::size_t(in) + std::size_t(i)] = 0.0f;
+        params[net.b[std::size_t(last)] + o] = 0.0f;
+    }
+    const auto obs = ht::random_vec<float>(std::size_t(B) * kObs, 4, -1, 1);
+    auto pc = hn::policy_cache_create<float>(pol, B);
+    hn::policy_forward(pc, obs.data(), static_cast<const float*>(nullptr), params.data(), pol, B);
+    for (int r = 0; r < B; r++) {
+        CHECK(pc.b[std::size_t(r) * C + 0] == Approx(0.5f * obs[std::size_t(r) * kObs] - 0.25f).margin(1e-6));
+        CHECK(pc.b[std::size_t(r) * C + 1] == Approx(0.75f).margin(1e-6));
+        CHECK(pc.b[std::size_t(r) * C + 2] == Approx(0.999f).margin(1e-6));
+    }
+    // a passthrough of the wrong size, or with a non-finite value, is refused
+    hn::PolicySpec bad = spec;
+    bad.passthrough.pop_back();
+    hn::ParamLayout l2;
+    REQUIRE_THROWS_WITH(hn::policy_layout(l2, bad), Catch::Matchers::Contains("passthrough has"));
+    bad = spec;
+    bad.passthrough[1] = std::nanf("");
+    REQUIRE_THROWS_WITH(hn::policy_layout(l2, bad), Catch::Matchers::Contains("not finite"));
 }

@@ -27,6 +27,8 @@ hn::PolicyFile sample_policy() {
     f.spec.act = hsac::kernels::Act::Tanh;
     f.spec.space = hn::action_space_parameterised({2, 0, 1}, -1.0f, 1.0f, 0);
     f.spec.space.continuous[0].flows = 2;
+    // MP-DQN's passthrough: C × (obs + 1) values
+    for (int k = 0; k < 3 * 6; k++) f.spec.passthrough.push_back(0.01f * float(k - 9));
     hn::ParamLayout layout;
     const hn::Policy pol = hn::policy_layout(layout, f.spec);
     f.params.assign(layout.size, 0.0f);
@@ -58,6 +60,7 @@ TEST_CASE("a policy file round-trips every field", "[nn]") {
     REQUIRE(g.spec.space.continuous.size() == f.spec.space.continuous.size());
     CHECK(g.spec.space.continuous[0].flows == 2);
     CHECK(g.spec.space.continuous[1].action == 2);
+    CHECK(g.spec.passthrough == f.spec.passthrough);
     CHECK(g.params == f.params);
     CHECK(hn::policy_file_encode(g) == hn::policy_file_encode(f));
 }
