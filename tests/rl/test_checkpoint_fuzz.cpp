@@ -41,6 +41,8 @@ public:
 
     int obs_dim() const override { return e_.spec->obs_dim; }
 
+    int max_episode_steps() const override { return e_.spec->max_episode_steps; }
+
     void reset_range(int b, int e, float* obs) override { b_->reset_range(b, e, obs); }
 
     void step_range(int b, int e, const std::int32_t* ad, const float* ac, const hr::EnvStepIO& io) override {
@@ -207,7 +209,7 @@ struct Field {
     char type;  // 'i' int64, 'u' uint64, 'd' double, 'f' float, 'w' int32, 'b' byte
 };
 
-std::vector<Field> trainer_fields(const std::string& b) {
+std::vector<Field> trainer_fields(const std::string& b, std::size_t* staging_at = nullptr) {
     std::vector<Field> f;
     const std::vector<StringAt> s = leading_strings(b, 3);
     std::size_t pos = s[2].count_off + 8 + s[2].len;
@@ -245,6 +247,10 @@ std::vector<Field> trainer_fields(const std::string& b) {
         scalar(c, 'd');
     f.push_back({"last_actor_stepped", pos, 'b'});
     pos += 1;
+    if (staging_at) {  // a staged run: the staging block follows, up to the checksum
+        *staging_at = pos;
+        return f;
+    }
     REQUIRE(pos + 8 == b.size());  // the layout above is the whole blob
     return f;
 }
@@ -454,6 +460,53 @@ long long_cases() {
 }
 
 }  // namespace
+
+TEST_CASE(
+    "checkpoint: staged episodes (nstep, mc_beta) damaged with a valid checksum are refused or harmless",
+    "[rl][checkpoint][staging]") {
+    Setup s("platform");
+    s.l.mc_beta = 0.3;
+    s.t.nstep = 3;
+    auto tr = s.make();
+    tr->run({}, 240);
+    // on to a tick where an episode is under way (Platform's episodes are a few steps long)
+    for (int k = 0; k < 40 && tr->staged_rows() == 0; k++) tr->run({}, tr->env_steps() + kN);
+    REQUIRE(tr->staged_rows() > 0);
+    const std::string good = tr->save_state();
+    CHECK(refusal(s, good).empty());
+    std::size_t at = 0;
+    const std::vector<Field> fields = trainer_fields(good, &at);
+    CHECK(fields.front().name == "staged");
+    CHECK(good[fields.front().off] == 1);
+    // the staged flag cleared, and each env's row count set to values worth trying
+    std::string flag = good;
+    flag[fields.front().off] = 0;
+    CHECK_THAT(refusal(s, rechecksum(flag)), Catch::Matchers::Contains("does not stage"));
+    FuzzCounts c;
+    std::mt19937_64 g(99);
+    const std::size_t tail = good.size() - 8 - at;  // the staging block and the tails' stream position
+    for (int i = 0; i < 300; i++) {
+        std::string b = good;
+        if (i < 12) {  // env 0's row count (after the env count)
+            const std::int32_t v[] = {-1, 0, 1, 2, 199, 200, 201, 1 << 30, -(1 << 30), 4, 7, 100};
+            put_at(b, at + 4, v[i]);
+        } else {
+            const int edits = 1 + int(g() % 3);
+            for (int e = 0; e < edits; e++) {
+                const std::size_t off = at + std::size_t(g() % tail);
+                if (g() % 2)
+                    b[off] = static_cast<char>(b[off] ^ (1 << (g() % 8)));
+                else if (off + 4 <= good.size() - 8)
+                    put_at(b, off,
+                           static_cast<std::uint32_t>(interesting(g, 4, get_at<std::uint32_t>(b, off))));
+            }
+        }
+        INFO("case " << i);
+        fuzz_case(s, rechecksum(b), c);
+    }
+    CHECK(c.cases == 300);
+    CHECK(c.refused > 0);
+}
 
 TEST_CASE("checkpoint: the unchanged states load and train on", "[rl][checkpoint]") {
     for (const char* name : {"platform", "combo"}) {
