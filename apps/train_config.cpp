@@ -215,6 +215,8 @@ const std::vector<Key>& keys() {
                 [](L& c) { return &c.learner.reset_every; }),
         int_key("reset_layers", "layers (from the output) a periodic reset redraws",
                 [](L& c) { return &c.learner.reset_layers; }),
+        int_key("reset_count", "at most this many periodic resets, the first ones (0: no limit)",
+                [](L& c) { return &c.learner.reset_count; }),
         // trainer
         int_key("nstep", "n-step returns (1: one-step TD; > 1 stages whole episodes)",
                 [](L& c) { return &c.trainer.nstep; }),

@@ -40,6 +40,7 @@ constexpr ConfigRange kRanges[] = {
     {"mc_beta", 0, 1},
     {"reset_every", 0, kBig, false, false, true},
     {"reset_layers", 1, 16, false, false, true},
+    {"reset_count", 0, kBig, false, false, true},
     // trainer
     {"num_envs", 1, 4096, false, false, true},
     {"total_env_steps", 1, kBig, false, false, true},

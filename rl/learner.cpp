@@ -111,6 +111,7 @@ void learner_config_validate(const LearnerConfig& cfg) {
     range("mc_beta", cfg.mc_beta);
     range("reset_every", double(cfg.reset_every));
     range("reset_layers", cfg.reset_layers);
+    range("reset_count", double(cfg.reset_count));
     for (double v : cfg.init_params)
         if (!(v > -1 && v < 1)) bad("init_params values must lie in (-1, 1)");
     range("target_entropy_d_eps_start", cfg.target_entropy_d_eps_start);
@@ -719,7 +720,10 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
         polyak_any(target_.data() + b, critic_.p + b, e - b, cfg_.tau);
     });
     updates_++;
-    if (cfg_.reset_every > 0 && updates_ % std::uint64_t(cfg_.reset_every) == 0) reset_layers();
+    if (cfg_.reset_every > 0 && updates_ % std::uint64_t(cfg_.reset_every) == 0 &&
+        (cfg_.reset_count == 0 ||
+         updates_ / std::uint64_t(cfg_.reset_every) <= std::uint64_t(cfg_.reset_count)))
+        reset_layers();
     st.alpha_d = alpha_d();
     st.alpha_c = alpha_c();
     return st;

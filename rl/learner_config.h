@@ -96,6 +96,10 @@ struct LearnerConfig {
     // the target critics given the new layers; the replay and temperatures stay
     std::int64_t reset_every = 0;
     int reset_layers = 1;
+    // at most this many resets (0: no limit): they belong to the start of a run, since an evaluation
+    // shortly after one sees a network that has not relearned yet (a run with an episode budget
+    // cannot know which update will be its last)
+    std::int64_t reset_count = 0;
 
     std::uint64_t seed = 0;
 };

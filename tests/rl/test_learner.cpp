@@ -628,3 +628,26 @@ TEST_CASE("critics with layer norm: the full critic and actor losses match finit
         require_fd_composite(actor_loss, L.actor_params(), ga.data(), L.actor_size(), "actor loss");
     }
 }
+
+TEST_CASE("reset_count limits periodic resets to the first ones", "[learner][reset]") {
+    hr::LearnerConfig once = bandit_config(8), always = once;
+    once.reset_every = always.reset_every = 3;
+    once.reset_count = 1;
+    hr::Learner A(once), B(always);
+    auto data = random_batch<float>(8, 2, A.layout(), 43);
+    for (int u = 0; u < 5; u++) {
+        A.update(data.view(), 8);
+        B.update(data.view(), 8);
+    }
+    // both reset after update 3; only B resets again after update 6
+    REQUIRE(A.save_state() == B.save_state());
+    A.update(data.view(), 8);
+    B.update(data.view(), 8);
+    CHECK(A.save_state() != B.save_state());
+    // B's last layer is a fresh draw, A's the trained one
+    const hn::Mlp& an = A.policy().net;
+    const std::size_t wl = an.w[std::size_t(an.layers() - 1)];
+    int same = 0;
+    for (std::size_t k = wl; k < an.end; k++) same += A.actor_params()[k] == B.actor_params()[k];
+    CHECK(same < int(an.end - wl) / 10);
+}
