@@ -317,6 +317,20 @@ void check_value(const Key& k, const nlohmann::json& v, const std::string& sourc
     }
 }
 
+// a comma-separated list, each element through parse
+template <class F>
+nlohmann::json parse_list(const std::string& text, F parse) {
+    nlohmann::json a = nlohmann::json::array();
+    std::size_t start = 0;
+    while (true) {
+        const auto comma = text.find(',', start);
+        a.push_back(
+            parse(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start)));
+        if (comma == std::string::npos) return a;
+        start = comma + 1;
+    }
+}
+
 // text from --set to JSON by the key's type
 nlohmann::json parse_value(const Key& k, const std::string& text) {
     const std::string what = "--set " + std::string(k.name);
@@ -331,33 +345,12 @@ nlohmann::json parse_value(const Key& k, const std::string& text) {
             throw UsageError(what + ": '" + clip(text) + "' is not true or false");
         case Kind::Enum:
             return nlohmann::json(text);
-        case Kind::IntList: {
-            nlohmann::json a = nlohmann::json::array();
-            std::size_t start = 0;
-            while (true) {
-                const auto comma = text.find(',', start);
-                a.push_back(parse_int(
-                    text.substr(start, comma == std::string::npos ? std::string::npos : comma - start),
-                    what));
-                if (comma == std::string::npos) break;
-                start = comma + 1;
-            }
-            return a;
-        }
-        case Kind::RealList: {
-            nlohmann::json a = nlohmann::json::array();
-            if (text.empty()) return a;
-            std::size_t start = 0;
-            while (true) {
-                const auto comma = text.find(',', start);
-                a.push_back(parse_real(
-                    text.substr(start, comma == std::string::npos ? std::string::npos : comma - start),
-                    what));
-                if (comma == std::string::npos) break;
-                start = comma + 1;
-            }
-            return a;
-        }
+        case Kind::IntList:
+            return parse_list(text, [&](const std::string& t) { return nlohmann::json(parse_int(t, what)); });
+        case Kind::RealList:
+            if (text.empty()) return nlohmann::json::array();
+            return parse_list(text,
+                              [&](const std::string& t) { return nlohmann::json(parse_real(t, what)); });
     }
     return {};
 }

@@ -179,16 +179,23 @@ inline bool head_used_by(const ActionHead& h, int k) {
 
 namespace {
 
-// mean (B, C) += atanh(clamp(W obs + b)) of the frozen passthrough (PolicySpec::passthrough)
+// u = W_j · obs_r + b_j of the frozen passthrough's row w = [W_j | b_j] (PolicySpec::passthrough)
+template <class T>
+double passthrough_pre(const float* w, const T* obs_r, int O) {
+    double u = double(w[O]);
+    for (int i = 0; i < O; i++) u += double(w[i]) * double(obs_r[i]);
+    return u;
+}
+
+// mean (B, C) += atanh(clamp(W obs + b)) of the frozen passthrough
 template <class T>
 void passthrough_add(T* mean, const T* obs, const Policy& pol, int B) {
     const int C = pol.lay.C, O = pol.spec.obs;
     const float* P = pol.spec.passthrough.data();
     for (int r = 0; r < B; r++)
         for (int j = 0; j < C; j++) {
-            const float* w = P + std::size_t(j) * std::size_t(O + 1);
-            double u = double(w[O]);
-            for (int i = 0; i < O; i++) u += double(w[i]) * double(obs[std::size_t(r) * O + i]);
+            const double u =
+                passthrough_pre(P + std::size_t(j) * std::size_t(O + 1), obs + std::size_t(r) * O, O);
             mean[std::size_t(r) * C + j] +=
                 T(std::atanh(std::clamp(u, -kPassthroughClamp, kPassthroughClamp)));
         }
@@ -202,8 +209,7 @@ void passthrough_backward(T* dobs, const T* dmean, const T* obs, const Policy& p
     for (int r = 0; r < B; r++)
         for (int j = 0; j < C; j++) {
             const float* w = P + std::size_t(j) * std::size_t(O + 1);
-            double u = double(w[O]);
-            for (int i = 0; i < O; i++) u += double(w[i]) * double(obs[std::size_t(r) * O + i]);
+            const double u = passthrough_pre(w, obs + std::size_t(r) * O, O);
             if (std::fabs(u) >= kPassthroughClamp) continue;
             const double g = double(dmean[std::size_t(r) * C + j]) / (1.0 - u * u);
             for (int i = 0; i < O; i++) dobs[std::size_t(r) * O + i] += T(g * double(w[i]));

@@ -112,8 +112,17 @@ void learner_config_validate(const LearnerConfig& cfg) {
     range("reset_every", double(cfg.reset_every));
     range("reset_layers", cfg.reset_layers);
     range("reset_count", double(cfg.reset_count));
+    // the initial parameter policies: one value per continuous column, or C × (obs + 1)
+    const std::size_t C = std::size_t(nn::action_layout(cfg.space).C);
+    if (!cfg.init_params.empty() && cfg.init_params.size() != C)
+        bad("init_params has " + std::to_string(cfg.init_params.size()) + " values for " + std::to_string(C) +
+            " continuous parameters");
     for (double v : cfg.init_params)
         if (!(v > -1 && v < 1)) bad("init_params values must lie in (-1, 1)");
+    if (const std::size_t n = C * std::size_t(cfg.obs_dim + 1);
+        !cfg.init_passthrough.empty() && cfg.init_passthrough.size() != n)
+        bad("init_passthrough has " + std::to_string(cfg.init_passthrough.size()) +
+            " values, C x (obs + 1) = " + std::to_string(n));
     range("target_entropy_d_eps_start", cfg.target_entropy_d_eps_start);
     range("entropy_anneal_updates", double(cfg.entropy_anneal_updates));
     if (int(cfg.return_entropy) < 0 || int(cfg.return_entropy) > 2) bad("return_entropy is not a mode");
@@ -183,13 +192,7 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     const nn::ActionLayout& lay = policy_.lay;
     Kc_ = lay.Kc;
     C_ = lay.C;
-    if (!cfg_.init_params.empty()) {
-        if (int(cfg_.init_params.size()) != C_)
-            throw std::invalid_argument("learner config: init_params has " +
-                                        std::to_string(cfg_.init_params.size()) + " values for " +
-                                        std::to_string(C_) + " continuous parameters");
-        init_param_policy();
-    }
+    init_param_policy();  // sizes checked by learner_config_validate
     obs_ = cfg_.obs_dim;
     cc_ = lay.critic_cont;
 

@@ -111,6 +111,11 @@ done
 expect "train --resume: --set lr_actor would change the run" "$hsac" train --resume "$dir/done" --set lr_actor=1
 expect "train --resume: --set actor_hidden would change the run" "$hsac" train --resume "$dir/done" \
     --set actor_hidden=8
+# initial parameter policies of the wrong size are refused before the run directory exists
+expect "init_params has 1 values for 3 continuous parameters" "$hsac" train --env platform --out "$dir/a" \
+    --set init_params=0.5
+expect "init_passthrough has 2 values, C x (obs + 1) = 30" "$hsac" train --env platform --out "$dir/a" \
+    --set init_passthrough=1,2
 # (16) the toy grid checks its input before the first of its 24 fits
 touch "$dir/file"
 expect "toy --alphas: -1 is out of range" timeout 10 "$hsac" toy --grid --alphas 0.5,-1
