@@ -60,6 +60,8 @@ add_subdirectory(rl)
 add_subdirectory(run)
 add_subdirectory(research)
 add_subdirectory(envs)
+include(GNUInstallDirs)
+add_subdirectory(capi)
 add_subdirectory(perf/baselines)   # always built: `hsac bench` compares against them
 if(HSAC_BUILD_PERF)
     find_package(benchmark REQUIRED)

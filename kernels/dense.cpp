@@ -6,6 +6,9 @@
 //           k-major panels of NR = 2·kW outputs (zero-padded), so each step of the k loop loads two
 //           weight vectors and broadcasts MR = 12 inputs into 24 accumulators (the GEMM shape that
 //           keeps both FMA pipes busy). Packing costs O·I moves, amortised over B rows.
+//           Rows left over from the MR-row tiles go through tiles spanning several panels (k is
+//           never split into partial sums), so each output is one FMA chain along k in every tile
+//           shape: a row's result does not depend on the batch (dense_forward_packed's invariance).
 //   dot     (acting batches, thin heads O ≤ 8): rows of x against rows of W along I, RB rows by OB
 //           outputs of vector accumulators, one horizontal sum per output. No packing: W streams once.
 // Every loop over a tile dimension carries `#pragma GCC unroll`: without it gcc 12 keeps the
@@ -96,58 +99,47 @@ void pack_panel(float* dst, const float* w, int I, int o0, int no, int k0, int k
         for (int k = 0; k < kc; k++) dst[k * kNR + j] = 0.0f;
 }
 
-// MR rows × kNR outputs over one k-block of a panel (entries k·kNR + j). first: start from the
-// bias (or zero), else from y; last: apply the activation; no: valid outputs (stores masked past
-// it). KU independent partial sums along k keep ≥ 8 FMA chains in flight when MR is small.
-template <int MR, int KU>
-void fwd_packed_tile(float* y, int O, const float* x, int I, const float* panel, int kc, const float* bias,
-                     int no, bool first, bool last, Act act) {
-    fbatch acc[KU][MR][kNV];
+// MR rows × NP panels of kNR outputs over one k-block (panel p's entries k·kNR + j at
+// panel + p·pstride). first: start from the bias (or zero), else from y; last: apply the
+// activation; no: valid outputs of the NP panels (stores masked past it). Every output is one FMA
+// chain along k, added to the bias or to y at the end, whatever MR and NP: a row's result is the same
+// bits in every tile shape, so it does not depend on the batch size or the row's place in the batch
+// (batch invariance: one agent's action equals its row of a batched call). Short tiles (MR < 4) cover
+// NP > 1 panels instead of splitting k, which keeps ≥ 8 chains in flight.
+template <int MR, int NP>
+void fwd_packed_tile(float* y, int O, const float* x, int I, const float* panel, std::ptrdiff_t pstride,
+                     int kc, const float* bias, int no, bool first, bool last, Act act) {
+    constexpr int V = NP * kNV;
+    fbatch acc[MR][V];
 #pragma GCC unroll 16
-    for (int u = 0; u < KU; u++)
+    for (int r = 0; r < MR; r++)
 #pragma GCC unroll 16
-        for (int r = 0; r < MR; r++)
-#pragma GCC unroll 16
-            for (int v = 0; v < kNV; v++) acc[u][r][v] = fbatch(0.0f);
+        for (int v = 0; v < V; v++) acc[r][v] = fbatch(0.0f);
     const float* xr[MR];
 #pragma GCC unroll 16
     for (int r = 0; r < MR; r++) xr[r] = x + off(r, I);
-    int k = 0;
-    for (; k + KU <= kc; k += KU) {
+    for (int k = 0; k < kc; k++) {
+        fbatch wv[V];
 #pragma GCC unroll 16
-        for (int u = 0; u < KU; u++) {
-            fbatch wv[kNV];
+        for (int p = 0; p < NP; p++)
 #pragma GCC unroll 16
-            for (int v = 0; v < kNV; v++) wv[v] = simd::load(panel + (k + u) * kNR + v * kW);
-#pragma GCC unroll 16
-            for (int r = 0; r < MR; r++) {
-                const fbatch xv(xr[r][k + u]);
-#pragma GCC unroll 16
-                for (int v = 0; v < kNV; v++) acc[u][r][v] = simd::fma(xv, wv[v], acc[u][r][v]);
-            }
-        }
-    }
-    for (; k < kc; k++) {
-        fbatch wv[kNV];
-#pragma GCC unroll 16
-        for (int v = 0; v < kNV; v++) wv[v] = simd::load(panel + k * kNR + v * kW);
+            for (int v = 0; v < kNV; v++)
+                wv[p * kNV + v] = simd::load(panel + p * pstride + k * kNR + v * kW);
 #pragma GCC unroll 16
         for (int r = 0; r < MR; r++) {
             const fbatch xv(xr[r][k]);
 #pragma GCC unroll 16
-            for (int v = 0; v < kNV; v++) acc[0][r][v] = simd::fma(xv, wv[v], acc[0][r][v]);
+            for (int v = 0; v < V; v++) acc[r][v] = simd::fma(xv, wv[v], acc[r][v]);
         }
     }
 #pragma GCC unroll 16
     for (int r = 0; r < MR; r++) {
         float* yr = y + off(r, O);
 #pragma GCC unroll 16
-        for (int v = 0; v < kNV; v++) {
+        for (int v = 0; v < V; v++) {
             const int n = lanes(no, v);
             if (n == 0) continue;
-            fbatch sum = acc[0][r][v];
-#pragma GCC unroll 16
-            for (int u = 1; u < KU; u++) sum += acc[u][r][v];
+            fbatch sum = acc[r][v];
             if (first) {
                 if (bias) sum += load_n(bias + v * kW, n);
             } else {
@@ -159,34 +151,52 @@ void fwd_packed_tile(float* y, int O, const float* x, int I, const float* panel,
     }
 }
 
-using FwdTile = void (*)(float*, int, const float*, int, const float*, int, const float*, int, bool, bool,
-                         Act);
+using FwdTile = void (*)(float*, int, const float*, int, const float*, std::ptrdiff_t, int, const float*, int,
+                         bool, bool, Act);
 
-// partial sums along k for short tiles: MR·kNV·KU ≥ 8 chains hide the FMA latency
-constexpr int ku_for(int mr) {
+// panels per tile for MR rows: enough for MR·NP·kNV ≥ 8 independent chains
+constexpr int np_for(int mr) {
     return mr * kNV >= 8 ? 1 : (8 + mr * kNV - 1) / (mr * kNV);
 }
 
 template <int... R>
 constexpr auto make_fwd_tiles(std::integer_sequence<int, R...>) {
-    return std::array<FwdTile, sizeof...(R)>{&fwd_packed_tile<R + 1, ku_for(R + 1)>...};
+    return std::array<FwdTile, sizeof...(R)>{&fwd_packed_tile<R + 1, 1>...};
 }
 
-constexpr auto kFwdTiles = make_fwd_tiles(std::make_integer_sequence<int, kMR>{});
+template <int... R>
+constexpr auto make_fwd_wide_tiles(std::integer_sequence<int, R...>) {
+    return std::array<FwdTile, sizeof...(R)>{&fwd_packed_tile<R + 1, np_for(R + 1)>...};
+}
 
-// runs the tiles of one panel k-block over all B rows
-inline void forward_panel(float* y, const float* x, const float* panel, const float* b, int B, int I, int O,
-                          int o0, int k0, int kc, Act act) {
-    const int no = std::min(kNR, O - o0);
+constexpr auto kFwdTiles = make_fwd_tiles(std::make_integer_sequence<int, kMR>{});           // one panel
+constexpr auto kFwdWideTiles = make_fwd_wide_tiles(std::make_integer_sequence<int, kMR>{});  // np_for panels
+
+// the tiles of np panels (o0 onwards, panel p at panel + p·pstride) over one k-block, all B rows:
+// full kMR-row tiles panel by panel, the remaining rows np_for(rows) panels at a time when np allows
+inline void forward_panels(float* y, const float* x, const float* panel, std::ptrdiff_t pstride, int np,
+                           const float* b, int B, int I, int O, int o0, int k0, int kc, Act act) {
     const bool first = k0 == 0, last = k0 + kc == I;
-    const float* bias = b ? b + o0 : nullptr;
     int r0 = 0;
     for (; r0 + kMR <= B; r0 += kMR)
-        kFwdTiles[kMR - 1](y + off(r0, O) + o0, O, x + off(r0, I) + k0, I, panel, kc, bias, no, first, last,
-                           act);
-    if (r0 < B)
-        kFwdTiles[B - r0 - 1](y + off(r0, O) + o0, O, x + off(r0, I) + k0, I, panel, kc, bias, no, first,
-                              last, act);
+        for (int p = 0; p < np; p++) {
+            const int op = o0 + p * kNR;
+            kFwdTiles[kMR - 1](y + off(r0, O) + op, O, x + off(r0, I) + k0, I, panel + p * pstride, pstride,
+                               kc, b ? b + op : nullptr, std::min(kNR, O - op), first, last, act);
+        }
+    if (r0 == B) return;
+    const int rows = B - r0, wide = np_for(rows);
+    int p = 0;
+    for (; p + wide <= np; p += wide) {
+        const int op = o0 + p * kNR;
+        kFwdWideTiles[rows - 1](y + off(r0, O) + op, O, x + off(r0, I) + k0, I, panel + p * pstride, pstride,
+                                kc, b ? b + op : nullptr, std::min(wide * kNR, O - op), first, last, act);
+    }
+    for (; p < np; p++) {
+        const int op = o0 + p * kNR;
+        kFwdTiles[rows - 1](y + off(r0, O) + op, O, x + off(r0, I) + k0, I, panel + p * pstride, pstride, kc,
+                            b ? b + op : nullptr, std::min(kNR, O - op), first, last, act);
+    }
 }
 
 void forward_packed_from_w(float* y, const float* x, const float* w, const float* b, int B, int I, int O,
@@ -196,19 +206,19 @@ void forward_packed_from_w(float* y, const float* x, const float* w, const float
         const int kc = std::min(kKC, I - k0);
         for (int o0 = 0; o0 < O; o0 += kNR) {
             pack_panel(panel, w, I, o0, std::min(kNR, O - o0), k0, kc);
-            forward_panel(y, x, panel, b, B, I, O, o0, k0, kc, act);
+            forward_panels(y, x, panel, 0, 1, b, B, I, O, o0, k0, kc, act);
         }
     }
 }
 
 void forward_prepacked(float* y, const float* x, const float* wp, const float* b, int B, int I, int O,
                        Act act) {
-    // k-blocks keep one panel slice and the rows' x slices in L1, as in the per-call pack
-    for (int k0 = 0; k0 < I; k0 += kKC) {
-        const int kc = std::min(kKC, I - k0);
-        for (int o0 = 0; o0 < O; o0 += kNR)
-            forward_panel(y, x, wp + off(o0 / kNR, I) * kNR + off(k0, kNR), b, B, I, O, o0, k0, kc, act);
-    }
+    // k-blocks keep the panel slices and the rows' x slices in L1, as in the per-call pack
+    const int panels = (O + kNR - 1) / kNR;
+    const std::ptrdiff_t pstride = off(I, kNR);
+    for (int k0 = 0; k0 < I; k0 += kKC)
+        forward_panels(y, x, wp + off(k0, kNR), pstride, panels, b, B, I, O, 0, k0, std::min(kKC, I - k0),
+                       act);
 }
 
 // ---------------------------------------------------------------------------------------------

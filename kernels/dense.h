@@ -47,7 +47,10 @@ inline std::size_t dense_packed_size(int I, int O) {
 // wp (dense_packed_size(I, O) floats) = W (O, I) in the packed layout above
 void dense_pack(float* wp, const float* w, int I, int O);
 
-// y = act(x · Wᵀ + b) with W given pre-packed by dense_pack; same contract as dense_forward
+// y = act(x · Wᵀ + b) with W given pre-packed by dense_pack; same contract as dense_forward.
+// Batch invariant: a row's output is the same bits whatever B is and wherever the row sits in x (the
+// acting path relies on it: one agent's action equals its row of a batched call, and `hsac eval`'s).
+// dense_forward has the same property for O ≤ kDensePackThinO and among batches of B > 4 rows.
 void dense_forward_packed(float* y, const float* x, const float* wp, const float* b, int B, int I, int O,
                           Act act);
 

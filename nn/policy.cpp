@@ -373,9 +373,9 @@ void policy_backward(T* dobs, T* grads, PolicyCache<T>& c, const PolicyGrad<T>& 
 }
 
 void policy_act(std::int32_t* a_d, float* a_env, PolicyCache<float>& c, const float* obs, const float* eps,
-                const float* u, const float* params, const Policy& pol, int B) {
+                const float* u, const float* params, const Policy& pol, int B, const float* packed) {
     const ActionLayout& L = pol.lay;
-    policy_forward_impl(c, obs, eps, params, pol, B, true);
+    policy_forward_impl(c, obs, eps, params, pol, B, true, packed);
     for (int i = 0; i < L.D; i++) {
         const float* p = c.p + std::size_t(B) * L.logit_off[std::size_t(i)];
         if (u)

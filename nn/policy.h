@@ -147,9 +147,12 @@ void policy_backward(T* dobs, T* grads, PolicyCache<T>& cache, const PolicyGrad<
 // action per discrete component, sampled with the uniforms u (D, B) (component-major) or the argmax
 // when u is null; a_env (B, C) receives every head's continuous action in environment units (null:
 // skipped), from eps (B, C) or deterministic when eps is null. The normalised actions and all
-// log-probabilities stay in the cache.
+// log-probabilities stay in the cache. packed (optional): the torso and head pre-packed by
+// nn::mlp_pack; with it every row's actions are the same bits whatever B is (the kernels' batch
+// invariance, kernels/dense.h), so one agent acting alone gets its row of a batched call.
 void policy_act(std::int32_t* a_d, float* a_env, PolicyCache<float>& cache, const float* obs,
-                const float* eps, const float* u, const float* params, const Policy& pol, int B);
+                const float* eps, const float* u, const float* params, const Policy& pol, int B,
+                const float* packed = nullptr);
 
 // pointers into the cache for discrete component i
 template <class T>

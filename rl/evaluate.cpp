@@ -42,6 +42,10 @@ EvalResult evaluate_policy(const nn::Policy& pol, const float* params, BatchEnv&
     }
     env.reset_range(0, M, obs.data());
     nn::PolicyCache<float> cache = nn::policy_cache_create<float>(pol, M);
+    // pre-packed weights: every row acts as it would alone (the C API's hsac_policy_act gives the
+    // same bits on the same state), whatever the number of envs
+    std::vector<float> packed(nn::mlp_packed_size(pol.net));
+    nn::mlp_pack(packed.data(), params, pol.net);
     RngStream rng(seed, kStreamEval);
     // eps is drawn even without continuous columns and u even without discrete components: the
     // stream's use per step stays that of the one-component evaluation
@@ -55,7 +59,7 @@ EvalResult evaluate_policy(const nn::Policy& pol, const float* params, BatchEnv&
             for (auto& u : uni) u = rng.uniform_float();
         }
         nn::policy_act(ad.data(), nullptr, cache, obs.data(), stochastic && C > 0 ? eps.data() : nullptr,
-                       stochastic && D > 0 ? uni.data() : nullptr, params, pol, M);
+                       stochastic && D > 0 ? uni.data() : nullptr, params, pol, M, packed.data());
         if (C > 0) std::copy(cache.b, cache.b + m * std::size_t(C), ac.begin());
         if (D == 0) std::fill(ad.begin(), ad.end(), 0);
         // built each step: obs and nobs swap buffers below

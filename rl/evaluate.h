@@ -36,7 +36,8 @@ inline std::uint64_t evaluation_seed(std::uint64_t run_seed, std::int64_t env_st
 // RngStream(seed, 77). Actions go to the env as BatchEnv::step_range takes them: ad (M, max(1, D)),
 // the normalised continuous sample (M, max(1, C)). Throws std::invalid_argument for episodes < 1,
 // an env whose observation size differs from the policy's, or mode BestOfN (it needs critics).
-// Allocates its buffers (once per call; not a hot path).
+// Rows act through pre-packed weights, so each row's actions are the bits it would get alone
+// (nn::policy_act's batch invariance). Allocates its buffers (once per call; not a hot path).
 EvalResult evaluate_policy(const nn::Policy& pol, const float* params, BatchEnv& env, int episodes,
                            std::uint64_t seed, ActMode mode);
 

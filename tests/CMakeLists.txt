@@ -149,3 +149,15 @@ add_test(NAME apps/kill_anywhere COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/kill_a
 set_tests_properties(apps/kill_anywhere PROPERTIES LABELS nosan)
 add_test(NAME apps/sweep COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep.sh $<TARGET_FILE:hsac>)
 set_tests_properties(apps/sweep PROPERTIES TIMEOUT 600)
+
+# capi/: the C API from C++ (policy files from nn/, compared with nn::policy_act); the two-thread case
+# carries the tsan label
+add_executable(test_capi
+    support/main.cpp
+    capi/test_capi.cpp
+)
+target_link_libraries(test_capi PRIVATE hsac::policy hsac::env hsac::nn Catch2::Catch2 Threads::Threads
+                      hsac_tests_warnings)
+target_include_directories(test_capi PRIVATE ${PROJECT_SOURCE_DIR})
+catch_discover_tests(test_capi TEST_PREFIX "capi/" TEST_SPEC "~[threads]")
+catch_discover_tests(test_capi TEST_PREFIX "capi/" TEST_SPEC "[threads]" PROPERTIES LABELS tsan)

@@ -210,3 +210,48 @@ TEST_CASE("dense backward with no weight gradient gives the same input gradient"
         }
     }
 }
+
+TEST_CASE("dense packed forward is batch invariant: a row's output is the same bits at any B",
+          "[dense][simd]") {
+    // O spans thin heads, one partial panel, whole panels and a ragged last one; I spans a k-block
+    // boundary (kKC = 256) and unaligned tails; rows sit at every offset of batches 1..40
+    struct Shape {
+        int I, O;
+    };
+
+    for (Shape s :
+         {Shape{9, 256}, Shape{256, 256}, Shape{300, 77}, Shape{17, 5}, Shape{64, 9}, Shape{5, 130}}) {
+        for (Act act : {Act::Relu, Act::Tanh}) {
+            const int I = s.I, O = s.O, Bmax = 40;
+            CAPTURE(I, O, static_cast<int>(act));
+            const auto x = ht::random_vec<float>(std::size_t(Bmax) * I + 1, 21);  // +1: an unaligned view
+            const auto w = ht::random_vec<float>(std::size_t(O) * I, 22);
+            const auto b = ht::random_vec<float>(std::size_t(O), 23);
+            std::vector<float> wp(hk::dense_packed_size(I, O));
+            hk::dense_pack(wp.data(), w.data(), I, O);
+            // each row alone
+            std::vector<float> alone(std::size_t(Bmax) * O);
+            for (int r = 0; r < Bmax; r++)
+                hk::dense_forward_packed(alone.data() + std::size_t(r) * O, x.data() + 1 + std::size_t(r) * I,
+                                         wp.data(), b.data(), 1, I, O, act);
+            for (int B = 2; B <= Bmax; B++) {
+                for (int start : {0, Bmax - B}) {
+                    CAPTURE(B, start);
+                    std::vector<float> y(std::size_t(B) * O);
+                    const float* xs = x.data() + 1 + std::size_t(start) * I;
+                    hk::dense_forward_packed(y.data(), xs, wp.data(), b.data(), B, I, O, act);
+                    int differ = 0;
+                    for (std::size_t k = 0; k < y.size(); k++)
+                        differ += y[k] != alone[std::size_t(start) * O + k] ? 1 : 0;
+                    REQUIRE(differ == 0);
+                    // the unpacked forward gives the same bits on batches past the dot path
+                    if (B > 4) {
+                        std::vector<float> y2(y.size());
+                        hk::dense_forward(y2.data(), xs, w.data(), b.data(), B, I, O, act);
+                        REQUIRE(y2 == y);
+                    }
+                }
+            }
+        }
+    }
+}

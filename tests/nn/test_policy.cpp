@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -376,4 +377,69 @@ TEST_CASE("a passthrough is MP-DQN's initial parameter policy: zero mean outputs
     bad = spec;
     bad.passthrough[1] = std::nanf("");
     REQUIRE_THROWS_WITH(hn::policy_layout(l2, bad), Catch::Matchers::Contains("not finite"));
+}
+
+TEST_CASE("acting on pre-packed weights is batch invariant: each row gets the bits it gets alone",
+          "[nn][policy][batch]") {
+    // a Platform-sized torso (wide enough for the packed path), and every kind of head: parameterised
+    // actions with flows of two shapes, two discrete components with an independent one, conditioned
+    struct Case {
+        hn::ActionSpace space;
+        bool flows;
+    };
+
+    std::vector<Case> cases;
+    cases.push_back({hn::action_space_parameterised({1, 1, 1}, 0.0f, 10.0f), false});
+    Case f{hn::action_space_parameterised({2, 1, 1}, -1.0f, 1.0f, 3), true};
+    f.space.continuous.push_back(comp(2, Mode::Independent, -1, 2));
+    cases.push_back(f);
+    cases.push_back({{{3, 2}, {comp(2)}}, false});
+    hn::ContinuousComponent cond = comp(2, Mode::Conditioned);
+    cases.push_back({{{4}, {cond}}, false});
+    for (const Case& c : cases) {
+        CAPTURE(hn::action_space_describe(c.space));
+        hn::ParamLayout lay;
+        hn::PolicySpec spec = tiny_policy(c.space);
+        spec.obs = 9;
+        spec.hidden = {64, 48};
+        spec.act = Act::Relu;
+        const hn::Policy pol = hn::policy_layout(lay, spec);
+        std::vector<float> p(lay.size);
+        hn::policy_init(p.data(), pol, 11);
+        if (c.flows) bend_flows(p.data(), pol);
+        std::vector<float> packed(hn::mlp_packed_size(pol.net));
+        hn::mlp_pack(packed.data(), p.data(), pol.net);
+        const int Bmax = 19, C = pol.lay.C, D = pol.lay.D;
+        const auto obs = ht::random_vec<float>(std::size_t(Bmax) * 9, 12, -3, 3);
+        const auto eps = ht::random_vec<float>(std::size_t(Bmax) * C, 13, -2, 2);
+        const auto uni = ht::random_vec<float>(std::size_t(Bmax) * D, 14, 0, 1);  // (D, Bmax)
+        for (bool stochastic : {false, true}) {
+            CAPTURE(stochastic);
+            // alone: one row at a time, B = 1
+            auto c1 = hn::policy_cache_create<float>(pol, 1);
+            std::vector<std::int32_t> ad1(std::size_t(Bmax) * D);
+            std::vector<float> ac1(std::size_t(Bmax) * C);
+            for (int r = 0; r < Bmax; r++) {
+                std::vector<float> u(static_cast<std::size_t>(D));
+                for (int i = 0; i < D; i++) u[std::size_t(i)] = uni[std::size_t(i) * Bmax + r];
+                hn::policy_act(ad1.data() + std::size_t(r) * D, ac1.data() + std::size_t(r) * C, c1,
+                               obs.data() + std::size_t(r) * 9,
+                               stochastic ? eps.data() + std::size_t(r) * C : nullptr,
+                               stochastic ? u.data() : nullptr, p.data(), pol, 1, packed.data());
+            }
+            for (int B : {2, 3, 4, 5, 12, 13, 16, 19}) {
+                CAPTURE(B);
+                auto cb = hn::policy_cache_create<float>(pol, B);
+                std::vector<float> u(std::size_t(D) * B);
+                for (int i = 0; i < D; i++)
+                    for (int r = 0; r < B; r++) u[std::size_t(i) * B + r] = uni[std::size_t(i) * Bmax + r];
+                std::vector<std::int32_t> ad(std::size_t(B) * D);
+                std::vector<float> ac(std::size_t(B) * C);
+                hn::policy_act(ad.data(), ac.data(), cb, obs.data(), stochastic ? eps.data() : nullptr,
+                               stochastic ? u.data() : nullptr, p.data(), pol, B, packed.data());
+                REQUIRE(std::equal(ad.begin(), ad.end(), ad1.begin()));
+                REQUIRE(std::equal(ac.begin(), ac.end(), ac1.begin()));
+            }
+        }
+    }
 }

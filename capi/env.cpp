@@ -1,0 +1,100 @@
+// The C API of include/hsac/env.h over the env registry (envs/registry.h): the envs `hsac eval`
+// steps, created by the registry row's own create function. No exception leaves this file.
+#include "hsac/env.h"
+
+#include <cstdio>
+#include <exception>
+#include <memory>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "envs/registry.h"
+
+struct hsac_env {
+    const hsac::envs::EnvInfo* info = nullptr;
+    std::unique_ptr<hsac::envs::AnyBatch> batch;
+    std::vector<float> final_obs;  // for callers that pass no final_obs
+};
+
+namespace {
+
+void set_error(hsac_error* err, hsac_status code, const std::string& msg) {
+    if (!err) return;
+    err->code = code;
+    std::snprintf(err->message, sizeof(err->message), "%s", msg.c_str());
+}
+
+}  // namespace
+
+extern "C" {
+
+const char* hsac_env_names(void) {
+    static const std::string names = hsac::envs::env_names(" ");
+    return names.c_str();
+}
+
+hsac_env* hsac_env_new(const char* name, int n, uint64_t seed, hsac_error* err) {
+    const hsac::envs::EnvInfo* info = name ? hsac::envs::env_find(name) : nullptr;
+    if (!info) {
+        set_error(err, HSAC_ERR_ARGUMENT,
+                  std::string("unknown environment '") + (name ? name : "(null)") +
+                      "' (known: " + hsac::envs::env_names() + ")");
+        return nullptr;
+    }
+    if (n < 1 || n > 4096) {
+        set_error(err, HSAC_ERR_ARGUMENT, "hsac_env_new: n = " + std::to_string(n) + " is outside [1, 4096]");
+        return nullptr;
+    }
+    try {
+        auto env = std::make_unique<hsac_env>();
+        env->info = info;
+        env->batch = info->create(n, seed);
+        env->final_obs.assign(std::size_t(n) * std::size_t(info->spec->obs_dim), 0.0f);
+        set_error(err, HSAC_OK, "");
+        return env.release();
+    } catch (const std::bad_alloc&) {
+        set_error(err, HSAC_ERR_MEMORY, "hsac_env_new: out of memory");
+    } catch (const std::exception& e) {
+        set_error(err, HSAC_ERR_ARGUMENT, std::string("hsac_env_new: ") + e.what());
+    }
+    return nullptr;
+}
+
+void hsac_env_free(hsac_env* env) {
+    delete env;
+}
+
+hsac_status hsac_env_info_get(const hsac_env* env, hsac_env_info* info) {
+    if (!env || !info) return HSAC_ERR_ARGUMENT;
+    const hsac::envs::EnvSpec& s = *env->info->spec;
+    info->name = env->info->name;
+    info->num_envs = env->batch->num_envs();
+    info->obs_size = s.obs_dim;
+    info->discrete_width = hsac::envs::action_discrete_width(s.action);
+    info->num_columns = s.action.num_params > 0 ? s.action.num_params : 1;
+    info->max_episode_steps = s.max_episode_steps;
+    return HSAC_OK;
+}
+
+hsac_status hsac_env_reset(hsac_env* env, float* obs) {
+    if (!env || !obs) return HSAC_ERR_ARGUMENT;
+    env->batch->reset_range(0, env->batch->num_envs(), obs);
+    return HSAC_OK;
+}
+
+hsac_status hsac_env_step(hsac_env* env, const int32_t* discrete, const float* normalized,
+                          const hsac_env_step_out* out) {
+    if (!env || !discrete || !normalized || !out || !out->obs || !out->reward || !out->terminated ||
+        !out->truncated)
+        return HSAC_ERR_ARGUMENT;
+    const hsac::envs::BatchActions a{discrete, normalized};
+    const hsac::envs::BatchOutputs o{out->obs,       out->final_obs ? out->final_obs : env->final_obs.data(),
+                                     out->reward,    out->terminated,
+                                     out->truncated, nullptr,
+                                     out->success};
+    env->batch->step_range(0, env->batch->num_envs(), a, o);
+    return HSAC_OK;
+}
+
+}  // extern "C"

@@ -1,0 +1,329 @@
+// The C API of include/hsac/policy.h over nn/: a policy file decoded by nn::policy_file_decode (every
+// field checked), its torso and head pre-packed once, and nn::policy_act on a per-thread cache. No
+// exception leaves this file: each entry point catches and turns what it caught into an hsac_status.
+#include "hsac/policy.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <new>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "nn/policy.h"
+#include "nn/policy_file.h"
+
+struct hsac_policy {
+    hsac::nn::PolicyFile file;
+    hsac::nn::Policy pol;
+    std::vector<float> packed;  // nn::mlp_pack of the torso and head, once
+    std::vector<std::int32_t> choices, column_action, hidden;
+    std::string activation;
+};
+
+struct hsac_workspace {
+    const hsac_policy* owner = nullptr;
+    int max_batch = 0;
+    hsac::nn::PolicyCache<float> cache;
+    std::vector<std::int32_t> ad;  // (max_batch, D)
+    std::vector<float> eps, uni;   // (max_batch, C) normals, (D, max_batch) uniforms
+};
+
+namespace {
+
+using hsac::nn::ActionLayout;
+
+void set_error(hsac_error* err, hsac_status code, const std::string& msg) {
+    if (!err) return;
+    err->code = code;
+    std::snprintf(err->message, sizeof(err->message), "%s", msg.c_str());
+}
+
+void set_ok(hsac_error* err) {
+    set_error(err, HSAC_OK, "");
+}
+
+// the instruction sets this build was compiled for, checked before any kernel runs
+bool cpu_supported(std::string& missing) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_cpu_init();
+#if defined(__AVX512F__)
+    if (!__builtin_cpu_supports("avx512f")) missing = "AVX-512F";
+#endif
+#if defined(__AVX2__)
+    if (missing.empty() && !__builtin_cpu_supports("avx2")) missing = "AVX2";
+#endif
+#if defined(__FMA__)
+    if (missing.empty() && !__builtin_cpu_supports("fma")) missing = "FMA";
+#endif
+#endif
+    return missing.empty();
+}
+
+const char* activation_name(hsac::kernels::Act a) {
+    switch (a) {
+        case hsac::kernels::Act::Identity:
+            return "identity";
+        case hsac::kernels::Act::Relu:
+            return "relu";
+        case hsac::kernels::Act::LeakyRelu:
+            return "leaky_relu";
+        case hsac::kernels::Act::Tanh:
+            return "tanh";
+    }
+    return "unknown";
+}
+
+// both modes on the zero observation must give finite outputs (weights that overflow are refused)
+void probe(const hsac_policy& p, const std::string& what) {
+    const ActionLayout& L = p.pol.lay;
+    auto cache = hsac::nn::policy_cache_create<float>(p.pol, 1);
+    const std::vector<float> obs(std::size_t(p.file.spec.obs), 0.0f);
+    const std::vector<float> eps(std::size_t(std::max(L.C, 1)), 1.0f),
+        uni(std::size_t(std::max(L.D, 1)), 0.5f);
+    std::vector<std::int32_t> ad(std::size_t(std::max(L.D, 1)));
+    std::vector<float> a(std::size_t(std::max(L.C, 1)));
+    for (bool stochastic : {false, true}) {
+        hsac::nn::policy_act(ad.data(), a.data(), cache, obs.data(), stochastic && L.C ? eps.data() : nullptr,
+                             stochastic && L.D ? uni.data() : nullptr, p.file.params.data(), p.pol, 1,
+                             p.packed.data());
+        for (int k = 0; k < L.n_logits; k++)
+            if (!std::isfinite(cache.p[k]))
+                throw std::runtime_error(what + ": its network gives non-finite probabilities");
+        for (int j = 0; j < L.C; j++)
+            if (!std::isfinite(a[std::size_t(j)]) || !std::isfinite(cache.ell[0]))
+                throw std::runtime_error(what + ": its network gives non-finite actions");
+    }
+}
+
+hsac_policy* policy_from_bytes(std::string_view bytes, const std::string& what, hsac_error* err) {
+    std::string missing;
+    if (!cpu_supported(missing)) {
+        set_error(err, HSAC_ERR_CPU, "this CPU lacks " + missing + ", which libhsac_policy was built for");
+        return nullptr;
+    }
+    try {
+        auto* p = new hsac_policy;
+        try {
+            p->file = hsac::nn::policy_file_decode(bytes, what);
+            hsac::nn::ParamLayout layout;
+            p->pol = hsac::nn::policy_layout(layout, p->file.spec);
+            p->packed.resize(hsac::nn::mlp_packed_size(p->pol.net));
+            hsac::nn::mlp_pack(p->packed.data(), p->file.params.data(), p->pol.net);
+            const ActionLayout& L = p->pol.lay;
+            p->choices.assign(L.K.begin(), L.K.end());
+            p->column_action.assign(std::size_t(L.C), -1);
+            for (const hsac::nn::ActionHead& h : L.heads)
+                for (int d = 0; d < h.dims; d++) p->column_action[std::size_t(h.col + d)] = h.action;
+            p->hidden.assign(p->file.spec.hidden.begin(), p->file.spec.hidden.end());
+            p->activation = activation_name(p->file.spec.act);
+            probe(*p, what);
+        } catch (...) {
+            delete p;
+            throw;
+        }
+        set_ok(err);
+        return p;
+    } catch (const std::bad_alloc&) {
+        set_error(err, HSAC_ERR_MEMORY, what + ": out of memory");
+    } catch (const std::exception& e) {
+        set_error(err, HSAC_ERR_FORMAT, e.what());
+    } catch (...) {
+        set_error(err, HSAC_ERR_FORMAT, what + ": unreadable");
+    }
+    return nullptr;
+}
+
+// SplitMix64 (Steele, Lea, Flood 2014): the stochastic mode's noise, a function of the seed alone
+struct SplitMix {
+    std::uint64_t s;
+
+    std::uint64_t next() {
+        std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+
+    // in [0, 1) with 24 random bits (every float of the grid representable)
+    float uniform() { return float(next() >> 40) * 0x1.0p-24f; }
+
+    // Box-Muller in double from two uniforms in (0, 1]
+    float normal() {
+        const double u1 = (double(next() >> 11) + 1.0) * 0x1.0p-53;
+        const double u2 = double(next() >> 11) * 0x1.0p-53;
+        return float(std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2));
+    }
+};
+
+bool workspace_fits(const hsac_policy* p, const hsac_workspace* ws, int n) {
+    return p && ws && ws->owner == p && n >= 1 && n <= ws->max_batch;
+}
+
+}  // namespace
+
+extern "C" {
+
+const char* hsac_version(void) {
+    return "0.1.0";
+}
+
+hsac_policy* hsac_policy_load(const char* path, hsac_error* err) {
+    if (!path) {
+        set_error(err, HSAC_ERR_ARGUMENT, "hsac_policy_load: path is NULL");
+        return nullptr;
+    }
+    const std::string what = std::string("policy file '") + path + "'";
+    std::FILE* f = std::fopen(path, "rb");
+    if (!f) {
+        set_error(err, HSAC_ERR_IO, what + ": cannot open (" + std::strerror(errno) + ")");
+        return nullptr;
+    }
+    std::string bytes;
+    try {
+        char buf[1 << 16];
+        std::size_t got;
+        while ((got = std::fread(buf, 1, sizeof(buf), f)) > 0) {
+            if (bytes.size() + got > hsac::nn::kPolicyMaxBytes) {
+                std::fclose(f);
+                set_error(err, HSAC_ERR_FORMAT, what + ": larger than a policy file can be");
+                return nullptr;
+            }
+            bytes.append(buf, got);
+        }
+    } catch (const std::bad_alloc&) {
+        std::fclose(f);
+        set_error(err, HSAC_ERR_MEMORY, what + ": out of memory");
+        return nullptr;
+    }
+    const bool failed = std::ferror(f) != 0;
+    std::fclose(f);
+    if (failed) {
+        set_error(err, HSAC_ERR_IO, what + ": read error (a directory?)");
+        return nullptr;
+    }
+    return policy_from_bytes(bytes, what, err);
+}
+
+hsac_policy* hsac_policy_load_memory(const void* bytes, size_t size, hsac_error* err) {
+    if (!bytes && size) {
+        set_error(err, HSAC_ERR_ARGUMENT, "hsac_policy_load_memory: bytes is NULL");
+        return nullptr;
+    }
+    return policy_from_bytes(std::string_view(static_cast<const char*>(bytes), bytes ? size : 0),
+                             "policy bytes", err);
+}
+
+void hsac_policy_free(hsac_policy* policy) {
+    delete policy;
+}
+
+hsac_status hsac_policy_info_get(const hsac_policy* p, hsac_policy_info* info) {
+    if (!p || !info) return HSAC_ERR_ARGUMENT;
+    const ActionLayout& L = p->pol.lay;
+    info->env = p->file.env.c_str();
+    info->obs_size = p->file.spec.obs;
+    info->num_discrete = L.D;
+    info->choices = p->choices.data();
+    info->num_columns = L.C;
+    info->low = L.lo.data();
+    info->high = L.hi.data();
+    info->column_action = p->column_action.data();
+    info->num_hidden = static_cast<int>(p->hidden.size());
+    info->hidden = p->hidden.data();
+    info->activation = p->activation.c_str();
+    info->parameters = p->file.params.size();
+    info->eval_envs = p->file.eval.envs;
+    info->eval_episodes = p->file.eval.episodes;
+    info->eval_seed = p->file.eval.seed;
+    return HSAC_OK;
+}
+
+hsac_workspace* hsac_workspace_new(const hsac_policy* p, int max_batch, hsac_error* err) {
+    if (!p || max_batch < 1 || max_batch > (1 << 20)) {
+        set_error(
+            err, HSAC_ERR_ARGUMENT,
+            !p ? "hsac_workspace_new: policy is NULL" : "hsac_workspace_new: max_batch outside [1, 2^20]");
+        return nullptr;
+    }
+    try {
+        auto* ws = new hsac_workspace;
+        ws->owner = p;
+        ws->max_batch = max_batch;
+        try {
+            const ActionLayout& L = p->pol.lay;
+            const std::size_t B = std::size_t(max_batch);
+            ws->cache = hsac::nn::policy_cache_create<float>(p->pol, max_batch);
+            ws->ad.assign(B * std::size_t(std::max(L.D, 1)), 0);
+            ws->eps.assign(B * std::size_t(std::max(L.C, 1)), 0.0f);
+            ws->uni.assign(B * std::size_t(std::max(L.D, 1)), 0.0f);
+        } catch (...) {
+            delete ws;
+            throw;
+        }
+        set_ok(err);
+        return ws;
+    } catch (const std::bad_alloc&) {
+        set_error(err, HSAC_ERR_MEMORY, "hsac_workspace_new: out of memory");
+    } catch (const std::exception& e) {
+        set_error(err, HSAC_ERR_ARGUMENT, std::string("hsac_workspace_new: ") + e.what());
+    }
+    return nullptr;
+}
+
+void hsac_workspace_free(hsac_workspace* ws) {
+    delete ws;
+}
+
+hsac_status hsac_policy_act_batch(const hsac_policy* p, hsac_workspace* ws, int n, const float* obs,
+                                  hsac_mode mode, uint64_t seed, const hsac_action* out) {
+    if (!workspace_fits(p, ws, n) || !obs || !out || (mode != HSAC_DETERMINISTIC && mode != HSAC_STOCHASTIC))
+        return HSAC_ERR_ARGUMENT;
+    const ActionLayout& L = p->pol.lay;
+    const int C = L.C, D = L.D;
+    if ((D > 0 && !out->discrete) || (C > 0 && !out->continuous)) return HSAC_ERR_ARGUMENT;
+    // a non-finite observation would be hidden by a ReLU (max(NaN, 0) = 0) and acted on: refuse it
+    for (std::size_t k = 0; k < std::size_t(n) * std::size_t(p->file.spec.obs); k++)
+        if (!std::isfinite(obs[k])) return HSAC_ERR_NUMERIC;
+    const bool stochastic = mode == HSAC_STOCHASTIC;
+    if (stochastic) {
+        // row by row: C normals, then one uniform per discrete component (row 0 is a single act)
+        SplitMix rng{seed};
+        for (int r = 0; r < n; r++) {
+            for (int j = 0; j < C; j++) ws->eps[std::size_t(r) * C + j] = rng.normal();
+            for (int i = 0; i < D; i++) ws->uni[std::size_t(i) * n + r] = rng.uniform();
+        }
+    }
+    float* a_env = C > 0 ? out->continuous : nullptr;
+    hsac::nn::policy_act(ws->ad.data(), a_env, ws->cache, obs, stochastic && C > 0 ? ws->eps.data() : nullptr,
+                         stochastic && D > 0 ? ws->uni.data() : nullptr, p->file.params.data(), p->pol, n,
+                         p->packed.data());
+    for (std::size_t k = 0; k < std::size_t(n) * std::size_t(D); k++) out->discrete[k] = ws->ad[k];
+    // a non-finite probability or action is reported, never handed out as an action
+    bool finite = true;
+    for (std::size_t k = 0; k < std::size_t(n) * std::size_t(L.n_logits); k++)
+        finite = finite && std::isfinite(ws->cache.p[k]);
+    // mid + half·b can round past a bound by an ulp (bounds of very different magnitudes): clamp
+    for (int r = 0; r < n; r++)
+        for (int j = 0; j < C; j++) {
+            float& a = out->continuous[std::size_t(r) * C + j];
+            finite = finite && std::isfinite(a);
+            a = std::clamp(a, L.lo[std::size_t(j)], L.hi[std::size_t(j)]);
+        }
+    if (!finite) return HSAC_ERR_NUMERIC;
+    if (C > 0 && out->normalized) std::copy(ws->cache.b, ws->cache.b + std::size_t(n) * C, out->normalized);
+    return HSAC_OK;
+}
+
+hsac_status hsac_policy_act(const hsac_policy* p, hsac_workspace* ws, const float* obs, hsac_mode mode,
+                            uint64_t seed, const hsac_action* out) {
+    return hsac_policy_act_batch(p, ws, 1, obs, mode, seed, out);
+}
+
+}  // extern "C"
