@@ -62,6 +62,7 @@ add_subdirectory(research)
 add_subdirectory(envs)
 include(GNUInstallDirs)
 add_subdirectory(capi)
+add_subdirectory(export)
 add_subdirectory(perf/baselines)   # always built: `hsac bench` compares against them
 if(HSAC_BUILD_PERF)
     find_package(benchmark REQUIRED)

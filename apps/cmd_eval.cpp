@@ -1,8 +1,8 @@
-// `hsac eval` and `hsac export` (DESIGN.md §4). Both sources of a policy, a run's checkpoint and a
-// policy file, are evaluated by the same function on the same envs (evaluate_policy_file), so
-// `hsac export` then `hsac eval --policy` gives exactly the number of `hsac eval --checkpoint`; by
-// default with the run's final-evaluation protocol (episodes, envs, seed), which reproduces the
-// run's summary.json. Deterministic unless --mode stochastic.
+// `hsac eval` and `hsac export` (DESIGN.md §4; export also to ONNX, export/onnx_export.h). Both sources of a
+// policy, a run's checkpoint and a policy file, are evaluated by the same function on the same envs
+// (evaluate_policy_file), so `hsac export` then `hsac eval --policy` gives exactly the number of `hsac eval
+// --checkpoint`; by default with the run's final-evaluation protocol (episodes, envs, seed), which reproduces
+// the run's summary.json. Deterministic unless --mode stochastic.
 #include <cinttypes>
 #include <cstdint>
 #include <cstdio>
@@ -16,6 +16,7 @@
 #include "rl/evaluate.h"
 #include "run/files.h"
 
+#include "export/onnx_export.h"
 #include <nlohmann/json.hpp>
 
 namespace hsac::apps {
@@ -143,8 +144,12 @@ int cmd_eval(int argc, char** argv, int first) {
 int cmd_export(int argc, char** argv, int first) {
     Args args("export",
               {{"checkpoint", "PATH", "a checkpoint file (DIR/checkpoints/latest.bin)"},
-               {"out", "FILE", "the policy file to write"},
-               {"format", "F", "the file format: hsac (nn/policy_file.h), the one this build writes", "hsac"},
+               {"policy", "FILE", "a policy file (hsac export) to convert instead"},
+               {"out", "FILE", "the file to write"},
+               {"format", "F",
+                "hsac (nn/policy_file.h: hsac eval --policy and the C API) or onnx (the deterministic actor "
+                "as an ONNX opset-13 graph, checked by onnx's checker)",
+                "hsac"},
                {"json", "", "print one JSON object as the last line"}},
               argc, argv, first);
     if (args.help()) {
@@ -152,28 +157,37 @@ int cmd_export(int argc, char** argv, int first) {
                     args.usage("Writes a run's policy alone (nn/policy_file.h): the env's name, observation\n"
                                "size, action space with bounds, network shape and actor parameters, with\n"
                                "the run's final-evaluation protocol; versioned and checksummed. hsac eval\n"
-                               "--policy FILE evaluates it without a trainer.")
+                               "--policy FILE evaluates it without a trainer, and include/hsac/policy.h\n"
+                               "loads it in a game. --format onnx writes the deterministic actor as an ONNX\n"
+                               "graph instead (inputs 'obs' [N, obs]; outputs 'discrete' int64 [N, D],\n"
+                               "'normalized' and 'continuous' [N, C]; export/onnx_export.h).")
                         .c_str());
         return 0;
     }
-    if (!args.has("checkpoint")) throw UsageError("export: --checkpoint PATH is required");
-    if (const std::string fmt = args.str("format", "hsac"); fmt != "hsac")
+    if (args.has("checkpoint") == args.has("policy"))
+        throw UsageError("export: give one of --checkpoint PATH and --policy FILE");
+    const std::string fmt = args.str("format", "hsac");
+    if (fmt != "hsac" && fmt != "onnx")
         throw UsageError("export --format: '" + clip(fmt) +
-                         "' is not a format this build writes (known: hsac)");
+                         "' is not a format this build writes (known: hsac, onnx)");
     if (!args.has("out") || args.str("out", "").empty()) throw UsageError("export: --out FILE is required");
     std::int64_t env_steps = -1;
     const std::string out = args.str("out", "");
-    const nn::PolicyFile f = policy_of_checkpoint(args.str("checkpoint", ""), env_steps);
-    const std::string bytes = nn::policy_file_encode(f);
+    const nn::PolicyFile f = args.has("checkpoint")
+                                 ? policy_of_checkpoint(args.str("checkpoint", ""), env_steps)
+                                 : policy_read(args.str("policy", ""));
+    const std::string bytes = fmt == "onnx" ? exporter::policy_to_onnx(f) : nn::policy_file_encode(f);
     run::atomic_write(out, bytes);
-    std::printf("%s: policy of %s after %" PRId64 " env steps (%zu parameters, %zu bytes)\n", out.c_str(),
-                f.env.c_str(), env_steps, f.params.size(), bytes.size());
+    std::printf("%s: %s policy of %s", out.c_str(), fmt.c_str(), f.env.c_str());
+    if (env_steps >= 0) std::printf(" after %" PRId64 " env steps", env_steps);
+    std::printf(" (%zu parameters, %zu bytes)\n", f.params.size(), bytes.size());
     if (args.flag("json")) {
-        const nlohmann::json j = {{"out", out},
-                                  {"env", f.env},
-                                  {"env_steps", env_steps},
-                                  {"parameters", f.params.size()},
-                                  {"bytes", bytes.size()}};
+        nlohmann::json j = {{"out", out},
+                            {"format", fmt},
+                            {"env", f.env},
+                            {"parameters", f.params.size()},
+                            {"bytes", bytes.size()}};
+        if (env_steps >= 0) j["env_steps"] = env_steps;
         std::printf("%s\n", j.dump().c_str());
     }
     return 0;

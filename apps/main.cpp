@@ -25,7 +25,7 @@ constexpr Command kCommands[] = {
      hsac::apps::cmd_sweep},
     {"eval", "evaluate a run's policy: hsac eval --checkpoint DIR/checkpoints/latest.bin | --policy FILE",
      hsac::apps::cmd_eval},
-    {"export", "the policy alone, for eval --policy: hsac export --checkpoint PATH --out FILE",
+    {"export", "the policy alone (hsac or ONNX): hsac export --checkpoint PATH --out FILE [--format onnx]",
      hsac::apps::cmd_export},
     {"plot", "a run's panels as SVG (returns, entropies vs targets, temperatures, losses): hsac plot RUN_DIR",
      hsac::apps::cmd_plot},

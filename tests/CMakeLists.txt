@@ -161,3 +161,15 @@ target_link_libraries(test_capi PRIVATE hsac::policy hsac::env hsac::nn Catch2::
 target_include_directories(test_capi PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_capi TEST_PREFIX "capi/" TEST_SPEC "~[threads]")
 catch_discover_tests(test_capi TEST_PREFIX "capi/" TEST_SPEC "[threads]" PROPERTIES LABELS tsan)
+# the C API from C99 (act_dump), the ONNX export against it, and the installed package consumed by
+# examples/ (not under the sanitizers: a plain C program cannot load sanitized libraries first)
+enable_language(C)
+add_executable(capi_act_dump capi/act_dump.c)
+set_target_properties(capi_act_dump PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(capi_act_dump PRIVATE -Wall -Wextra -Wpedantic)
+target_link_libraries(capi_act_dump PRIVATE hsac::policy)
+add_test(NAME capi/onnx_export COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/capi/onnx_export.sh $<TARGET_FILE:hsac>
+                                       $<TARGET_FILE:capi_act_dump>)
+add_test(NAME capi/install_consume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/capi/install_consume.sh ${CMAKE_BINARY_DIR}
+                                           ${PROJECT_SOURCE_DIR})
+set_tests_properties(capi/install_consume PROPERTIES LABELS nosan TIMEOUT 300)
