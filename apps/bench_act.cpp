@@ -1,4 +1,5 @@
-// `hsac bench act`: single-state action selection (the in-game use), deterministic and stochastic.
+// `hsac bench act`: action selection through the C API (the in-game use): one state per call,
+// deterministic and stochastic, and a batch of agents per call.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,7 +14,10 @@
 #include "apps/cli.h"
 #include "nn/arena.h"
 #include "nn/policy.h"
+#include "nn/policy_file.h"
+#include "run/files.h"
 
+#include "hsac/policy.h"
 #include <nlohmann/json.hpp>
 
 namespace hsac::apps {
@@ -71,7 +75,7 @@ nlohmann::json to_json(const Latency& L) {
 // the options of one measurement
 struct ActOptions {
     std::vector<int> hidden, params;
-    int obs = 0, K = 0, flows = 0, reps = 0, calls = 0;
+    int obs = 0, K = 0, flows = 0, reps = 0, calls = 0, batch = 64;
     std::uint64_t seed = 0;
 };
 
@@ -85,6 +89,7 @@ ActOptions act_options(const Args& args) {
     o.reps = static_cast<int>(args.integer("reps", 7, 5, 1000));
     o.calls = static_cast<int>(args.integer("calls", 20000, 100, 10000000));
     o.seed = static_cast<std::uint64_t>(args.integer("seed", 1, 0, 1LL << 62));
+    o.batch = static_cast<int>(args.integer("batch", 64, 1, 1024));
     if (o.K > 0 && o.params.size() != std::size_t(o.K))
         throw UsageError("bench act: --params needs one entry per discrete action (" + std::to_string(o.K) +
                          "), got " + std::to_string(o.params.size()));
@@ -140,48 +145,55 @@ ActInputs act_inputs(std::uint64_t seed, int obs, int C, int D) {
     return in;
 }
 
-// validate before timing: the float policy against the same policy in double, and valid actions
-bool act_validate(std::int32_t* ad, float* ac, nn::PolicyCache<float>& cache, const ActInputs& in,
-                  const nn::ParamArena& arena, const nn::Policy& pol, int obs) {
-    const int C = pol.lay.C, D = pol.lay.D;
-    std::vector<double> pd(arena.params, arena.params + arena.n),
-        sd(in.states.begin(), in.states.begin() + obs), ed(in.eps.begin(), in.eps.begin() + C);
+// validate before timing: the C API's deterministic action against the policy in double, and
+// valid stochastic actions
+bool act_validate(const hsac_policy* cp, hsac_workspace* ws, const nn::PolicyFile& f, const ActInputs& in) {
+    nn::ParamLayout layout;
+    const nn::Policy pol = nn::policy_layout(layout, f.spec);
+    const int C = pol.lay.C, D = pol.lay.D, obs = f.spec.obs;
+    std::vector<double> pd(f.params.begin(), f.params.end()), sd(in.states.begin(), in.states.begin() + obs);
     auto cd = nn::policy_cache_create<double>(pol, 1);
-    nn::policy_forward(cd, sd.data(), ed.data(), pd.data(), pol, 1);
-    nn::policy_act(ad, ac, cache, in.states.data(), in.eps.data(), in.uni.data(), arena.params, pol, 1);
+    nn::policy_forward(cd, sd.data(), static_cast<const double*>(nullptr), pd.data(), pol, 1);
+    std::vector<std::int32_t> ad(std::size_t(std::max(D, 1)));
+    std::vector<float> ac(std::size_t(std::max(C, 1))), b(ac.size());
+    const hsac_action out{ad.data(), ac.data(), b.data()};
+    if (hsac_policy_act(cp, ws, in.states.data(), HSAC_DETERMINISTIC, 0, &out) != HSAC_OK) return false;
     double worst = 0;
-    for (int k = 0; k < C; k++) worst = std::max(worst, std::fabs(double(cache.b[k]) - cd.b[k]));
-    for (int k = 0; k < pol.lay.Kc; k++)
-        worst = std::max(worst, std::fabs(double(cache.ellk[k]) - cd.ellk[k]) / (1 + std::fabs(cd.ellk[k])));
-    for (int k = 0; k < pol.lay.n_logits; k++)
-        worst = std::max(worst, std::fabs(double(cache.p[k]) - cd.p[k]));
+    for (int k = 0; k < C; k++) worst = std::max(worst, std::fabs(double(b[std::size_t(k)]) - cd.b[k]));
     if (!(worst < 1e-3)) {
-        std::fprintf(stderr, "bench act: float policy disagrees with the double reference (%g)\n", worst);
+        std::fprintf(stderr, "bench act: the C API's action disagrees with the double reference (%g)\n",
+                     worst);
         return false;
     }
+    if (hsac_policy_act(cp, ws, in.states.data(), HSAC_STOCHASTIC, 1, &out) != HSAC_OK) return false;
     for (int i = 0; i < D; i++)
-        if (ad[i] < 0 || ad[i] >= pol.lay.K[std::size_t(i)]) return false;
+        if (ad[std::size_t(i)] < 0 || ad[std::size_t(i)] >= pol.lay.K[std::size_t(i)]) return false;
     for (int k = 0; k < C; k++)
-        if (!(ac[k] >= pol.lay.lo[std::size_t(k)] && ac[k] <= pol.lay.hi[std::size_t(k)])) return false;
+        if (!(ac[std::size_t(k)] >= pol.lay.lo[std::size_t(k)] &&
+              ac[std::size_t(k)] <= pol.lay.hi[std::size_t(k)]))
+            return false;
     return true;
 }
 
-void act_report(const ActOptions& o, const nn::PolicySpec& spec, const nn::Policy& pol, const Latency& det,
-                const Latency& sto, bool json) {
+void act_report(const ActOptions& o, const nn::PolicyFile& f, const std::string& source, const Latency& det,
+                const Latency& sto, const Latency& batch, bool json) {
+    const nn::PolicySpec& spec = f.spec;
     std::string hs;
-    for (std::size_t i = 0; i < o.hidden.size(); i++)
-        hs.append(i ? "," : "").append(std::to_string(o.hidden[i]));
-    std::printf("bench act: obs %d, hidden %s, %s, %zu parameters, SIMD %s\n", o.obs, hs.c_str(),
-                nn::action_space_describe(spec.space).c_str(), pol.end - pol.begin,
+    for (std::size_t i = 0; i < spec.hidden.size(); i++)
+        hs.append(i ? "," : "").append(std::to_string(spec.hidden[i]));
+    std::printf(
+        "bench act: %s through the C API (libhsac_policy): obs %d, hidden %s, %s, %zu parameters, SIMD %s\n",
+        source.c_str(), spec.obs, hs.c_str(), nn::action_space_describe(spec.space).c_str(), f.params.size(),
 #if defined(__AVX512F__)
-                "avx512"
+        "avx512"
 #elif defined(__AVX2__)
-                "avx2"
+        "avx2"
 #else
-                "generic"
+        "generic"
 #endif
     );
-    std::printf("%d repetitions x %d calls, one state per call (us per call)\n", o.reps, o.calls);
+    std::printf("%d repetitions x %d calls (us per call; batch: %d agents per call)\n", o.reps, o.calls,
+                o.batch);
     std::printf("%-14s %9s %9s %9s   %s\n", "mode", "median", "p99", "mean", "rep medians");
     auto row = [](const char* name, const Latency& L) {
         std::printf("%-14s %9.3f %9.3f %9.3f   [%.3f, %.3f]\n", name, L.median_us, L.p99_us, L.mean_us,
@@ -189,83 +201,129 @@ void act_report(const ActOptions& o, const nn::PolicySpec& spec, const nn::Polic
     };
     row("deterministic", det);
     row("stochastic", sto);
+    row(("batch " + std::to_string(o.batch) + " det").c_str(), batch);
+    std::printf("batch: %.3f us per agent\n", batch.median_us / o.batch);
     if (!json) return;
-    nlohmann::json out = {{"obs", o.obs},
-                          {"hidden", o.hidden},
+    nlohmann::json out = {{"source", source},
+                          {"obs", spec.obs},
+                          {"hidden", spec.hidden},
                           {"discrete", o.K},
                           {"params", o.params},
                           {"flows", o.flows},
                           {"reps", o.reps},
                           {"calls", o.calls},
-                          {"param_count", pol.end - pol.begin},
+                          {"batch", o.batch},
+                          {"param_count", f.params.size()},
                           {"median_us", sto.median_us},
                           {"p99_us", sto.p99_us},
                           {"deterministic", to_json(det)},
-                          {"stochastic", to_json(sto)}};
+                          {"stochastic", to_json(sto)},
+                          {"batch_deterministic", to_json(batch)},
+                          {"batch_us_per_agent", batch.median_us / o.batch}};
     std::printf("%s\n", out.dump().c_str());
+}
+
+// the policy timed: a file, or a synthetic one of the options' shape (as a policy file in memory)
+nn::PolicyFile act_policy(const ActOptions& o, const Args& args, std::string& bytes, std::string& source) {
+    if (args.has("policy")) {
+        source = args.str("policy", "");
+        bytes = run::read_file(source, nn::kPolicyMaxBytes);
+        try {
+            return nn::policy_file_decode(bytes, "policy file '" + source + "'");
+        } catch (const std::runtime_error& e) {
+            throw UsageError(e.what());
+        }
+    }
+    nn::PolicyFile f;
+    f.env = "synthetic";
+    f.spec = act_policy_spec(o);
+    nn::ParamLayout layout;
+    nn::Policy pol;
+    try {
+        pol = nn::policy_layout(layout, f.spec);
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(std::string("bench act: ") + e.what());
+    }
+    f.params.assign(layout.size, 0.0f);
+    nn::policy_init(f.params.data(), pol, o.seed);
+    flows_perturb(f.params.data(), pol);
+    bytes = nn::policy_file_encode(f);
+    source = "a synthetic policy";
+    return f;
 }
 
 }  // namespace
 
 int bench_act(int argc, char** argv, int first) {
     Args args("bench act",
-              {{"hidden", "H,H", "policy torso widths", "256,256"},
+              {{"policy", "FILE", "a policy file (hsac export) to time instead of a synthetic one"},
+               {"hidden", "H,H", "policy torso widths", "256,256"},
                {"obs", "N", "observation size", "9"},
                {"discrete", "K", "discrete actions (one component; 0: continuous only)", "3"},
                {"params", "M,M", "parameter dims per discrete action (case 5), or continuous dims when K = 0",
                 "1,1,1"},
                {"flows", "N", "radial flows per continuous head", "0"},
+               {"batch", "N", "agents per hsac_policy_act_batch call", "64"},
                {"reps", "N", "timed repetitions (medians and ranges reported)", "7"},
-               {"calls", "N", "single-state calls per repetition", "20000"},
+               {"calls", "N", "calls per repetition", "20000"},
                {"seed", "S", "initialisation and noise seed", "1"},
                {"json", "", "print one JSON object as the last line"}},
               argc, argv, first);
     if (args.help()) {
-        std::printf("%s",
-                    args.usage("Times one policy call on one state: MLP forward, softmax, Gaussian heads\n"
-                               "(and flows), then argmax + tanh(mean) (deterministic) or CDF sampling +\n"
-                               "the reparameterised sample (stochastic, noise drawn ahead of time).\n"
-                               "Latency per call, in microseconds; median and p99 over all calls.")
-                        .c_str());
+        std::printf(
+            "%s",
+            args.usage("Times the C API (include/hsac/policy.h) on a loaded policy: hsac_policy_act on\n"
+                       "one state, deterministic (argmax, mean action) and stochastic (seeded\n"
+                       "noise), and hsac_policy_act_batch on --batch agents. Latency per call in\n"
+                       "microseconds; median and p99 over all calls, and the range of the\n"
+                       "repetitions' medians.")
+                .c_str());
         return 0;
     }
-    const ActOptions o = act_options(args);
-    const nn::PolicySpec spec = act_policy_spec(o);
-    nn::ParamLayout layout;
-    nn::Policy pol;
-    try {
-        pol = nn::policy_layout(layout, spec);
-    } catch (const std::invalid_argument& e) {
-        throw UsageError(std::string("bench act: ") + e.what());
-    }
-    nn::ParamArena arena = nn::arena_create(layout);
-    nn::policy_init(arena.params, pol, o.seed);
-    flows_perturb(arena.params, pol);
-    auto cache = nn::policy_cache_create<float>(pol, 1);
-    const int C = pol.lay.C, D = pol.lay.D, obs = o.obs;
+    ActOptions o = act_options(args);
+    std::string bytes, source;
+    const nn::PolicyFile f = act_policy(o, args, bytes, source);
+    hsac_error err{};
+    hsac_policy* cp = hsac_policy_load_memory(bytes.data(), bytes.size(), &err);
+    if (!cp) throw UsageError(std::string("bench act: ") + err.message);
+    hsac_workspace* ws = hsac_workspace_new(cp, std::max(o.batch, 1), &err);
+    hsac_policy_info info{};
+    hsac_policy_info_get(cp, &info);
+    const int C = info.num_columns, D = info.num_discrete, obs = info.obs_size;
     const ActInputs in = act_inputs(o.seed, obs, C, D);
-    std::vector<std::int32_t> ad(std::size_t(std::max(D, 1)), 0);
-    std::vector<float> ac(std::size_t(std::max(C, 1)), 0.0f);
-    if (!act_validate(ad.data(), ac.data(), cache, in, arena, pol, obs)) return 1;
-
-    const float* params_ptr = arena.params;
-    const Latency det = time_each(
-        [&](int k) {
-            const int s = k % kPool;
-            nn::policy_act(ad.data(), ac.data(), cache, in.states.data() + std::size_t(s) * obs, nullptr,
-                           nullptr, params_ptr, pol, 1);
-        },
-        o.reps, o.calls);
-    const Latency sto = time_each(
-        [&](int k) {
-            const int s = k % kPool;
-            nn::policy_act(ad.data(), ac.data(), cache, in.states.data() + std::size_t(s) * obs,
-                           in.eps.data() + std::size_t(s) * C, in.uni.data() + std::size_t(s) * D, params_ptr,
-                           pol, 1);
-        },
-        o.reps, o.calls);
-    act_report(o, spec, pol, det, sto, args.flag("json"));
-    return 0;
+    std::vector<std::int32_t> ad(std::size_t(std::max(D, 1)) * o.batch, 0);
+    std::vector<float> ac(std::size_t(std::max(C, 1)) * o.batch, 0.0f);
+    const hsac_action out{ad.data(), ac.data(), nullptr};
+    int rc = 0;
+    if (!ws || !act_validate(cp, ws, f, in)) {
+        rc = 1;
+    } else {
+        const Latency det = time_each(
+            [&](int k) {
+                hsac_policy_act(cp, ws, in.states.data() + std::size_t(k % kPool) * obs, HSAC_DETERMINISTIC,
+                                0, &out);
+            },
+            o.reps, o.calls);
+        const Latency sto = time_each(
+            [&](int k) {
+                hsac_policy_act(cp, ws, in.states.data() + std::size_t(k % kPool) * obs, HSAC_STOCHASTIC,
+                                std::uint64_t(k), &out);
+            },
+            o.reps, o.calls);
+        const int bcalls = std::max(100, o.calls / o.batch);
+        const Latency bat = time_each(
+            [&](int k) {
+                hsac_policy_act_batch(
+                    cp, ws, o.batch,
+                    in.states.data() + std::size_t((k * o.batch) % (kPool - o.batch + 1)) * obs,
+                    HSAC_DETERMINISTIC, 0, &out);
+            },
+            o.reps, bcalls);
+        act_report(o, f, source, det, sto, bat, args.flag("json"));
+    }
+    hsac_workspace_free(ws);
+    hsac_policy_free(cp);
+    return rc;
 }
 
 }  // namespace hsac::apps

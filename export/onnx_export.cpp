@@ -6,11 +6,11 @@
 #include <string>
 #include <vector>
 
-#include <onnx/checker.h>
-#include <onnx/onnx_pb.h>
-
 #include "kernels/radial_flow.h"
 #include "nn/policy.h"
+
+#include <onnx/checker.h>
+#include <onnx/onnx_pb.h>
 
 namespace hsac::exporter {
 
@@ -25,7 +25,8 @@ public:
 
     std::string fresh(const std::string& stem) { return stem + "_" + std::to_string(n_++); }
 
-    std::string floats(const std::string& stem, const std::vector<float>& v, const std::vector<std::int64_t>& dims) {
+    std::string floats(const std::string& stem, const std::vector<float>& v,
+                       const std::vector<std::int64_t>& dims) {
         onnx::TensorProto* t = g_->add_initializer();
         const std::string name = fresh(stem);
         t->set_name(name);
@@ -102,7 +103,8 @@ std::string torso(Builder& b, const nn::PolicyFile& f, const nn::Policy& pol) {
         const int I = net.dims[std::size_t(l)], O = net.dims[std::size_t(l) + 1];
         const float* w = f.params.data() + net.w[std::size_t(l)];
         const float* bias = f.params.data() + net.b[std::size_t(l)];
-        const std::string W = b.floats("W" + std::to_string(l), std::vector<float>(w, w + std::size_t(O) * I), {O, I});
+        const std::string W =
+            b.floats("W" + std::to_string(l), std::vector<float>(w, w + std::size_t(O) * I), {O, I});
         const std::string B = b.floats("b" + std::to_string(l), std::vector<float>(bias, bias + O), {O});
         const std::string y = b.fresh("dense");
         Builder::attr(b.node("Gemm", {x, W, B}, y), "transB", std::int64_t(1));
@@ -157,7 +159,8 @@ std::string flows(Builder& b, std::string z, const float* params, int N, int m) 
         const float beta = -alpha + std::exp(p[m + 1]);
         const std::string v = b.op("Sub", {z, b.floats("z0", std::vector<float>(p, p + m), {m})});
         const std::string r2 = b.fresh("ReduceSum");
-        Builder::attr(b.node("ReduceSum", {b.op("Mul", {v, v}), b.ints("axes", {1})}, r2), "keepdims", std::int64_t(1));
+        Builder::attr(b.node("ReduceSum", {b.op("Mul", {v, v}), b.ints("axes", {1})}, r2), "keepdims",
+                      std::int64_t(1));
         const std::string r = b.op("Sqrt", {b.op("Add", {r2, eps})});
         const std::string h = b.op("Reciprocal", {b.op("Add", {b.floats("alpha", {alpha}, {1}), r})});
         const std::string bh = b.op("Mul", {b.floats("beta", {beta}, {1}), h});
@@ -175,15 +178,15 @@ void continuous_part(Builder& b, const std::string& head, const nn::PolicyFile& 
         // MP-DQN's frozen passthrough: + atanh(clamp(W obs + b, ±kPassthroughClamp))
         std::vector<float> W(static_cast<std::size_t>(C) * O), bias(static_cast<std::size_t>(C));
         for (int j = 0; j < C; j++) {
-            for (int i = 0; i < O; i++) W[std::size_t(j) * O + i] = f.spec.passthrough[std::size_t(j) * (O + 1) + i];
+            for (int i = 0; i < O; i++)
+                W[std::size_t(j) * O + i] = f.spec.passthrough[std::size_t(j) * (O + 1) + i];
             bias[std::size_t(j)] = f.spec.passthrough[std::size_t(j) * (O + 1) + O];
         }
         const std::string u = b.fresh("passthrough");
-        Builder::attr(b.node("Gemm", {"obs", b.floats("Wp", W, {C, O}), b.floats("bp", bias, {C})}, u), "transB",
-                      std::int64_t(1));
+        Builder::attr(b.node("Gemm", {"obs", b.floats("Wp", W, {C, O}), b.floats("bp", bias, {C})}, u),
+                      "transB", std::int64_t(1));
         const float c = float(nn::kPassthroughClamp);
-        const std::string clipped =
-            b.op("Clip", {u, b.floats("lo", {-c}, {}), b.floats("hi", {c}, {})});
+        const std::string clipped = b.op("Clip", {u, b.floats("lo", {-c}, {}), b.floats("hi", {c}, {})});
         mean = b.op("Add", {mean, b.op("Atanh", {clipped})});
     }
     // heads in column order: the flowed ones replaced by their flow stack's output
@@ -205,8 +208,8 @@ void continuous_part(Builder& b, const std::string& head, const nn::PolicyFile& 
         mid[std::size_t(j)] = (L.hi[std::size_t(j)] + L.lo[std::size_t(j)]) / 2;
         half[std::size_t(j)] = (L.hi[std::size_t(j)] - L.lo[std::size_t(j)]) / 2;
     }
-    const std::string a = b.op("Add", {b.op("Mul", {b.floats("half_range", half, {C}), "normalized"}),
-                                       b.floats("mid", mid, {C})});
+    const std::string a = b.op(
+        "Add", {b.op("Mul", {b.floats("half_range", half, {C}), "normalized"}), b.floats("mid", mid, {C})});
     // within the bounds against rounding, as the C API clamps
     b.node("Max", {b.op("Min", {a, b.floats("high", L.hi, {C})}), b.floats("low", L.lo, {C})}, "continuous");
     b.value(b.g_->add_output(), "normalized", onnx::TensorProto_DataType_FLOAT, C);
