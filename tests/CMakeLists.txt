@@ -172,4 +172,6 @@ add_test(NAME capi/onnx_export COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/capi/onnx_exp
                                        $<TARGET_FILE:capi_act_dump>)
 add_test(NAME capi/install_consume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/capi/install_consume.sh ${CMAKE_BINARY_DIR}
                                            ${PROJECT_SOURCE_DIR})
-set_tests_properties(capi/install_consume PROPERTIES LABELS nosan TIMEOUT 300)
+# (the C API's memory safety is test_capi's fuzz case, which does run under ASan; these two train
+# Platform twice, minutes in the asan preset's Debug build)
+set_tests_properties(capi/install_consume capi/onnx_export PROPERTIES LABELS nosan TIMEOUT 300)
