@@ -176,7 +176,7 @@ bool act_validate(const hsac_policy* cp, hsac_workspace* ws, const nn::PolicyFil
 }
 
 void act_report(const ActOptions& o, const nn::PolicyFile& f, const std::string& source, const Latency& det,
-                const Latency& sto, const Latency& batch, bool json) {
+                const Latency& sto, const Latency& batch, const Latency& raw, bool json) {
     const nn::PolicySpec& spec = f.spec;
     std::string hs;
     for (std::size_t i = 0; i < spec.hidden.size(); i++)
@@ -195,6 +195,7 @@ void act_report(const ActOptions& o, const nn::PolicyFile& f, const std::string&
     std::printf("%d repetitions x %d calls (us per call; batch: %d agents per call)\n", o.reps, o.calls,
                 o.batch);
     std::printf("%-14s %9s %9s %9s   %s\n", "mode", "median", "p99", "mean", "rep medians");
+    // nn unpacked: nn::policy_act without the C API on unpacked weights (the trainer's acting path)
     auto row = [](const char* name, const Latency& L) {
         std::printf("%-14s %9.3f %9.3f %9.3f   [%.3f, %.3f]\n", name, L.median_us, L.p99_us, L.mean_us,
                     L.rep_median_lo_us, L.rep_median_hi_us);
@@ -202,6 +203,7 @@ void act_report(const ActOptions& o, const nn::PolicyFile& f, const std::string&
     row("deterministic", det);
     row("stochastic", sto);
     row(("batch " + std::to_string(o.batch) + " det").c_str(), batch);
+    row("nn unpacked", raw);
     std::printf("batch: %.3f us per agent\n", batch.median_us / o.batch);
     if (!json) return;
     nlohmann::json out = {{"source", source},
@@ -219,7 +221,8 @@ void act_report(const ActOptions& o, const nn::PolicyFile& f, const std::string&
                           {"deterministic", to_json(det)},
                           {"stochastic", to_json(sto)},
                           {"batch_deterministic", to_json(batch)},
-                          {"batch_us_per_agent", batch.median_us / o.batch}};
+                          {"batch_us_per_agent", batch.median_us / o.batch},
+                          {"nn_unpacked_deterministic", to_json(raw)}};
     std::printf("%s\n", out.dump().c_str());
 }
 
@@ -310,6 +313,16 @@ int bench_act(int argc, char** argv, int first) {
                                 std::uint64_t(k), &out);
             },
             o.reps, o.calls);
+        // beside it, nn::policy_act on the unpacked weights (the trainer's acting path: the dot kernel)
+        nn::ParamLayout layout;
+        const nn::Policy pol = nn::policy_layout(layout, f.spec);
+        auto cache = nn::policy_cache_create<float>(pol, 1);
+        const Latency raw = time_each(
+            [&](int k) {
+                nn::policy_act(ad.data(), ac.data(), cache, in.states.data() + std::size_t(k % kPool) * obs,
+                               nullptr, nullptr, f.params.data(), pol, 1);
+            },
+            o.reps, o.calls);
         const int bcalls = std::max(100, o.calls / o.batch);
         const Latency bat = time_each(
             [&](int k) {
@@ -319,7 +332,7 @@ int bench_act(int argc, char** argv, int first) {
                     HSAC_DETERMINISTIC, 0, &out);
             },
             o.reps, bcalls);
-        act_report(o, f, source, det, sto, bat, args.flag("json"));
+        act_report(o, f, source, det, sto, bat, raw, args.flag("json"));
     }
     hsac_workspace_free(ws);
     hsac_policy_free(cp);
