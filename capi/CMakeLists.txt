@@ -20,6 +20,7 @@ foreach(lib hsac_policy hsac_env)
     target_include_directories(${lib} PRIVATE ${PROJECT_SOURCE_DIR})
     set_target_properties(${lib} PROPERTIES EXPORT_NAME ${export_name} VERSION ${PROJECT_VERSION} SOVERSION 0
                           CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+    target_compile_definitions(${lib} PRIVATE HSAC_BUILDING)
     target_link_options(${lib} PRIVATE -Wl,--exclude-libs,ALL)
     if(NOT HSAC_SANITIZE)
         target_link_options(${lib} PRIVATE -Wl,--no-undefined)
@@ -43,3 +44,8 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/hsacConfig.cmake ${CMAKE_CURRENT_BINAR
 file(RELATIVE_PATH HSAC_PC_UP /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)  # relocatable .pc
 configure_file(${PROJECT_SOURCE_DIR}/cmake/hsac.pc.in ${CMAKE_CURRENT_BINARY_DIR}/hsac.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/hsac.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+# the CPU check runs before anything built for the kernels' instruction sets: baseline x86-64 code
+target_sources(hsac_policy PRIVATE cpu_check.cpp)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+    set_source_files_properties(cpu_check.cpp PROPERTIES COMPILE_OPTIONS "-march=x86-64;-mtune=generic")
+endif()

@@ -2,6 +2,7 @@
 // steps, created by the registry row's own create function. No exception leaves this file.
 #include "hsac/env.h"
 
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <memory>
@@ -25,16 +26,38 @@ void set_error(hsac_error* err, hsac_status code, const std::string& msg) {
     std::snprintf(err->message, sizeof(err->message), "%s", msg.c_str());
 }
 
+hsac_env* env_new(const char* name, int n, uint64_t seed, hsac_error* err);
+
 }  // namespace
 
 extern "C" {
 
 const char* hsac_env_names(void) {
-    static const std::string names = hsac::envs::env_names(" ");
-    return names.c_str();
+    try {
+        static const std::string names = hsac::envs::env_names(" ");
+        return names.c_str();
+    } catch (...) {
+        return "";
+    }
 }
 
 hsac_env* hsac_env_new(const char* name, int n, uint64_t seed, hsac_error* err) {
+    try {
+        return env_new(name, n, seed, err);
+    } catch (...) {
+        if (err) {
+            err->code = HSAC_ERR_MEMORY;
+            std::snprintf(err->message, sizeof(err->message), "hsac_env_new: out of memory");
+        }
+        return nullptr;
+    }
+}
+
+}  // extern "C"
+
+namespace {
+
+hsac_env* env_new(const char* name, int n, uint64_t seed, hsac_error* err) {
     const hsac::envs::EnvInfo* info = name ? hsac::envs::env_find(name) : nullptr;
     if (!info) {
         set_error(err, HSAC_ERR_ARGUMENT,
@@ -60,6 +83,10 @@ hsac_env* hsac_env_new(const char* name, int n, uint64_t seed, hsac_error* err) 
     }
     return nullptr;
 }
+
+}  // namespace
+
+extern "C" {
 
 void hsac_env_free(hsac_env* env) {
     delete env;
@@ -88,6 +115,19 @@ hsac_status hsac_env_step(hsac_env* env, const int32_t* discrete, const float* n
     if (!env || !discrete || !normalized || !out || !out->obs || !out->reward || !out->terminated ||
         !out->truncated)
         return HSAC_ERR_ARGUMENT;
+    // the tasks index their tables by the choice: a choice out of range or a non-finite parameter is
+    // refused before anything is stepped
+    const hsac::envs::ActionDesc& ad = env->info->spec->action;
+    const int n = env->batch->num_envs(), dw = hsac::envs::action_discrete_width(ad);
+    const int cw = ad.num_params > 0 ? ad.num_params : 1;
+    for (int i = 0; i < n; i++) {
+        for (int c = 0; c < dw; c++) {
+            const int32_t k = discrete[std::size_t(i) * dw + c];
+            if (k < 0 || k >= (ad.num_discrete > 0 ? ad.choices[c] : 1)) return HSAC_ERR_ARGUMENT;
+        }
+        for (int j = 0; j < cw; j++)
+            if (!std::isfinite(normalized[std::size_t(i) * cw + j])) return HSAC_ERR_ARGUMENT;
+    }
     const hsac::envs::BatchActions a{discrete, normalized};
     const hsac::envs::BatchOutputs o{out->obs,       out->final_obs ? out->final_obs : env->final_obs.data(),
                                      out->reward,    out->terminated,

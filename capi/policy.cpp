@@ -19,6 +19,8 @@
 #include "nn/policy.h"
 #include "nn/policy_file.h"
 
+#include "capi/cpu_check.h"
+
 struct hsac_policy {
     hsac::nn::PolicyFile file;
     hsac::nn::Policy pol;
@@ -49,21 +51,31 @@ void set_ok(hsac_error* err) {
     set_error(err, HSAC_OK, "");
 }
 
-// the instruction sets this build was compiled for, checked before any kernel runs
-bool cpu_supported(std::string& missing) {
-#if defined(__x86_64__) || defined(__i386__)
-    __builtin_cpu_init();
-#if defined(__AVX512F__)
-    if (!__builtin_cpu_supports("avx512f")) missing = "AVX-512F";
-#endif
-#if defined(__AVX2__)
-    if (missing.empty() && !__builtin_cpu_supports("avx2")) missing = "AVX2";
-#endif
-#if defined(__FMA__)
-    if (missing.empty() && !__builtin_cpu_supports("fma")) missing = "FMA";
-#endif
-#endif
-    return missing.empty();
+// no allocation: the last resort when building a message itself failed
+void set_error_fixed(hsac_error* err, hsac_status code, const char* msg) noexcept {
+    if (!err) return;
+    err->code = code;
+    std::snprintf(err->message, sizeof(err->message), "%s", msg);
+}
+
+// the CPU check first (before any code built for the kernels' instruction sets runs), then f; any
+// exception f lets out (out of memory while building a message) becomes an error, never a throw
+template <class R, class F>
+R guarded(hsac_error* err, R fail, F&& f) noexcept {
+    if (const char* missing = hsac::capi::cpu_missing(hsac::capi::cpu_compiled())) {
+        if (err) {
+            err->code = HSAC_ERR_CPU;
+            std::snprintf(err->message, sizeof(err->message),
+                          "this CPU lacks %s, which libhsac_policy was built for", missing);
+        }
+        return fail;
+    }
+    try {
+        return f();
+    } catch (...) {
+        set_error_fixed(err, HSAC_ERR_MEMORY, "libhsac_policy: out of memory");
+        return fail;
+    }
 }
 
 const char* activation_name(hsac::kernels::Act a) {
@@ -103,11 +115,6 @@ void probe(const hsac_policy& p, const std::string& what) {
 }
 
 hsac_policy* policy_from_bytes(std::string_view bytes, const std::string& what, hsac_error* err) {
-    std::string missing;
-    if (!cpu_supported(missing)) {
-        set_error(err, HSAC_ERR_CPU, "this CPU lacks " + missing + ", which libhsac_policy was built for");
-        return nullptr;
-    }
     try {
         auto* p = new hsac_policy;
         try {
@@ -166,6 +173,48 @@ bool workspace_fits(const hsac_policy* p, const hsac_workspace* ws, int n) {
     return p && ws && ws->owner == p && n >= 1 && n <= ws->max_batch;
 }
 
+hsac_workspace* workspace_new(const hsac_policy* p, int max_batch, hsac_error* err) {
+    if (!p || max_batch < 1 || max_batch > (1 << 20)) {
+        set_error(
+            err, HSAC_ERR_ARGUMENT,
+            !p ? "hsac_workspace_new: policy is NULL" : "hsac_workspace_new: max_batch outside [1, 2^20]");
+        return nullptr;
+    }
+    // the kernels index a batch's elements with int: rows × the widest row must fit
+    const hsac::nn::Policy& pol = p->pol;
+    const std::size_t widest =
+        std::max({std::size_t(pol.lay.C) * std::max<std::size_t>(1, pol.lay.heads.size()),
+                  std::size_t(pol.n_head), std::size_t(pol.net.max_width), std::size_t(pol.lay.n_logits)});
+    if (std::size_t(max_batch) * widest > std::size_t(1) << 30) {
+        set_error(err, HSAC_ERR_ARGUMENT,
+                  "hsac_workspace_new: max_batch × the policy's widest row exceeds 2^30");
+        return nullptr;
+    }
+    try {
+        auto* ws = new hsac_workspace;
+        ws->owner = p;
+        ws->max_batch = max_batch;
+        try {
+            const ActionLayout& L = p->pol.lay;
+            const std::size_t B = std::size_t(max_batch);
+            ws->cache = hsac::nn::policy_cache_create<float>(p->pol, max_batch);
+            ws->ad.assign(B * std::size_t(std::max(L.D, 1)), 0);
+            ws->eps.assign(B * std::size_t(std::max(L.C, 1)), 0.0f);
+            ws->uni.assign(B * std::size_t(std::max(L.D, 1)), 0.0f);
+        } catch (...) {
+            delete ws;
+            throw;
+        }
+        set_ok(err);
+        return ws;
+    } catch (const std::bad_alloc&) {
+        set_error(err, HSAC_ERR_MEMORY, "hsac_workspace_new: out of memory");
+    } catch (const std::exception& e) {
+        set_error(err, HSAC_ERR_ARGUMENT, std::string("hsac_workspace_new: ") + e.what());
+    }
+    return nullptr;
+}
+
 }  // namespace
 
 extern "C" {
@@ -175,49 +224,53 @@ const char* hsac_version(void) {
 }
 
 hsac_policy* hsac_policy_load(const char* path, hsac_error* err) {
-    if (!path) {
-        set_error(err, HSAC_ERR_ARGUMENT, "hsac_policy_load: path is NULL");
-        return nullptr;
-    }
-    const std::string what = std::string("policy file '") + path + "'";
-    std::FILE* f = std::fopen(path, "rb");
-    if (!f) {
-        set_error(err, HSAC_ERR_IO, what + ": cannot open (" + std::strerror(errno) + ")");
-        return nullptr;
-    }
-    std::string bytes;
-    try {
-        char buf[1 << 16];
-        std::size_t got;
-        while ((got = std::fread(buf, 1, sizeof(buf), f)) > 0) {
-            if (bytes.size() + got > hsac::nn::kPolicyMaxBytes) {
-                std::fclose(f);
-                set_error(err, HSAC_ERR_FORMAT, what + ": larger than a policy file can be");
-                return nullptr;
-            }
-            bytes.append(buf, got);
+    return guarded(err, static_cast<hsac_policy*>(nullptr), [&]() -> hsac_policy* {
+        if (!path) {
+            set_error(err, HSAC_ERR_ARGUMENT, "hsac_policy_load: path is NULL");
+            return nullptr;
         }
-    } catch (const std::bad_alloc&) {
+        const std::string what = std::string("policy file '") + path + "'";
+        std::FILE* f = std::fopen(path, "rb");
+        if (!f) {
+            set_error(err, HSAC_ERR_IO, what + ": cannot open (" + std::strerror(errno) + ")");
+            return nullptr;
+        }
+        std::string bytes;
+        try {
+            char buf[1 << 16];
+            std::size_t got;
+            while ((got = std::fread(buf, 1, sizeof(buf), f)) > 0) {
+                if (bytes.size() + got > hsac::nn::kPolicyMaxBytes) {
+                    std::fclose(f);
+                    set_error(err, HSAC_ERR_FORMAT, what + ": larger than a policy file can be");
+                    return nullptr;
+                }
+                bytes.append(buf, got);
+            }
+        } catch (const std::bad_alloc&) {
+            std::fclose(f);
+            set_error(err, HSAC_ERR_MEMORY, what + ": out of memory");
+            return nullptr;
+        }
+        const bool failed = std::ferror(f) != 0;
         std::fclose(f);
-        set_error(err, HSAC_ERR_MEMORY, what + ": out of memory");
-        return nullptr;
-    }
-    const bool failed = std::ferror(f) != 0;
-    std::fclose(f);
-    if (failed) {
-        set_error(err, HSAC_ERR_IO, what + ": read error (a directory?)");
-        return nullptr;
-    }
-    return policy_from_bytes(bytes, what, err);
+        if (failed) {
+            set_error(err, HSAC_ERR_IO, what + ": read error (a directory?)");
+            return nullptr;
+        }
+        return policy_from_bytes(bytes, what, err);
+    });
 }
 
 hsac_policy* hsac_policy_load_memory(const void* bytes, size_t size, hsac_error* err) {
-    if (!bytes && size) {
-        set_error(err, HSAC_ERR_ARGUMENT, "hsac_policy_load_memory: bytes is NULL");
-        return nullptr;
-    }
-    return policy_from_bytes(std::string_view(static_cast<const char*>(bytes), bytes ? size : 0),
-                             "policy bytes", err);
+    return guarded(err, static_cast<hsac_policy*>(nullptr), [&]() -> hsac_policy* {
+        if (!bytes && size) {
+            set_error(err, HSAC_ERR_ARGUMENT, "hsac_policy_load_memory: bytes is NULL");
+            return nullptr;
+        }
+        return policy_from_bytes(std::string_view(static_cast<const char*>(bytes), bytes ? size : 0),
+                                 "policy bytes", err);
+    });
 }
 
 void hsac_policy_free(hsac_policy* policy) {
@@ -246,35 +299,8 @@ hsac_status hsac_policy_info_get(const hsac_policy* p, hsac_policy_info* info) {
 }
 
 hsac_workspace* hsac_workspace_new(const hsac_policy* p, int max_batch, hsac_error* err) {
-    if (!p || max_batch < 1 || max_batch > (1 << 20)) {
-        set_error(
-            err, HSAC_ERR_ARGUMENT,
-            !p ? "hsac_workspace_new: policy is NULL" : "hsac_workspace_new: max_batch outside [1, 2^20]");
-        return nullptr;
-    }
-    try {
-        auto* ws = new hsac_workspace;
-        ws->owner = p;
-        ws->max_batch = max_batch;
-        try {
-            const ActionLayout& L = p->pol.lay;
-            const std::size_t B = std::size_t(max_batch);
-            ws->cache = hsac::nn::policy_cache_create<float>(p->pol, max_batch);
-            ws->ad.assign(B * std::size_t(std::max(L.D, 1)), 0);
-            ws->eps.assign(B * std::size_t(std::max(L.C, 1)), 0.0f);
-            ws->uni.assign(B * std::size_t(std::max(L.D, 1)), 0.0f);
-        } catch (...) {
-            delete ws;
-            throw;
-        }
-        set_ok(err);
-        return ws;
-    } catch (const std::bad_alloc&) {
-        set_error(err, HSAC_ERR_MEMORY, "hsac_workspace_new: out of memory");
-    } catch (const std::exception& e) {
-        set_error(err, HSAC_ERR_ARGUMENT, std::string("hsac_workspace_new: ") + e.what());
-    }
-    return nullptr;
+    return guarded(err, static_cast<hsac_workspace*>(nullptr),
+                   [&]() { return workspace_new(p, max_batch, err); });
 }
 
 void hsac_workspace_free(hsac_workspace* ws) {

@@ -47,7 +47,8 @@ int main(int argc, char** argv) {
     }
     hsac_env_info ei;
     hsac_env_info_get(env, &ei);
-    if (ei.obs_size != info.obs_size || ei.num_columns < info.num_columns) {
+    if (ei.obs_size != info.obs_size || ei.num_columns < info.num_columns ||
+        info.num_discrete > ei.discrete_width) {
         fprintf(stderr, "game_loop: the policy does not fit env '%s'\n", info.env);
         return 2;
     }

@@ -168,8 +168,11 @@ add_executable(capi_act_dump capi/act_dump.c)
 set_target_properties(capi_act_dump PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(capi_act_dump PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(capi_act_dump PRIVATE hsac::policy)
+add_executable(capi_make_policy capi/make_policy.cpp)
+target_link_libraries(capi_make_policy PRIVATE hsac::nn hsac_tests_warnings)
+target_include_directories(capi_make_policy PRIVATE ${PROJECT_SOURCE_DIR})
 add_test(NAME capi/onnx_export COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/capi/onnx_export.sh $<TARGET_FILE:hsac>
-                                       $<TARGET_FILE:capi_act_dump>)
+                                       $<TARGET_FILE:capi_act_dump> $<TARGET_FILE:capi_make_policy>)
 add_test(NAME capi/install_consume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/capi/install_consume.sh ${CMAKE_BINARY_DIR}
                                            ${PROJECT_SOURCE_DIR})
 # (the C API's memory safety is test_capi's fuzz case, which does run under ASan; these two train

@@ -37,8 +37,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#if defined(_WIN32)
+#if defined(_WIN32) && defined(HSAC_BUILDING)
 #define HSAC_API __declspec(dllexport)
+#elif defined(_WIN32)
+#define HSAC_API __declspec(dllimport)
 #else
 #define HSAC_API __attribute__((visibility("default")))
 #endif

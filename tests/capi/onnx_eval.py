@@ -80,6 +80,11 @@ def main():
     obs = np.fromfile(obs_path, dtype=np.float32).reshape(n, od)
     out = run(model, obs)
     ok = True
+    # every part the C API wrote must be in the graph, and nothing else
+    for part, f in (("discrete", "discrete.i32"), ("continuous", "continuous.f32"), ("normalized", "normalized.f32")):
+        if os.path.exists(os.path.join(acts, f)) != (part in out):
+            print(f"the graph's outputs {sorted(out)} do not match the C API's parts ({part})")
+            ok = False
     if "discrete" in out:
         want = np.fromfile(os.path.join(acts, "discrete.i32"), dtype=np.int32).reshape(out["discrete"].shape)
         bad = int((want != out["discrete"]).sum())

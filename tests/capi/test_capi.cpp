@@ -454,11 +454,11 @@ TEST_CASE("capi: two threads act on one policy with their own workspaces", "[cap
     const auto obs = observations(16, 9, 13);
     // what each thread must see: the single-threaded actions of the 16 states
     std::vector<std::int32_t> want(16);
+    std::vector<float> want_c(48);
     {
         hsac_workspace* ws = hsac_workspace_new(pol.p, 1, nullptr);
         for (int s = 0; s < 16; s++) {
-            float c[3];
-            const hsac_action out{&want[std::size_t(s)], c, nullptr};
+            const hsac_action out{&want[std::size_t(s)], want_c.data() + s * 3, nullptr};
             hsac_policy_act(pol.p, ws, obs.data() + s * 9, HSAC_DETERMINISTIC, 0, &out);
         }
         hsac_workspace_free(ws);
@@ -472,7 +472,7 @@ TEST_CASE("capi: two threads act on one policy with their own workspaces", "[cap
         for (long k = 0; k < acts; k++) {
             const int s = int((k + t) % 16);
             hsac_policy_act(pol.p, ws, obs.data() + s * 9, HSAC_DETERMINISTIC, 0, &out);
-            if (d != want[std::size_t(s)]) wrong++;
+            if (d != want[std::size_t(s)] || !std::equal(c, c + 3, want_c.begin() + s * 3)) wrong++;
         }
         hsac_workspace_free(ws);
     };
@@ -509,5 +509,10 @@ TEST_CASE("capi: the env API steps the registry's envs", "[capi][env]") {
     }
     REQUIRE(ended > 0);
     REQUIRE(hsac_env_step(env, nullptr, ac.data(), &out) == HSAC_ERR_ARGUMENT);
+    const std::int32_t bad[3] = {0, 3, 1};  // Platform has choices 0..2
+    REQUIRE(hsac_env_step(env, bad, ac.data(), &out) == HSAC_ERR_ARGUMENT);
+    std::vector<float> nan_ac(ac);
+    nan_ac[4] = std::nanf("");
+    REQUIRE(hsac_env_step(env, ad, nan_ac.data(), &out) == HSAC_ERR_ARGUMENT);
     hsac_env_free(env);
 }
