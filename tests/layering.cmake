@@ -12,7 +12,7 @@ set(allowed_run "kernels;nn;rl;run")
 set(allowed_envs "envs")
 # capi/: the C API's libraries over include/hsac/ ("hsac/..."); policy.cpp may use only nn and
 # kernels (checked below), env.cpp the env registry
-set(allowed_capi "kernels;nn;envs;hsac")
+set(allowed_capi "kernels;nn;envs;hsac;capi")
 # export/: other formats of a policy file (ONNX)
 set(allowed_export "kernels;nn;export")
 set(allowed_apps "kernels;nn;rl;run;research;envs;apps;perf;hsac;export")
