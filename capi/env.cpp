@@ -12,6 +12,8 @@
 
 #include "envs/registry.h"
 
+#include "capi/error.h"
+
 struct hsac_env {
     const hsac::envs::EnvInfo* info = nullptr;
     std::unique_ptr<hsac::envs::AnyBatch> batch;
@@ -21,9 +23,7 @@ struct hsac_env {
 namespace {
 
 void set_error(hsac_error* err, hsac_status code, const std::string& msg) {
-    if (!err) return;
-    err->code = code;
-    std::snprintf(err->message, sizeof(err->message), "%s", msg.c_str());
+    hsac::capi::set_error(err, code, msg.c_str());
 }
 
 hsac_env* env_new(const char* name, int n, uint64_t seed, hsac_error* err);
@@ -45,10 +45,7 @@ hsac_env* hsac_env_new(const char* name, int n, uint64_t seed, hsac_error* err) 
     try {
         return env_new(name, n, seed, err);
     } catch (...) {
-        if (err) {
-            err->code = HSAC_ERR_MEMORY;
-            std::snprintf(err->message, sizeof(err->message), "hsac_env_new: out of memory");
-        }
+        hsac::capi::set_error(err, HSAC_ERR_MEMORY, "hsac_env_new: out of memory");
         return nullptr;
     }
 }

@@ -20,6 +20,7 @@
 #include "nn/policy_file.h"
 
 #include "capi/cpu_check.h"
+#include "capi/error.h"
 
 struct hsac_policy {
     hsac::nn::PolicyFile file;
@@ -42,20 +43,11 @@ namespace {
 using hsac::nn::ActionLayout;
 
 void set_error(hsac_error* err, hsac_status code, const std::string& msg) {
-    if (!err) return;
-    err->code = code;
-    std::snprintf(err->message, sizeof(err->message), "%s", msg.c_str());
+    hsac::capi::set_error(err, code, msg.c_str());
 }
 
 void set_ok(hsac_error* err) {
-    set_error(err, HSAC_OK, "");
-}
-
-// no allocation: the last resort when building a message itself failed
-void set_error_fixed(hsac_error* err, hsac_status code, const char* msg) noexcept {
-    if (!err) return;
-    err->code = code;
-    std::snprintf(err->message, sizeof(err->message), "%s", msg);
+    hsac::capi::set_error(err, HSAC_OK, "");
 }
 
 // the CPU check first (before any code built for the kernels' instruction sets runs), then f; any
@@ -73,7 +65,7 @@ R guarded(hsac_error* err, R fail, F&& f) noexcept {
     try {
         return f();
     } catch (...) {
-        set_error_fixed(err, HSAC_ERR_MEMORY, "libhsac_policy: out of memory");
+        hsac::capi::set_error(err, HSAC_ERR_MEMORY, "libhsac_policy: out of memory");
         return fail;
     }
 }

@@ -67,7 +67,8 @@ int main(int argc, char** argv) {
         f.spec.act = hsac::kernels::Act::Tanh;
         f.spec.head_gain = 1.0f;
         f.spec.space.discrete = {3};
-        f.spec.space.continuous = {comp(2, M::PerAction, 0, 0, -1.0f, 1.0f), comp(1, M::PerAction, 1, 0, 0.0f, 5.0f),
+        f.spec.space.continuous = {comp(2, M::PerAction, 0, 0, -1.0f, 1.0f),
+                                   comp(1, M::PerAction, 1, 0, 0.0f, 5.0f),
                                    comp(1, M::PerAction, 2, 0, -3.0f, 3.0f)};
         std::mt19937 rng(3);
         std::uniform_real_distribution<float> u(-0.3f, 0.3f);
