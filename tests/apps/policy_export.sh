@@ -58,4 +58,11 @@ expect_refused "not deterministic or stochastic" "$hsac" eval --policy "$dir/p.h
 expect_refused "--out FILE is required" "$hsac" export --checkpoint "$ckpt"
 expect_refused "not a format this build writes" "$hsac" export --checkpoint "$ckpt" --out "$dir/x" --format pdf
 [ ! -e "$dir/x" ] || fail "a refused export wrote its file"
+# the ONNX export refuses the same damaged inputs, writing nothing
+expect_refused "checksum mismatch" "$hsac" export --policy "$dir/flip.hsac" --format onnx --out "$dir/x.onnx"
+expect_refused "not a hsac-policy file" "$hsac" export --policy "$ckpt" --format onnx --out "$dir/x.onnx"
+expect_refused "one of --checkpoint" "$hsac" export --format onnx --out "$dir/x.onnx"
+[ ! -e "$dir/x.onnx" ] || fail "a refused ONNX export wrote its file"
+"$hsac" export --policy "$dir/p.hsac" --format onnx --out "$dir/p.onnx" > /dev/null || fail "export onnx"
+[ -s "$dir/p.onnx" ] || fail "the ONNX export wrote nothing"
 echo "policy export: eval --checkpoint = eval --policy = the run's $want; damaged files refused"
