@@ -25,7 +25,7 @@ target_link_libraries(hsac_app PUBLIC hsac::rl hsac::run hsac::research hsac::en
 
 add_executable(hsac main.cpp)
 target_link_libraries(hsac PRIVATE hsac_app hsac_warnings)
-# `hsac bench act --policy` times the C API itself
+# bench act times the C API itself; export writes ONNX
 target_link_libraries(hsac_app PUBLIC hsac::policy hsac::export)
 set_target_properties(hsac PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS hsac RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -147,9 +147,8 @@ ActInputs act_inputs(std::uint64_t seed, int obs, int C, int D) {
 
 // validate before timing: the C API's deterministic action against the policy in double, and
 // valid stochastic actions
-bool act_validate(const hsac_policy* cp, hsac_workspace* ws, const nn::PolicyFile& f, const ActInputs& in) {
-    nn::ParamLayout layout;
-    const nn::Policy pol = nn::policy_layout(layout, f.spec);
+bool act_validate(const hsac_policy* cp, hsac_workspace* ws, const nn::PolicyFile& f, const nn::Policy& pol,
+                  const ActInputs& in) {
     const int C = pol.lay.C, D = pol.lay.D, obs = f.spec.obs;
     std::vector<double> pd(f.params.begin(), f.params.end()), sd(in.states.begin(), in.states.begin() + obs);
     auto cd = nn::policy_cache_create<double>(pol, 1);
@@ -286,6 +285,8 @@ int bench_act(int argc, char** argv, int first) {
     ActOptions o = act_options(args);
     std::string bytes, source;
     const nn::PolicyFile f = act_policy(o, args, bytes, source);
+    nn::ParamLayout layout;
+    const nn::Policy pol = nn::policy_layout(layout, f.spec);  // valid: act_policy decoded or built it
     hsac_error err{};
     hsac_policy* cp = hsac_policy_load_memory(bytes.data(), bytes.size(), &err);
     if (!cp) throw UsageError(std::string("bench act: ") + err.message);
@@ -298,7 +299,7 @@ int bench_act(int argc, char** argv, int first) {
     std::vector<float> ac(std::size_t(std::max(C, 1)) * o.batch, 0.0f);
     const hsac_action out{ad.data(), ac.data(), nullptr};
     int rc = 0;
-    if (!ws || !act_validate(cp, ws, f, in)) {
+    if (!ws || !act_validate(cp, ws, f, pol, in)) {
         rc = 1;
     } else {
         const Latency det = time_each(
@@ -314,8 +315,6 @@ int bench_act(int argc, char** argv, int first) {
             },
             o.reps, o.calls);
         // beside it, nn::policy_act on the unpacked weights (the trainer's acting path: the dot kernel)
-        nn::ParamLayout layout;
-        const nn::Policy pol = nn::policy_layout(layout, f.spec);
         auto cache = nn::policy_cache_create<float>(pol, 1);
         const Latency raw = time_each(
             [&](int k) {

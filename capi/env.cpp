@@ -22,37 +22,7 @@ struct hsac_env {
 
 namespace {
 
-void set_error(hsac_error* err, hsac_status code, const std::string& msg) {
-    hsac::capi::set_error(err, code, msg.c_str());
-}
-
-hsac_env* env_new(const char* name, int n, uint64_t seed, hsac_error* err);
-
-}  // namespace
-
-extern "C" {
-
-const char* hsac_env_names(void) {
-    try {
-        static const std::string names = hsac::envs::env_names(" ");
-        return names.c_str();
-    } catch (...) {
-        return "";
-    }
-}
-
-hsac_env* hsac_env_new(const char* name, int n, uint64_t seed, hsac_error* err) {
-    try {
-        return env_new(name, n, seed, err);
-    } catch (...) {
-        hsac::capi::set_error(err, HSAC_ERR_MEMORY, "hsac_env_new: out of memory");
-        return nullptr;
-    }
-}
-
-}  // extern "C"
-
-namespace {
+using hsac::capi::set_error;
 
 hsac_env* env_new(const char* name, int n, uint64_t seed, hsac_error* err) {
     const hsac::envs::EnvInfo* info = name ? hsac::envs::env_find(name) : nullptr;
@@ -74,7 +44,7 @@ hsac_env* env_new(const char* name, int n, uint64_t seed, hsac_error* err) {
         set_error(err, HSAC_OK, "");
         return env.release();
     } catch (const std::bad_alloc&) {
-        set_error(err, HSAC_ERR_MEMORY, "hsac_env_new: out of memory");
+        throw;  // hsac_env_new's
     } catch (const std::exception& e) {
         set_error(err, HSAC_ERR_ARGUMENT, std::string("hsac_env_new: ") + e.what());
     }
@@ -84,6 +54,24 @@ hsac_env* env_new(const char* name, int n, uint64_t seed, hsac_error* err) {
 }  // namespace
 
 extern "C" {
+
+const char* hsac_env_names(void) {
+    try {
+        static const std::string names = hsac::envs::env_names(" ");
+        return names.c_str();
+    } catch (...) {
+        return "";
+    }
+}
+
+hsac_env* hsac_env_new(const char* name, int n, uint64_t seed, hsac_error* err) {
+    try {
+        return env_new(name, n, seed, err);
+    } catch (...) {
+        set_error(err, HSAC_ERR_MEMORY, "hsac_env_new: out of memory");
+        return nullptr;
+    }
+}
 
 void hsac_env_free(hsac_env* env) {
     delete env;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdio>
+#include <string>
 
 #include "hsac/policy.h"
 
@@ -12,6 +13,10 @@ inline void set_error(hsac_error* err, hsac_status code, const char* msg) noexce
     if (!err) return;
     err->code = code;
     std::snprintf(err->message, sizeof(err->message), "%s", msg);
+}
+
+inline void set_error(hsac_error* err, hsac_status code, const std::string& msg) noexcept {
+    set_error(err, code, msg.c_str());
 }
 
 }  // namespace hsac::capi

@@ -10,10 +10,12 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <memory>
 #include <new>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "nn/policy.h"
@@ -22,32 +24,31 @@
 #include "capi/cpu_check.h"
 #include "capi/error.h"
 
+// hsac_policy_info hands out the layout's own int arrays as int32_t
+static_assert(std::is_same_v<int, std::int32_t>);
+
 struct hsac_policy {
     hsac::nn::PolicyFile file;
     hsac::nn::Policy pol;
-    std::vector<float> packed;  // nn::mlp_pack of the torso and head, once
-    std::vector<std::int32_t> choices, column_action, hidden;
-    std::string activation;
+    std::vector<float> packed;                // nn::mlp_pack of the torso and head, once
+    std::vector<std::int32_t> column_action;  // per continuous column, the owning discrete action
 };
 
 struct hsac_workspace {
     const hsac_policy* owner = nullptr;
     int max_batch = 0;
     hsac::nn::PolicyCache<float> cache;
-    std::vector<std::int32_t> ad;  // (max_batch, D)
-    std::vector<float> eps, uni;   // (max_batch, C) normals, (D, max_batch) uniforms
+    std::vector<float> eps, uni;  // (max_batch, C) normals, (D, max_batch) uniforms
 };
 
 namespace {
 
 using hsac::nn::ActionLayout;
 
-void set_error(hsac_error* err, hsac_status code, const std::string& msg) {
-    hsac::capi::set_error(err, code, msg.c_str());
-}
+using hsac::capi::set_error;
 
 void set_ok(hsac_error* err) {
-    hsac::capi::set_error(err, HSAC_OK, "");
+    set_error(err, HSAC_OK, "");
 }
 
 // the CPU check first (before any code built for the kernels' instruction sets runs), then f; any
@@ -65,7 +66,7 @@ R guarded(hsac_error* err, R fail, F&& f) noexcept {
     try {
         return f();
     } catch (...) {
-        hsac::capi::set_error(err, HSAC_ERR_MEMORY, "libhsac_policy: out of memory");
+        set_error(err, HSAC_ERR_MEMORY, "libhsac_policy: out of memory");
         return fail;
     }
 }
@@ -82,61 +83,6 @@ const char* activation_name(hsac::kernels::Act a) {
             return "tanh";
     }
     return "unknown";
-}
-
-// both modes on the zero observation must give finite outputs (weights that overflow are refused)
-void probe(const hsac_policy& p, const std::string& what) {
-    const ActionLayout& L = p.pol.lay;
-    auto cache = hsac::nn::policy_cache_create<float>(p.pol, 1);
-    const std::vector<float> obs(std::size_t(p.file.spec.obs), 0.0f);
-    const std::vector<float> eps(std::size_t(std::max(L.C, 1)), 1.0f),
-        uni(std::size_t(std::max(L.D, 1)), 0.5f);
-    std::vector<std::int32_t> ad(std::size_t(std::max(L.D, 1)));
-    std::vector<float> a(std::size_t(std::max(L.C, 1)));
-    for (bool stochastic : {false, true}) {
-        hsac::nn::policy_act(ad.data(), a.data(), cache, obs.data(), stochastic && L.C ? eps.data() : nullptr,
-                             stochastic && L.D ? uni.data() : nullptr, p.file.params.data(), p.pol, 1,
-                             p.packed.data());
-        for (int k = 0; k < L.n_logits; k++)
-            if (!std::isfinite(cache.p[k]))
-                throw std::runtime_error(what + ": its network gives non-finite probabilities");
-        for (int j = 0; j < L.C; j++)
-            if (!std::isfinite(a[std::size_t(j)]) || !std::isfinite(cache.ell[0]))
-                throw std::runtime_error(what + ": its network gives non-finite actions");
-    }
-}
-
-hsac_policy* policy_from_bytes(std::string_view bytes, const std::string& what, hsac_error* err) {
-    try {
-        auto* p = new hsac_policy;
-        try {
-            p->file = hsac::nn::policy_file_decode(bytes, what);
-            hsac::nn::ParamLayout layout;
-            p->pol = hsac::nn::policy_layout(layout, p->file.spec);
-            p->packed.resize(hsac::nn::mlp_packed_size(p->pol.net));
-            hsac::nn::mlp_pack(p->packed.data(), p->file.params.data(), p->pol.net);
-            const ActionLayout& L = p->pol.lay;
-            p->choices.assign(L.K.begin(), L.K.end());
-            p->column_action.assign(std::size_t(L.C), -1);
-            for (const hsac::nn::ActionHead& h : L.heads)
-                for (int d = 0; d < h.dims; d++) p->column_action[std::size_t(h.col + d)] = h.action;
-            p->hidden.assign(p->file.spec.hidden.begin(), p->file.spec.hidden.end());
-            p->activation = activation_name(p->file.spec.act);
-            probe(*p, what);
-        } catch (...) {
-            delete p;
-            throw;
-        }
-        set_ok(err);
-        return p;
-    } catch (const std::bad_alloc&) {
-        set_error(err, HSAC_ERR_MEMORY, what + ": out of memory");
-    } catch (const std::exception& e) {
-        set_error(err, HSAC_ERR_FORMAT, e.what());
-    } catch (...) {
-        set_error(err, HSAC_ERR_FORMAT, what + ": unreadable");
-    }
-    return nullptr;
 }
 
 // SplitMix64 (Steele, Lea, Flood 2014): the stochastic mode's noise, a function of the seed alone
@@ -161,6 +107,91 @@ struct SplitMix {
     }
 };
 
+// n rows (arguments already checked): noise, nn::policy_act on the packed weights straight into out,
+// then the finiteness checks and the clamp to the bounds
+hsac_status act_rows(const hsac_policy& p, hsac_workspace& ws, int n, const float* obs, bool stochastic,
+                     std::uint64_t seed, const hsac_action& out) {
+    const ActionLayout& L = p.pol.lay;
+    const int C = L.C, D = L.D;
+    // a non-finite observation would be hidden by a ReLU (max(NaN, 0) = 0) and acted on: refuse it
+    for (std::size_t k = 0; k < std::size_t(n) * std::size_t(p.file.spec.obs); k++)
+        if (!std::isfinite(obs[k])) return HSAC_ERR_NUMERIC;
+    if (stochastic) {
+        // row by row: C normals, then one uniform per discrete component (row 0 is a single act)
+        SplitMix rng{seed};
+        for (int r = 0; r < n; r++) {
+            for (int j = 0; j < C; j++) ws.eps[std::size_t(r) * C + j] = rng.normal();
+            for (int i = 0; i < D; i++) ws.uni[std::size_t(i) * n + r] = rng.uniform();
+        }
+    }
+    hsac::nn::policy_act(out.discrete, C > 0 ? out.continuous : nullptr, ws.cache, obs,
+                         stochastic && C > 0 ? ws.eps.data() : nullptr,
+                         stochastic && D > 0 ? ws.uni.data() : nullptr, p.file.params.data(), p.pol, n,
+                         p.packed.data());
+    // a non-finite probability or action is reported, never handed out as an action
+    bool finite = true;
+    for (std::size_t k = 0; k < std::size_t(n) * std::size_t(L.n_logits); k++)
+        finite = finite && std::isfinite(ws.cache.p[k]);
+    // mid + half·b can round past a bound by an ulp (bounds of very different magnitudes): clamp
+    for (int r = 0; r < n; r++)
+        for (int j = 0; j < C; j++) {
+            float& a = out.continuous[std::size_t(r) * C + j];
+            finite = finite && std::isfinite(a);
+            a = std::clamp(a, L.lo[std::size_t(j)], L.hi[std::size_t(j)]);
+        }
+    if (!finite) return HSAC_ERR_NUMERIC;
+    if (C > 0 && out.normalized) std::copy(ws.cache.b, ws.cache.b + std::size_t(n) * C, out.normalized);
+    return HSAC_OK;
+}
+
+// a workspace for p (arguments checked); throws std::bad_alloc
+std::unique_ptr<hsac_workspace> workspace_make(const hsac_policy& p, int max_batch) {
+    const ActionLayout& L = p.pol.lay;
+    const std::size_t B = std::size_t(max_batch);
+    auto ws = std::make_unique<hsac_workspace>();
+    ws->owner = &p;
+    ws->max_batch = max_batch;
+    ws->cache = hsac::nn::policy_cache_create<float>(p.pol, max_batch);
+    ws->eps.assign(B * std::size_t(std::max(L.C, 1)), 0.0f);
+    ws->uni.assign(B * std::size_t(std::max(L.D, 1)), 0.0f);
+    return ws;
+}
+
+// both modes on the zero observation must give finite outputs (weights that overflow are refused)
+void probe(const hsac_policy& p, const std::string& what) {
+    const auto ws = workspace_make(p, 1);
+    const ActionLayout& L = p.pol.lay;
+    const std::vector<float> obs(std::size_t(p.file.spec.obs), 0.0f);
+    std::vector<std::int32_t> ad(std::size_t(std::max(L.D, 1)));
+    std::vector<float> a(std::size_t(std::max(L.C, 1)));
+    const hsac_action out{ad.data(), a.data(), nullptr};
+    for (bool stochastic : {false, true})
+        if (act_rows(p, *ws, 1, obs.data(), stochastic, 1, out) != HSAC_OK)
+            throw std::runtime_error(what + ": its network gives non-finite outputs on the zero observation");
+}
+
+hsac_policy* policy_from_bytes(std::string_view bytes, const std::string& what, hsac_error* err) {
+    try {
+        auto p = std::make_unique<hsac_policy>();
+        p->file = hsac::nn::policy_file_decode(bytes, what);
+        hsac::nn::ParamLayout layout;
+        p->pol = hsac::nn::policy_layout(layout, p->file.spec);
+        p->packed.resize(hsac::nn::mlp_packed_size(p->pol.net));
+        hsac::nn::mlp_pack(p->packed.data(), p->file.params.data(), p->pol.net);
+        p->column_action.assign(std::size_t(p->pol.lay.C), -1);
+        for (const hsac::nn::ActionHead& h : p->pol.lay.heads)
+            for (int d = 0; d < h.dims; d++) p->column_action[std::size_t(h.col + d)] = h.action;
+        probe(*p, what);
+        set_ok(err);
+        return p.release();
+    } catch (const std::bad_alloc&) {
+        set_error(err, HSAC_ERR_MEMORY, what + ": out of memory");
+    } catch (const std::exception& e) {
+        set_error(err, HSAC_ERR_FORMAT, e.what());
+    }
+    return nullptr;
+}
+
 bool workspace_fits(const hsac_policy* p, const hsac_workspace* ws, int n) {
     return p && ws && ws->owner == p && n >= 1 && n <= ws->max_batch;
 }
@@ -182,29 +213,9 @@ hsac_workspace* workspace_new(const hsac_policy* p, int max_batch, hsac_error* e
                   "hsac_workspace_new: max_batch × the policy's widest row exceeds 2^30");
         return nullptr;
     }
-    try {
-        auto* ws = new hsac_workspace;
-        ws->owner = p;
-        ws->max_batch = max_batch;
-        try {
-            const ActionLayout& L = p->pol.lay;
-            const std::size_t B = std::size_t(max_batch);
-            ws->cache = hsac::nn::policy_cache_create<float>(p->pol, max_batch);
-            ws->ad.assign(B * std::size_t(std::max(L.D, 1)), 0);
-            ws->eps.assign(B * std::size_t(std::max(L.C, 1)), 0.0f);
-            ws->uni.assign(B * std::size_t(std::max(L.D, 1)), 0.0f);
-        } catch (...) {
-            delete ws;
-            throw;
-        }
-        set_ok(err);
-        return ws;
-    } catch (const std::bad_alloc&) {
-        set_error(err, HSAC_ERR_MEMORY, "hsac_workspace_new: out of memory");
-    } catch (const std::exception& e) {
-        set_error(err, HSAC_ERR_ARGUMENT, std::string("hsac_workspace_new: ") + e.what());
-    }
-    return nullptr;
+    auto ws = workspace_make(*p, max_batch);  // out of memory: hsac_workspace_new's guard
+    set_ok(err);
+    return ws.release();
 }
 
 }  // namespace
@@ -275,14 +286,14 @@ hsac_status hsac_policy_info_get(const hsac_policy* p, hsac_policy_info* info) {
     info->env = p->file.env.c_str();
     info->obs_size = p->file.spec.obs;
     info->num_discrete = L.D;
-    info->choices = p->choices.data();
+    info->choices = L.K.data();
     info->num_columns = L.C;
     info->low = L.lo.data();
     info->high = L.hi.data();
     info->column_action = p->column_action.data();
-    info->num_hidden = static_cast<int>(p->hidden.size());
-    info->hidden = p->hidden.data();
-    info->activation = p->activation.c_str();
+    info->num_hidden = static_cast<int>(p->file.spec.hidden.size());
+    info->hidden = p->file.spec.hidden.data();
+    info->activation = activation_name(p->file.spec.act);
     info->parameters = p->file.params.size();
     info->eval_envs = p->file.eval.envs;
     info->eval_episodes = p->file.eval.episodes;
@@ -303,40 +314,9 @@ hsac_status hsac_policy_act_batch(const hsac_policy* p, hsac_workspace* ws, int 
                                   hsac_mode mode, uint64_t seed, const hsac_action* out) {
     if (!workspace_fits(p, ws, n) || !obs || !out || (mode != HSAC_DETERMINISTIC && mode != HSAC_STOCHASTIC))
         return HSAC_ERR_ARGUMENT;
-    const ActionLayout& L = p->pol.lay;
-    const int C = L.C, D = L.D;
-    if ((D > 0 && !out->discrete) || (C > 0 && !out->continuous)) return HSAC_ERR_ARGUMENT;
-    // a non-finite observation would be hidden by a ReLU (max(NaN, 0) = 0) and acted on: refuse it
-    for (std::size_t k = 0; k < std::size_t(n) * std::size_t(p->file.spec.obs); k++)
-        if (!std::isfinite(obs[k])) return HSAC_ERR_NUMERIC;
-    const bool stochastic = mode == HSAC_STOCHASTIC;
-    if (stochastic) {
-        // row by row: C normals, then one uniform per discrete component (row 0 is a single act)
-        SplitMix rng{seed};
-        for (int r = 0; r < n; r++) {
-            for (int j = 0; j < C; j++) ws->eps[std::size_t(r) * C + j] = rng.normal();
-            for (int i = 0; i < D; i++) ws->uni[std::size_t(i) * n + r] = rng.uniform();
-        }
-    }
-    float* a_env = C > 0 ? out->continuous : nullptr;
-    hsac::nn::policy_act(ws->ad.data(), a_env, ws->cache, obs, stochastic && C > 0 ? ws->eps.data() : nullptr,
-                         stochastic && D > 0 ? ws->uni.data() : nullptr, p->file.params.data(), p->pol, n,
-                         p->packed.data());
-    for (std::size_t k = 0; k < std::size_t(n) * std::size_t(D); k++) out->discrete[k] = ws->ad[k];
-    // a non-finite probability or action is reported, never handed out as an action
-    bool finite = true;
-    for (std::size_t k = 0; k < std::size_t(n) * std::size_t(L.n_logits); k++)
-        finite = finite && std::isfinite(ws->cache.p[k]);
-    // mid + half·b can round past a bound by an ulp (bounds of very different magnitudes): clamp
-    for (int r = 0; r < n; r++)
-        for (int j = 0; j < C; j++) {
-            float& a = out->continuous[std::size_t(r) * C + j];
-            finite = finite && std::isfinite(a);
-            a = std::clamp(a, L.lo[std::size_t(j)], L.hi[std::size_t(j)]);
-        }
-    if (!finite) return HSAC_ERR_NUMERIC;
-    if (C > 0 && out->normalized) std::copy(ws->cache.b, ws->cache.b + std::size_t(n) * C, out->normalized);
-    return HSAC_OK;
+    if ((p->pol.lay.D > 0 && !out->discrete) || (p->pol.lay.C > 0 && !out->continuous))
+        return HSAC_ERR_ARGUMENT;
+    return act_rows(*p, *ws, n, obs, mode == HSAC_STOCHASTIC, seed, *out);
 }
 
 hsac_status hsac_policy_act(const hsac_policy* p, hsac_workspace* ws, const float* obs, hsac_mode mode,

@@ -177,26 +177,20 @@ constexpr auto kFwdWideTiles = make_fwd_wide_tiles(std::make_integer_sequence<in
 inline void forward_panels(float* y, const float* x, const float* panel, std::ptrdiff_t pstride, int np,
                            const float* b, int B, int I, int O, int o0, int k0, int kc, Act act) {
     const bool first = k0 == 0, last = k0 + kc == I;
+    // rows [r0, r0 + rows) × `width` panels from panel p, with the tile for that shape
+    auto tile = [&](FwdTile t, int r0, int p, int width) {
+        const int op = o0 + p * kNR;
+        t(y + off(r0, O) + op, O, x + off(r0, I) + k0, I, panel + p * pstride, pstride, kc,
+          b ? b + op : nullptr, std::min(width * kNR, O - op), first, last, act);
+    };
     int r0 = 0;
     for (; r0 + kMR <= B; r0 += kMR)
-        for (int p = 0; p < np; p++) {
-            const int op = o0 + p * kNR;
-            kFwdTiles[kMR - 1](y + off(r0, O) + op, O, x + off(r0, I) + k0, I, panel + p * pstride, pstride,
-                               kc, b ? b + op : nullptr, std::min(kNR, O - op), first, last, act);
-        }
+        for (int p = 0; p < np; p++) tile(kFwdTiles[kMR - 1], r0, p, 1);
     if (r0 == B) return;
     const int rows = B - r0, wide = np_for(rows);
     int p = 0;
-    for (; p + wide <= np; p += wide) {
-        const int op = o0 + p * kNR;
-        kFwdWideTiles[rows - 1](y + off(r0, O) + op, O, x + off(r0, I) + k0, I, panel + p * pstride, pstride,
-                                kc, b ? b + op : nullptr, std::min(wide * kNR, O - op), first, last, act);
-    }
-    for (; p < np; p++) {
-        const int op = o0 + p * kNR;
-        kFwdTiles[rows - 1](y + off(r0, O) + op, O, x + off(r0, I) + k0, I, panel + p * pstride, pstride, kc,
-                            b ? b + op : nullptr, std::min(kNR, O - op), first, last, act);
-    }
+    for (; p + wide <= np; p += wide) tile(kFwdWideTiles[rows - 1], r0, p, wide);
+    for (; p < np; p++) tile(kFwdTiles[rows - 1], r0, p, 1);
 }
 
 void forward_packed_from_w(float* y, const float* x, const float* w, const float* b, int B, int I, int O,

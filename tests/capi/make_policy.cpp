@@ -9,21 +9,13 @@
 
 #include "nn/policy.h"
 #include "nn/policy_file.h"
+#include "tests/support/action_space.h"
 
 namespace hn = hsac::nn;
 
 namespace {
 
-hn::ContinuousComponent comp(int dims, hn::ContinuousMode mode, int action, int flows, float lo, float hi) {
-    hn::ContinuousComponent c;
-    c.dims = dims;
-    c.mode = mode;
-    c.action = action;
-    c.flows = flows;
-    c.lo.assign(std::size_t(dims), lo);
-    c.hi.assign(std::size_t(dims), hi);
-    return c;
-}
+using hsac::test::comp;
 
 bool write(const std::string& dir, const std::string& name, hn::PolicyFile f, unsigned seed) {
     hn::ParamLayout layout;

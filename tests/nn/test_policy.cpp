@@ -6,6 +6,7 @@
 #include "kernels/categorical.h"
 #include "nn/critic.h"
 #include "nn/policy.h"
+#include "tests/support/action_space.h"
 #include "tests/support/catch.h"
 #include "tests/support/gradcheck.h"
 #include "tests/support/numeric.h"
@@ -19,17 +20,7 @@ namespace {
 
 constexpr int kObs = 4;
 
-hn::ContinuousComponent comp(int dims, Mode mode = Mode::Independent, int action = -1, int flows = 0,
-                             float lo = -1.0f, float hi = 1.0f) {
-    hn::ContinuousComponent c;
-    c.dims = dims;
-    c.mode = mode;
-    c.action = action;
-    c.flows = flows;
-    c.lo.assign(std::size_t(dims), lo);
-    c.hi.assign(std::size_t(dims), hi);
-    return c;
-}
+using hsac::test::comp;
 
 hn::PolicySpec tiny_policy(const hn::ActionSpace& space) {
     hn::PolicySpec ps;
