@@ -133,22 +133,23 @@ set_tests_properties(envs/hsac_replay_rejects_truncated_file PROPERTIES
 # resumes to the same result as an uninterrupted one
 add_test(NAME apps/cli_errors COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/cli_errors.sh $<TARGET_FILE:hsac>)
 add_test(NAME apps/kill_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/kill_resume.sh $<TARGET_FILE:hsac>)
-set_tests_properties(apps/kill_resume PROPERTIES TIMEOUT 600)
+set_tests_properties(apps/kill_resume PROPERTIES TIMEOUT 600 LABELS e2e)
 # run directories that cannot lose work or lie (issue 13): config.json reproduces its run, --resume
 # records a changed budget, --stop-at and killed default runs resume, no stale temporaries, budget
 # warnings, plain progress lines on a pipe
 add_test(NAME apps/run_dirs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/run_dirs.sh $<TARGET_FILE:hsac>)
-set_tests_properties(apps/run_dirs PROPERTIES TIMEOUT 600)
+set_tests_properties(apps/run_dirs PROPERTIES TIMEOUT 600 LABELS e2e)
 # hsac sweep end to end: a tiny three-seed sweep, a rerun that trains nothing, a lost summary that
 # retrains one seed, a partial seed that resumes, a failing seed, and refused input (exit 2)
 add_test(NAME apps/registry_env COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/registry_env.sh $<TARGET_FILE:hsac>)
 add_test(NAME apps/policy_export COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/policy_export.sh $<TARGET_FILE:hsac>)
+set_tests_properties(apps/registry_env apps/policy_export PROPERTIES LABELS e2e)
 # 20 SIGKILLs at random moments, resumed each time: the run directory equals an uninterrupted run's.
 # A process timing test: too slow under the sanitizers (the asan preset skips the nosan label)
 add_test(NAME apps/kill_anywhere COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/kill_anywhere.sh $<TARGET_FILE:hsac> 20 1)
-set_tests_properties(apps/kill_anywhere PROPERTIES LABELS nosan)
+set_tests_properties(apps/kill_anywhere PROPERTIES LABELS "nosan;e2e")
 add_test(NAME apps/sweep COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep.sh $<TARGET_FILE:hsac>)
-set_tests_properties(apps/sweep PROPERTIES TIMEOUT 600)
+set_tests_properties(apps/sweep PROPERTIES TIMEOUT 600 LABELS e2e)
 
 # capi/: the C API from C++ (policy files from nn/, compared with nn::policy_act); the two-thread case
 # carries the tsan label
@@ -177,4 +178,4 @@ add_test(NAME capi/install_consume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/capi/inst
                                            ${PROJECT_SOURCE_DIR})
 # (the C API's memory safety is test_capi's fuzz case, which does run under ASan; these two train
 # Platform twice, minutes in the asan preset's Debug build)
-set_tests_properties(capi/install_consume capi/onnx_export PROPERTIES LABELS nosan TIMEOUT 300)
+set_tests_properties(capi/install_consume capi/onnx_export PROPERTIES LABELS "nosan;e2e" TIMEOUT 300)
