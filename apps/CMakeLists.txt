@@ -14,6 +14,7 @@ add_library(hsac_app STATIC
     bench_act.cpp
     bench_update.cpp
     cmd_replay.cpp
+    cmd_rollout.cpp
     cmd_toy.cpp
     svg.cpp
     plot.cpp

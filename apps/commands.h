@@ -12,5 +12,6 @@ int cmd_replay(int argc, char** argv, int first);
 int cmd_toy(int argc, char** argv, int first);
 int cmd_sweep(int argc, char** argv, int first);
 int cmd_plot(int argc, char** argv, int first);
+int cmd_rollout(int argc, char** argv, int first);
 
 }  // namespace hsac::apps

@@ -41,6 +41,9 @@ struct EnvInfo {
     std::optional<RefEnv> reference;             // the recorded trajectories `hsac replay` checks it against
     std::span<const PublishedResult> published;  // success rate (or return) of published agents
     std::unique_ptr<AnyBatch> (*create)(int n, std::uint64_t seed);  // training envs from (seed, env id)
+    // a hand-written controller (`hsac rollout --policy heuristic`), or null: one env's action row in
+    // the learner's units (discrete: max(D, 1) choices, params: C columns in [−1, 1]) from its observation
+    void (*heuristic)(std::int32_t* discrete, float* params, const float* obs) = nullptr;
 };
 
 // every environment, in the registry's order

@@ -182,6 +182,16 @@ struct ReplayRng {
     bool all_consumed_cleanly() const { return pos == n && exhausted == 0 && kind_errors == 0; }
 };
 
+// specs/box2d.md §0's deterministic test source: every uniform returns the middle of its range,
+// random_sample 0.5, normals 0
+struct MidpointRng {
+    double normal(double) { return 0.0; }
+
+    double uniform(double lo, double hi) { return lo + (hi - lo) * 0.5; }
+
+    double random_sample() { return 0.5; }
+};
+
 inline ReplayRng replay_rng(const std::vector<Draw>& d) {
     return ReplayRng{d.data(), d.size()};
 }

@@ -81,6 +81,7 @@ add_executable(test_envs
     envs/test_platform.cpp
     envs/test_rng.cpp
     envs/test_reference_fuzz.cpp
+    envs/test_lunar.cpp
 )
 target_link_libraries(test_envs PRIVATE hsac::envs Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_envs PRIVATE ${PROJECT_SOURCE_DIR})
