@@ -18,8 +18,7 @@ struct Bench {
 
 constexpr Bench kBenches[] = {
     {"dense", "dense layer forward/backward: ours vs Eigen, OpenBLAS, libxsmm (GFLOP/s)", bench_dense},
-    {"env", "environment steps/s with random actions, any registered env (batched, threaded)",
-     bench_env},
+    {"env", "environment steps/s with random actions, any registered env (batched, threaded)", bench_env},
     {"act", "single-state action selection latency: deterministic and stochastic (us per call)", bench_act},
     {"update", "learner updates/s, GFLOP/s and % of peak (critic + actor + temperatures + Polyak)",
      bench_update},

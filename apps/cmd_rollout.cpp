@@ -16,14 +16,16 @@
 namespace hsac::apps {
 
 int cmd_rollout(int argc, char** argv, int first) {
-    Args args("rollout",
-              {{"env", "NAME", "environment (" + envs::env_names() + ")", envs::env_default().name},
-               {"policy", "WHAT", "heuristic (the env's controller), random (uniform actions) or noop", "heuristic"},
-               {"episodes", "N", "episodes", "1000"},
-               {"seed", "S", "seed of the envs' streams (and of the random policy)", "0"},
-               {"envs", "N", "environments stepped together (the episodes are spread evenly over them)", "16"},
-               {"json", "", "print one JSON object as the last line"}},
-              argc, argv, first);
+    Args args(
+        "rollout",
+        {{"env", "NAME", "environment (" + envs::env_names() + ")", envs::env_default().name},
+         {"policy", "WHAT", "heuristic (the env's controller), random (uniform actions) or noop",
+          "heuristic"},
+         {"episodes", "N", "episodes", "1000"},
+         {"seed", "S", "seed of the envs' streams (and of the random policy)", "0"},
+         {"envs", "N", "environments stepped together (the episodes are spread evenly over them)", "16"},
+         {"json", "", "print one JSON object as the last line"}},
+        argc, argv, first);
     if (args.help()) {
         std::printf("%s", args.usage("Runs a fixed policy for N episodes and prints the return, length and\n"
                                      "outcome statistics (success, other terminations, time limit).")
@@ -32,7 +34,8 @@ int cmd_rollout(int argc, char** argv, int first) {
     }
     const std::string name = args.str("env", envs::env_default().name);
     const envs::EnvInfo* env = envs::env_find(name);
-    if (!env) throw UsageError("rollout: unknown environment '" + name + "' (known: " + envs::env_names() + ")");
+    if (!env)
+        throw UsageError("rollout: unknown environment '" + name + "' (known: " + envs::env_names() + ")");
     const std::string pname = args.str("policy", "heuristic");
     envs::RolloutPolicy policy;
     if (!envs::rollout_policy_parse(pname, policy))
@@ -48,11 +51,12 @@ int cmd_rollout(int argc, char** argv, int first) {
     const int n = static_cast<int>(args.integer("envs", 16, 1, 4096));
     const envs::RolloutStats s = envs::rollout(*env, policy, episodes, seed, n);
     const char* label = env->success_label ? env->success_label : "success";
-    std::printf("%s, %s policy, %ld episodes (seed %llu, %d envs): return %.3f +- %.3f (sd; sem %.3f), "
-                "[%.3f, %.3f]; length %.1f +- %.1f; %s %.4f, other terminations %.4f, time limit %.4f\n",
-                name.c_str(), pname.c_str(), s.episodes, static_cast<unsigned long long>(seed), n, s.return_mean,
-                s.return_std, s.return_std / std::sqrt(double(s.episodes)), s.return_min, s.return_max,
-                s.length_mean, s.length_std, label, s.success, s.terminated, s.truncated);
+    std::printf(
+        "%s, %s policy, %ld episodes (seed %llu, %d envs): return %.3f +- %.3f (sd; sem %.3f), "
+        "[%.3f, %.3f]; length %.1f +- %.1f; %s %.4f, other terminations %.4f, time limit %.4f\n",
+        name.c_str(), pname.c_str(), s.episodes, static_cast<unsigned long long>(seed), n, s.return_mean,
+        s.return_std, s.return_std / std::sqrt(double(s.episodes)), s.return_min, s.return_max, s.length_mean,
+        s.length_std, label, s.success, s.terminated, s.truncated);
     if (args.flag("json")) {
         const nlohmann::json j = {{"env", name},
                                   {"policy", pname},

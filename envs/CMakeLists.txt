@@ -12,10 +12,11 @@ add_library(hsac_envs STATIC
     rollout.cpp
     rng.cpp
     spec.cpp
+    walker.cpp
 )
 add_library(hsac::envs ALIAS hsac_envs)
 target_include_directories(hsac_envs PUBLIC ${PROJECT_SOURCE_DIR})
-# Box2D 2.4.1 for the lander (specs/box2d.md); private: no Box2D type appears in an envs/ header
+# Box2D 2.4.1 for the lander and the walker (specs/box2d.md); private: no Box2D type appears in an envs/ header
 target_link_libraries(hsac_envs PRIVATE OpenSSL::Crypto box2d::box2d hsac_warnings)
 # errno from libm is never read: sqrt becomes one instruction; IEEE results are unchanged (no fast-math)
 target_compile_options(hsac_envs PRIVATE -fno-math-errno)

@@ -1,9 +1,9 @@
 #include "envs/lunar.h"
 
-#include <box2d/box2d.h>
-
 #include <algorithm>
 #include <cmath>
+
+#include <box2d/box2d.h>
 
 #include "envs/registry.h"
 #include "envs/rng.h"
@@ -46,7 +46,9 @@ struct LunarWorld final : b2ContactListener {
     double prev_shaping = 0;
 
     LunarWorld() { world.SetContactListener(this); }
+
     ~LunarWorld() override { world.SetContactListener(nullptr); }
+
     LunarWorld(const LunarWorld&) = delete;
     LunarWorld& operator=(const LunarWorld&) = delete;
 
@@ -282,8 +284,8 @@ LunarFacts lunar_facts(const LunarState& s) {
     return f;
 }
 
-#define HSAC_LUNAR_INSTANTIATE(R)                                \
-    template void lunar_reset<R>(LunarState&, R&);               \
+#define HSAC_LUNAR_INSTANTIATE(R)                  \
+    template void lunar_reset<R>(LunarState&, R&); \
     template LunarStepResult lunar_step<R>(LunarState&, R&, const double*);
 HSAC_LUNAR_INSTANTIATE(StreamRng)
 HSAC_LUNAR_INSTANTIATE(ReplayRng)
@@ -294,8 +296,9 @@ HSAC_ENV_BATCH_INSTANTIATE(LunarTask, StreamRng)
 
 namespace {
 
-// the heuristic controller behind `hsac rollout --policy heuristic` (learner units = env units here)
-void lunar_heuristic_row(std::int32_t* discrete, float* params, const float* obs) {
+// the heuristic controller behind `hsac rollout --policy heuristic` (stateless; learner units = env
+// units here)
+void lunar_heuristic_act(void*, std::int32_t* discrete, float* params, const float* obs) {
     discrete[0] = 0;
     double a[2];
     lunar_heuristic(a, obs);
@@ -303,14 +306,16 @@ void lunar_heuristic_row(std::int32_t* discrete, float* params, const float* obs
     params[1] = static_cast<float>(a[1]);
 }
 
+constexpr EnvHeuristic kLunarHeuristic = {[](void*) {}, &lunar_heuristic_act};
+
 // rl-baselines3-zoo's SAC settings for LunarLanderContinuous (specs/box2d.md §6.2): 500k env steps,
 // one update per step after 10,000 random steps, batch 256, γ 0.99, τ 0.01, Adam 7.3e-4 (the zoo
 // decays it linearly to 0; held constant here), learned temperature from 1 with target −dim(A);
 // "default" is the same on 2x256 networks, "zoo" on the zoo's 400x300
-#define HSAC_LUNAR_ZOO                                                                                   \
+#define HSAC_LUNAR_ZOO                                                                                     \
     "gamma=0.99 tau=0.01 lr_actor=0.00073 lr_critic=0.00073 lr_alpha=0.00073 grad_clip=0 multipass=false " \
-    "init_alpha_c=1 target_entropy_c=1 num_envs=1 total_env_steps=500000 warmup_steps=10000 "            \
-    "learning_starts=10000 batch=256 buffer=1000000 eval_every=10000 eval_episodes=10 "                  \
+    "init_alpha_c=1 target_entropy_c=1 num_envs=1 total_env_steps=500000 warmup_steps=10000 "              \
+    "learning_starts=10000 batch=256 buffer=1000000 eval_every=10000 eval_episodes=10 "                    \
     "final_eval_episodes=100 eval_envs=10 "
 constexpr EnvPreset kLunarPresets[] = {
     {"default", "the zoo's SAC settings on 2x256 networks: 500,000 env steps, batch 256",
@@ -323,17 +328,18 @@ constexpr EnvPreset kLunarPresets[] = {
 }  // namespace
 
 const EnvInfo& lunar_env_info() {
-    static const EnvInfo info = {"lunar",
-                                 "LunarLanderContinuous-v3 (Gymnasium 1.4.0 on Box2D 2.4.1): land on the pad, "
-                                 "main and side engines",
-                                 &kLunarSpec,
-                                 1.0,
-                                 "P(landed)",
-                                 kLunarPresets,
-                                 std::nullopt,
-                                 {},
-                                 &any_batch_create<LunarTask>,
-                                 &lunar_heuristic_row};
+    static const EnvInfo info = {
+        "lunar",
+        "LunarLanderContinuous-v3 (Gymnasium 1.4.0 on Box2D 2.4.1): land on the pad, "
+        "main and side engines",
+        &kLunarSpec,
+        1.0,
+        "P(landed)",
+        kLunarPresets,
+        std::nullopt,
+        {},
+        &any_batch_create<LunarTask>,
+        &kLunarHeuristic};
     return info;
 }
 

@@ -73,6 +73,7 @@ struct LunarFacts {
     int moon_fixtures;
     bool lander_awake;
 };
+
 LunarFacts lunar_facts(const LunarState& s);
 
 // the task of EnvBatch (envs/batch.h)

@@ -4,6 +4,7 @@
 // envs/registry.cpp; nothing in apps/ names an env.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -31,6 +32,17 @@ struct PublishedResult {
     double mean, ci95;
 };
 
+// a hand-written controller (`hsac rollout --policy heuristic`) with per-env state of at most
+// kHeuristicStateBytes (the walker's gait machine)
+inline constexpr std::size_t kHeuristicStateBytes = 64;
+
+struct EnvHeuristic {
+    void (*begin)(void* state);  // a new episode starts (the storage is max-aligned)
+    // one env's action row in the learner's units (discrete: max(D, 1) choices, params: C columns in
+    // [−1, 1]) from the observation it is to act on
+    void (*act)(void* state, std::int32_t* discrete, float* params, const float* obs);
+};
+
 struct EnvInfo {
     const char* name;  // what --env takes
     const char* help;  // one line for `hsac --help` and `hsac train --help`
@@ -41,9 +53,7 @@ struct EnvInfo {
     std::optional<RefEnv> reference;             // the recorded trajectories `hsac replay` checks it against
     std::span<const PublishedResult> published;  // success rate (or return) of published agents
     std::unique_ptr<AnyBatch> (*create)(int n, std::uint64_t seed);  // training envs from (seed, env id)
-    // a hand-written controller (`hsac rollout --policy heuristic`), or null: one env's action row in
-    // the learner's units (discrete: max(D, 1) choices, params: C columns in [−1, 1]) from its observation
-    void (*heuristic)(std::int32_t* discrete, float* params, const float* obs) = nullptr;
+    const EnvHeuristic* heuristic = nullptr;                         // a hand-written controller, or null
 };
 
 // every environment, in the registry's order

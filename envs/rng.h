@@ -110,6 +110,12 @@ struct StreamRng {
 
     double uniform(double lo, double hi) { return lo + (hi - lo) * next_double(); }
 
+    // an integer in [lo, hi) (numpy's Generator.integers semantics; not its bit stream)
+    std::int64_t integers(std::int64_t lo, std::int64_t hi) {
+        const std::int64_t k = lo + static_cast<std::int64_t>(next_double() * static_cast<double>(hi - lo));
+        return k < hi ? k : hi - 1;
+    }
+
     double normal(double sigma) { return 0.0 + sigma * gauss_draw(); }
 
     // standard normal (ziggurat): the rectangle test inline, the rare wedge and tail out of line
@@ -148,7 +154,8 @@ inline double StreamRng::gauss_draw() {
 // stream `id` of `seed` (e.g. id = env index), with its counter at 0
 StreamRng stream_rng(std::uint64_t seed, std::uint64_t id);
 
-// one recorded draw: kind 'N' (normal), 'U' (uniform) or 'R' (random_sample) and its returned value
+// one recorded draw: kind 'N' (normal), 'U' (uniform), 'R' (random_sample) or 'I' (integers) and its
+// returned value
 struct Draw {
     char kind;
     double value;
@@ -178,16 +185,20 @@ struct ReplayRng {
 
     double random_sample() { return take('R'); }
 
+    std::int64_t integers(std::int64_t, std::int64_t) { return static_cast<std::int64_t>(take('I')); }
+
     // every recorded draw consumed, none requested beyond them, all of the right kind
     bool all_consumed_cleanly() const { return pos == n && exhausted == 0 && kind_errors == 0; }
 };
 
 // specs/box2d.md §0's deterministic test source: every uniform returns the middle of its range,
-// random_sample 0.5, normals 0
+// integers their low end, random_sample 0.5, normals 0
 struct MidpointRng {
     double normal(double) { return 0.0; }
 
     double uniform(double lo, double hi) { return lo + (hi - lo) * 0.5; }
+
+    std::int64_t integers(std::int64_t lo, std::int64_t) { return lo; }
 
     double random_sample() { return 0.5; }
 };

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -12,14 +13,19 @@
 namespace hsac::envs {
 
 bool rollout_policy_parse(std::string_view name, RolloutPolicy& out) {
-    if (name == "heuristic") out = RolloutPolicy::Heuristic;
-    else if (name == "random") out = RolloutPolicy::Random;
-    else if (name == "noop") out = RolloutPolicy::Noop;
-    else return false;
+    if (name == "heuristic")
+        out = RolloutPolicy::Heuristic;
+    else if (name == "random")
+        out = RolloutPolicy::Random;
+    else if (name == "noop")
+        out = RolloutPolicy::Noop;
+    else
+        return false;
     return true;
 }
 
-RolloutStats rollout(const EnvInfo& env, RolloutPolicy policy, long episodes, std::uint64_t seed, int num_envs) {
+RolloutStats rollout(const EnvInfo& env, RolloutPolicy policy, long episodes, std::uint64_t seed,
+                     int num_envs) {
     if (episodes < 1 || num_envs < 1) throw std::invalid_argument("rollout: episodes and envs must be >= 1");
     if (policy == RolloutPolicy::Heuristic && !env.heuristic)
         throw std::invalid_argument(std::string("rollout: ") + env.name + " has no heuristic controller");
@@ -39,6 +45,15 @@ RolloutStats rollout(const EnvInfo& env, RolloutPolicy policy, long episodes, st
     lengths.reserve(std::size_t(episodes));
     long success = 0, terminated = 0, truncated = 0, steps = 0;
     StreamRng prng = stream_rng(seed, 0x726f6c6c6f7574ull);  // "rollout"
+
+    // the controller's state per env, restarted with each episode
+    struct alignas(std::max_align_t) Slot {
+        unsigned char bytes[kHeuristicStateBytes];
+    };
+
+    std::vector<Slot> ctl(static_cast<std::size_t>(n));
+    if (policy == RolloutPolicy::Heuristic)
+        for (Slot& c : ctl) env.heuristic->begin(c.bytes);
     batch->reset_range(0, n, buf.obs.data());
     const BatchOutputs out = buf.view();
     for (long active = n; active > 0;) {
@@ -48,7 +63,7 @@ RolloutStats rollout(const EnvInfo& env, RolloutPolicy policy, long episodes, st
             float* p = ap.data() + std::size_t(i) * np;
             switch (policy) {
                 case RolloutPolicy::Heuristic:
-                    env.heuristic(d, p, buf.obs.data() + std::size_t(i) * od);
+                    env.heuristic->act(ctl[std::size_t(i)].bytes, d, p, buf.obs.data() + std::size_t(i) * od);
                     break;
                 case RolloutPolicy::Random:
                     for (int c = 0; c < spec.action.num_discrete; c++)
@@ -67,13 +82,17 @@ RolloutStats rollout(const EnvInfo& env, RolloutPolicy policy, long episodes, st
             len[std::size_t(i)]++;
             const bool term = buf.terminated[std::size_t(i)] != 0, trunc = buf.truncated[std::size_t(i)] != 0;
             if (!term && !trunc) continue;
-            if (buf.success[std::size_t(i)]) success++;
-            else if (term) terminated++;
-            else truncated++;
+            if (buf.success[std::size_t(i)])
+                success++;
+            else if (term)
+                terminated++;
+            else
+                truncated++;
             returns.push_back(ret[std::size_t(i)]);
             lengths.push_back(double(len[std::size_t(i)]));
             ret[std::size_t(i)] = 0;
             len[std::size_t(i)] = 0;
+            if (policy == RolloutPolicy::Heuristic) env.heuristic->begin(ctl[std::size_t(i)].bytes);
             if (++done[std::size_t(i)] == quota[std::size_t(i)]) active--;
         }
     }

@@ -32,6 +32,7 @@ struct RolloutStats {
 // runs `episodes` episodes of `policy` on `num_envs` envs of `env` seeded with `seed` (the random
 // policy draws from its own stream of the same seed). Throws std::invalid_argument for a heuristic
 // the env does not have, or counts below 1.
-RolloutStats rollout(const EnvInfo& env, RolloutPolicy policy, long episodes, std::uint64_t seed, int num_envs);
+RolloutStats rollout(const EnvInfo& env, RolloutPolicy policy, long episodes, std::uint64_t seed,
+                     int num_envs);
 
 }  // namespace hsac::envs

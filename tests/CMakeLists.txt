@@ -82,12 +82,16 @@ add_executable(test_envs
     envs/test_rng.cpp
     envs/test_reference_fuzz.cpp
     envs/test_lunar.cpp
+    envs/test_walker.cpp
 )
 target_link_libraries(test_envs PRIVATE hsac::envs Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_envs PRIVATE ${PROJECT_SOURCE_DIR})
 # the reference trajectories travel with the repository (a copy of ../shared/reference/*.csv)
 target_compile_definitions(test_envs PRIVATE HSAC_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/reference")
-catch_discover_tests(test_envs TEST_PREFIX "envs/")
+# the Box2D ports' distribution checks over hundreds of episodes (tag [dist]) are end-to-end weight:
+# dev preset only, like the training scripts
+catch_discover_tests(test_envs TEST_PREFIX "envs/" TEST_SPEC "~[dist]")
+catch_discover_tests(test_envs TEST_PREFIX "envs/" TEST_SPEC "[dist]" PROPERTIES LABELS e2e)
 
 # run/: the run library on its own (files, CSV, checkpoints, metrics.csv, the lock, sweep plan and
 # statistics), without apps/ or any env

@@ -28,11 +28,13 @@ std::vector<std::string> split(const std::string& line, char sep) {
     std::string cur;
     bool quoted = false;
     for (char c : line) {
-        if (c == '"') quoted = !quoted;
+        if (c == '"')
+            quoted = !quoted;
         else if (c == sep && !quoted) {
             out.push_back(cur);
             cur.clear();
-        } else cur += c;
+        } else
+            cur += c;
     }
     out.push_back(cur);
     return out;
@@ -138,7 +140,8 @@ TEST_CASE("lunar: masses, inertias, joints, terrain and spaces are the original'
     CHECK(sp.max_episode_steps == 1000);
     CHECK(sp.action.num_discrete == 0);
     CHECK(he::action_param_columns(sp.action) == 2);
-    CHECK((sp.action.low[0] == -1 && sp.action.high[0] == 1 && sp.action.low[1] == -1 && sp.action.high[1] == 1));
+    CHECK((sp.action.low[0] == -1 && sp.action.high[0] == 1 && sp.action.low[1] == -1 &&
+           sp.action.high[1] == 1));
     // the reset consumed 12 terrain, 2 push and the internal step's 2 dispersion draws
     std::vector<he::Draw> draws(16, he::Draw{'U', 0.0});
     for (int i = 0; i < 12; i++) draws[std::size_t(i)].value = 3.3333333333333335;
@@ -272,18 +275,19 @@ TEST_CASE("lunar: the original's logged draws give its terrain, push and flight 
                 hret += r.reward;
                 done = r.terminated;
             }
-            INFO("closed loop: return " << hret << " in " << steps << " steps, the original " << ref_ret << " in "
-                                        << rows.size() - 1);
+            INFO("closed loop: return " << hret << " in " << steps << " steps, the original " << ref_ret
+                                        << " in " << rows.size() - 1);
             CHECK_THAT(hret, WithinAbs(ref_ret, 10.0));
         }
     }
 }
 
-TEST_CASE("lunar: heuristic, random and no-op distributions over 1000 episodes (specs §7.5)", "[lunar]") {
+TEST_CASE("lunar: heuristic, random and no-op distributions over 1000 episodes (specs §7.5)",
+          "[lunar][dist]") {
     const he::EnvInfo& env = he::env_get("lunar");
     const he::RolloutStats h = he::rollout(env, he::RolloutPolicy::Heuristic, 1000, 1, 16);
-    INFO("heuristic: " << h.return_mean << " +- " << h.return_std << ", length " << h.length_mean << ", landed "
-                       << h.success);
+    INFO("heuristic: " << h.return_mean << " +- " << h.return_std << ", length " << h.length_mean
+                       << ", landed " << h.success);
     CHECK(h.episodes == 1000);
     CHECK(h.return_mean >= 278);
     CHECK(h.return_mean <= 290);
@@ -337,4 +341,3 @@ TEST_CASE("lunar: a batch checkpoint mid-episode resumes to the same steps", "[l
         REQUIRE(ba.reward == bb.reward);
     }
 }
-
