@@ -5,12 +5,16 @@
 
 #include <box2d/box2d.h>
 
+#include "envs/box2d_util.h"
 #include "envs/registry.h"
 #include "envs/rng.h"
 
 namespace hsac::envs {
 
 namespace {
+
+using box2d::clip;
+using box2d::vec;
 
 // specs/box2d.md §1 and §2.1 (geometry in pixels, divided by kScale)
 constexpr double kFps = 50, kScale = 30.0;
@@ -22,14 +26,6 @@ constexpr int kChunks = 11;
 constexpr double kW = kViewW / kScale, kH = kViewH / kScale;
 constexpr double kHelipadY = kH / 4;
 constexpr double kPoly[6][2] = {{-14, +17}, {-17, 0}, {-17, -10}, {+17, -10}, {+17, 0}, {+14, +17}};
-
-inline double clip(double v, double lo, double hi) {
-    return v < lo ? lo : (v > hi ? hi : v);
-}
-
-inline b2Vec2 vec(double x, double y) {
-    return b2Vec2(static_cast<float>(x), static_cast<float>(y));
-}
 
 }  // namespace
 
@@ -107,25 +103,8 @@ void lunar_reset(LunarState& s, Rng& rng) {
     }
     // 4. the lander
     const double x0 = kViewW / kScale / 2, y0 = kViewH / kScale;
-    b2BodyDef ld;
-    ld.type = b2_dynamicBody;
-    ld.position = vec(x0, y0);
-    ld.angle = 0.0f;
-    e.lander = e.world.CreateBody(&ld);
-    {
-        b2Vec2 pts[6];
-        for (int i = 0; i < 6; i++) pts[i] = vec(kPoly[i][0] / kScale, kPoly[i][1] / kScale);
-        b2PolygonShape hull;
-        hull.Set(pts, 6);
-        b2FixtureDef fd;
-        fd.shape = &hull;
-        fd.density = 5.0f;
-        fd.friction = 0.1f;
-        fd.filter.categoryBits = 0x0010;
-        fd.filter.maskBits = 0x001;
-        fd.restitution = 0.0f;
-        e.lander->CreateFixture(&fd);
-    }
+    e.lander =
+        box2d::dynamic_body(e.world, x0, y0, 0.0, box2d::polygon_px(kPoly, kScale), 5.0f, 0.1f, 0x0010);
     // 5. the initial push: a force, integrated during the reset's internal step
     const double fx = rng.uniform(-kInitialRandom, kInitialRandom);
     const double fy = rng.uniform(-kInitialRandom, kInitialRandom);
@@ -133,20 +112,8 @@ void lunar_reset(LunarState& s, Rng& rng) {
     // 7. the legs, i = −1 then +1, placed where the original places them (outside their limits)
     for (int k = 0; k < 2; k++) {
         const int i = k == 0 ? -1 : +1;
-        b2BodyDef bd;
-        bd.type = b2_dynamicBody;
-        bd.position = vec(x0 - i * kLegAway / kScale, y0);
-        bd.angle = static_cast<float>(i * 0.05);
-        b2Body* leg = e.world.CreateBody(&bd);
-        b2PolygonShape box;
-        box.SetAsBox(static_cast<float>(kLegW / kScale), static_cast<float>(kLegH / kScale));
-        b2FixtureDef fd;
-        fd.shape = &box;
-        fd.density = 1.0f;
-        fd.restitution = 0.0f;
-        fd.filter.categoryBits = 0x0020;
-        fd.filter.maskBits = 0x001;
-        leg->CreateFixture(&fd);
+        b2Body* leg = box2d::dynamic_body(e.world, x0 - i * kLegAway / kScale, y0, i * 0.05,
+                                          box2d::box(kLegW / kScale, kLegH / kScale), 1.0f, 0.2f, 0x0020);
         e.legs[k] = leg;
         e.ground_contact[k] = false;
         b2RevoluteJointDef rjd;
@@ -322,6 +289,7 @@ constexpr EnvPreset kLunarPresets[] = {
      HSAC_LUNAR_ZOO "actor_hidden=256,256 critic_hidden=256,256"},
     {"zoo", "rl-baselines3-zoo's SAC: 400x300 networks, 500,000 env steps, batch 256",
      HSAC_LUNAR_ZOO "actor_hidden=400,300 critic_hidden=400,300"},
+    HSAC_BOX2D_PAPER_PRESETS,
 };
 #undef HSAC_LUNAR_ZOO
 

@@ -7,12 +7,16 @@
 
 #include <box2d/box2d.h>
 
+#include "envs/box2d_util.h"
 #include "envs/registry.h"
 #include "envs/rng.h"
 
 namespace hsac::envs {
 
 namespace {
+
+using box2d::clip;
+using box2d::vec;
 
 // specs/box2d.md §3.1
 constexpr double kFps = 50, kScale = 30.0;
@@ -29,16 +33,8 @@ constexpr double kTerrainHeight = kViewH / kScale / 4;
 constexpr double kFriction = 2.5;
 constexpr int kLidar = 10;
 
-inline double clip(double v, double lo, double hi) {
-    return v < lo ? lo : (v > hi ? hi : v);
-}
-
 inline double sign(double v) {
     return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0);
-}
-
-inline b2Vec2 vec(double x, double y) {
-    return b2Vec2(static_cast<float>(x), static_cast<float>(y));
 }
 
 // the closest hit of category 1 along the ray (v3's callback: it clips the ray to each hit)
@@ -212,22 +208,9 @@ void consume_cloud_draws(Rng& rng) {
     }
 }
 
+// the walker's legs: density 1, Box2D's default friction 0.2, category 0x0020
 b2Body* dynamic_box(b2World& world, double x, double y, double angle, double hx, double hy) {
-    b2BodyDef bd;
-    bd.type = b2_dynamicBody;
-    bd.position = vec(x, y);
-    bd.angle = static_cast<float>(angle);
-    b2Body* b = world.CreateBody(&bd);
-    b2PolygonShape box;
-    box.SetAsBox(static_cast<float>(hx), static_cast<float>(hy));
-    b2FixtureDef fd;
-    fd.shape = &box;
-    fd.density = 1.0f;
-    fd.restitution = 0.0f;
-    fd.filter.categoryBits = 0x0020;
-    fd.filter.maskBits = 0x001;
-    b->CreateFixture(&fd);
-    return b;
+    return box2d::dynamic_body(world, x, y, angle, box2d::box(hx, hy), 1.0f, 0.2f, 0x0020);
 }
 
 b2RevoluteJoint* joint(b2World& world, b2Body* a, b2Body* b, double ay, double by, double speed, double lo,
@@ -256,24 +239,8 @@ void walker_reset(WalkerState& s, Rng& rng, bool hardcore) {
     generate_terrain(e, rng, hardcore);
     consume_cloud_draws(rng);
     const double init_x = kTerrainStep * kTerrainStartpad / 2, init_y = kTerrainHeight + 2 * kLegH;
-    {
-        b2BodyDef bd;
-        bd.type = b2_dynamicBody;
-        bd.position = vec(init_x, init_y);
-        e.hull = e.world.CreateBody(&bd);
-        b2Vec2 pts[5];
-        for (int i = 0; i < 5; i++) pts[i] = vec(kHullPoly[i][0] / kScale, kHullPoly[i][1] / kScale);
-        b2PolygonShape hull;
-        hull.Set(pts, 5);
-        b2FixtureDef fd;
-        fd.shape = &hull;
-        fd.density = 5.0f;
-        fd.friction = 0.1f;
-        fd.filter.categoryBits = 0x0020;
-        fd.filter.maskBits = 0x001;
-        fd.restitution = 0.0f;
-        e.hull->CreateFixture(&fd);
-    }
+    e.hull = box2d::dynamic_body(e.world, init_x, init_y, 0.0, box2d::polygon_px(kHullPoly, kScale), 5.0f,
+                                 0.1f, 0x0020);
     e.hull->ApplyForceToCenter(vec(rng.uniform(-kInitialRandom, kInitialRandom), 0), true);
     for (int k = 0; k < 2; k++) {
         const int i = k == 0 ? -1 : +1;
@@ -469,6 +436,7 @@ constexpr EnvPreset kWalkerPresets[] = {
      HSAC_WALKER_ZOO "actor_hidden=256,256 critic_hidden=256,256"},
     {"zoo", "rl-baselines3-zoo's SAC: 400x300 networks, 500,000 env steps, batch 256",
      HSAC_WALKER_ZOO "actor_hidden=400,300 critic_hidden=400,300"},
+    HSAC_BOX2D_PAPER_PRESETS,
 };
 #undef HSAC_WALKER_ZOO
 

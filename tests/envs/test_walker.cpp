@@ -3,7 +3,6 @@
 // midpoint heuristic's early steps, hardcore obstacles, a checkpoint, and (tag [dist], dev preset
 // only) the random, heuristic and hardcore heuristic distributions.
 #include <cmath>
-#include <fstream>
 #include <map>
 #include <string>
 #include <vector>
@@ -13,55 +12,12 @@
 #include "envs/rng.h"
 #include "envs/rollout.h"
 #include "envs/walker.h"
+#include "tests/envs/box2d_ref.h"
 #include "tests/support/catch.h"
 
 namespace he = hsac::envs;
 using Catch::Matchers::WithinAbs;
 using Catch::Matchers::WithinRel;
-
-namespace {
-
-const std::string kDir = std::string(HSAC_REFERENCE_DIR) + "/box2d/";
-
-std::vector<std::string> split(const std::string& line, char sep) {
-    std::vector<std::string> out;
-    std::string cur;
-    bool quoted = false;
-    for (char c : line) {
-        if (c == '"')
-            quoted = !quoted;
-        else if (c == sep && !quoted) {
-            out.push_back(cur);
-            cur.clear();
-        } else
-            cur += c;
-    }
-    out.push_back(cur);
-    return out;
-}
-
-std::vector<std::vector<std::string>> read_csv(const std::string& name) {
-    std::ifstream in(kDir + name);
-    REQUIRE(in.good());
-    std::vector<std::vector<std::string>> rows;
-    std::string line;
-    std::getline(in, line);
-    while (std::getline(in, line))
-        if (!line.empty()) rows.push_back(split(line, ','));
-    return rows;
-}
-
-std::map<int, std::vector<he::Draw>> read_draws(const std::string& name) {
-    std::map<int, std::vector<he::Draw>> out;
-    for (const auto& r : read_csv(name)) {
-        const char kind = r[3] == "uniform" ? 'U' : r[3] == "integers" ? 'I' : r[3] == "random" ? 'R' : '?';
-        REQUIRE(kind != '?');
-        out[std::stoi(r[0])].push_back({kind, std::stod(r[6])});
-    }
-    return out;
-}
-
-}  // namespace
 
 TEST_CASE("walker: masses, inertias, joints and terrain are the original's (specs §7.1)", "[walker]") {
     he::WalkerState s;
@@ -93,7 +49,7 @@ TEST_CASE("walker: the original's logged draws are consumed in its order and kin
     // terrain (uniform noise, integers for the counters), the 110 cloud draws and the push: a reset
     // takes exactly the episode's draws (a step takes none)
     for (const char* policy : {"heuristic", "random"}) {
-        const auto draws = read_draws(std::string("walker_") + policy + "_rngdraws.csv");
+        const auto draws = hsac::test::box2d_draws(std::string("walker_") + policy + "_rngdraws.csv");
         REQUIRE(draws.size() == 3);
         for (const auto& [seed, d] : draws) {
             INFO(policy << " seed " << seed);
@@ -106,8 +62,8 @@ TEST_CASE("walker: the original's logged draws are consumed in its order and kin
     }
     // the reset observation on the original's terrain, push and clouds' draws: within 1e-3 here (the
     // spec allows 0.01-0.1 for the hip snap of the two joint solvers, §7.2)
-    const auto draws = read_draws("walker_random_rngdraws.csv");
-    for (const auto& r : read_csv("walker_random_traj.csv")) {
+    const auto draws = hsac::test::box2d_draws("walker_random_rngdraws.csv");
+    for (const auto& r : hsac::test::box2d_csv("walker_random_traj.csv")) {
         if (r[1] != "0") continue;
         const int seed = std::stoi(r[0]);
         he::ReplayRng rr = he::replay_rng(draws.at(seed));
@@ -126,7 +82,7 @@ TEST_CASE("walker: the original's logged draws are consumed in its order and kin
 
 TEST_CASE("walker: the midpoint heuristic's first steps follow the original (specs §7.3)", "[walker]") {
     std::vector<std::vector<double>> ref;
-    for (const auto& r : read_csv("box2d_ref_walker_midpoint_heuristic.csv")) {
+    for (const auto& r : hsac::test::box2d_csv("box2d_ref_walker_midpoint_heuristic.csv")) {
         std::vector<double> o;
         for (int i = 0; i < 24; i++) o.push_back(std::stod(r[3 + std::size_t(i)]));
         ref.push_back(o);
