@@ -31,6 +31,11 @@ expect "broken.json" "$hsac" train --env platform --config "$dir/broken.json" --
 echo '{"env": "goal"}' > "$dir/other.json"
 expect "written for env" "$hsac" train --env platform --config "$dir/other.json" --out "$dir/a"
 expect "no checkpoint" "$hsac" train --resume "$dir/none"
+expect "unknown environment 'chess'" "$hsac" rollout --env chess
+expect "'greedy' is not heuristic, random or noop" "$hsac" rollout --env lunar --policy greedy
+expect "platform has no heuristic controller (envs with one: lunar, walker" "$hsac" rollout --env platform
+expect "episodes" "$hsac" rollout --env lunar --episodes 0
+expect "envs" "$hsac" rollout --env lunar --envs 0
 head -c 100 /dev/urandom > "$dir/garbage.bin"
 expect "wrong magic" "$hsac" eval --checkpoint "$dir/garbage.bin"
 expect "cannot open" "$hsac" eval --checkpoint "$dir/missing.bin"
