@@ -1,5 +1,11 @@
 include(Catch)
 
+# Catch2's main is its whole implementation (about a minute to compile, two under ASan): compiled
+# once and linked into every test binary instead of once per binary
+add_library(hsac_catch_main OBJECT support/main.cpp)
+target_link_libraries(hsac_catch_main PUBLIC Catch2::Catch2 PRIVATE hsac_tests_warnings)
+target_include_directories(hsac_catch_main PRIVATE ${PROJECT_SOURCE_DIR})
+
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
 # the checker itself must catch an upward include (a test that cannot fail proves nothing): the
 # fixture has one in kernels/, a core layer using research/ (rl/bad.h) and research/ reaching up into
@@ -10,19 +16,17 @@ set_tests_properties(layering_detects_violation PROPERTIES PASS_REGULAR_EXPRESSI
     "kernels/bad.h: kernels may not include nn/.*rl/bad.h: rl may not include research/.*research/bad.h: research may not include apps/")
 
 add_executable(test_kernels
-    support/main.cpp
     kernels/test_dense.cpp
     kernels/test_optim.cpp
     kernels/test_categorical.cpp
     kernels/test_squashed_gaussian.cpp
     kernels/test_radial_flow.cpp
 )
-target_link_libraries(test_kernels PRIVATE hsac::kernels Catch2::Catch2 Eigen3::Eigen hsac_tests_warnings)
+target_link_libraries(test_kernels PRIVATE hsac_catch_main hsac::kernels Catch2::Catch2 Eigen3::Eigen hsac_tests_warnings)
 target_include_directories(test_kernels PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_kernels TEST_PREFIX "kernels/")
 
 add_executable(test_nn
-    support/main.cpp
     nn/test_arena.cpp
     nn/test_mlp.cpp
     nn/test_action_space.cpp
@@ -30,12 +34,11 @@ add_executable(test_nn
     nn/test_critic.cpp
     nn/test_policy_file.cpp
 )
-target_link_libraries(test_nn PRIVATE hsac::nn Catch2::Catch2 hsac_tests_warnings)
+target_link_libraries(test_nn PRIVATE hsac_catch_main hsac::nn Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_nn PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_nn TEST_PREFIX "nn/")
 
 add_executable(test_rl
-    support/main.cpp
     rl/test_concurrency.cpp
     rl/test_learner.cpp
     rl/test_losses.cpp
@@ -47,7 +50,7 @@ add_executable(test_rl
     rl/test_rng.cpp
     rl/test_trainer.cpp
 )
-target_link_libraries(test_rl PRIVATE hsac::rl Catch2::Catch2 Threads::Threads hsac_tests_warnings)
+target_link_libraries(test_rl PRIVATE hsac_catch_main hsac::rl Catch2::Catch2 Threads::Threads hsac_tests_warnings)
 target_include_directories(test_rl PRIVATE ${PROJECT_SOURCE_DIR})
 # the multi-threaded stress tests carry the tsan label (`ctest --preset tsan` runs only those)
 catch_discover_tests(test_rl TEST_PREFIX "rl/" TEST_SPEC "~[threads]~[.]")
@@ -55,25 +58,22 @@ catch_discover_tests(test_rl TEST_PREFIX "rl/" TEST_SPEC "[threads]" PROPERTIES 
 
 # research/: the distribution-matching toy (issue 8), its own binary so the §8.5 fits run apart from test_rl
 add_executable(test_research
-    support/main.cpp
     research/test_toy.cpp
 )
-target_link_libraries(test_research PRIVATE hsac::research Catch2::Catch2 hsac_tests_warnings)
+target_link_libraries(test_research PRIVATE hsac_catch_main hsac::research Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_research PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_research TEST_PREFIX "research/")
 
 # well-formed but wrong checkpoints of registered envs' trainers (a seeded mutation loop; the long
 # run is hidden: HSAC_FUZZ_CASES=100000 bin/test_checkpoint "[.fuzz]")
 add_executable(test_checkpoint
-    support/main.cpp
     rl/test_checkpoint_fuzz.cpp
 )
-target_link_libraries(test_checkpoint PRIVATE hsac::rl hsac::envs Catch2::Catch2 Threads::Threads hsac_tests_warnings)
+target_link_libraries(test_checkpoint PRIVATE hsac_catch_main hsac::rl hsac::envs Catch2::Catch2 Threads::Threads hsac_tests_warnings)
 target_include_directories(test_checkpoint PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_checkpoint TEST_PREFIX "rl/" PROPERTIES TIMEOUT 300)
 
 add_executable(test_envs
-    support/main.cpp
     envs/test_batch.cpp
     envs/test_registry.cpp
     envs/test_goal.cpp
@@ -84,7 +84,7 @@ add_executable(test_envs
     envs/test_lunar.cpp
     envs/test_walker.cpp
 )
-target_link_libraries(test_envs PRIVATE hsac::envs Catch2::Catch2 hsac_tests_warnings)
+target_link_libraries(test_envs PRIVATE hsac_catch_main hsac::envs Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_envs PRIVATE ${PROJECT_SOURCE_DIR})
 # the reference trajectories travel with the repository (a copy of ../shared/reference/*.csv)
 target_compile_definitions(test_envs PRIVATE HSAC_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/reference")
@@ -96,7 +96,6 @@ catch_discover_tests(test_envs TEST_PREFIX "envs/" TEST_SPEC "[dist]" PROPERTIES
 # run/: the run library on its own (files, CSV, checkpoints, metrics.csv, the lock, sweep plan and
 # statistics), without apps/ or any env
 add_executable(test_run
-    support/main.cpp
     run/test_files.cpp
     run/test_csv.cpp
     run/test_checkpoint.cpp
@@ -105,19 +104,18 @@ add_executable(test_run
     run/test_sweep_plan.cpp
     run/test_sweep_stats.cpp
 )
-target_link_libraries(test_run PRIVATE hsac::run Catch2::Catch2 hsac_tests_warnings)
+target_link_libraries(test_run PRIVATE hsac_catch_main hsac::run Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_run PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_run TEST_PREFIX "run/")
 
 add_executable(test_apps
-    support/main.cpp
     apps/test_run_wiring.cpp
     apps/test_config.cpp
     apps/test_config_fuzz.cpp
     apps/test_svg.cpp
     apps/test_plot.cpp
 )
-target_link_libraries(test_apps PRIVATE hsac_app Catch2::Catch2 hsac_tests_warnings)
+target_link_libraries(test_apps PRIVATE hsac_catch_main hsac_app Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_apps PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_apps TEST_PREFIX "apps/")
 # the same bit-for-bit replays through the command line, and its refusal of a truncated file (exit 2)
@@ -159,10 +157,9 @@ set_tests_properties(apps/sweep PROPERTIES TIMEOUT 600 LABELS e2e)
 # capi/: the C API from C++ (policy files from nn/, compared with nn::policy_act); the two-thread case
 # carries the tsan label
 add_executable(test_capi
-    support/main.cpp
     capi/test_capi.cpp
 )
-target_link_libraries(test_capi PRIVATE hsac::policy hsac::env hsac::nn Catch2::Catch2 Threads::Threads
+target_link_libraries(test_capi PRIVATE hsac_catch_main hsac::policy hsac::env hsac::nn Catch2::Catch2 Threads::Threads
                       hsac_tests_warnings)
 target_include_directories(test_capi PRIVATE ${PROJECT_SOURCE_DIR})
 catch_discover_tests(test_capi TEST_PREFIX "capi/" TEST_SPEC "~[threads]")
