@@ -33,7 +33,7 @@ constexpr Command kCommands[] = {
     {"replay", "replay recorded Platform/Goal trajectories through the ports, bit for bit",
      hsac::apps::cmd_replay},
     {"rollout",
-     "a fixed policy's returns and outcomes: hsac rollout --env lunar --policy heuristic|random|noop",
+     "a fixed policy's returns and outcomes: hsac rollout --env NAME --policy heuristic|random|noop",
      hsac::apps::cmd_rollout},
     {"toy",
      "fit Gaussian and radial-flow policies to a Gaussian mixture under RKL/FKL/JS (--grid: the figure)",

@@ -71,7 +71,7 @@ LunarState& LunarState::operator=(LunarState&&) noexcept = default;
 
 template <class Rng>
 void lunar_reset(LunarState& s, Rng& rng) {
-    // 1. a fresh world (Gymnasium v3 rebuilds it on every reset)
+    // 1. a fresh world (Gymnasium v3 rebuilds it on every reset), its flags cleared
     s.w = std::make_unique<LunarWorld>();
     LunarWorld& e = *s.w;
     // 2. terrain: 12 heights, the pad flattened, smoothed with 0.33 (not 1/3) and Python's wrap at −1
@@ -115,7 +115,6 @@ void lunar_reset(LunarState& s, Rng& rng) {
         b2Body* leg = box2d::dynamic_body(e.world, x0 - i * kLegAway / kScale, y0, i * 0.05,
                                           box2d::box(kLegW / kScale, kLegH / kScale), 1.0f, 0.2f, 0x0020);
         e.legs[k] = leg;
-        e.ground_contact[k] = false;
         b2RevoluteJointDef rjd;
         rjd.bodyA = e.lander;
         rjd.bodyB = leg;
@@ -131,8 +130,6 @@ void lunar_reset(LunarState& s, Rng& rng) {
         rjd.upperAngle = static_cast<float>(i == -1 ? +0.9 : -0.9 + 0.5);
         e.joints[k] = static_cast<b2RevoluteJoint*>(e.world.CreateJoint(&rjd));
     }
-    e.game_over = false;
-    e.has_prev_shaping = false;
     // 8. the internal step with the zero action (sets prev_shaping; its reward is dropped)
     const double zero[2] = {0.0, 0.0};
     lunar_step(s, rng, zero);

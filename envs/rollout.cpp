@@ -67,8 +67,7 @@ RolloutStats rollout(const EnvInfo& env, RolloutPolicy policy, long episodes, st
                     break;
                 case RolloutPolicy::Random:
                     for (int c = 0; c < spec.action.num_discrete; c++)
-                        d[c] = std::min(spec.action.choices[c] - 1,
-                                        static_cast<int>(prng.uniform(0.0, 1.0) * spec.action.choices[c]));
+                        d[c] = static_cast<std::int32_t>(prng.integers(0, spec.action.choices[c]));
                     for (int j = 0; j < np; j++) p[j] = static_cast<float>(prng.uniform(-1.0, 1.0));
                     break;
                 case RolloutPolicy::Noop:

@@ -252,10 +252,7 @@ void walker_reset(WalkerState& s, Rng& rng, bool hardcore) {
         e.joints[2 * k + 1] = joint(e.world, upper, lower, -kLegH / 2, kLegH / 2, 1, -1.6, -0.1);
         e.legs[2 * k] = upper;
         e.legs[2 * k + 1] = lower;
-        e.ground_contact[2 * k + 1] = false;
     }
-    e.game_over = false;
-    e.has_prev_shaping = false;
     const double zero[4] = {0, 0, 0, 0};
     walker_step(s, zero);
 }
