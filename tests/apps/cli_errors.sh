@@ -33,7 +33,7 @@ expect "written for env" "$hsac" train --env platform --config "$dir/other.json"
 expect "no checkpoint" "$hsac" train --resume "$dir/none"
 expect "unknown environment 'chess'" "$hsac" rollout --env chess
 expect "'greedy' is not heuristic, random or noop" "$hsac" rollout --env lunar --policy greedy
-expect "platform has no heuristic controller (envs with one: lunar, walker" "$hsac" rollout --env platform
+expect "platform has no heuristic controller (envs with one: hfo, lunar, walker" "$hsac" rollout --env platform
 expect "episodes" "$hsac" rollout --env lunar --episodes 0
 expect "envs" "$hsac" rollout --env lunar --envs 0
 head -c 100 /dev/urandom > "$dir/garbage.bin"
