@@ -102,7 +102,20 @@ nn::ActionSpace env_action_space(const envs::EnvInfo& env, int flows) {
         n.discrete = c.mode == envs::ParamMode::Independent ? 0 : c.discrete;
         n.action = c.mode == envs::ParamMode::PerAction ? c.action : -1;
         n.flows = flows;
-        // normalised units (empty bounds mean [−1, 1]); the task maps them to low/high
+        // The learner and the env exchange normalised units (the task maps [−1, 1] to low/high
+        // itself); the bounds here are what a policy reports in environment units (the C API's and
+        // the ONNX graph's `continuous`, mid + half·b). A Conditioned component's K blocks share one
+        // set of bounds in nn::ActionSpace.
+        const int off = envs::action_param_offset(d, j);
+        n.lo.assign(d.low + off, d.low + off + c.dims);
+        n.hi.assign(d.high + off, d.high + off + c.dims);
+        if (c.mode == envs::ParamMode::Conditioned)
+            for (int k = 1; k < d.choices[c.discrete]; k++)
+                for (int m = 0; m < c.dims; m++)
+                    if (d.low[off + k * c.dims + m] != n.lo[std::size_t(m)] ||
+                        d.high[off + k * c.dims + m] != n.hi[std::size_t(m)])
+                        throw std::logic_error(std::string("env registry: ") + env.name +
+                                               ": a conditioned component's heads have different bounds");
         s.continuous.push_back(n);
     }
     return s;

@@ -42,6 +42,23 @@ TEST_CASE("every env's configuration survives a checkpoint file", "[apps][run]")
     CHECK_THROWS_WITH(ha::checkpoint_load(tmp / "json.bin", state), Catch::Contains("json.bin' config"));
 }
 
+TEST_CASE("a learner's action layout carries each env column's bounds in environment units", "[apps][run]") {
+    // what a policy file records and the C API's `continuous` reports (mid + half·b); the env itself
+    // takes the normalised columns
+    for (const hsac::envs::EnvInfo* env : hsac::envs::env_registry()) {
+        INFO(env->name);
+        ha::RunConfig cfg = ha::preset_config(env->name, "default");
+        ha::config_finalise(cfg);
+        const hsac::rl::Learner learner(cfg.learner);
+        const auto& lay = learner.layout();
+        REQUIRE(lay.C == env->spec->action.num_params);
+        for (int j = 0; j < lay.C; j++) {
+            CHECK(lay.lo[std::size_t(j)] == env->spec->action.low[j]);
+            CHECK(lay.hi[std::size_t(j)] == env->spec->action.high[j]);
+        }
+    }
+}
+
 TEST_CASE("metrics.csv columns follow the env's action and success metric", "[apps][run]") {
     for (const hsac::envs::EnvInfo* env : hsac::envs::env_registry()) {
         INFO(env->name);
