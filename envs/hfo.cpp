@@ -522,20 +522,24 @@ void hfo_heuristic_act(void*, std::int32_t* discrete, float* params, const float
 
 constexpr EnvHeuristic kHfoHeuristic = {[](void*) {}, &hfo_heuristic_act};
 
+// the critic learns from 10x the shaped reward: at 1x the approach term (0.023 per metre) is lost
+// under the entropy bonus and no agent reached the ball in 150,000 env steps (docs/RESULTS.md, HFO)
+constexpr double kHfoRewardScale = 10.0;
+
 // MP-DQN's HFO settings where they carry over (specs/algorithm.md §9.2: γ 0.99, Monte-Carlo mixing
 // β 0.2); "paper" is the Hybrid SAC re-implementation's (its H̄_d 0.2549 is ε-greedy's entropy at
 // ε ≈ 0.084, its H̄_c −0.5 is 0.3 × the mean 5/3 parameter dims)
 constexpr EnvPreset kHfoPresets[] = {
     {"default",
-     "1x256 networks, 8 envs, 300,000 env steps, 3-step returns mixed with Monte-Carlo soft returns "
-     "(beta 0.2)",
-     "gamma=0.99 buffer=200000 batch=128 actor_hidden=256 critic_hidden=256 lr_actor=0.0003 lr_critic=0.0003 "
-     "lr_alpha=0.0003 tau=0.005 num_envs=8 total_env_steps=300000 warmup_steps=5000 learning_starts=2000 "
-     "eval_every=20000 eval_episodes=100 final_eval_episodes=1000 nstep=3 mc_beta=0.2 "
-     "return_entropy=collect"},
+     "1x128 networks, batch 32, 8 envs, 0.25 updates per env step, 3-step returns mixed with "
+     "Monte-Carlo soft returns (beta 0.2); 4M env steps (hsac sweep: 20,000 episodes)",
+     "gamma=0.99 buffer=200000 batch=32 actor_hidden=128 critic_hidden=128 lr_actor=0.0003 lr_critic=0.0003 "
+     "lr_alpha=0.0003 tau=0.005 num_envs=8 utd=0.25 total_env_steps=4000000 warmup_steps=5000 "
+     "learning_starts=2000 eval_every=100000 eval_episodes=100 final_eval_episodes=1000 nstep=3 mc_beta=0.2 "
+     "return_entropy=collect target_entropy_d_eps=0.1 reset_every=0"},
     {"paper",
      "the Hybrid SAC re-implementation's HFO settings without Monte-Carlo mixing: 256-128-64 networks, "
-     "batch 32, one env",
+     "batch 32, one env (rewards x10 as in every HFO preset)",
      "gamma=0.99 buffer=200000 batch=32 actor_hidden=256,128,64 critic_hidden=256,128,64 lr_actor=0.0003 "
      "lr_critic=0.0001 lr_alpha=0.0001 tau=0.005 target_entropy_d_eps=0.084 target_entropy_c=0.3 "
      "grad_clip=0.5 "
@@ -557,7 +561,7 @@ const EnvInfo& hfo_env_info() {
         "mini-HFO 1v0 (Half Field Offense, specs/hfo.md): dash, turn and kick to score "
         "on an empty goal",
         &kHfoSpec,
-        1.0,
+        kHfoRewardScale,
         "P(goal)",
         kHfoPresets,
         std::nullopt,
