@@ -434,7 +434,8 @@ TEST_CASE("hfo: all 59 features stay in [-1, 1] over random rollouts; 58 drops t
     he::StreamRng rng = he::stream_rng(11, 99);
     std::vector<std::int32_t> d(n);
     std::vector<float> p(std::size_t(n) * 5);
-    long ends = 0;
+    long ends = 0, nonfinite = 0;
+    float lo = 0, hi = 0;
     for (int t = 0; t < 3000; t++) {
         for (int i = 0; i < n; i++) {
             d[std::size_t(i)] = static_cast<std::int32_t>(rng.integers(0, 3));
@@ -442,11 +443,15 @@ TEST_CASE("hfo: all 59 features stay in [-1, 1] over random rollouts; 58 drops t
         }
         b->step_range(0, n, {d.data(), p.data()}, buf.view());
         for (float v : buf.obs) {
-            REQUIRE(v >= -1.0f);
-            REQUIRE(v <= 1.0f);
+            lo = std::min(lo, v);
+            hi = std::max(hi, v);
+            nonfinite += !std::isfinite(v);
         }
         for (int i = 0; i < n; i++) ends += buf.terminated[std::size_t(i)] + buf.truncated[std::size_t(i)];
     }
+    CHECK(nonfinite == 0);
+    CHECK(lo >= -1.0f);
+    CHECK(hi <= 1.0f);
     CHECK(ends > 100);
     he::HfoState s = det_state(10, 0, 30, 20, 5);
     float o59[59], o58[59] = {};
