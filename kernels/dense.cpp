@@ -91,6 +91,30 @@ inline int lanes(int no, int v) {
 
 // packs W[o0 : o0+no, k0 : k0+kc] into dst[k·kNR + j] = W[o0+j][k0+k], zero for j ≥ no
 void pack_panel(float* dst, const float* w, int I, int o0, int no, int k0, int kc) {
+#if defined(__AVX512F__)
+    if constexpr (kW == 16) {
+        // one gather per destination vector: 16 outputs' W[·][k0 + k] at stride I, the outputs past
+        // `no` masked to zero (never read). The scalar transposition below stores with stride kNR, a
+        // new cache line per store; it was 12 % of a 1x128, batch-32 update, which packs the actor,
+        // the critics and the targets once per update.
+        const __m512i rows = _mm512_mullo_epi32(
+            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15), _mm512_set1_epi32(I));
+        for (int v = 0; v < kNV; v++) {
+            const int n = lanes(no, v);
+            float* d = dst + v * kW;
+            if (n == 0) {
+                for (int k = 0; k < kc; k++) _mm512_storeu_ps(d + k * kNR, _mm512_setzero_ps());
+                continue;
+            }
+            const __mmask16 m = static_cast<__mmask16>((1u << n) - 1u);
+            const float* src = w + off(o0 + v * kW, I) + k0;
+            for (int k = 0; k < kc; k++)
+                _mm512_storeu_ps(d + k * kNR,
+                                 _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, rows, src + k, 4));
+        }
+        return;
+    }
+#endif
     for (int j = 0; j < no; j++) {
         const float* src = w + off(o0 + j, I) + k0;
         for (int k = 0; k < kc; k++) dst[k * kNR + j] = src[k];
