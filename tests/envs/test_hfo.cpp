@@ -3,6 +3,7 @@
 // from the features (§7), the start distribution, feature ranges, and determinism through the batch.
 #include <cmath>
 #include <cstring>
+#include <string>
 #include <vector>
 
 #include "envs/batch.h"
@@ -465,7 +466,7 @@ TEST_CASE("hfo: a batch replays bit for bit from its seed, at any slicing, and t
           "[hfo]") {
     const he::EnvInfo& env = he::env_get("hfo");
     const int n = 6, steps = 700;
-    auto run = [&](int slices, std::vector<float>& obs_log, std::vector<float>& rew_log) {
+    auto run = [&](int slices, bool reload, std::vector<float>& obs_log, std::vector<float>& rew_log) {
         auto b = env.create(n, 5);
         he::BatchBuffers buf = he::batch_buffers(*env.spec, n);
         b->reset_range(0, n, buf.obs.data());
@@ -473,6 +474,13 @@ TEST_CASE("hfo: a batch replays bit for bit from its seed, at any slicing, and t
         std::vector<std::int32_t> d(n);
         std::vector<float> p(std::size_t(n) * 5);
         for (int t = 0; t < steps; t++) {
+            if (reload && t == steps / 2) {
+                // mid-episode: a fresh batch from the saved bytes goes on with the same steps
+                const std::string bytes = b->save();
+                auto fresh = env.create(n, 99);
+                fresh->load(bytes);
+                b = std::move(fresh);
+            }
             for (int i = 0; i < n; i++) {
                 // the scripted policy with random interruptions: episodes that score and that fail
                 he::hfo_heuristic(&d[std::size_t(i)], &p[std::size_t(i) * 5],
@@ -487,12 +495,16 @@ TEST_CASE("hfo: a batch replays bit for bit from its seed, at any slicing, and t
             rew_log.insert(rew_log.end(), buf.reward.begin(), buf.reward.end());
         }
     };
-    std::vector<float> o1, r1, o2, r2;
-    run(1, o1, r1);
-    run(3, o2, r2);
+    std::vector<float> o1, r1, o2, r2, o3, r3;
+    run(1, false, o1, r1);
+    run(3, false, o2, r2);
+    run(2, true, o3, r3);
     REQUIRE(o1.size() == o2.size());
+    REQUIRE(o1.size() == o3.size());
     CHECK(std::memcmp(o1.data(), o2.data(), o1.size() * sizeof(float)) == 0);
     CHECK(std::memcmp(r1.data(), r2.data(), r1.size() * sizeof(float)) == 0);
+    CHECK(std::memcmp(o1.data(), o3.data(), o1.size() * sizeof(float)) == 0);
+    CHECK(std::memcmp(r1.data(), r3.data(), r1.size() * sizeof(float)) == 0);
     double goals = 0;
     for (float v : r1) goals += v > 4.0f;
     CHECK(goals > 0);
