@@ -3,6 +3,7 @@
 // from the features (§7), the start distribution, feature ranges, and determinism through the batch.
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -424,17 +425,38 @@ TEST_CASE("hfo: gym-soccer pays the terminal step's deltas, dqn-hfo's option zer
     CHECK(gym > 5.0 - away - 3 * 2 * 0.6 / 85.90838141105378);
 }
 
-TEST_CASE("hfo: all 59 features stay in [-1, 1] over random rollouts; 58 drops the last (§6)", "[hfo]") {
+namespace {
+
+// n envs of the registered hfo, reset from `seed`, with their outputs and one action row each
+struct HfoBatch {
     const he::EnvInfo& env = he::env_get("hfo");
-    CHECK(env.spec->obs_dim == 59);
-    CHECK(env.spec->action.num_params == 5);
-    const int n = 16;
-    auto b = env.create(n, 11);
-    he::BatchBuffers buf = he::batch_buffers(*env.spec, n);
-    b->reset_range(0, n, buf.obs.data());
+    int n;
+    std::unique_ptr<he::AnyBatch> b;
+    he::BatchBuffers buf;
+    std::vector<std::int32_t> d;
+    std::vector<float> p;
+
+    HfoBatch(int envs, std::uint64_t seed)
+        : n(envs),
+          b(env.create(envs, seed)),
+          buf(he::batch_buffers(*env.spec, envs)),
+          d(std::size_t(envs)),
+          p(std::size_t(envs) * 5) {
+        b->reset_range(0, n, buf.obs.data());
+    }
+};
+
+}  // namespace
+
+TEST_CASE("hfo: all 59 features stay in [-1, 1] over random rollouts; 58 drops the last (§6)", "[hfo]") {
+    HfoBatch h(16, 11);
+    CHECK(h.env.spec->obs_dim == 59);
+    CHECK(h.env.spec->action.num_params == 5);
+    const int n = h.n;
+    auto& d = h.d;
+    auto& buf = h.buf;
+    auto& p = h.p;
     he::StreamRng rng = he::stream_rng(11, 99);
-    std::vector<std::int32_t> d(n);
-    std::vector<float> p(std::size_t(n) * 5);
     long ends = 0, nonfinite = 0;
     float lo = 0, hi = 0;
     for (int t = 0; t < 3000; t++) {
@@ -442,7 +464,7 @@ TEST_CASE("hfo: all 59 features stay in [-1, 1] over random rollouts; 58 drops t
             d[std::size_t(i)] = static_cast<std::int32_t>(rng.integers(0, 3));
             for (int j = 0; j < 5; j++) p[std::size_t(i * 5 + j)] = static_cast<float>(rng.uniform(-1, 1));
         }
-        b->step_range(0, n, {d.data(), p.data()}, buf.view());
+        h.b->step_range(0, n, {d.data(), p.data()}, buf.view());
         for (float v : buf.obs) {
             lo = std::min(lo, v);
             hi = std::max(hi, v);
@@ -464,15 +486,15 @@ TEST_CASE("hfo: all 59 features stay in [-1, 1] over random rollouts; 58 drops t
 
 TEST_CASE("hfo: a batch replays bit for bit from its seed, at any slicing, and through a checkpoint",
           "[hfo]") {
-    const he::EnvInfo& env = he::env_get("hfo");
     const int n = 6, steps = 700;
     auto run = [&](int slices, bool reload, std::vector<float>& obs_log, std::vector<float>& rew_log) {
-        auto b = env.create(n, 5);
-        he::BatchBuffers buf = he::batch_buffers(*env.spec, n);
-        b->reset_range(0, n, buf.obs.data());
+        HfoBatch h(n, 5);
+        const he::EnvInfo& env = h.env;
+        auto& b = h.b;
+        auto& buf = h.buf;
+        auto& d = h.d;
+        auto& p = h.p;
         he::StreamRng rng = he::stream_rng(5, 1000);
-        std::vector<std::int32_t> d(n);
-        std::vector<float> p(std::size_t(n) * 5);
         for (int t = 0; t < steps; t++) {
             if (reload && t == steps / 2) {
                 // mid-episode: a fresh batch from the saved bytes goes on with the same steps
