@@ -109,13 +109,12 @@ nn::ActionSpace env_action_space(const envs::EnvInfo& env, int flows) {
         const int off = envs::action_param_offset(d, j);
         n.lo.assign(d.low + off, d.low + off + c.dims);
         n.hi.assign(d.high + off, d.high + off + c.dims);
-        if (c.mode == envs::ParamMode::Conditioned)
-            for (int k = 1; k < d.choices[c.discrete]; k++)
-                for (int m = 0; m < c.dims; m++)
-                    if (d.low[off + k * c.dims + m] != n.lo[std::size_t(m)] ||
-                        d.high[off + k * c.dims + m] != n.hi[std::size_t(m)])
-                        throw std::logic_error(std::string("env registry: ") + env.name +
-                                               ": a conditioned component's heads have different bounds");
+        const int blocks = c.mode == envs::ParamMode::Conditioned ? d.choices[c.discrete] : 1;
+        for (int k = 1; k < blocks; k++)
+            if (!std::equal(n.lo.begin(), n.lo.end(), d.low + off + k * c.dims) ||
+                !std::equal(n.hi.begin(), n.hi.end(), d.high + off + k * c.dims))
+                throw std::logic_error(std::string("env registry: ") + env.name +
+                                       ": a conditioned component's heads have different bounds");
         s.continuous.push_back(n);
     }
     return s;

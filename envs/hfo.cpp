@@ -18,10 +18,10 @@ constexpr double kBallSize = 0.085, kPlayerSize = 0.3, kKickableMargin = 0.7;
 constexpr double kKickableArea = kPlayerSize + kBallSize + kKickableMargin;  // 1.085
 constexpr double kClientKickable = kKickableArea - 0.055;                    // librcsc full state: 1.03
 constexpr double kCollideDist = kPlayerSize + kBallSize;                     // 0.385
-constexpr double kPostX = 52.44, kPostY = 7.07, kPostRadius = 0.06;
-constexpr double kGoalLineX = 52.5 + kBallSize;  // 52.585
-constexpr double kGoalMouthY = 7.01 + kPostRadius;
 constexpr double kAreaX = 52.5, kAreaY = 34.0;
+constexpr double kPostX = 52.44, kPostY = 7.07, kPostRadius = 0.06;
+constexpr double kGoalLineX = kAreaX + kBallSize;  // 52.585
+constexpr double kGoalMouthY = 7.01 + kPostRadius;
 
 // §3, §4 server parameters
 constexpr double kDashPowerRate = 0.006, kKickPowerRate = 0.027, kDashAngleStep = 45.0;
@@ -453,24 +453,26 @@ void hfo_features(double* f, const HfoState& s) {
 }
 
 bool hfo_state_valid(const HfoState& s) {
-    unsigned char b[7];
-    std::memcpy(&b[0], &s.holder, 1);
-    std::memcpy(&b[1], &s.col_ball, 1);
-    std::memcpy(&b[2], &s.col_post, 1);
-    std::memcpy(&b[3], &s.kick_refused, 1);
-    std::memcpy(&b[4], &s.first_step, 1);
-    std::memcpy(&b[5], &s.got_kickable, 1);
-    std::memcpy(&b[6], &s.status, 1);
-    for (int i = 0; i < 6; i++)
-        if (b[i] > 1) return false;
-    if (b[6] > static_cast<unsigned char>(HfoStatus::OutOfTime)) return false;
-    const bool* opts[] = {&s.opt.noise, &s.opt.conserve_dash_power, &s.opt.oob_lag, &s.opt.random_body_angle,
-                          &s.opt.zero_terminal_deltas};
-    for (const bool* o : opts) {
+    // a checkpoint's bytes need not hold 0 or 1 in a flag: read each as the byte it is
+    auto byte_of = [](const void* p) {
         unsigned char u;
-        std::memcpy(&u, o, 1);
-        if (u > 1) return false;
-    }
+        std::memcpy(&u, p, 1);
+        return u;
+    };
+    const void* flags[] = {&s.holder,
+                           &s.col_ball,
+                           &s.col_post,
+                           &s.kick_refused,
+                           &s.first_step,
+                           &s.got_kickable,
+                           &s.opt.noise,
+                           &s.opt.conserve_dash_power,
+                           &s.opt.oob_lag,
+                           &s.opt.random_body_angle,
+                           &s.opt.zero_terminal_deltas};
+    for (const void* f : flags)
+        if (byte_of(f) > 1) return false;
+    if (byte_of(&s.status) > static_cast<unsigned char>(HfoStatus::OutOfTime)) return false;
     return within(s.bx, -10, kAreaX + 10) && within(s.by, -kAreaY - 10, kAreaY + 10) &&
            within(s.bvx, -3.2, 3.2) && within(s.bvy, -3.2, 3.2) && within(s.px, -1000, 1000) &&
            within(s.py, -1000, 1000) && within(s.pvx, -1.2, 1.2) && within(s.pvy, -1.2, 1.2) &&
@@ -501,8 +503,7 @@ void hfo_heuristic(std::int32_t* action, float* params, const float* obs) {
         return;
     }
     action[0] = 0;
-    params[0] = 1;
-    params[1] = 0;
+    params[0] = 1;  // full power straight ahead
 }
 
 #define HSAC_HFO_INSTANTIATE(R)                \

@@ -74,6 +74,20 @@ struct HfoCommand {
     double power, direction;
 };
 
+// action k with its columns of the five in environment units (any other k: a no-op command)
+inline HfoCommand hfo_command(int k, const double* params) {
+    switch (k) {
+        case 0:
+            return {0, params[0], params[1]};
+        case 1:
+            return {1, 0, params[2]};
+        case 2:
+            return {2, params[3], params[4]};
+        default:
+            return {k, 0, 0};
+    }
+}
+
 // learner columns [dash power, dash direction, turn direction, kick power, kick direction] in [−1, 1]
 // → environment units: power = 50 (a + 1) in [0, 100], angle = 180 a in [−180, 180]
 void hfo_unscale_params(double* params, const float* scaled);
@@ -124,11 +138,7 @@ struct HfoTaskT {
 
     template <class Rng>
     static TaskStep step(State& s, Rng& rng, const std::int32_t* ad, const double* params) {
-        HfoCommand c{ad[0], 0, 0};
-        if (c.action == 0) c = {0, params[0], params[1]};
-        if (c.action == 1) c = {1, 0, params[2]};
-        if (c.action == 2) c = {2, params[3], params[4]};
-        const HfoStepResult r = hfo_step(s, rng, c);
+        const HfoStepResult r = hfo_step(s, rng, hfo_command(ad[0], params));
         const bool ended = r.status != HfoStatus::InGame;
         return {r.reward, ended && !r.trial_over, r.trial_over, 1, r.status == HfoStatus::Goal};
     }
@@ -140,7 +150,8 @@ struct HfoTaskT {
     }
 
     // a checkpointed state can be stepped: every double finite and physical (the player is not
-    // confined, but 500 cycles at 1.05 m bound it; the ball ends its trial within 3 m of the area),
+    // confined, but 500 cycles at 1.05 m bound it; the ball ends its trial a few metres outside the
+    // area at most),
     // counters and flags in range
     static bool valid(const State& s) { return hfo_state_valid(s); }
 

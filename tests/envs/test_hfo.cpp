@@ -384,10 +384,7 @@ TEST_CASE("hfo: the scripted walk, dribble and shoot episode earns the reward of
         he::hfo_heuristic(&a, p, obs);
         double params[5];
         he::hfo_unscale_params(params, p);
-        he::HfoCommand c{a, 0, 0};
-        if (a == 0) c = {0, params[0], params[1]};
-        if (a == 1) c = {1, 0, params[2]};
-        if (a == 2) c = {2, params[3], params[4]};
+        he::HfoCommand c = he::hfo_command(a, params);
         if (a == 2 && s.bx < 40) c.power = 20, dribbles++;  // dribble until 12.5 m out
         r = he::hfo_step(s, rng, c);
         touched |= s.holder != 0;
