@@ -5,8 +5,10 @@
 // report (sweep.json, table.md, the statistics) run/sweep_report.h; curve.svg is apps/curves.h's.
 //
 // - Protocol mpdqn (specs/evaluation.md §2–3) puts total_episodes=20000, total_env_steps=1e10,
-//   final_eval_episodes=1000, eval_mode=deterministic and checkpoint_every=50000 before the user's
-//   --set list (the user's keys win); protocol preset leaves the preset's budget alone.
+//   final_eval_episodes=1000, eval_mode=deterministic, checkpoint_every=0 and checkpoint_every_s=60
+//   before the user's --set list (the user's keys win); protocol preset leaves the preset's budget
+//   alone. Checkpoints by wall time bound their cost whatever the env's speed: every 50,000 env steps
+//   was every 14 s of an HFO seed, whose 110 MB checkpoint then took 27 % of the seed's wall time.
 // - The learning curve (curve.svg): every seed's metrics.csv; the mean and 95% band over seeds of
 //   each seed's latest evaluation at every evaluation step (a seed that ended keeps its final
 //   evaluation: an episode budget ends seeds at different env steps), so the curve ends at the
@@ -51,7 +53,8 @@ Args sweep_args(int argc, char** argv, int first, int hw) {
          {"protocol", "NAME",
           "mpdqn: MP-DQN's protocol, 20,000 training episodes then 1000 deterministic evaluation "
           "episodes (--set total_episodes=20000 total_env_steps=10000000000 final_eval_episodes=1000 "
-          "eval_mode=deterministic checkpoint_every=50000, before yours); preset: the preset's own budget",
+          "eval_mode=deterministic checkpoint_every=0 checkpoint_every_s=60, before yours); preset: the "
+          "preset's own budget",
           "mpdqn"},
          {"set", "KEY=VALUE",
           "override one config key for every seed, after the protocol's (hsac train --help-keys)", "", true},
@@ -88,8 +91,8 @@ int sweep_help(const Args& args) {
 void resolve_config(run::SweepSpec& spec, const Args& args) {
     std::vector<std::string> protocol_sets, user_sets = args.all("set");
     if (spec.protocol == "mpdqn")
-        protocol_sets = {"total_episodes=20000", "total_env_steps=10000000000", "final_eval_episodes=1000",
-                         "eval_mode=deterministic", "checkpoint_every=50000"};
+        protocol_sets = {"total_episodes=20000",    "total_env_steps=10000000000", "final_eval_episodes=1000",
+                         "eval_mode=deterministic", "checkpoint_every=0",          "checkpoint_every_s=60"};
     spec.child_sets = {"threads=" + std::to_string(spec.threads)};
     spec.child_sets.insert(spec.child_sets.end(), protocol_sets.begin(), protocol_sets.end());
     spec.child_sets.insert(spec.child_sets.end(), user_sets.begin(), user_sets.end());

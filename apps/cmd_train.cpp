@@ -267,15 +267,15 @@ struct Checkpointer {
         return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
     }
 
-    void write(const std::string& state, std::int64_t steps) {
-        run::checkpoint_write(dir, checkpoint_blob(cfg, state), steps);
+    void write(std::int64_t steps) {
+        run::checkpoint_write(dir, checkpoint_blob(cfg, trainer), steps);
         last_steps = steps;
         last_s = now_s();
     }
 
     void maybe_timed(const rl::TrainMetrics& m) {
         if (cfg.checkpoint_every_s <= 0 || trainer.finished() || m.env_steps == last_steps) return;
-        if (now_s() - last_s >= cfg.checkpoint_every_s) write(trainer.save_state(), m.env_steps);
+        if (now_s() - last_s >= cfg.checkpoint_every_s) write(m.env_steps);
     }
 };
 
@@ -320,7 +320,7 @@ int cmd_train(int argc, char** argv, int first) {
         run::atomic_write(s.dir + "/curve.svg", run_curve_svg(metrics.table(), cfg.env, cfg.seed));
         if (!quiet && !tty) print_progress(cfg, m, false);
     };
-    hooks.on_checkpoint = [&](const std::string& state, std::int64_t steps) { ckpt.write(state, steps); };
+    hooks.on_checkpoint = [&](const rl::Trainer&, std::int64_t steps) { ckpt.write(steps); };
     hooks.on_progress = [&](const rl::TrainMetrics& m) {
         ckpt.maybe_timed(m);
         if (!quiet && tty) print_progress(cfg, m, true);
@@ -338,8 +338,7 @@ int cmd_train(int argc, char** argv, int first) {
                 : "no checkpoint was written before it");
         return 3;
     }
-    if (!trainer->finished() && ckpt.last_steps != m.env_steps)
-        ckpt.write(trainer->save_state(), m.env_steps);
+    if (!trainer->finished() && ckpt.last_steps != m.env_steps) ckpt.write(m.env_steps);
     if (!quiet && tty) std::fprintf(stderr, "\n");
     if (m.updates == 0 && trainer->finished() && !no_learning_warned) {
         // another budget (total_episodes) ended the run first

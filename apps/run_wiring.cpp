@@ -4,6 +4,7 @@
 
 #include "apps/cli.h"
 #include "apps/env_adapter.h"
+#include "nn/blob.h"
 #include "run/checkpoint.h"
 
 #include <nlohmann/json.hpp>
@@ -19,6 +20,11 @@ std::unique_ptr<rl::Trainer> trainer_create(const RunConfig& cfg) {
 
 std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state) {
     return run::checkpoint_encode({config_to_json(cfg).dump(), trainer_state});
+}
+
+std::string checkpoint_blob(const RunConfig& cfg, const rl::Trainer& trainer) {
+    return run::checkpoint_encode_with(config_to_json(cfg).dump(),
+                                       [&](nn::BlobWriter& w) { trainer.save_state_to(w); });
 }
 
 RunConfig checkpoint_load(const std::string& path, std::string& trainer_state) {

@@ -20,6 +20,9 @@ std::unique_ptr<rl::Trainer> trainer_create(const RunConfig& cfg);
 // a checkpoint of this configuration and trainer state (file bytes)
 std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state);
 
+// the same for the trainer's state now, written in place (no copy of the replay)
+std::string checkpoint_blob(const RunConfig& cfg, const rl::Trainer& trainer);
+
 // the configuration in a checkpoint file, finalised; its trainer state in trainer_state. Refuses
 // (UsageError naming the file) an unreadable or damaged file and a configuration this build
 // does not accept.

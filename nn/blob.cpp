@@ -1,5 +1,7 @@
 #include "nn/blob.h"
 
+#include <utility>
+
 namespace hsac::nn {
 
 std::uint64_t fnv1a64(std::string_view bytes) {
@@ -16,10 +18,27 @@ BlobWriter::BlobWriter(std::string_view magic, std::uint32_t version) {
     put(version);
 }
 
-std::string BlobWriter::finish() const {
-    std::string out = buf_;
-    const std::uint64_t h = fnv1a64(buf_);
-    out.append(reinterpret_cast<const char*>(&h), sizeof h);
+std::size_t BlobWriter::begin_blob(std::string_view magic, std::uint32_t version) {
+    const std::size_t mark = buf_.size();
+    put<std::uint64_t>(0);  // the field's length, set by end_blob
+    put_string(magic);
+    put(version);
+    return mark;
+}
+
+void BlobWriter::end_blob(std::size_t mark) {
+    const std::size_t body = mark + sizeof(std::uint64_t);
+    if (mark > buf_.size() || buf_.size() - mark < sizeof(std::uint64_t))
+        throw std::logic_error("BlobWriter::end_blob: the mark is not one of begin_blob's");
+    put(fnv1a64(std::string_view(buf_).substr(body)));
+    const std::uint64_t n = buf_.size() - body;
+    std::memcpy(buf_.data() + mark, &n, sizeof n);
+}
+
+std::string BlobWriter::finish() {
+    put(fnv1a64(buf_));
+    std::string out = std::move(buf_);
+    buf_.clear();
     return out;
 }
 

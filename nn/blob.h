@@ -36,8 +36,19 @@ public:
 
     void put_string(std::string_view s) { put_array(s.data(), s.size()); }
 
-    // the blob with its checksum appended
-    std::string finish() const;
+    // room for n more bytes: one allocation for a blob whose size is known (a replay of 100 MB grown
+    // by doubling is copied twice more, each time into fresh pages)
+    void reserve_more(std::size_t n) { buf_.reserve(buf_.size() + n); }
+
+    // A blob as a string field, written in place: begin_blob(magic, version), the inner blob's fields
+    // through this writer, then end_blob(mark) give the bytes of put_string(inner.finish()) for a
+    // BlobWriter inner(magic, version) with the same fields, without building the inner blob apart.
+    // A checkpoint nests the trainer's state, which nests the replay, this way.
+    std::size_t begin_blob(std::string_view magic, std::uint32_t version);
+    void end_blob(std::size_t mark);
+
+    // the blob with its checksum appended; the writer is left empty
+    std::string finish();
 
 private:
     std::string buf_;

@@ -258,7 +258,10 @@ void replay_flags_check(const std::vector<std::uint8_t>& v, const char* name) {
 
 }  // namespace
 
-std::string replay_ring_save(const ReplayRing& ring) {
+namespace {
+
+// the replay blob's fields (after its magic and version), written through w
+void replay_fields_write(nn::BlobWriter& w, const ReplayRing& ring) {
     const ReplaySpec& s = ring.spec();
     // one load of the window end, so first and rows describe the same window
     const std::uint64_t end = ring.total_inserted();
@@ -268,7 +271,12 @@ std::string replay_ring_save(const ReplayRing& ring) {
     BatchStorage all(s, rows);
     if (rows > 0 && !ring.read_range(all.view(), first, rows))
         throw std::runtime_error("replay: rows were overwritten while being saved");
-    nn::BlobWriter w(kReplayMagic, kReplayVersion);
+    std::size_t bytes = 2 * sizeof(std::uint64_t) + sizeof(std::uint64_t);
+#define HSAC_REPLAY_SIZE(name, T, width, what) \
+    bytes += 64 + rows * detail::replay_width_##name(s) * sizeof(T);
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_SIZE)
+#undef HSAC_REPLAY_SIZE
+    w.reserve_more(bytes);
     w.put<std::uint64_t>(first);
     w.put<std::uint64_t>(rows);
 #define HSAC_REPLAY_SAVE(name, T, width, what)            \
@@ -277,7 +285,20 @@ std::string replay_ring_save(const ReplayRing& ring) {
     w.put_array(all.name.data(), rows* detail::replay_width_##name(s));
     HSAC_REPLAY_COLUMNS(HSAC_REPLAY_SAVE)
 #undef HSAC_REPLAY_SAVE
+}
+
+}  // namespace
+
+std::string replay_ring_save(const ReplayRing& ring) {
+    nn::BlobWriter w(kReplayMagic, kReplayVersion);
+    replay_fields_write(w, ring);
     return w.finish();
+}
+
+void replay_ring_put(nn::BlobWriter& w, const ReplayRing& ring) {
+    const std::size_t mark = w.begin_blob(kReplayMagic, kReplayVersion);
+    replay_fields_write(w, ring);
+    w.end_blob(mark);
 }
 
 std::unique_ptr<ReplayRing> replay_ring_load(const ReplaySpec& spec, std::string_view blob,

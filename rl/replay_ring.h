@@ -75,6 +75,7 @@
 #include <string_view>
 #include <vector>
 
+#include "nn/blob.h"
 #include "rl/rng.h"
 
 namespace hsac::rl {
@@ -255,6 +256,10 @@ private:
 // checkpoints; O(size() · row width); safe concurrently with insert, but throws std::runtime_error
 // if the writer overwrote a row while it was being copied.
 std::string replay_ring_save(const ReplayRing& ring);
+
+// the same blob as a string field of w, written in place (w.put_string(replay_ring_save(ring))
+// without the two copies)
+void replay_ring_put(nn::BlobWriter& w, const ReplayRing& ring);
 
 // A new ring of `spec` holding the rows of a replay_ring_save blob under their original transition
 // numbers, so sample_at gives the same rows as the saved ring did. Throws std::runtime_error naming

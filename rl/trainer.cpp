@@ -297,7 +297,7 @@ void Trainer::commit(const TrainerHooks& hooks) {
         while (count_.next_ckpt <= count_.env_steps)
             count_.next_ckpt += tcfg_.checkpoint_every > 0 ? tcfg_.checkpoint_every : tcfg_.total_env_steps;
         const double tc = now_s();
-        if (hooks.on_checkpoint) hooks.on_checkpoint(save_state(), count_.env_steps);
+        if (hooks.on_checkpoint) hooks.on_checkpoint(*this, count_.env_steps);
         time_.ckpt_s += now_s() - tc;
     }
     if (hooks.on_progress && now - time_.last_progress >= 1.0) {
@@ -468,18 +468,27 @@ EvalResult Trainer::evaluate(int episodes, std::uint64_t seed) {
 }
 
 std::string Trainer::save_state() const {
-    return save_state_impl(true);
+    nn::BlobWriter w(kTrainerMagic, kTrainerVersion);
+    write_state(w, true);
+    return w.finish();
+}
+
+void Trainer::save_state_to(nn::BlobWriter& w) const {
+    const std::size_t mark = w.begin_blob(kTrainerMagic, kTrainerVersion);
+    write_state(w, true);
+    w.end_blob(mark);
 }
 
 std::uint64_t Trainer::state_hash() const {
-    return nn::fnv1a64(save_state_impl(false));
+    nn::BlobWriter w(kTrainerMagic, kTrainerVersion);
+    write_state(w, false);
+    return nn::fnv1a64(w.finish());
 }
 
-std::string Trainer::save_state_impl(bool timers) const {
-    nn::BlobWriter w(kTrainerMagic, kTrainerVersion);
+void Trainer::write_state(nn::BlobWriter& w, bool timers) const {
     w.put_string(learner_->save_state());
     w.put_string(env_->save_state());
-    w.put_string(replay_ring_save(*ring_));
+    replay_ring_put(w, *ring_);
     // whether the run stages episodes (it decides the replay's layout: checked before the replay)
     w.put<std::uint8_t>(stage_.rows ? 1 : 0);
     w.put_array(tick_.obs.data(), tick_.obs.size());
@@ -511,7 +520,6 @@ std::string Trainer::save_state_impl(bool timers) const {
         staging_write(w, *stage_.rows);
         w.put<std::uint64_t>(stage_.rng.position());
     }
-    return w.finish();
 }
 
 void Trainer::load_state(const std::string& blob) {

@@ -38,6 +38,7 @@
 #include <string>
 #include <vector>
 
+#include "nn/blob.h"
 #include "rl/acting.h"
 #include "rl/batch_env.h"
 #include "rl/collapse_monitor.h"
@@ -118,11 +119,14 @@ private:
 // evaluation: a fresh env batch for a seed (called once per evaluation, not on the hot path)
 using EnvFactory = std::function<std::unique_ptr<BatchEnv>(std::uint64_t seed, int n)>;
 
+class Trainer;
+
 // the hooks apps/ plugs in: metrics rows, progress lines and checkpoint writes
 struct TrainerHooks {
     std::function<void(const TrainMetrics&)> on_eval;
     std::function<void(const TrainMetrics&)> on_progress;  // about once a second
-    std::function<void(const std::string& blob, std::int64_t env_steps)> on_checkpoint;
+    // a checkpoint is due: the trainer's state is whole (save_state or save_state_to it)
+    std::function<void(const Trainer& trainer, std::int64_t env_steps)> on_checkpoint;
 };
 
 // The trainer sequences the graph's nodes; the state each node owns is a plain struct of its own:
@@ -147,6 +151,10 @@ public:
 
     // the whole training state (learner, ring contents, envs, counters, streams) as one blob
     std::string save_state() const;
+
+    // the same blob as a string field of w, written in place (a checkpoint nests it without copying
+    // the replay)
+    void save_state_to(nn::BlobWriter& w) const;
 
     // FNV-1a of the state save_state writes, with its timers zeroed: equal for two runs that computed
     // the same (a resumed run and an uninterrupted one), whatever their wall times
@@ -175,7 +183,7 @@ public:
     bool finished() const;
 
 private:
-    std::string save_state_impl(bool timers) const;
+    void write_state(nn::BlobWriter& w, bool timers) const;  // the fields after magic and version
 
     // one tick's env I/O (N rows; ad (N, max(D, 1)), ac (N, max(C, 1)))
     struct Tick {

@@ -38,6 +38,14 @@ std::string checkpoint_encode(const Checkpoint& ckpt) {
     return w.finish();
 }
 
+std::string checkpoint_encode_with(std::string_view config_json,
+                                   const std::function<void(nn::BlobWriter&)>& put_state) {
+    nn::BlobWriter w(kCheckpointMagic, kCheckpointVersion);
+    w.put_string(config_json);
+    put_state(w);
+    return w.finish();
+}
+
 Checkpoint checkpoint_decode(std::string_view blob, const std::string& what) {
     try {
         nn::BlobReader rd(blob, kCheckpointMagic, kCheckpointVersion, what);
@@ -75,8 +83,13 @@ void checkpoint_write(const std::string& run_dir, std::string_view blob, std::in
     make_dirs(run_dir + "/checkpoints");
     // the numbered file first: a crash between the two leaves latest.bin at the previous checkpoint,
     // which is still whole
-    atomic_write(numbered_path(run_dir, env_steps), blob);
-    atomic_write(checkpoint_latest_path(run_dir), blob);
+    const std::string numbered = numbered_path(run_dir, env_steps);
+    atomic_write(numbered, blob);
+    // latest.bin as a second name of the numbered file: neither is ever changed in place (a new
+    // checkpoint is a new file, renamed over the old name), so sharing the bytes is safe, and a
+    // 100 MB checkpoint is written and flushed once instead of twice
+    if (!atomic_link(numbered, checkpoint_latest_path(run_dir)))
+        atomic_write(checkpoint_latest_path(run_dir), blob);
     const std::vector<std::int64_t> all = checkpoint_list(run_dir);
     for (std::size_t k = 0; k + kCheckpointsKept < all.size(); k++)
         std::remove(numbered_path(run_dir, all[k]).c_str());

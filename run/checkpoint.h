@@ -4,14 +4,20 @@
 // needs no apps/ type; apps/ turns the JSON back into its configuration.
 //
 //   DIR/checkpoints/ckpt-<env steps>.bin   the newest three, numbered by env steps
-//   DIR/checkpoints/latest.bin             a copy of the newest (what --resume and eval read)
+//   DIR/checkpoints/latest.bin             the newest again, a hard link to its numbered file where
+//                                          the filesystem has them (what --resume and eval read)
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
+
+namespace hsac::nn {
+class BlobWriter;  // nn/blob.h
+}
 
 namespace hsac::run {
 
@@ -30,6 +36,12 @@ struct Checkpoint {
 // the checkpoint as file bytes
 std::string checkpoint_encode(const Checkpoint& ckpt);
 
+// the same bytes as checkpoint_encode({config_json, state}), where put_state writes the state as a
+// string field of the writer it is given (rl::Trainer::save_state_to): a trainer state of 100 MB
+// (its replay) is written once, in place, instead of being built and then copied in
+std::string checkpoint_encode_with(std::string_view config_json,
+                                   const std::function<void(nn::BlobWriter&)>& put_state);
+
 // the checkpoint in blob; throws InputError naming `what` (e.g. "checkpoint 'path'") for wrong
 // magic, an unsupported version, a checksum mismatch, truncation or trailing bytes
 Checkpoint checkpoint_decode(std::string_view blob, const std::string& what);
@@ -44,7 +56,8 @@ void checkpoint_clean_stale(const std::string& run_dir);
 // DIR/checkpoints/latest.bin of a run directory
 std::string checkpoint_latest_path(const std::string& run_dir);
 
-// writes DIR/checkpoints/ckpt-<env_steps>.bin, then latest.bin (each atomically), then removes the
+// writes DIR/checkpoints/ckpt-<env_steps>.bin, then latest.bin (each atomically; latest.bin as a
+// hard link to the numbered file, written out again only where links fail), then removes the
 // numbered checkpoints older than the newest kCheckpointsKept (those of an earlier, resumed part
 // included); throws std::runtime_error naming the file that could not be written
 void checkpoint_write(const std::string& run_dir, std::string_view blob, std::int64_t env_steps);

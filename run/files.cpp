@@ -29,6 +29,15 @@ std::string parent_of(const std::string& path) {
     return slash == 0 ? "/" : path.substr(0, slash);
 }
 
+// makes a rename in path's directory durable
+void sync_dir_of(const std::string& path) {
+    const int dfd = ::open(parent_of(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dfd >= 0) {
+        ::fsync(dfd);
+        ::close(dfd);
+    }
+}
+
 }  // namespace
 
 void atomic_write(const std::string& path, std::string_view bytes) {
@@ -72,12 +81,20 @@ void atomic_write(const std::string& path, std::string_view bytes) {
         ::unlink(tmp.c_str());
         fail("cannot rename into", path, err);
     }
-    // make the rename itself durable
-    const int dfd = ::open(parent_of(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    if (dfd >= 0) {
-        ::fsync(dfd);
-        ::close(dfd);
+    sync_dir_of(path);
+}
+
+bool atomic_link(const std::string& existing, const std::string& path) {
+    const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+    ::unlink(tmp.c_str());  // this process's own leftover, if any
+    if (::link(existing.c_str(), tmp.c_str()) != 0) return false;
+    if (::rename(tmp.c_str(), path.c_str()) != 0) {
+        const int err = errno;
+        ::unlink(tmp.c_str());
+        fail("cannot rename into", path, err);
     }
+    sync_dir_of(path);
+    return true;
 }
 
 std::string read_file(const std::string& path) {

@@ -13,6 +13,12 @@ namespace hsac::run {
 // On failure the previous file at path (if any) is untouched and the temporary is removed.
 void atomic_write(const std::string& path, std::string_view bytes);
 
+// makes path a second name of the file at existing, atomically (a link to a temporary sibling renamed
+// over path, then the directory flushed). Returns false, with path untouched, where the filesystem
+// refuses the link (no hard links, another device): write the bytes instead. Throws
+// std::runtime_error naming the path when the rename fails.
+bool atomic_link(const std::string& existing, const std::string& path);
+
 // the whole file; throws std::runtime_error naming the path when it cannot be read
 std::string read_file(const std::string& path);
 

@@ -157,6 +157,11 @@ TEST_CASE("replay_ring_save and replay_ring_load keep every column and the trans
     CHECK(sa.action_d == sb.action_d);
     CHECK(sa.logp_c == sb.logp_c);
     CHECK(hr::replay_ring_save(*b) == blob);
+    // written in place as a field of another blob: the same bytes as the blob put as a string
+    hsac::nn::BlobWriter wa("hsac-test", 1), wb("hsac-test", 1);
+    wa.put_string(blob);
+    hr::replay_ring_put(wb, a);
+    CHECK(wa.finish() == wb.finish());
     // a ring that never wrapped, a ring of a larger capacity, and an empty ring
     hr::ReplayRing young(s);
     insert_stamped(young, 20);

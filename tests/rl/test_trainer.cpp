@@ -279,7 +279,15 @@ TEST_CASE("a resumed run continues bit-identically, and a damaged checkpoint is 
     full->run({});
     std::string ckpt;
     hr::TrainerHooks hooks;
-    hooks.on_checkpoint = [&](const std::string& blob, std::int64_t) { ckpt = blob; };
+    hooks.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) {
+        // the in-place form a checkpoint file nests (save_state_to), read back as a blob of its own
+        hsac::nn::BlobWriter w("hsac-test", 1);
+        t.save_state_to(w);
+        const std::string outer = w.finish();
+        hsac::nn::BlobReader rd(outer, "hsac-test", 1, "test");
+        ckpt = rd.get_string();
+        rd.expect_end();
+    };
     Setup half = s;
     half.t.checkpoint_every = 300;
     auto first = half.make();
@@ -291,7 +299,7 @@ TEST_CASE("a resumed run continues bit-identically, and a damaged checkpoint is 
     REQUIRE(resumed->env_steps() == 300);
     std::string final_ckpt;
     hr::TrainerHooks keep;
-    keep.on_checkpoint = [&](const std::string& blob, std::int64_t) { final_ckpt = blob; };
+    keep.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) { final_ckpt = t.save_state(); };
     const hr::TrainMetrics done = resumed->run(keep);
     REQUIRE(resumed->learner().save_state() == full->learner().save_state());
     // a finished run resumed from its final checkpoint still reports its final evaluation
@@ -490,7 +498,7 @@ TEST_CASE("two discrete components: a resumed run continues bit-identically", "[
     half.t.checkpoint_every = 200;
     std::string ckpt;
     hr::TrainerHooks hooks;
-    hooks.on_checkpoint = [&](const std::string& blob, std::int64_t) { ckpt = blob; };
+    hooks.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) { ckpt = t.save_state(); };
     auto first = half.make();
     first->run(hooks, 600);
     REQUIRE(first->env_steps() == 600);
@@ -513,7 +521,7 @@ TEST_CASE("two discrete components: a resumed run continues bit-identically", "[
     other.t.checkpoint_every = 200;
     std::string wide;
     hr::TrainerHooks keep;
-    keep.on_checkpoint = [&](const std::string& blob, std::int64_t) { wide = blob; };
+    keep.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) { wide = t.save_state(); };
     other.make()->run(keep, 200);
     auto victim = half.make();
     REQUIRE_THROWS_WITH(victim->load_state(wide),
@@ -635,7 +643,9 @@ TEST_CASE("a diverging run stops with DivergenceError at the first bad tick, che
     const Diverging s;
     std::vector<std::pair<std::string, std::int64_t>> ckpts;
     hr::TrainerHooks hooks;
-    hooks.on_checkpoint = [&](const std::string& b, std::int64_t steps) { ckpts.emplace_back(b, steps); };
+    hooks.on_checkpoint = [&](const hr::Trainer& t, std::int64_t steps) {
+        ckpts.emplace_back(t.save_state(), steps);
+    };
     auto tr = s.make();
     std::string quantity;
     std::int64_t at_steps = 0, at_update = 0;
@@ -742,7 +752,7 @@ TEST_CASE("staged returns: a run resumed mid-episode continues bit-identically",
     full->run({});
     std::string ckpt;
     hr::TrainerHooks hooks;
-    hooks.on_checkpoint = [&](const std::string& blob, std::int64_t) { ckpt = blob; };
+    hooks.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) { ckpt = t.save_state(); };
     Setup half = s;
     half.t.checkpoint_every = 294;  // 49 ticks of 6 envs: episodes of up to 20 steps are under way
     auto first = half.make();
@@ -761,7 +771,7 @@ TEST_CASE("staged returns: a run resumed mid-episode continues bit-identically",
     REQUIRE_THROWS_WITH(plain->load_state(ckpt), Catch::Matchers::Contains("stages episodes"));
     std::string plain_ckpt;
     hr::TrainerHooks keep;
-    keep.on_checkpoint = [&](const std::string& blob, std::int64_t) { plain_ckpt = blob; };
+    keep.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) { plain_ckpt = t.save_state(); };
     Setup p = Setup(2, 600);
     p.t.checkpoint_every = 300;
     p.make()->run(keep, 300);

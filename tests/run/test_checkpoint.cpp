@@ -8,6 +8,8 @@
 #include "tests/support/catch.h"
 #include "tests/support/temp_dir.h"
 
+#include <sys/stat.h>
+
 namespace hr = hsac::run;
 
 namespace {
@@ -95,4 +97,26 @@ TEST_CASE("checkpoint_write keeps latest.bin and the three newest numbered check
     CHECK(hr::path_exists(dir + "/checkpoints/ckpt-notanumber.bin"));
     CHECK(hr::checkpoint_read(hr::checkpoint_latest_path(dir)).trainer_state == "1200");
     CHECK(hr::checkpoint_list(tmp / "nothing").empty());
+
+    // latest.bin is the newest numbered file under a second name (written once)
+
+    struct stat sl {
+    }, sn{};
+
+    REQUIRE(::stat(hr::checkpoint_latest_path(dir).c_str(), &sl) == 0);
+    REQUIRE(::stat((dir + "/checkpoints/ckpt-1200.bin").c_str(), &sn) == 0);
+    CHECK(sl.st_ino == sn.st_ino);
+}
+
+TEST_CASE("checkpoint_encode_with writes the bytes of checkpoint_encode", "[run][checkpoint]") {
+    hsac::nn::BlobWriter state("hsac-trainer", 6);
+    state.put_array(std::vector<float>(1000, 0.25f).data(), 1000);
+    const std::string bytes = state.finish();
+    const std::string with = hr::checkpoint_encode_with(R"({"env":"x"})", [](hsac::nn::BlobWriter& w) {
+        const std::size_t mark = w.begin_blob("hsac-trainer", 6);
+        w.put_array(std::vector<float>(1000, 0.25f).data(), 1000);
+        w.end_blob(mark);
+    });
+    CHECK(with == hr::checkpoint_encode({R"({"env":"x"})", bytes}));
+    CHECK(hr::checkpoint_decode(with, "c").trainer_state == bytes);
 }

@@ -55,6 +55,61 @@ TEST_CASE("fnv1a64 matches the published test vectors", "[run][files]") {
     REQUIRE(hsac::nn::fnv1a64("foobar") == 0x85944171f73967e8ull);
 }
 
+TEST_CASE("a blob nested in place is the bytes of the inner blob as a string field", "[run][files]") {
+    hsac::nn::BlobWriter inner("hsac-inner", 3);
+    inner.put<std::uint32_t>(7);
+    inner.put_string("payload");
+    hsac::nn::BlobWriter outer("hsac-outer", 1), nested("hsac-outer", 1);
+    outer.put<double>(0.5);
+    nested.put<double>(0.5);
+    outer.put_string(inner.finish());
+    CHECK(inner.finish().size() == 8);  // finish leaves the writer empty: a second one is a hash alone
+    const std::size_t mark = nested.begin_blob("hsac-inner", 3);
+    nested.put<std::uint32_t>(7);
+    nested.put_string("payload");
+    nested.end_blob(mark);
+    outer.put<std::uint8_t>(1);
+    nested.put<std::uint8_t>(1);
+    const std::string a = outer.finish(), b = nested.finish();
+    CHECK(a == b);
+    // and it reads back as a blob of its own
+    hsac::nn::BlobReader rd(b, "hsac-outer", 1, "outer");
+    CHECK(rd.get<double>() == 0.5);
+    hsac::nn::BlobReader in(rd.get_string(), "hsac-inner", 3, "inner");
+    CHECK(in.get<std::uint32_t>() == 7);
+    CHECK(in.get_string() == "payload");
+    in.expect_end();
+    CHECK(rd.get<std::uint8_t>() == 1);
+    rd.expect_end();
+    hsac::nn::BlobWriter bad("x", 1);
+    CHECK_THROWS_AS(bad.end_blob(1000), std::logic_error);
+}
+
+TEST_CASE("atomic_link gives a file a second name, replacing what was there", "[run][files]") {
+    const hsac::tests::TempDir tmp;
+    const std::string dir = tmp.path(), a = dir + "/a.bin", b = dir + "/b.bin";
+    hsac::run::atomic_write(a, "the bytes");
+    hsac::run::atomic_write(b, "an older file");
+    REQUIRE(hsac::run::atomic_link(a, b));
+    CHECK(hsac::run::read_file(b) == "the bytes");
+
+    struct stat sa {
+    }, sb{};
+
+    REQUIRE(::stat(a.c_str(), &sa) == 0);
+    REQUIRE(::stat(b.c_str(), &sb) == 0);
+    CHECK(sa.st_ino == sb.st_ino);
+    CHECK(::access((b + ".tmp." + std::to_string(::getpid())).c_str(), F_OK) != 0);
+    // the first name can go: the second keeps the bytes; a new file at a leaves b alone
+    REQUIRE(::unlink(a.c_str()) == 0);
+    CHECK(hsac::run::read_file(b) == "the bytes");
+    hsac::run::atomic_write(a, "new");
+    CHECK(hsac::run::read_file(b) == "the bytes");
+    // no file to link: false, the target untouched
+    CHECK_FALSE(hsac::run::atomic_link(dir + "/missing.bin", b));
+    CHECK(hsac::run::read_file(b) == "the bytes");
+}
+
 TEST_CASE("remove_stale_temporaries removes a dead writer's temporaries and keeps the rest", "[run][files]") {
     const hsac::tests::TempDir tmp;
     const std::string dir = tmp.path();
