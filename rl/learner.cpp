@@ -722,6 +722,8 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
     ranges(critic_.n, [&](std::size_t b, std::size_t e) {
         polyak_any(target_.data() + b, critic_.p + b, e - b, cfg_.tau);
     });
+    // the target pack is now stale: soft_values between updates (staged tails) must not read it
+    pack_ok_[2] = false;
     updates_++;
     if (cfg_.reset_every > 0 && updates_ % std::uint64_t(cfg_.reset_every) == 0 &&
         (cfg_.reset_count == 0 ||

@@ -358,6 +358,28 @@ TEST_CASE("same seed, same bits, and state save and load resume bit-identically"
     REQUIRE(std::memcmp(before.data(), c.actor_params(), before.size() * sizeof(float)) == 0);
 }
 
+TEST_CASE("soft values between updates read the target after its Polyak step", "[learner][staging]") {
+    // the trainer bootstraps staged tails with soft_values between updates: a learner resumed from
+    // the same state (no packed weights yet) must give the same bits, so nothing reads a stale pack
+    auto cfg = tiny_config(representations()[4]);
+    cfg.hidden_act = hsac::kernels::Act::Relu;
+    cfg.actor_hidden = {40};
+    cfg.critic_hidden = {40};
+    cfg.max_batch = 6;
+    hr::Learner a(cfg);
+    const int B = 6;
+    const auto batch = random_batch<float>(B, 3, a.layout(), 12);
+    const auto obs = ht::random_vec<float>(std::size_t(B) * 3, 13);
+    const auto eps = ht::random_vec<float>(std::size_t(B) * std::max(a.layout().C, 1), 14);
+    for (int k = 0; k < 3; k++) a.update(batch.view(), B);
+    hr::Learner c(cfg);
+    c.load_state(a.save_state());
+    std::vector<float> va(B), vc(B);
+    a.soft_values(va.data(), obs.data(), B, eps.data());
+    c.soft_values(vc.data(), obs.data(), B, eps.data());
+    for (int b = 0; b < B; b++) CHECK(va[std::size_t(b)] == vc[std::size_t(b)]);
+}
+
 TEST_CASE("update and act allocate nothing after construction", "[learner][alloc]") {
     for (const Rep& rep : representations()) {
         INFO(rep.name);
