@@ -217,13 +217,13 @@ inline void forward_panels(float* y, const float* x, const float* panel, std::pt
     for (; p < np; p++) tile(kFwdTiles[rows - 1], r0, p, 1);
 }
 
-void forward_packed_from_w(float* y, const float* x, const float* w, const float* b, int B, int I, int O,
-                           Act act) {
+void forward_packed_from_w(float* y, const float* x, const float* w, int ldw, const float* b, int B, int I,
+                           int O, Act act) {
     alignas(64) float panel[kNR * kKC];
     for (int k0 = 0; k0 < I; k0 += kKC) {
         const int kc = std::min(kKC, I - k0);
         for (int o0 = 0; o0 < O; o0 += kNR) {
-            pack_panel(panel, w, I, o0, std::min(kNR, O - o0), k0, kc);
+            pack_panel(panel, w, ldw, o0, std::min(kNR, O - o0), k0, kc);
             forward_panels(y, x, panel, 0, 1, b, B, I, O, o0, k0, kc, act);
         }
     }
@@ -243,7 +243,7 @@ void forward_prepacked(float* y, const float* x, const float* wp, const float* b
 // forward, dot path: RB rows × OB outputs, vector accumulators along I, one horizontal sum each
 
 template <int RB, int OB>
-void fwd_dot_tile(float* y, int O, const float* x, const float* w, const float* b, int I, Act act) {
+void fwd_dot_tile(float* y, int O, const float* x, const float* w, int ldw, const float* b, int I, Act act) {
     fbatch acc[RB][OB];
 #pragma GCC unroll 16
     for (int r = 0; r < RB; r++)
@@ -256,7 +256,7 @@ void fwd_dot_tile(float* y, int O, const float* x, const float* w, const float* 
         for (int r = 0; r < RB; r++) xv[r] = simd::load(x + off(r, I) + i);
 #pragma GCC unroll 16
         for (int o = 0; o < OB; o++) {
-            const fbatch wv = simd::load(w + off(o, I) + i);
+            const fbatch wv = simd::load(w + off(o, ldw) + i);
 #pragma GCC unroll 16
             for (int r = 0; r < RB; r++) acc[r][o] = simd::fma(xv[r], wv, acc[r][o]);
         }
@@ -268,7 +268,7 @@ void fwd_dot_tile(float* y, int O, const float* x, const float* w, const float* 
         for (int r = 0; r < RB; r++) xv[r] = simd::load_partial(x + off(r, I) + i, n);
 #pragma GCC unroll 16
         for (int o = 0; o < OB; o++) {
-            const fbatch wv = simd::load_partial(w + off(o, I) + i, n);
+            const fbatch wv = simd::load_partial(w + off(o, ldw) + i, n);
 #pragma GCC unroll 16
             for (int r = 0; r < RB; r++) acc[r][o] = simd::fma(xv[r], wv, acc[r][o]);
         }
@@ -280,7 +280,7 @@ void fwd_dot_tile(float* y, int O, const float* x, const float* w, const float* 
             y[off(r, O) + o] = act_apply(simd::hsum(acc[r][o]) + (b ? b[o] : 0.0f), act);
 }
 
-using DotTile = void (*)(float*, int, const float*, const float*, const float*, int, Act);
+using DotTile = void (*)(float*, int, const float*, const float*, int, const float*, int, Act);
 
 template <int RB, int... O>
 constexpr auto make_dot_row(std::integer_sequence<int, O...>) {
@@ -294,14 +294,15 @@ constexpr std::array<std::array<DotTile, kDotMaxO>, kDotMaxB> kDotTiles = {
     make_dot_row<4>(std::make_integer_sequence<int, kDotMaxO>{}),
 };
 
-void forward_dot(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act) {
+void forward_dot(float* y, const float* x, const float* w, int ldw, const float* b, int B, int I, int O,
+                 Act act) {
     // two rows per tile when the head is thin keeps 2·OB ≤ 16 accumulators plus loads in registers;
     // four rows when OB ≤ 4
     for (int r0 = 0; r0 < B;) {
         for (int o0 = 0; o0 < O; o0 += kDotMaxO) {
             const int ob = std::min(kDotMaxO, O - o0);
             const int rb = std::min(B - r0, ob <= 4 ? 4 : 2);
-            kDotTiles[rb - 1][ob - 1](y + off(r0, O) + o0, O, x + off(r0, I), w + off(o0, I),
+            kDotTiles[rb - 1][ob - 1](y + off(r0, O) + o0, O, x + off(r0, I), w + off(o0, ldw), ldw,
                                       b ? b + o0 : nullptr, I, act);
         }
         r0 += std::min(B - r0, O <= 4 ? 4 : 2);
@@ -406,12 +407,66 @@ constexpr int kPanel = kTileV * kW;  // floats of I per backward tile
 
 }  // namespace
 
-void dense_forward(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act) {
+void dense_forward(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act,
+                   int ldw) {
+    const int lw = ldw > 0 ? ldw : I;
     if (B <= kDotMaxB || O <= kDotMaxO) {
-        forward_dot(y, x, w, b, B, I, O, act);
+        forward_dot(y, x, w, lw, b, B, I, O, act);
     } else {
-        forward_packed_from_w(y, x, w, b, B, I, O, act);
+        forward_packed_from_w(y, x, w, lw, b, B, I, O, act);
     }
+}
+
+bool dense_forward_is_one_chain(int B, int I, int O) {
+    return !(B <= kDotMaxB || O <= kDotMaxO) && I <= kKC;
+}
+
+bool dense_forward_packed_is_one_chain(int I, int O) {
+    return O > kDotMaxO && I <= kKC;
+}
+
+void dense_forward_continue(float* y, const float* base, int rows_per_base, const float* xa, int ldxa,
+                            const float* wt, const float* b, int R, int A, int O, Act act) {
+    // the packed tiles' epilogue after A more FMA steps of each chain: sum = acc + bias, then act;
+    // four vectors of outputs at a time keep four chains in flight per broadcast
+    constexpr int kV = 4;
+    for (int r = 0; r < R; r++) {
+        const float* br = base + off(r / rows_per_base, O);
+        const float* xr = xa + off(r, ldxa);
+        float* yr = y + off(r, O);
+        int o0 = 0;
+        for (; o0 + kV * kW <= O; o0 += kV * kW) {
+            fbatch acc[kV];
+#pragma GCC unroll 4
+            for (int v = 0; v < kV; v++) acc[v] = simd::load(br + o0 + v * kW);
+            for (int j = 0; j < A; j++) {
+                const fbatch xv(xr[j]);
+                const float* wj = wt + off(j, O) + o0;
+#pragma GCC unroll 4
+                for (int v = 0; v < kV; v++) acc[v] = simd::fma(xv, simd::load(wj + v * kW), acc[v]);
+            }
+#pragma GCC unroll 4
+            for (int v = 0; v < kV; v++) {
+                fbatch sum = acc[v];
+                if (b) sum += simd::load(b + o0 + v * kW);
+                simd::store(yr + o0 + v * kW, act_vec(sum, act));
+            }
+        }
+        for (; o0 < O; o0 += kW) {
+            const int n = std::min(kW, O - o0);
+            fbatch acc = load_n(br + o0, n);
+            for (int j = 0; j < A; j++) acc = simd::fma(fbatch(xr[j]), load_n(wt + off(j, O) + o0, n), acc);
+            if (b) acc += load_n(b + o0, n);
+            store_n(yr + o0, act_vec(acc, act), n);
+        }
+    }
+}
+
+void dense_forward_packed_prefix(float* y, const float* x, const float* wp, int I_packed, int B, int I,
+                                 int O) {
+    // the k loop stops after I of the pack's I_packed columns; one k-block, so first and last
+    forward_panels(y, x, wp, off(I_packed, kNR), (O + kNR - 1) / kNR, nullptr, B, I, O, 0, 0, I,
+                   Act::Identity);
 }
 
 void dense_pack(float* wp, const float* w, int I, int O) {
@@ -427,14 +482,14 @@ void dense_pack(float* wp, const float* w, int I, int O) {
 void dense_forward_packed(float* y, const float* x, const float* wp, const float* b, int B, int I, int O,
                           Act act) {
     if (O <= kDotMaxO) {
-        forward_dot(y, x, wp, b, B, I, O, act);
+        forward_dot(y, x, wp, I, b, B, I, O, act);
     } else {
         forward_prepacked(y, x, wp, b, B, I, O, act);
     }
 }
 
 void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                    const float* x, const float* w, int B, int I, int O, Act act) {
+                    const float* x, const float* w, int B, int I, int O, Act act, int dx_begin) {
     // dz = dy ⊙ act'(y)
     const float* g = dy;
     if (act != Act::Identity || dz) {
@@ -467,9 +522,9 @@ void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy,
             kDwTiles[no - 1][nv - 1](dw + off(o0, I) + i0, I, g + o0, O, x + i0, B, nl);
         }
     }
-    // dx += dz · W, tiles of kTileR rows × kPanel inputs
+    // dx[:, dx_begin:] += dz · W[:, dx_begin:], tiles of kTileR rows × kPanel inputs
     if (dx) {
-        for (int i0 = 0; i0 < I; i0 += kPanel) {
+        for (int i0 = dx_begin; i0 < I; i0 += kPanel) {
             const int ni = std::min(kPanel, I - i0);
             const int nv = (ni + kW - 1) / kW, nl = ni - (nv - 1) * kW;
             for (int r0 = 0; r0 < B; r0 += kTileR) {
@@ -482,13 +537,33 @@ void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy,
 
 #else  // scalar build
 
-void dense_forward(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act) {
-    dense_forward_ref(y, x, w, b, B, I, O, act);
+void dense_forward(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act,
+                   int ldw) {
+    dense_forward_ref(y, x, w, b, B, I, O, act, ldw);
+}
+
+// the reference adds the bias first: no split of it has the whole forward's bits
+bool dense_forward_is_one_chain(int, int, int) {
+    return false;
+}
+
+bool dense_forward_packed_is_one_chain(int, int) {
+    return false;
+}
+
+void dense_forward_continue(float* y, const float* base, int rows_per_base, const float* xa, int ldxa,
+                            const float* wt, const float* b, int R, int A, int O, Act act) {
+    dense_forward_continue_ref(y, base, rows_per_base, xa, ldxa, wt, b, R, A, O, act);
+}
+
+void dense_forward_packed_prefix(float* y, const float* x, const float* wp, int I_packed, int B, int I,
+                                 int O) {
+    dense_forward_packed_prefix_ref(y, x, wp, I_packed, B, I, O);
 }
 
 void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                    const float* x, const float* w, int B, int I, int O, Act act) {
-    dense_backward_ref(dx, dw, db, dz, dy, y, x, w, B, I, O, act);
+                    const float* x, const float* w, int B, int I, int O, Act act, int dx_begin) {
+    dense_backward_ref(dx, dw, db, dz, dy, y, x, w, B, I, O, act, dx_begin);
 }
 
 void dense_pack(float* wp, const float* w, int I, int O) {

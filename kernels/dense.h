@@ -18,7 +18,33 @@ inline constexpr float kLeakySlope = 0.01f;
 
 // y = act(x · Wᵀ + b): y (B, O) is written; b may be null (no bias). Rows may be unaligned.
 // For B = 1 a matrix-vector path streams W once (the acting path).
-void dense_forward(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act);
+// ldw: the row stride of W when it is the first I columns of a wider matrix (0: I), e.g. a critic's
+// observation columns.
+void dense_forward(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act,
+                   int ldw = 0);
+
+// Whether dense_forward(B, I, O) computes every output as one FMA chain along k = 0, 1, … I − 1
+// from zero, then adds the bias and applies the activation (the packed path within one k-block).
+// Then a forward over more columns can be split: y0 = dense_forward of the first I0 columns without
+// bias, continued by dense_forward_continue over the rest, has the bits of the whole forward.
+bool dense_forward_is_one_chain(int B, int I, int O);
+// the same for dense_forward_packed
+bool dense_forward_packed_is_one_chain(int I, int O);
+
+// y (R, O) = act(base[r / rows_per_base] + xa[r] · Waᵀ + b): continues base's FMA chains over A more
+// columns, in order, then adds b (may be null) and applies act. wt (A, O) holds those columns of W
+// transposed (wt[j·O + o] = W[o][I0 + j]); xa's rows (A values each) are ldxa apart. With base from
+// dense_forward of the first I0 columns (no bias) this is the whole forward's bits where
+// dense_forward_is_one_chain holds: the multi-pass critic computes its observation part once per
+// row and continues it once per pass.
+void dense_forward_continue(float* y, const float* base, int rows_per_base, const float* xa, int ldxa,
+                            const float* wt, const float* b, int R, int A, int O, Act act);
+
+// y (B, O) = x · W[:, :I]ᵀ (no bias, no activation) from wp = dense_pack of the whole W (O, I_packed),
+// I ≤ I_packed; x (B, I). For O > kDensePackThinO and I_packed within one k-block
+// (dense_forward_packed_is_one_chain(I_packed, O)): the first I steps of the packed forward's chains.
+void dense_forward_packed_prefix(float* y, const float* x, const float* wp, int I_packed, int B, int I,
+                                 int O);
 
 // Backward of dense_forward. dy (B, O) is the gradient with respect to y; y and x are the forward
 // output and input. Accumulates: dx (B, I) += dz · W (dx may be null when x is data),
@@ -26,8 +52,10 @@ void dense_forward(float* y, const float* x, const float* w, const float* b, int
 // where dz = dy ⊙ act'(y).
 // dz (B, O) is caller scratch that receives dz; it may alias dy (dy is then overwritten), and it
 // may be null when act is Identity (dz = dy is used directly).
+// dx_begin: only dx's columns [dx_begin, I) are computed, the others left as they are (a critic
+// needs the gradient at its action inputs, not at the observation that comes first).
 void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                    const float* x, const float* w, int B, int I, int O, Act act);
+                    const float* x, const float* w, int B, int I, int O, Act act, int dx_begin = 0);
 
 // Pre-packed weights, for a W that is read by several forwards before it changes (one pack per
 // optimiser step instead of one per call, and the acting path): panels of kDensePackNR outputs,
@@ -56,17 +84,24 @@ void dense_forward_packed(float* y, const float* x, const float* wp, const float
 
 // scalar references (the specification); instantiated for float and double
 template <class T>
-void dense_forward_ref(T* y, const T* x, const T* w, const T* b, int B, int I, int O, Act act);
+void dense_forward_ref(T* y, const T* x, const T* w, const T* b, int B, int I, int O, Act act, int ldw = 0);
+
+template <class T>
+void dense_forward_continue_ref(T* y, const T* base, int rows_per_base, const T* xa, int ldxa, const T* wt,
+                                const T* b, int R, int A, int O, Act act);
 
 template <class T>
 void dense_pack_ref(T* wp, const T* w, int I, int O);
+
+template <class T>
+void dense_forward_packed_prefix_ref(T* y, const T* x, const T* wp, int I_packed, int B, int I, int O);
 
 template <class T>
 void dense_forward_packed_ref(T* y, const T* x, const T* wp, const T* b, int B, int I, int O, Act act);
 
 template <class T>
 void dense_backward_ref(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, const T* x, const T* w, int B,
-                        int I, int O, Act act);
+                        int I, int O, Act act, int dx_begin = 0);
 
 // act applied to one value, and act'(z) expressed through y = act(z) (shared with nn/ and tests)
 template <class T>

@@ -37,12 +37,13 @@ T act_grad_from_output(T y, Act act) {
 }
 
 template <class T>
-void dense_forward_ref(T* y, const T* x, const T* w, const T* b, int B, int I, int O, Act act) {
+void dense_forward_ref(T* y, const T* x, const T* w, const T* b, int B, int I, int O, Act act, int ldw) {
+    const int lw = ldw > 0 ? ldw : I;
     for (int r = 0; r < B; r++) {
         const T* xr = x + static_cast<std::ptrdiff_t>(r) * I;
         T* yr = y + static_cast<std::ptrdiff_t>(r) * O;
         for (int o = 0; o < O; o++) {
-            const T* wo = w + static_cast<std::ptrdiff_t>(o) * I;
+            const T* wo = w + static_cast<std::ptrdiff_t>(o) * lw;
             T acc = b ? b[o] : T(0);
             for (int i = 0; i < I; i++) acc += xr[i] * wo[i];
             yr[o] = act_apply(acc, act);
@@ -52,7 +53,7 @@ void dense_forward_ref(T* y, const T* x, const T* w, const T* b, int B, int I, i
 
 template <class T>
 void dense_backward_ref(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, const T* x, const T* w, int B,
-                        int I, int O, Act act) {
+                        int I, int O, Act act, int dx_begin) {
     // dz = dy ⊙ act'(y), written to scratch unless the activation is the identity
     const T* g = dy;
     if (act != Act::Identity || dz) {
@@ -74,10 +75,37 @@ void dense_backward_ref(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, con
             T* dxr = dx + static_cast<std::ptrdiff_t>(r) * I;
             for (int o = 0; o < O; o++) {
                 const T* wo = w + static_cast<std::ptrdiff_t>(o) * I;
-                for (int i = 0; i < I; i++) dxr[i] += gr[o] * wo[i];
+                for (int i = dx_begin; i < I; i++) dxr[i] += gr[o] * wo[i];
             }
         }
     }
+}
+
+template <class T>
+void dense_forward_continue_ref(T* y, const T* base, int rows_per_base, const T* xa, int ldxa, const T* wt,
+                                const T* b, int R, int A, int O, Act act) {
+    for (int r = 0; r < R; r++) {
+        const T* br = base + static_cast<std::ptrdiff_t>(r / rows_per_base) * O;
+        const T* xr = xa + static_cast<std::ptrdiff_t>(r) * ldxa;
+        T* yr = y + static_cast<std::ptrdiff_t>(r) * O;
+        for (int o = 0; o < O; o++) {
+            T acc = br[o];
+            for (int j = 0; j < A; j++) acc += xr[j] * wt[static_cast<std::ptrdiff_t>(j) * O + o];
+            yr[o] = act_apply(acc + (b ? b[o] : T(0)), act);
+        }
+    }
+}
+
+template <class T>
+void dense_forward_packed_prefix_ref(T* y, const T* x, const T* wp, int I_packed, int B, int I, int O) {
+    constexpr int NR = kDensePackNR;
+    for (int r = 0; r < B; r++)
+        for (int o = 0; o < O; o++) {
+            const T* panel = wp + static_cast<std::ptrdiff_t>(o / NR) * I_packed * NR + o % NR;
+            T acc = T(0);
+            for (int i = 0; i < I; i++) acc += x[static_cast<std::ptrdiff_t>(r) * I + i] * panel[i * NR];
+            y[static_cast<std::ptrdiff_t>(r) * O + o] = acc;
+        }
 }
 
 template <class T>
@@ -116,9 +144,17 @@ template float act_apply<float>(float, Act);
 template double act_apply<double>(double, Act);
 template float act_grad_from_output<float>(float, Act);
 template double act_grad_from_output<double>(double, Act);
-template void dense_forward_ref<float>(float*, const float*, const float*, const float*, int, int, int, Act);
+template void dense_forward_ref<float>(float*, const float*, const float*, const float*, int, int, int, Act,
+                                       int);
 template void dense_forward_ref<double>(double*, const double*, const double*, const double*, int, int, int,
-                                        Act);
+                                        Act, int);
+template void dense_forward_continue_ref<float>(float*, const float*, int, const float*, int, const float*,
+                                                const float*, int, int, int, Act);
+template void dense_forward_continue_ref<double>(double*, const double*, int, const double*, int,
+                                                 const double*, const double*, int, int, int, Act);
+template void dense_forward_packed_prefix_ref<float>(float*, const float*, const float*, int, int, int, int);
+template void dense_forward_packed_prefix_ref<double>(double*, const double*, const double*, int, int, int,
+                                                      int);
 template void dense_pack_ref<float>(float*, const float*, int, int);
 template void dense_pack_ref<double>(double*, const double*, int, int);
 template void dense_forward_packed_ref<float>(float*, const float*, const float*, const float*, int, int, int,
@@ -126,8 +162,8 @@ template void dense_forward_packed_ref<float>(float*, const float*, const float*
 template void dense_forward_packed_ref<double>(double*, const double*, const double*, const double*, int, int,
                                                int, Act);
 template void dense_backward_ref<float>(float*, float*, float*, float*, const float*, const float*,
-                                        const float*, const float*, int, int, int, Act);
+                                        const float*, const float*, int, int, int, Act, int);
 template void dense_backward_ref<double>(double*, double*, double*, double*, const double*, const double*,
-                                         const double*, const double*, int, int, int, Act);
+                                         const double*, const double*, int, int, int, Act, int);
 
 }  // namespace hsac::kernels

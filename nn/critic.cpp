@@ -1,7 +1,11 @@
 #include "nn/critic.h"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
+
+#include "kernels/dense.h"
+#include "nn/kern.h"
 
 namespace hsac::nn {
 
@@ -15,6 +19,39 @@ void zero(T* x, std::size_t n) {
 // does pass k of a multi-pass critic put head h's sample in its slot? (every head, single-pass)
 inline bool pass_uses(const ActionHead& h, int k, bool multipass) {
     return !multipass || h.action < 0 || h.action == k;
+}
+
+// Layer 0 of a multi-pass critic's K passes of a row differs only in the action columns: the
+// observation part once per row (B rows instead of B·K), then K continuations over the A action
+// inputs. Only where the kernels make every output one FMA chain in column order (then the split
+// is the same bits as the whole rows, whichever path the whole rows would have taken).
+bool shares_observation(const Critic& cr, int B, bool packed) {
+    const Mlp& net = cr.q[0];
+    const int O = cr.spec.obs, H = net.dims[1], P = cr.passes;
+    if (!cr.spec.multipass || P < 2 || net.spec.layer_norm) return false;
+    // prepacked: the observation part is the pack's first O columns (any B); else a per-call pack
+    if (packed) return kernels::dense_forward_packed_is_one_chain(cr.in, H);
+    return kernels::dense_forward_is_one_chain(B * P, cr.in, H) &&
+           kernels::dense_forward_is_one_chain(B, O, H);
+}
+
+// cache.act[0] of net for the B·K rows in c.in (assembled by critic_forward_actions)
+template <class T>
+void forward_shared_layer0(CriticCache<T>& c, const T* obs, const T* params, const Critic& cr, const Mlp& net,
+                           MlpCache<T>& mc, int B, const T* packed) {
+    const int O = cr.spec.obs, A = cr.lay.critic_cont, H = net.dims[1], I = cr.in;
+    const T* w = params + net.w[0];
+    if (packed) {
+        kern::dense_forward_packed_prefix(c.base, obs, packed, I, B, O, H);
+    } else {
+        kern::dense_forward(c.base, obs, w, static_cast<const T*>(nullptr), B, O, H, kernels::Act::Identity,
+                            I);
+    }
+    for (int j = 0; j < A; j++)
+        for (int h = 0; h < H; h++) c.wt[std::size_t(j) * H + h] = w[std::size_t(h) * I + O + j];
+    const kernels::Act act = net.layers() == 1 ? net.spec.out_act : net.spec.act;
+    kern::dense_forward_continue(mc.act[0], c.base, cr.passes, c.in + O, I, c.wt, params + net.b[0],
+                                 B * cr.passes, A, H, act);
 }
 
 }  // namespace
@@ -94,6 +131,9 @@ CriticCache<T> critic_cache_create(const Critic& cr, int max_batch) {
         c.dq = workspace_alloc(ws, std::size_t(rows) * cr.n_out);
         c.qsel[0] = workspace_alloc(ws, std::size_t(max_batch) * cr.sel);
         c.qsel[1] = workspace_alloc(ws, std::size_t(max_batch) * cr.sel);
+        const int H = cr.q[0].dims[1];
+        c.base = workspace_alloc(ws, std::size_t(max_batch) * H);
+        c.wt = workspace_alloc(ws, std::size_t(std::max(cr.lay.critic_cont, 1)) * H);
     };
     Workspace<T> counter;
     carve(counter);
@@ -144,7 +184,8 @@ void critic_backward(T* grads, T* dac, CriticCache<T>& c, const T* dq1, const T*
     if (want_dx) zero(c.din, std::size_t(B) * cr.in);
     const T* dq[2] = {dq1, dq2};
     for (int i = 0; i < 2; i++)
-        if (dq[i]) mlp_backward(want_dx ? c.din : nullptr, grads, c.mlp[i], dq[i], c.in, params, cr.q[i], B);
+        if (dq[i])
+            mlp_backward(want_dx ? c.din : nullptr, grads, c.mlp[i], dq[i], c.in, params, cr.q[i], B, O);
     if (!want_dx) return;
     // each slot once (a Conditioned component's copies share one); a multi-pass row's zeroed slots
     // were constants, not the stored action, and receive nothing
@@ -176,9 +217,15 @@ void critic_forward_actions(CriticCache<T>& c, const T* obs, const T* sample, co
         }
     }
     const int rows = B * P;
+    const bool share = shares_observation(cr, B, packed != nullptr);
     for (int i = 0; i < 2; i++) {
-        c.q[i] = mlp_forward(c.mlp[i], c.in, params, cr.q[i], rows,
-                             packed ? packed + std::size_t(i) * mlp_packed_size(cr.q[0]) : nullptr);
+        const T* pk = packed ? packed + std::size_t(i) * mlp_packed_size(cr.q[0]) : nullptr;
+        if (share) {
+            forward_shared_layer0(c, obs, params, cr, cr.q[i], c.mlp[i], B, pk);
+            c.q[i] = mlp_forward_rest(c.mlp[i], params, cr.q[i], rows, pk);
+        } else {
+            c.q[i] = mlp_forward(c.mlp[i], c.in, params, cr.q[i], rows, pk);
+        }
         for (int r = 0; r < B; r++)
             for (int k = 0; k < cr.sel; k++)
                 c.qsel[i][std::size_t(r) * cr.sel + k] = mp ? c.q[i][(std::size_t(r) * P + k) * cr.n_out + k]
@@ -209,7 +256,7 @@ void critic_backward_actions(T* dsample, T* grads, CriticCache<T>& c, const T* d
                     c.dq[(std::size_t(r) * P + k) * cr.n_out + k] = dsel[i][std::size_t(r) * P + k];
             dq = c.dq;
         }
-        mlp_backward(want_dx ? c.din : nullptr, grads, c.mlp[i], dq, c.in, params, cr.q[i], rows);
+        mlp_backward(want_dx ? c.din : nullptr, grads, c.mlp[i], dq, c.in, params, cr.q[i], rows, O);
     }
     if (!want_dx) return;
     for (int r = 0; r < B; r++)

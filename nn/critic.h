@@ -85,6 +85,8 @@ struct CriticCache {
     T* qsel[2] = {nullptr, nullptr};     // (B, sel) outputs of critic_forward_actions
     T* dq = nullptr;                     // (rows, n_out) scratch
     T* din = nullptr;                    // (rows, in) scratch
+    T* base = nullptr;                   // (max_batch, hidden[0]) the shared observation part
+    T* wt = nullptr;                     // (critic_cont, hidden[0]) layer 0's action columns, transposed
     Workspace<T> mem;
 };
 
@@ -114,6 +116,10 @@ void critic_backward(T* grads, T* dac, CriticCache<T>& cache, const T* dq1, cons
 
 // Q at the policy's samples: obs (B, obs), sample (B, C) the policy's normalised actions (head
 // layout; ignored without continuous heads). Writes cache.qsel[0], cache.qsel[1], each (B, sel).
+// A multi-pass critic's K passes of a row share its observation: layer 0's observation part is
+// computed once per row and continued over the action inputs once per pass (kernels::
+// dense_forward_continue), the same bits as K whole rows where the kernels' FMA chains allow the
+// split (float, the packed path, no layer norm), K whole rows otherwise.
 template <class T>
 void critic_forward_actions(CriticCache<T>& cache, const T* obs, const T* sample, const T* params,
                             const Critic& cr, int B, const T* packed = nullptr);

@@ -18,11 +18,20 @@ template <class T>
 inline constexpr bool kFast = std::is_same_v<T, float>;
 
 template <class T>
-void dense_forward(T* y, const T* x, const T* w, const T* b, int B, int I, int O, Act act) {
+void dense_forward(T* y, const T* x, const T* w, const T* b, int B, int I, int O, Act act, int ldw = 0) {
     if constexpr (kFast<T>)
-        kernels::dense_forward(y, x, w, b, B, I, O, act);
+        kernels::dense_forward(y, x, w, b, B, I, O, act, ldw);
     else
-        kernels::dense_forward_ref(y, x, w, b, B, I, O, act);
+        kernels::dense_forward_ref(y, x, w, b, B, I, O, act, ldw);
+}
+
+template <class T>
+void dense_forward_continue(T* y, const T* base, int rows_per_base, const T* xa, int ldxa, const T* wt,
+                            const T* b, int R, int A, int O, Act act) {
+    if constexpr (kFast<T>)
+        kernels::dense_forward_continue(y, base, rows_per_base, xa, ldxa, wt, b, R, A, O, act);
+    else
+        kernels::dense_forward_continue_ref(y, base, rows_per_base, xa, ldxa, wt, b, R, A, O, act);
 }
 
 template <class T>
@@ -31,6 +40,14 @@ void dense_forward_packed(T* y, const T* x, const T* wp, const T* b, int B, int 
         kernels::dense_forward_packed(y, x, wp, b, B, I, O, act);
     else
         kernels::dense_forward_packed_ref(y, x, wp, b, B, I, O, act);
+}
+
+template <class T>
+void dense_forward_packed_prefix(T* y, const T* x, const T* wp, int I_packed, int B, int I, int O) {
+    if constexpr (kFast<T>)
+        kernels::dense_forward_packed_prefix(y, x, wp, I_packed, B, I, O);
+    else
+        kernels::dense_forward_packed_prefix_ref(y, x, wp, I_packed, B, I, O);
 }
 
 template <class T>
@@ -43,11 +60,11 @@ void dense_pack(T* wp, const T* w, int I, int O) {
 
 template <class T>
 void dense_backward(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, const T* x, const T* w, int B, int I,
-                    int O, Act act) {
+                    int O, Act act, int dx_begin = 0) {
     if constexpr (kFast<T>)
-        kernels::dense_backward(dx, dw, db, dz, dy, y, x, w, B, I, O, act);
+        kernels::dense_backward(dx, dw, db, dz, dy, y, x, w, B, I, O, act, dx_begin);
     else
-        kernels::dense_backward_ref(dx, dw, db, dz, dy, y, x, w, B, I, O, act);
+        kernels::dense_backward_ref(dx, dw, db, dz, dy, y, x, w, B, I, O, act, dx_begin);
 }
 
 template <class T>

@@ -189,11 +189,13 @@ MlpCache<T> mlp_cache_create(const Mlp& net, int max_batch) {
     return c;
 }
 
+namespace {
+
+// layers [from, L) of mlp_forward on input `in` (x, or cache.act[from − 1])
 template <class T>
-const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B,
-                     const T* packed) {
-    const T* in = x;
-    for (int l = 0; l < net.layers(); l++) {
+const T* forward_layers(MlpCache<T>& cache, const T* in, const T* params, const Mlp& net, int B,
+                        const T* packed, int from) {
+    for (int l = from; l < net.layers(); l++) {
         const auto L = std::size_t(l);
         const bool ln = net.spec.layer_norm && l + 1 < net.layers();
         const kernels::Act act = l + 1 == net.layers() ? net.spec.out_act : net.spec.act;
@@ -201,7 +203,6 @@ const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp&
         const int I = net.dims[L], O = net.dims[L + 1];
         if (packed) {
             kern::dense_forward_packed(cache.act[L], in, packed, params + net.b[L], B, I, O, dense_act);
-            packed += kernels::dense_packed_size(I, O);
         } else {
             kern::dense_forward(cache.act[L], in, params + net.w[L], params + net.b[L], B, I, O, dense_act);
         }
@@ -209,8 +210,25 @@ const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp&
             layer_norm_forward(cache.act[L], cache.norm[L], cache.rstd[L], params + net.ln_g[L],
                                params + net.ln_b[L], B, O, act);
         in = cache.act[L];
+        if (packed) packed += kernels::dense_packed_size(I, O);
     }
     return in;
+}
+
+}  // namespace
+
+template <class T>
+const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B,
+                     const T* packed) {
+    return forward_layers(cache, x, params, net, B, packed, 0);
+}
+
+template <class T>
+const T* mlp_forward_rest(MlpCache<T>& cache, const T* params, const Mlp& net, int B, const T* packed) {
+    if (net.spec.layer_norm)
+        throw std::invalid_argument("mlp_forward_rest: layer 0 with layer norm is mlp_forward's to compute");
+    if (packed) packed += kernels::dense_packed_size(net.dims[0], net.dims[1]);
+    return forward_layers(cache, cache.act[0], params, net, B, packed, 1);
 }
 
 std::size_t mlp_packed_size(const Mlp& net) {
@@ -231,7 +249,7 @@ void mlp_pack(T* packed, const T* params, const Mlp& net) {
 
 template <class T>
 void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, const T* params,
-                  const Mlp& net, int B) {
+                  const Mlp& net, int B, int dx_begin) {
     const T* g = dy;
     T* gown = nullptr;  // g when it is our scratch (then dz may overwrite it in place)
     for (int l = net.layers() - 1; l >= 0; l--) {
@@ -257,7 +275,7 @@ void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, 
         }
         kern::dense_backward(gin, grads ? grads + net.w[L] : nullptr, grads ? grads + net.b[L] : nullptr, dz,
                              g, cache.act[L], l > 0 ? cache.act[L - 1] : x, params + net.w[L], B, I, O,
-                             ln ? kernels::Act::Identity : act);
+                             ln ? kernels::Act::Identity : act, l > 0 ? 0 : dx_begin);
         g = gin;
         gown = gin;
     }
@@ -271,11 +289,14 @@ template const float* mlp_forward<float>(MlpCache<float>&, const float*, const f
                                          const float*);
 template const double* mlp_forward<double>(MlpCache<double>&, const double*, const double*, const Mlp&, int,
                                            const double*);
+template const float* mlp_forward_rest<float>(MlpCache<float>&, const float*, const Mlp&, int, const float*);
+template const double* mlp_forward_rest<double>(MlpCache<double>&, const double*, const Mlp&, int,
+                                                const double*);
 template void mlp_pack<float>(float*, const float*, const Mlp&);
 template void mlp_pack<double>(double*, const double*, const Mlp&);
 template void mlp_backward<float>(float*, float*, MlpCache<float>&, const float*, const float*, const float*,
-                                  const Mlp&, int);
+                                  const Mlp&, int, int);
 template void mlp_backward<double>(double*, double*, MlpCache<double>&, const double*, const double*,
-                                   const double*, const Mlp&, int);
+                                   const double*, const Mlp&, int, int);
 
 }  // namespace hsac::nn

@@ -78,6 +78,13 @@ template <class T>
 const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B,
                      const T* packed = nullptr);
 
+// mlp_forward's layers 1 … L − 1, on layer 0's output that the caller wrote into cache.act[0]
+// (activation applied; nets without layer norm): for a caller that computes layer 0 its own way
+// (the multi-pass critic's shared observation part). packed: as for mlp_forward, whole net.
+template <class T>
+const T* mlp_forward_rest(MlpCache<T>& cache, const T* params, const Mlp& net, int B,
+                          const T* packed = nullptr);
+
 // floats of mlp_pack's output, and the pack itself (kernels::dense_pack per layer, in order)
 std::size_t mlp_packed_size(const Mlp& net);
 template <class T>
@@ -86,9 +93,10 @@ void mlp_pack(T* packed, const T* params, const Mlp& net);
 // Backward of the last mlp_forward on this cache, for upstream gradient dy (B, out), which is not
 // modified. Accumulates grads (the block, at the network's offsets; null: input gradient only, no
 // weight-gradient flops) and dx (B, in) += dLoss/dx; dx may be null when x is data. x must be the
-// forward input.
+// forward input. dx_begin: only dx's columns [dx_begin, in) are computed (the others are left as
+// they are), e.g. a critic's action inputs after its observation.
 template <class T>
 void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, const T* params,
-                  const Mlp& net, int B);
+                  const Mlp& net, int B, int dx_begin = 0);
 
 }  // namespace hsac::nn

@@ -211,6 +211,133 @@ TEST_CASE("dense backward with no weight gradient gives the same input gradient"
     }
 }
 
+TEST_CASE("dense backward from column dx_begin: those columns as in the full pass, the rest untouched",
+          "[dense][simd]") {
+    // dx_begin at 0, mid-vector, on a vector edge and past a 64-float panel; unaligned rows
+    for (auto [B, I, O, from] : {std::array<int, 4>{7, 64, 128, 59},
+                                 {13, 70, 33, 17},
+                                 {32, 130, 40, 64},
+                                 {3, 9, 17, 8},
+                                 {5, 20, 9, 0},
+                                 {6, 33, 12, 32}}) {
+        CAPTURE(B, I, O, from);
+        const auto x = ht::random_vec<float>(std::size_t(B * I), 1),
+                   w = ht::random_vec<float>(std::size_t(O * I), 2),
+                   dy = ht::random_vec<float>(std::size_t(B * O), 3),
+                   dx0 = ht::random_vec<float>(std::size_t(B * I), 4);
+        ht::Unaligned wu(w, 3), full(dx0, 1), part(dx0, 2);
+        std::vector<float> y(std::size_t(B * O)), dz(y.size());
+        hk::dense_forward(y.data(), x.data(), w.data(), nullptr, B, I, O, Act::Relu);
+        hk::dense_backward(full.data(), nullptr, nullptr, dz.data(), dy.data(), y.data(), x.data(), wu.data(),
+                           B, I, O, Act::Relu);
+        hk::dense_backward(part.data(), nullptr, nullptr, dz.data(), dy.data(), y.data(), x.data(), wu.data(),
+                           B, I, O, Act::Relu, from);
+        std::vector<double> xd(x.begin(), x.end()), wd(w.begin(), w.end()), dyd(dy.begin(), dy.end()),
+            yd(y.begin(), y.end()), dzd(y.size()), fulld(dx0.begin(), dx0.end()), partd(fulld);
+        hk::dense_backward_ref(fulld.data(), static_cast<double*>(nullptr), static_cast<double*>(nullptr),
+                               dzd.data(), dyd.data(), yd.data(), xd.data(), wd.data(), B, I, O, Act::Relu);
+        hk::dense_backward_ref(partd.data(), static_cast<double*>(nullptr), static_cast<double*>(nullptr),
+                               dzd.data(), dyd.data(), yd.data(), xd.data(), wd.data(), B, I, O, Act::Relu,
+                               from);
+        for (int r = 0; r < B; r++)
+            for (int i = 0; i < I; i++) {
+                const std::size_t k = std::size_t(r) * I + i;
+                if (i < from) {
+                    REQUIRE(part.data()[k] == dx0[k]);
+                    REQUIRE(partd[k] == double(dx0[k]));
+                } else {
+                    REQUIRE(part.data()[k] == full.data()[k]);
+                    REQUIRE(partd[k] == fulld[k]);
+                }
+            }
+        REQUIRE(part.storage[part.offset + std::size_t(B) * I] == -7.0f);
+        REQUIRE(part.storage[part.offset - 1] == -7.0f);
+    }
+}
+
+TEST_CASE("dense forward split at a column: ldw, the packed prefix and the continuation", "[dense][simd]") {
+    // W (O, I) split after I0 columns: y0 = x[:, :I0] · W[:, :I0]ᵀ (strided W, or the prefix of its
+    // pack), then dense_forward_continue over the other A = I − I0 columns with rows_per_base = P.
+    // Against the double references on unaligned pointers; bit for bit against the whole forward
+    // where dense_forward_is_one_chain says the split is exact.
+    for (auto [B, I0, A, O, P] : {std::array<int, 5>{32, 59, 5, 128, 3},
+                                  {7, 1, 1, 17, 1},
+                                  {5, 15, 2, 9, 2},
+                                  {13, 16, 17, 33, 4},
+                                  {3, 37, 3, 40, 3},
+                                  {64, 200, 56, 100, 1},
+                                  {6, 8, 3, 8, 2}}) {
+        CAPTURE(B, I0, A, O, P);
+        const int I = I0 + A, R = B * P;
+        for (Act act : kActs) {
+            const auto ws = ht::random_vec<float>(std::size_t(O) * I, 31),
+                       bs = ht::random_vec<float>(std::size_t(O), 32);
+            const auto xs = ht::random_vec<float>(std::size_t(B) * I0, 33);
+            // the whole rows: row r = [x[r / P], xa[r]]
+            const auto xas = ht::random_vec<float>(std::size_t(R) * A, 34);
+            std::vector<float> whole(std::size_t(R) * I);
+            for (int r = 0; r < R; r++)
+                for (int i = 0; i < I; i++)
+                    whole[std::size_t(r) * I + i] =
+                        i < I0 ? xs[std::size_t(r / P) * I0 + i] : xas[std::size_t(r) * A + i - I0];
+            ht::Unaligned w(ws, 1), x(xs, 2), b(bs, 3), base(std::vector<float>(std::size_t(B) * O, 0.0f), 1),
+                pbase(std::vector<float>(std::size_t(B) * O, 0.0f), 2),
+                y(std::vector<float>(std::size_t(R) * O, 0.0f), 3);
+            hk::dense_forward(base.data(), x.data(), w.data(), nullptr, B, I0, O, Act::Identity, I);
+            std::vector<float> wp(hk::dense_packed_size(I, O));
+            hk::dense_pack(wp.data(), w.data(), I, O);
+            const bool panels = O > hk::kDensePackThinO;
+            if (panels) hk::dense_forward_packed_prefix(pbase.data(), x.data(), wp.data(), I, B, I0, O);
+            std::vector<float> wt(std::size_t(A) * O);
+            for (int j = 0; j < A; j++)
+                for (int o = 0; o < O; o++) wt[std::size_t(j) * O + o] = ws[std::size_t(o) * I + I0 + j];
+            ht::Unaligned xa(xas, 1);
+            hk::dense_forward_continue(y.data(), base.data(), P, xa.data(), A, wt.data(), b.data(), R, A, O,
+                                       act);
+            // the double references
+            std::vector<double> wd(ws.begin(), ws.end()), bd(bs.begin(), bs.end()), xd(xs.begin(), xs.end()),
+                xad(xas.begin(), xas.end()), wtd(wt.begin(), wt.end()), based(std::size_t(B) * O),
+                yd(std::size_t(R) * O), wholed(whole.begin(), whole.end()), yw(yd.size());
+            hk::dense_forward_ref(based.data(), xd.data(), wd.data(), static_cast<const double*>(nullptr), B,
+                                  I0, O, Act::Identity, I);
+            hk::dense_forward_continue_ref(yd.data(), based.data(), P, xad.data(), A, wtd.data(), bd.data(),
+                                           R, A, O, act);
+            hk::dense_forward_ref(yw.data(), wholed.data(), wd.data(), bd.data(), R, I, O, act);
+            for (std::size_t k = 0; k < yd.size(); k++)
+                REQUIRE(std::fabs(yd[k] - yw[k]) <= 1e-12 * (1 + std::fabs(yw[k])));
+            REQUIRE(ht::max_scaled_error(base.data(), based.data(), based.size(), ht::simd_abs_tol(I0),
+                                         ht::kSimdRelTol) <= 1.0);
+            REQUIRE(ht::max_scaled_error(y.data(), yd.data(), yd.size(), ht::simd_abs_tol(I),
+                                         ht::kSimdRelTol) <= 1.0);
+            if (panels) {
+                std::vector<double> wpd(wp.begin(), wp.end()), pbased(based.size());
+                hk::dense_forward_packed_prefix_ref(pbased.data(), xd.data(), wpd.data(), I, B, I0, O);
+                for (std::size_t k = 0; k < based.size(); k++)
+                    REQUIRE(std::fabs(pbased[k] - based[k]) <= 1e-12 * (1 + std::fabs(based[k])));
+            }
+            // exact where the kernels say so: the unpacked and the packed split, each against its whole
+            std::vector<float> yf(std::size_t(R) * O), yp(yf.size()), ypf(yf.size());
+            if (hk::dense_forward_is_one_chain(R, I, O) && hk::dense_forward_is_one_chain(B, I0, O)) {
+                hk::dense_forward(yf.data(), whole.data(), w.data(), b.data(), R, I, O, act);
+                for (std::size_t k = 0; k < yf.size(); k++) REQUIRE(y.data()[k] == yf[k]);
+            }
+            if (hk::dense_forward_packed_is_one_chain(I, O)) {
+                hk::dense_forward_continue(ypf.data(), pbase.data(), P, xa.data(), A, wt.data(), b.data(), R,
+                                           A, O, act);
+                hk::dense_forward_packed(yp.data(), whole.data(), wp.data(), b.data(), R, I, O, act);
+                for (std::size_t k = 0; k < yp.size(); k++) REQUIRE(ypf[k] == yp[k]);
+            }
+            REQUIRE(y.storage[y.offset + std::size_t(R) * O] == -7.0f);
+            REQUIRE(base.storage[base.offset + std::size_t(B) * O] == -7.0f);
+            REQUIRE(y.storage[y.offset - 1] == -7.0f);
+        }
+    }
+    // where no split is exact, in every build
+    CHECK_FALSE(hk::dense_forward_packed_is_one_chain(64, 8));     // thin: the dot path
+    CHECK_FALSE(hk::dense_forward_is_one_chain(4, 64, 128));       // acting batches: the dot path
+    CHECK_FALSE(hk::dense_forward_packed_is_one_chain(300, 128));  // two k-blocks
+}
+
 TEST_CASE("dense packed forward is batch invariant: a row's output is the same bits at any B",
           "[dense][simd]") {
     // O spans thin heads, one partial panel, whole panels and a ragged last one; I spans a k-block

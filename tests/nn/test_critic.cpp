@@ -219,3 +219,52 @@ TEST_CASE("float critic (SIMD kernels) agrees with the double critic", "[nn][cri
         REQUIRE(ht::max_scaled_error(gf.data(), gd.data(), gd.size(), t * B, t) <= 1.0);
     }
 }
+
+TEST_CASE("multi-pass critic: the shared observation part gives the bits of whole rows",
+          "[nn][critic][simd]") {
+    // whole rows: mlp_forward of every pass's assembled input (cache.in) through the same twins.
+    // Shapes: HFO's (59 obs, parameters 2, 1, 2, one hidden layer of 128), deeper, an observation
+    // shorter than a vector, batches below and above the dot path's 4 rows, odd hidden widths.
+    struct Shape {
+        int obs;
+        std::vector<int> params, hidden;
+        int B;
+        Act act;
+    };
+
+    const Shape shapes[] = {{59, {2, 1, 2}, {128}, 32, Act::Relu},
+                            {59, {2, 1, 2}, {128}, 3, Act::Relu},
+                            {9, {1, 1, 1}, {256, 256}, 7, Act::Relu},
+                            {3, {2, 3}, {33, 17}, 13, Act::Tanh},
+                            {40, {4, 1, 1, 2}, {100}, 64, Act::LeakyRelu}};
+    for (const Shape& sh : shapes) {
+        CAPTURE(sh.obs, sh.B);
+        hn::ParamLayout lay;
+        hn::CriticSpec spec;
+        spec.obs = sh.obs;
+        spec.hidden = sh.hidden;
+        spec.act = sh.act;
+        spec.multipass = true;
+        const hn::Critic cr = hn::critic_layout(lay, spec, hn::action_space_parameterised(sh.params));
+        std::vector<float> params(lay.size);
+        hn::critic_init(params.data(), cr, 5);
+        std::vector<float> packed(hn::critic_packed_size(cr));
+        hn::critic_pack(packed.data(), params.data(), cr);
+        const int B = sh.B, P = cr.passes, C = cr.lay.C;
+        const auto obs = ht::random_vec<float>(std::size_t(B) * sh.obs, 6);
+        const auto sample = ht::random_vec<float>(std::size_t(B) * C, 7);
+        for (const float* pk :
+             {static_cast<const float*>(nullptr), static_cast<const float*>(packed.data())}) {
+            auto cache = hn::critic_cache_create<float>(cr, B);
+            hn::critic_forward_actions(cache, obs.data(), sample.data(), params.data(), cr, B, pk);
+            for (int i = 0; i < 2; i++) {
+                auto whole = hn::mlp_cache_create<float>(cr.q[i], B * P);
+                const float* q =
+                    hn::mlp_forward(whole, cache.in, params.data(), cr.q[i], B * P,
+                                    pk ? pk + std::size_t(i) * hn::mlp_packed_size(cr.q[0]) : nullptr);
+                for (std::size_t k = 0; k < std::size_t(B) * P * cr.n_out; k++)
+                    REQUIRE(cache.q[i][k] == q[k]);
+            }
+        }
+    }
+}
