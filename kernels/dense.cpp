@@ -89,16 +89,50 @@ inline int lanes(int no, int v) {
 // ---------------------------------------------------------------------------------------------
 // forward, packed path
 
+#if defined(__AVX512F__)
+// r[j] (row j, 16 floats) → r[k] (column k: row j's element k in lane j): 16 × 16 floats in registers,
+// unpacks within 128-bit lanes, then a 4 × 4 transpose of the lanes
+inline void transpose16(__m512 r[16]) {
+    __m512 t[16];
+#pragma GCC unroll 8
+    for (int i = 0; i < 8; i++) {
+        t[2 * i] = _mm512_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+        t[2 * i + 1] = _mm512_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+    }
+    // per 128-bit lane L, u[4g + c] holds column 4L + c of rows 4g … 4g + 3
+    __m512 u[16];
+#pragma GCC unroll 4
+    for (int g = 0; g < 4; g++) {
+        const __m512d a = _mm512_castps_pd(t[4 * g]), b = _mm512_castps_pd(t[4 * g + 1]),
+                      c = _mm512_castps_pd(t[4 * g + 2]), d = _mm512_castps_pd(t[4 * g + 3]);
+        u[4 * g] = _mm512_castpd_ps(_mm512_unpacklo_pd(a, c));
+        u[4 * g + 1] = _mm512_castpd_ps(_mm512_unpackhi_pd(a, c));
+        u[4 * g + 2] = _mm512_castpd_ps(_mm512_unpacklo_pd(b, d));
+        u[4 * g + 3] = _mm512_castpd_ps(_mm512_unpackhi_pd(b, d));
+    }
+    // column 4L + c gathers lane L of u[c], u[4 + c], u[8 + c], u[12 + c]
+#pragma GCC unroll 4
+    for (int c = 0; c < 4; c++) {
+        const __m512 lo01 = _mm512_shuffle_f32x4(u[c], u[4 + c], 0x44),
+                     hi01 = _mm512_shuffle_f32x4(u[c], u[4 + c], 0xEE);
+        const __m512 lo23 = _mm512_shuffle_f32x4(u[8 + c], u[12 + c], 0x44),
+                     hi23 = _mm512_shuffle_f32x4(u[8 + c], u[12 + c], 0xEE);
+        r[c] = _mm512_shuffle_f32x4(lo01, lo23, 0x88);
+        r[4 + c] = _mm512_shuffle_f32x4(lo01, lo23, 0xDD);
+        r[8 + c] = _mm512_shuffle_f32x4(hi01, hi23, 0x88);
+        r[12 + c] = _mm512_shuffle_f32x4(hi01, hi23, 0xDD);
+    }
+}
+#endif
+
 // packs W[o0 : o0+no, k0 : k0+kc] into dst[k·kNR + j] = W[o0+j][k0+k], zero for j ≥ no
 void pack_panel(float* dst, const float* w, int I, int o0, int no, int k0, int kc) {
 #if defined(__AVX512F__)
     if constexpr (kW == 16) {
-        // one gather per destination vector: 16 outputs' W[·][k0 + k] at stride I, the outputs past
-        // `no` masked to zero (never read). The scalar transposition below stores with stride kNR, a
-        // new cache line per store; it was 12 % of a 1x128, batch-32 update, which packs the actor,
-        // the critics and the targets once per update.
-        const __m512i rows = _mm512_mullo_epi32(
-            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15), _mm512_set1_epi32(I));
+        // 16 outputs × 16 columns at a time: 16 row loads, a register transpose, 16 stores of 16
+        // outputs each. The scalar transposition below stores with stride kNR, a new cache line per
+        // store (12 % of a 1x128, batch-32 update, which packs the actor, the critics and the targets
+        // every update); a gather per destination vector reads 16 lines for 16 floats (still 16 %).
         for (int v = 0; v < kNV; v++) {
             const int n = lanes(no, v);
             float* d = dst + v * kW;
@@ -106,11 +140,17 @@ void pack_panel(float* dst, const float* w, int I, int o0, int no, int k0, int k
                 for (int k = 0; k < kc; k++) _mm512_storeu_ps(d + k * kNR, _mm512_setzero_ps());
                 continue;
             }
-            const __mmask16 m = static_cast<__mmask16>((1u << n) - 1u);
             const float* src = w + off(o0 + v * kW, I) + k0;
-            for (int k = 0; k < kc; k++)
-                _mm512_storeu_ps(d + k * kNR,
-                                 _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m, rows, src + k, 4));
+            for (int k = 0; k < kc; k += kW) {
+                const int kb = std::min(kW, kc - k);
+                const __mmask16 m = static_cast<__mmask16>((1u << kb) - 1u);
+                __m512 r[16];
+#pragma GCC unroll 16
+                for (int j = 0; j < 16; j++)
+                    r[j] = j < n ? _mm512_maskz_loadu_ps(m, src + off(j, I) + k) : _mm512_setzero_ps();
+                transpose16(r);
+                for (int kk = 0; kk < kb; kk++) _mm512_storeu_ps(d + (k + kk) * kNR, r[kk]);
+            }
         }
         return;
     }
