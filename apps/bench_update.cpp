@@ -10,6 +10,7 @@
 
 #include "apps/bench.h"
 #include "apps/cli.h"
+#include "kernels/dense.h"
 #include "nn/action_space.h"
 #include "perf/baselines/peak.h"
 #include "perf/baselines/timing.h"
@@ -35,20 +36,38 @@ double mlp_flops(const nn::Mlp& net, double rows, bool fwd, bool bwd, bool first
     return f;
 }
 
-// flops of one learner update (critic step + actor step), from the layer shapes
+// flops of a critic twin at the policy's samples, on every pass of b states: the forward, and the
+// input gradients at the action columns (the actor step's backward: no weight gradients, and layer
+// 0's dx only for the A action inputs). A multi-pass critic computes layer 0's observation part
+// once per state where the kernels split it exactly (nn/critic.h; the learner's weights are packed).
+double critic_samples_flops(const nn::Critic& cr, double b, bool input_grads) {
+    const nn::Mlp& q = cr.q[0];
+    const double P = cr.passes, H = q.dims[1], A = cr.lay.critic_cont, O = cr.spec.obs;
+    double rest = 0;
+    for (int l = 1; l < q.layers(); l++) rest += double(q.dims[std::size_t(l)]) * q.dims[std::size_t(l) + 1];
+    const bool split = cr.spec.multipass && P > 1 && !q.spec.layer_norm &&
+                       kernels::dense_forward_packed_is_one_chain(cr.in, q.dims[1]);
+    double f = 2 * P * b * rest + (split ? 2 * b * O * H + 2 * P * b * A * H : 2 * P * b * (O + A) * H);
+    if (input_grads) f += 2 * P * b * (rest + A * H);
+    return f;
+}
+
+// flops of one learner update (critic step + actor step), from the layer shapes: the work the
+// kernels do, not that of a naive evaluation
 double learner_update_flops(const rl::Learner& L, int B) {
     const nn::Mlp& pol = L.policy().net;
-    const nn::Mlp& q = L.critic().q[0];
-    const double passes = L.critic().passes, b = B;
+    const nn::Critic& cr = L.critic();
+    const nn::Mlp& q = cr.q[0];
+    const double b = B;
     double f = 0;
     // critic step: actor at s', both target twins on every pass, both online twins fwd + bwd
     f += mlp_flops(pol, b, true, false, false);
-    f += 2 * mlp_flops(q, passes * b, true, false, false);
+    f += 2 * critic_samples_flops(cr, b, false);
     f += 2 * mlp_flops(q, b, true, true, false);
-    // actor step: actor fwd + bwd; both twins fwd and input gradients only on every pass (the
-    // critics are held fixed: no weight gradients are formed), 2·rows·Σ I·O each
+    // actor step: actor fwd + bwd; both twins fwd and input gradients on every pass (the critics
+    // are held fixed: no weight gradients are formed)
     f += mlp_flops(pol, b, true, true, false);
-    f += 2 * 2 * mlp_flops(q, passes * b, true, false, false);
+    f += 2 * critic_samples_flops(cr, b, true);
     return f;
 }
 
@@ -151,9 +170,9 @@ int bench_update(int argc, char** argv, int first) {
     std::printf("  %.1f updates/s [%.1f, %.1f] (median of %d), %.3f ms each\n", ups, 1.0 / st.max_s,
                 1.0 / st.min_s, reps, st.median_s * 1e3);
     std::printf(
-        "  %.2f GFLOP per update, %.1f GFLOP/s, %.1f%% of the measured %.1f GFLOP/s peak (%d core%s this "
+        "  %.2f MFLOP per update, %.1f GFLOP/s, %.1f%% of the measured %.1f GFLOP/s peak (%d core%s this "
         "process may use)\n",
-        flops * 1e-9, gflops, 100 * gflops / peak, peak, cores, cores > 1 ? "s" : "");
+        flops * 1e-6, gflops, 100 * gflops / peak, peak, cores, cores > 1 ? "s" : "");
     if (args.flag("json")) {
         nlohmann::json j = {{"updates_per_s", ups},
                             {"updates_per_s_range", {1.0 / st.max_s, 1.0 / st.min_s}},
