@@ -10,7 +10,6 @@
 
 #include "apps/bench.h"
 #include "apps/cli.h"
-#include "kernels/dense.h"
 #include "nn/action_space.h"
 #include "perf/baselines/peak.h"
 #include "perf/baselines/timing.h"
@@ -45,8 +44,7 @@ double critic_samples_flops(const nn::Critic& cr, double b, bool input_grads) {
     const double P = cr.passes, H = q.dims[1], A = cr.lay.critic_cont, O = cr.spec.obs;
     double rest = 0;
     for (int l = 1; l < q.layers(); l++) rest += double(q.dims[std::size_t(l)]) * q.dims[std::size_t(l) + 1];
-    const bool split = cr.spec.multipass && P > 1 && !q.spec.layer_norm &&
-                       kernels::dense_forward_packed_is_one_chain(cr.in, q.dims[1]);
+    const bool split = nn::critic_shares_observation(cr, int(b), true);
     double f = 2 * P * b * rest + (split ? 2 * b * O * H + 2 * P * b * A * H : 2 * P * b * (O + A) * H);
     if (input_grads) f += 2 * P * b * (rest + A * H);
     return f;

@@ -21,20 +21,6 @@ inline bool pass_uses(const ActionHead& h, int k, bool multipass) {
     return !multipass || h.action < 0 || h.action == k;
 }
 
-// Layer 0 of a multi-pass critic's K passes of a row differs only in the action columns: the
-// observation part once per row (B rows instead of B·K), then K continuations over the A action
-// inputs. Only where the kernels make every output one FMA chain in column order (then the split
-// is the same bits as the whole rows, whichever path the whole rows would have taken).
-bool shares_observation(const Critic& cr, int B, bool packed) {
-    const Mlp& net = cr.q[0];
-    const int O = cr.spec.obs, H = net.dims[1], P = cr.passes;
-    if (!cr.spec.multipass || P < 2 || net.spec.layer_norm) return false;
-    // prepacked: the observation part is the pack's first O columns (any B); else a per-call pack
-    if (packed) return kernels::dense_forward_packed_is_one_chain(cr.in, H);
-    return kernels::dense_forward_is_one_chain(B * P, cr.in, H) &&
-           kernels::dense_forward_is_one_chain(B, O, H);
-}
-
 // cache.act[0] of net for the B·K rows in c.in (assembled by critic_forward_actions)
 template <class T>
 void forward_shared_layer0(CriticCache<T>& c, const T* obs, const T* params, const Critic& cr, const Mlp& net,
@@ -55,6 +41,18 @@ void forward_shared_layer0(CriticCache<T>& c, const T* obs, const T* params, con
 }
 
 }  // namespace
+
+bool critic_shares_observation(const Critic& cr, int B, bool packed) {
+    // only where the kernels make every output one FMA chain in column order: then the split is the
+    // same bits as the whole rows, whichever path the whole rows would have taken
+    const Mlp& net = cr.q[0];
+    const int O = cr.spec.obs, H = net.dims[1], P = cr.passes;
+    if (!cr.spec.multipass || P < 2 || net.spec.layer_norm) return false;
+    // prepacked: the observation part is the pack's first O columns (any B); else a per-call pack
+    if (packed) return kernels::dense_forward_packed_is_one_chain(cr.in, H);
+    return kernels::dense_forward_is_one_chain(B * P, cr.in, H) &&
+           kernels::dense_forward_is_one_chain(B, O, H);
+}
 
 Critic critic_layout(ParamLayout& layout, const CriticSpec& spec, const ActionSpace& space) {
     if (spec.obs < 1)
@@ -217,7 +215,7 @@ void critic_forward_actions(CriticCache<T>& c, const T* obs, const T* sample, co
         }
     }
     const int rows = B * P;
-    const bool share = shares_observation(cr, B, packed != nullptr);
+    const bool share = critic_shares_observation(cr, B, packed != nullptr);
     for (int i = 0; i < 2; i++) {
         const T* pk = packed ? packed + std::size_t(i) * mlp_packed_size(cr.q[0]) : nullptr;
         if (share) {

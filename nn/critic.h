@@ -120,6 +120,10 @@ void critic_backward(T* grads, T* dac, CriticCache<T>& cache, const T* dq1, cons
 // computed once per row and continued over the action inputs once per pass (kernels::
 // dense_forward_continue), the same bits as K whole rows where the kernels' FMA chains allow the
 // split (float, the packed path, no layer norm), K whole rows otherwise.
+// whether critic_forward_actions of B states computes layer 0's observation part once per state
+// (packed: with pre-packed weights); for flop counts
+bool critic_shares_observation(const Critic& cr, int B, bool packed);
+
 template <class T>
 void critic_forward_actions(CriticCache<T>& cache, const T* obs, const T* sample, const T* params,
                             const Critic& cr, int B, const T* packed = nullptr);

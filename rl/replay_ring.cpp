@@ -271,12 +271,7 @@ void replay_fields_write(nn::BlobWriter& w, const ReplayRing& ring) {
     BatchStorage all(s, rows);
     if (rows > 0 && !ring.read_range(all.view(), first, rows))
         throw std::runtime_error("replay: rows were overwritten while being saved");
-    std::size_t bytes = 2 * sizeof(std::uint64_t) + sizeof(std::uint64_t);
-#define HSAC_REPLAY_SIZE(name, T, width, what) \
-    bytes += 64 + rows * detail::replay_width_##name(s) * sizeof(T);
-    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_SIZE)
-#undef HSAC_REPLAY_SIZE
-    w.reserve_more(bytes);
+    w.reserve_more(replay_blob_bytes(s, rows));
     w.put<std::uint64_t>(first);
     w.put<std::uint64_t>(rows);
 #define HSAC_REPLAY_SAVE(name, T, width, what)            \
@@ -288,6 +283,16 @@ void replay_fields_write(nn::BlobWriter& w, const ReplayRing& ring) {
 }
 
 }  // namespace
+
+std::size_t replay_blob_bytes(const ReplaySpec& spec, std::size_t rows) {
+    // the window (first, rows), then per column its name, width and count (64 bytes is ample) and rows
+    std::size_t bytes = 2 * sizeof(std::uint64_t);
+#define HSAC_REPLAY_SIZE(name, T, width, what) \
+    bytes += 64 + rows * detail::replay_width_##name(spec) * sizeof(T);
+    HSAC_REPLAY_COLUMNS(HSAC_REPLAY_SIZE)
+#undef HSAC_REPLAY_SIZE
+    return bytes;
+}
 
 std::string replay_ring_save(const ReplayRing& ring) {
     nn::BlobWriter w(kReplayMagic, kReplayVersion);

@@ -257,6 +257,9 @@ private:
 // if the writer overwrote a row while it was being copied.
 std::string replay_ring_save(const ReplayRing& ring);
 
+// at least the bytes of replay_ring_save's fields for a window of `rows` rows (a reservation size)
+std::size_t replay_blob_bytes(const ReplaySpec& spec, std::size_t rows);
+
 // the same blob as a string field of w, written in place (w.put_string(replay_ring_save(ring))
 // without the two copies)
 void replay_ring_put(nn::BlobWriter& w, const ReplayRing& ring);

@@ -166,6 +166,16 @@ void staging_write(nn::BlobWriter& w, const Staging& st) {
     }
 }
 
+std::size_t staging_blob_bytes(const Staging& st) {
+    // per env its length and ten array counts, then the columns' rows (all of them, at most)
+    std::size_t bytes = sizeof(std::int32_t) +
+                        std::size_t(st.spec.num_envs) * (sizeof(std::int32_t) + 10 * sizeof(std::uint64_t));
+    for (const std::vector<float>* v :
+         {&st.obs, &st.next_obs, &st.ac, &st.reward, &st.logp_d, &st.logp_c, &st.pen_d, &st.pen_c})
+        bytes += v->size() * sizeof(float);
+    return bytes + st.ad.size() * sizeof(std::int32_t) + st.episode.size() * sizeof(std::int64_t);
+}
+
 Staging staging_read(nn::BlobReader& rd, const StagingSpec& spec, std::span<const int> action_bounds,
                      std::span<const std::int64_t> ids) {
     Staging st = staging_create(spec);

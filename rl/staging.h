@@ -82,6 +82,9 @@ std::int64_t staging_rows(const Staging& st);
 // the limit, finite floats, actions within action_bounds (K_i per ad column), each env's rows of
 // the one episode id ids[r]) and throws std::runtime_error naming the field.
 void staging_write(nn::BlobWriter& w, const Staging& st);
+
+// at least the bytes staging_write writes (every env's rows at their limit): a reservation size
+std::size_t staging_blob_bytes(const Staging& st);
 Staging staging_read(nn::BlobReader& rd, const StagingSpec& spec, std::span<const int> action_bounds,
                      std::span<const std::int64_t> ids);
 

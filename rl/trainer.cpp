@@ -486,8 +486,15 @@ std::uint64_t Trainer::state_hash() const {
 }
 
 void Trainer::write_state(nn::BlobWriter& w, bool timers) const {
-    w.put_string(learner_->save_state());
-    w.put_string(env_->save_state());
+    const std::string learner = learner_->save_state(), env = env_->save_state();
+    // one allocation for the whole state: the replay (at most its capacity) and the staged episodes
+    // dominate it, and a buffer grown by doubling after them would copy them again into fresh pages.
+    // 64 KiB covers the small fields (episode book, counters, streams, monitor, statistics).
+    w.reserve_more(learner.size() + env.size() + replay_blob_bytes(ring_->spec(), ring_->spec().capacity) +
+                   (stage_.rows ? staging_blob_bytes(*stage_.rows) : 0) + tick_.obs.size() * sizeof(float) +
+                   book_.ret.size() * 2 * sizeof(double) + (std::size_t(1) << 16));
+    w.put_string(learner);
+    w.put_string(env);
     replay_ring_put(w, *ring_);
     // whether the run stages episodes (it decides the replay's layout: checked before the replay)
     w.put<std::uint8_t>(stage_.rows ? 1 : 0);

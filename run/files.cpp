@@ -29,8 +29,14 @@ std::string parent_of(const std::string& path) {
     return slash == 0 ? "/" : path.substr(0, slash);
 }
 
-// makes a rename in path's directory durable
-void sync_dir_of(const std::string& path) {
+// renames the finished temporary over path (removing it if that fails), then makes the rename
+// durable by flushing the directory
+void rename_into(const std::string& tmp, const std::string& path) {
+    if (::rename(tmp.c_str(), path.c_str()) != 0) {
+        const int err = errno;
+        ::unlink(tmp.c_str());
+        fail("cannot rename into", path, err);
+    }
     const int dfd = ::open(parent_of(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (dfd >= 0) {
         ::fsync(dfd);
@@ -76,24 +82,14 @@ void atomic_write(const std::string& path, std::string_view bytes) {
         ::unlink(tmp.c_str());
         fail("cannot flush", path, err);
     }
-    if (::rename(tmp.c_str(), path.c_str()) != 0) {
-        const int err = errno;
-        ::unlink(tmp.c_str());
-        fail("cannot rename into", path, err);
-    }
-    sync_dir_of(path);
+    rename_into(tmp, path);
 }
 
 bool atomic_link(const std::string& existing, const std::string& path) {
     const std::string tmp = path + ".tmp." + std::to_string(::getpid());
     ::unlink(tmp.c_str());  // this process's own leftover, if any
     if (::link(existing.c_str(), tmp.c_str()) != 0) return false;
-    if (::rename(tmp.c_str(), path.c_str()) != 0) {
-        const int err = errno;
-        ::unlink(tmp.c_str());
-        fail("cannot rename into", path, err);
-    }
-    sync_dir_of(path);
+    rename_into(tmp, path);
     return true;
 }
 

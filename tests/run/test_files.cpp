@@ -75,7 +75,8 @@ TEST_CASE("a blob nested in place is the bytes of the inner blob as a string fie
     // and it reads back as a blob of its own
     hsac::nn::BlobReader rd(b, "hsac-outer", 1, "outer");
     CHECK(rd.get<double>() == 0.5);
-    hsac::nn::BlobReader in(rd.get_string(), "hsac-inner", 3, "inner");
+    const std::string inner_bytes = rd.get_string();  // the reader views its bytes: keep them alive
+    hsac::nn::BlobReader in(inner_bytes, "hsac-inner", 3, "inner");
     CHECK(in.get<std::uint32_t>() == 7);
     CHECK(in.get_string() == "payload");
     in.expect_end();
