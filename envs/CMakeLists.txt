@@ -3,6 +3,7 @@
 find_package(OpenSSL REQUIRED)  # libcrypto's SHA-512 for gym's hash seeding
 add_library(hsac_envs STATIC
     combo.cpp
+    drive.cpp
     goal.cpp
     hfo.cpp
     lunar.cpp

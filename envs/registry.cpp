@@ -5,7 +5,8 @@
 namespace hsac::envs {
 
 // the registry line: each name N has `const EnvInfo& N_env_info()` in envs/N.cpp
-#define HSAC_ENVS(X) X(platform) X(goal) X(hfo) X(pendulum) X(lunar) X(walker) X(walker_hardcore) X(combo)
+#define HSAC_ENVS(X) \
+    X(platform) X(goal) X(hfo) X(drive) X(pendulum) X(lunar) X(walker) X(walker_hardcore) X(combo)
 
 #define HSAC_ENV_DECLARE(N) const EnvInfo& N##_env_info();
 HSAC_ENVS(HSAC_ENV_DECLARE)

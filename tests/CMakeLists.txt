@@ -84,6 +84,7 @@ add_executable(test_envs
     envs/test_lunar.cpp
     envs/test_walker.cpp
     envs/test_hfo.cpp
+    envs/test_drive.cpp
 )
 target_link_libraries(test_envs PRIVATE hsac_catch_main hsac::envs Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_envs PRIVATE ${PROJECT_SOURCE_DIR})

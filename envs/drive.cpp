@@ -1,0 +1,582 @@
+#include "envs/drive.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+#include <memory>
+#include <vector>
+
+#include "envs/registry.h"
+#include "envs/rng.h"
+
+namespace hsac::envs {
+
+namespace {
+
+constexpr double kPi = 3.141592653589793;
+constexpr double kDeg = kPi / 180;
+constexpr double kVRef = 40.0, kStepS = 0.05;  // the reward's reference speed and the agent step
+constexpr double kTerminalPenalty = -10, kFinishBonus = 10;
+constexpr int kSpinSteps = 20, kStallSteps = 80;
+constexpr double kStallMetres = 2.0;
+constexpr int kWindowBack = 20, kWindowAhead = 60;  // §3.2's [s − 10 m, s + 30 m] in samples
+constexpr int kMaxAttempts = 64;                    // path draws before the last one is kept
+constexpr double kMinGap = 2 * kDriveHalfWidth + 0.5;
+constexpr int kMinGapSamples = 40;  // 20 m of arc length
+
+inline double clip(double v, double lo, double hi) {
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+// NaN → 0, then clipped to [−1, 1]
+inline double action_clip(double v) {
+    return std::isfinite(v) ? clip(v, -1.0, 1.0) : 0.0;
+}
+
+inline double sq(double v) {
+    return v * v;
+}
+
+// (−π, π]
+inline double wrap(double a) {
+    a = std::remainder(a, 2 * kPi);
+    return a <= -kPi ? a + 2 * kPi : a;
+}
+
+const DriveCarParams kCar{};
+
+}  // namespace
+
+// ---- the car ----
+
+DriveCarStep drive_car_step(DriveCar& c, const DriveCarParams& p, double a, double s, bool h) {
+    a = action_clip(a);
+    s = action_clip(s);
+    const double L = p.a + p.b;
+    const double fzf0 = p.m * p.g * p.b / L, fzr0 = p.m * p.g * p.a / L;
+    const double bf = p.c_f / (p.shape * p.mu * fzf0), br = p.c_r / (p.shape * p.mu * fzr0);
+    const double target = s * p.delta_max, dmax = p.steer_rate * p.dt;
+    double alpha_r = 0;
+    for (int k = 0; k < p.substeps; k++) {
+        // 1. steering towards its target at the steering rate
+        c.delta += clip(target - c.delta, -dmax, dmax);
+        // 2. axle loads with longitudinal load transfer, floored at 20 % of static
+        const double transfer = p.m * c.ax * p.h / L;
+        const double fzf = std::max(fzf0 - transfer, 0.2 * fzf0), fzr = std::max(fzr0 + transfer, 0.2 * fzr0);
+        // 3. longitudinal demands (forward positive): rear drive (the clutch is open under the hand
+        //    brake), or the foot brake split 60/40 and faded out below 0.3 m/s
+        double dem_f = 0, dem_r = 0;
+        if (a >= 0) {
+            if (!h) dem_r = std::min(p.drive_force, p.drive_power / std::max(c.u, 1.0)) * a;
+        } else {
+            const double fb = p.m * p.g * -a * clip(c.u / 0.3, 0.0, 1.0);
+            dem_f = -p.brake_front * fb;
+            dem_r = -(1 - p.brake_front) * fb;
+        }
+        const double u_eff = std::max(std::fabs(c.u), p.u_eff_min);
+        // 4. front axle: ABS cap, friction circle, saturating tyre curve
+        const double lim_f = p.k_abs_f * p.mu * fzf;
+        const double fxf = clip(dem_f, -lim_f, lim_f);
+        const double dyf = std::sqrt(std::max(0.0, sq(p.mu * fzf) - sq(fxf)));
+        const double alpha_f = std::atan2(c.v + p.a * c.r, u_eff) - c.delta;
+        const double fyf = -dyf * std::sin(p.shape * std::atan(bf * alpha_f));
+        // 5./6. rear axle: traction control or EBD caps with grip, or the locked wheels sliding
+        alpha_r = std::atan2(c.v - p.b * c.r, u_eff);
+        double fxr, fyr;
+        if (!h) {
+            const double lim_r = (dem_r >= 0 ? p.k_tc : p.k_abs_r) * p.mu * fzr;
+            fxr = clip(dem_r, -lim_r, lim_r);
+            const double dyr = std::sqrt(std::max(0.0, sq(p.mu * fzr) - sq(fxr)));
+            fyr = -dyr * std::sin(p.shape * std::atan(br * alpha_r));
+        } else {
+            const double wx = c.u, wy = c.v - p.b * c.r;
+            const double f = p.mu_slide * p.mu * fzr / std::max(std::sqrt(wx * wx + wy * wy), 0.5);
+            fxr = -f * wx;
+            fyr = -f * wy;
+        }
+        // 7. the front force in the body frame; drag and rolling resistance
+        const double cd = std::cos(c.delta), sd = std::sin(c.delta);
+        const double fx_front = fxf * cd - fyf * sd, fy_front = fxf * sd + fyf * cd;
+        const double res = p.c_d * c.u * std::fabs(c.u) + p.c_rr * p.m * p.g * std::tanh(c.u / 0.5);
+        const double fx = fx_front + fxr - res, fy = fy_front + fyr;
+        // 8. semi-implicit Euler: velocities, then heading, then position with the new velocity
+        const double du = fx / p.m + c.v * c.r, dv = fy / p.m - c.u * c.r;
+        const double dr = (p.a * fy_front - p.b * fyr) / p.iz;
+        c.ax = fx / p.m;
+        c.u += du * p.dt;
+        c.v += dv * p.dt;
+        c.r += dr * p.dt;
+        if (a <= 0 && c.u < 0) c.u = 0;
+        c.psi = wrap(c.psi + c.r * p.dt);
+        const double cp = std::cos(c.psi), sp = std::sin(c.psi);
+        c.x += (c.u * cp - c.v * sp) * p.dt;
+        c.y += (c.u * sp + c.v * cp) * p.dt;
+    }
+    // past the tyre curve's peak: C atan(B α) = π/2
+    const double alpha_peak = std::tan(kPi / (2 * p.shape)) / br;
+    return {alpha_r, h || std::fabs(alpha_r) > alpha_peak};
+}
+
+// ---- paths ----
+
+namespace {
+
+// curvature samples appended piece by piece: a piece of `len` metres whose curvature goes linearly
+// from k0 to k1 fills the samples whose arc length falls inside it
+struct CurvatureBuilder {
+    DrivePath& p;
+    double end = 0;      // arc length built so far
+    double heading = 0;  // accumulated heading change (rad)
+    bool full = false;
+
+    void piece(double len, double k0, double k1) {
+        const double start = end;
+        end += len;
+        int i = p.n;
+        for (; i < kDriveMaxSamples && kDriveDs * i < end; i++)
+            p.curvature[i] = static_cast<float>(k0 + (k1 - k0) * (kDriveDs * i - start) / len);
+        if (i == kDriveMaxSamples && kDriveDs * i < end) full = true;
+        p.n = i;
+    }
+
+    void straight(double len) { piece(len, 0, 0); }
+
+    // an arc of radius R turning by `angle` (signed, radians) with ramps of min(10 m, R|angle|/2)
+    void arc(double radius, double angle) {
+        const double k = (angle >= 0 ? 1 : -1) / radius, arc_len = radius * std::fabs(angle);
+        const double l = std::min(10.0, arc_len / 2);
+        piece(l, 0, k);
+        piece(arc_len - l, k, k);
+        piece(l, k, 0);
+        heading += angle;
+    }
+
+    // the last sample at the path's end, then heading and position integrated (trapezoids)
+    void finish() {
+        if (p.n < kDriveMaxSamples) p.curvature[p.n++] = 0;
+        double h = 0, x = 0, y = 0;
+        p.heading[0] = 0;
+        p.x[0] = p.y[0] = 0;
+        for (int i = 1; i < p.n; i++) {
+            const double h1 = h + 0.5 * (double(p.curvature[i - 1]) + double(p.curvature[i])) * kDriveDs;
+            const double hm = 0.5 * (h + h1);
+            x += kDriveDs * std::cos(hm);
+            y += kDriveDs * std::sin(hm);
+            h = h1;
+            p.heading[i] = static_cast<float>(h);
+            p.x[i] = static_cast<float>(x);
+            p.y[i] = static_cast<float>(y);
+        }
+    }
+};
+
+// one draw of §3.1 from stream r; the draw order is: the piece's kind (unless a straight is
+// forced), its lengths, radii and angles in the table's order, then the turn direction
+void draw_path(DrivePath& p, StreamRng& r) {
+    p.n = 0;
+    std::fill(std::begin(p.counts), std::end(p.counts), 0);
+    CurvatureBuilder b{p};
+    b.straight(60);
+    bool force_straight = false;
+    while (b.end < 60 + 1500 && !b.full) {  // 1500 m of pieces after the start (§3.1's 1670 m mean)
+        const double u = force_straight ? 0.0 : r.next_double();
+        force_straight = false;
+        auto direction = [&] {
+            double d = r.next_double() < 0.5 ? 1.0 : -1.0;
+            if (b.heading > kPi) d = -1;
+            if (b.heading < -kPi) d = 1;
+            return d;
+        };
+        if (u < 0.30) {
+            b.straight(r.uniform(40, 200));
+            p.counts[int(DrivePiece::Straight)]++;
+        } else if (u < 0.50) {
+            const double R = r.uniform(60, 200), ang = r.uniform(15, 60) * kDeg;
+            b.arc(R, direction() * ang);
+            p.counts[int(DrivePiece::FastBend)]++;
+        } else if (u < 0.75) {
+            const double R = r.uniform(15, 40), ang = r.uniform(45, 120) * kDeg;
+            b.arc(R, direction() * ang);
+            p.counts[int(DrivePiece::Medium)]++;
+            force_straight = true;
+        } else if (u < 0.90) {
+            const double L = r.uniform(80, 200), R = r.uniform(4.0, 6.0), ang = r.uniform(150, 180) * kDeg;
+            b.straight(L);
+            b.arc(R, direction() * ang);
+            p.counts[int(DrivePiece::Hairpin)]++;
+            force_straight = true;
+        } else {
+            const double R1 = r.uniform(15, 30), a1 = r.uniform(30, 60) * kDeg, L = r.uniform(10, 20);
+            const double R2 = r.uniform(15, 30), a2 = r.uniform(30, 60) * kDeg;
+            const double d = direction();
+            b.arc(R1, d * a1);
+            b.straight(L);
+            b.arc(R2, -d * a2);
+            p.counts[int(DrivePiece::Chicane)]++;
+            force_straight = true;
+        }
+    }
+    b.straight(40);
+    b.finish();
+}
+
+// §3.3's hand-written test track (directions chosen so that it does not cross itself)
+constexpr DriveSegment kTestTrack[] =
+    {
+        {200, 0, 0},         {0, 4.0, 180 * kDeg}, {150, 0, 0}, {0, 20, -90 * kDeg},
+        {0, 20, 45 * kDeg},  // the chicane: R 20 m / 45°, 15 m, R 20 m / −45°
+        {15, 0, 0},          {0, 20, -45 * kDeg},  {250, 0, 0}, {0, 5.0, -160 * kDeg},
+        {0, 100, 45 * kDeg}, {100, 0, 0},
+};
+
+}  // namespace
+
+bool drive_path_from_segments(DrivePath& p, const DriveSegment* segs, int count, std::uint64_t seed) {
+    p.n = 0;
+    p.seed = seed;
+    p.attempts = 1;
+    std::fill(std::begin(p.counts), std::end(p.counts), 0);
+    CurvatureBuilder b{p};
+    for (int i = 0; i < count; i++) {
+        if (segs[i].radius > 0)
+            b.arc(segs[i].radius, segs[i].angle);
+        else
+            b.straight(segs[i].length);
+    }
+    if (b.full) return false;
+    b.finish();
+    return p.n >= 2;
+}
+
+bool drive_path_self_intersects(const DrivePath& p) {
+    // a uniform grid of kMinGap cells: a pair closer than kMinGap lies in neighbouring cells
+    constexpr int kBuckets = 8192;
+    int head[kBuckets], next[kDriveMaxSamples];
+    std::fill(std::begin(head), std::end(head), -1);
+    auto cell = [](float v) { return static_cast<int>(std::floor(double(v) / kMinGap)); };
+    auto bucket = [](int cx, int cy) {
+        const std::uint32_t h = std::uint32_t(cx) * 73856093u ^ std::uint32_t(cy) * 19349663u;
+        return static_cast<int>(h & (kBuckets - 1));
+    };
+    for (int i = 0; i < p.n; i++) {
+        const int cx = cell(p.x[i]), cy = cell(p.y[i]);
+        for (int dx = -1; dx <= 1; dx++)
+            for (int dy = -1; dy <= 1; dy++)
+                for (int j = head[bucket(cx + dx, cy + dy)]; j >= 0; j = next[j]) {
+                    if (i - j <= kMinGapSamples) continue;
+                    const double ex = double(p.x[i]) - double(p.x[j]), ey = double(p.y[i]) - double(p.y[j]);
+                    if (ex * ex + ey * ey < kMinGap * kMinGap) return true;
+                }
+        const int k = bucket(cx, cy);
+        next[i] = head[k];
+        head[k] = i;
+    }
+    return false;
+}
+
+void drive_path_generate(DrivePath& p, std::uint64_t seed) {
+    if (seed == kDriveTestTrack) {
+        drive_path_from_segments(p, kTestTrack, int(std::size(kTestTrack)), seed);
+        return;
+    }
+    for (int attempt = 0; attempt < kMaxAttempts; attempt++) {
+        StreamRng r = stream_rng(0xD21F7u ^ seed, std::uint64_t(attempt));
+        draw_path(p, r);
+        p.seed = seed;
+        p.attempts = attempt + 1;
+        if (!drive_path_self_intersects(p)) return;
+    }
+}
+
+namespace {
+
+// the path at arc length s (clamped to the path): position, heading and curvature interpolated
+struct PathPoint {
+    double x, y, heading, curvature;
+};
+
+PathPoint path_at(const DrivePath& p, double s) {
+    const double f = clip(s / kDriveDs, 0.0, double(p.n - 1));
+    const int i = std::min(static_cast<int>(f), p.n - 2);
+    const double t = f - i;
+    auto lerp = [&](const float* v) { return double(v[i]) + t * (double(v[i + 1]) - double(v[i])); };
+    return {lerp(p.x), lerp(p.y), lerp(p.heading), lerp(p.curvature)};
+}
+
+}  // namespace
+
+DriveProjection drive_project(const DrivePath& p, int index, double x, double y, double psi) {
+    const int lo = std::max(0, index - kWindowBack), hi = std::min(p.n - 1, index + kWindowAhead);
+    int best = std::clamp(index, 0, p.n - 1);
+    double bd = 1e300;
+    for (int i = lo; i <= hi; i++) {
+        const double d = sq(x - double(p.x[i])) + sq(y - double(p.y[i]));
+        if (d < bd) {
+            bd = d;
+            best = i;
+        }
+    }
+    // refine on the segments either side of the closest sample
+    double s = kDriveDs * best, e2 = bd;
+    for (int j = std::max(0, best - 1); j <= std::min(best, p.n - 2); j++) {
+        const double ax = p.x[j], ay = p.y[j], bx = double(p.x[j + 1]) - ax, by = double(p.y[j + 1]) - ay;
+        const double len2 = bx * bx + by * by;
+        if (len2 <= 0) continue;
+        const double t = clip(((x - ax) * bx + (y - ay) * by) / len2, 0.0, 1.0);
+        const double d = sq(x - ax - t * bx) + sq(y - ay - t * by);
+        if (d < e2) {
+            e2 = d;
+            s = kDriveDs * (j + t);
+        }
+    }
+    const PathPoint q = path_at(p, s);
+    const double e_y = -std::sin(q.heading) * (x - q.x) + std::cos(q.heading) * (y - q.y);
+    return {best, s, e_y, wrap(psi - q.heading)};
+}
+
+// ---- the task ----
+
+void drive_start(DriveState& s, double s0, double speed) {
+    const PathPoint q = path_at(s.path, s0);
+    s.car = {q.x, q.y, wrap(q.heading), speed, 0, 0, 0, 0};
+    s.index = static_cast<int>(std::lround(clip(s0 / kDriveDs, 0.0, double(s.path.n - 1))));
+    const DriveProjection pr = drive_project(s.path, s.index, s.car.x, s.car.y, s.car.psi);
+    s.index = pr.index;
+    s.s = pr.s;
+    s.e_y = pr.e_y;
+    s.e_psi = pr.e_psi;
+    s.prev_a = s.prev_steer = 0;
+    s.prev_hb = s.rear_sliding = 0;
+    s.outcome = DriveOutcome::Running;
+    s.steps = s.wrong_way = s.hb_steps = 0;
+    std::fill(std::begin(s.s_hist), std::end(s.s_hist), s.s);
+}
+
+namespace {
+
+// the training pool, generated once per process (a path costs about 1 ms to draw and check, a step
+// about 2 us): each path's samples packed back to back
+struct TrainPool {
+    std::vector<float> samples;  // per path: x[n], y[n], heading[n], curvature[n]
+    std::vector<std::size_t> offset;
+    std::vector<DrivePath> head;  // n, seed, attempts, counts (sample arrays unused)
+};
+
+const TrainPool& train_pool() {
+    static const TrainPool pool = [] {
+        TrainPool t;
+        auto p = std::make_unique<DrivePath>();
+        t.head.resize(kDriveTrainPaths);
+        for (int i = 0; i < kDriveTrainPaths; i++) {
+            drive_path_generate(*p, std::uint64_t(i));
+            t.offset.push_back(t.samples.size());
+            for (const float* v : {p->x, p->y, p->heading, p->curvature})
+                t.samples.insert(t.samples.end(), v, v + p->n);
+            DrivePath& h = t.head[std::size_t(i)];
+            h.n = p->n;
+            h.seed = p->seed;
+            h.attempts = p->attempts;
+            std::copy(std::begin(p->counts), std::end(p->counts), h.counts);
+        }
+        return t;
+    }();
+    return pool;
+}
+
+}  // namespace
+
+void drive_train_path(DrivePath& p, int i) {
+    const TrainPool& t = train_pool();
+    const DrivePath& h = t.head[std::size_t(i)];
+    p.n = h.n;
+    p.seed = h.seed;
+    p.attempts = h.attempts;
+    std::copy(std::begin(h.counts), std::end(h.counts), p.counts);
+    const float* src = t.samples.data() + t.offset[std::size_t(i)];
+    for (float* dst : {p.x, p.y, p.heading, p.curvature}) {
+        std::copy(src, src + h.n, dst);
+        src += h.n;
+    }
+}
+
+void drive_train_pool_build() {
+    train_pool();
+}
+
+template <class Rng>
+void drive_reset(DriveState& s, Rng& rng) {
+    if (s.mode == DriveMode::Evaluate) {
+        drive_path_generate(s.path, s.eval_seed);
+        drive_start(s, 0, 0);
+        return;
+    }
+    drive_train_path(s.path, static_cast<int>(rng.integers(0, kDriveTrainPaths)));
+    const double s0 = rng.uniform(0, std::max(0.0, s.path.length() - 300));
+    const double speed = rng.uniform(0, 30);
+    drive_start(s, s0, speed);
+}
+
+DriveStepResult drive_step(DriveState& s, double accel, double steer, int hand_brake) {
+    const bool hb = hand_brake != 0 && !s.no_hand_brake;
+    accel = action_clip(accel);
+    steer = action_clip(steer);
+    const DriveCarStep cs = drive_car_step(s.car, kCar, accel, steer, hb);
+    const DriveProjection pr = drive_project(s.path, s.index, s.car.x, s.car.y, s.car.psi);
+    double reward = (pr.s - s.s) / (kVRef * kStepS);
+    s.index = pr.index;
+    s.s = pr.s;
+    s.e_y = pr.e_y;
+    s.e_psi = pr.e_psi;
+    s.prev_a = accel;
+    s.prev_steer = steer;
+    s.prev_hb = hb;
+    s.rear_sliding = cs.rear_sliding;
+    s.hb_steps += hb;
+    s.steps++;
+    s.wrong_way = std::cos(s.e_psi) < -0.5 ? s.wrong_way + 1 : 0;
+    double& s_back = s.s_hist[s.steps % kStallSteps];
+    const bool stalled = s.steps >= kStallSteps && s.s - s_back < kStallMetres;
+    s_back = s.s;
+    DriveOutcome o = DriveOutcome::Running;
+    if (s.s >= s.path.length() - kDriveDs) {
+        o = DriveOutcome::Finished;
+        reward += kFinishBonus;
+    } else if (std::fabs(s.e_y) > kDriveHalfWidth) {
+        o = DriveOutcome::OffRoad;
+        reward += kTerminalPenalty;
+    } else if (s.wrong_way >= kSpinSteps) {
+        o = DriveOutcome::Spun;
+        reward += kTerminalPenalty;
+    } else if (stalled) {
+        o = DriveOutcome::Stalled;
+    } else if (s.steps >= (s.mode == DriveMode::Evaluate ? kDriveEvalSteps : kDriveTrainSteps)) {
+        o = DriveOutcome::TimeLimit;
+    }
+    s.outcome = o;
+    return {reward, o};
+}
+
+void drive_observe(float* obs, const DriveState& s) {
+    const DriveCar& c = s.car;
+    const double beta = std::atan2(c.v, std::max(c.u, 1.0));
+    double o[kDriveObsDim];
+    o[0] = c.u / 30;
+    o[1] = c.v / 10;
+    o[2] = c.r / 2;
+    o[3] = std::sin(beta);
+    o[4] = std::cos(beta);
+    o[5] = c.delta / kCar.delta_max;
+    o[6] = c.ax / 10;
+    o[7] = s.prev_a;
+    o[8] = s.prev_steer;
+    o[9] = s.prev_hb ? 1 : -1;
+    o[10] = s.rear_sliding ? 1 : -1;
+    o[11] = s.e_y / kDriveHalfWidth;
+    o[12] = std::sin(s.e_psi);
+    o[13] = std::cos(s.e_psi);
+    const double cp = std::cos(c.psi), sp = std::sin(c.psi);
+    for (int k = 0; k < kDriveLookahead; k++) {
+        const PathPoint q = path_at(s.path, s.s + kDriveLookaheadM[k]);
+        const double dx = q.x - c.x, dy = q.y - c.y;
+        o[14 + 3 * k] = (cp * dx + sp * dy) / 100;
+        o[15 + 3 * k] = (-sp * dx + cp * dy) / 100;
+        o[16 + 3 * k] = clip(4 * q.curvature, -1.0, 1.0);
+    }
+    for (int i = 0; i < kDriveObsDim; i++) obs[i] = static_cast<float>(o[i]);
+}
+
+bool drive_state_valid(const DriveState& s) {
+    const DrivePath& p = s.path;
+    if (p.n < 2 || p.n > kDriveMaxSamples) return false;
+    for (int i = 0; i < p.n; i++)
+        if (!within(p.x[i], -1e4, 1e4) || !within(p.y[i], -1e4, 1e4) || !within(p.heading[i], -1e3, 1e3) ||
+            !within(p.curvature[i], -1, 1))
+            return false;
+    const DriveCar& c = s.car;
+    const bool car_ok = within(c.x, -2e4, 2e4) && within(c.y, -2e4, 2e4) && within(c.psi, -kPi, kPi) &&
+                        within(c.u, 0 - 100, 100) && within(c.v, -100, 100) && within(c.r, -100, 100) &&
+                        within(c.delta, -kCar.delta_max, kCar.delta_max) && within(c.ax, -1e3, 1e3);
+    bool hist_ok = true;
+    for (double h : s.s_hist) hist_ok = hist_ok && within(h, 0, p.length());
+    return car_ok && hist_ok && s.index >= 0 && s.index < p.n && within(s.s, 0, p.length()) &&
+           within(s.e_y, -1e4, 1e4) && within(s.e_psi, -kPi, kPi) && within(s.prev_a, -1, 1) &&
+           within(s.prev_steer, -1, 1) && s.prev_hb <= 1 && s.rear_sliding <= 1 && s.no_hand_brake <= 1 &&
+           std::uint8_t(s.mode) <= 1 && std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) &&
+           s.steps >= 0 && s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps &&
+           s.hb_steps >= 0 && s.hb_steps <= s.steps;
+}
+
+// ---- the scripted controller ----
+
+DriveCommand drive_controller(const DriveState& s, const DriveControllerParams& k) {
+    const DriveCar& c = s.car;
+    const double L = kCar.a + kCar.b;
+    const double cp = std::cos(c.psi), sp = std::sin(c.psi);
+    // pure pursuit on the point a speed-dependent distance ahead, with counter-steer on the slip
+    const double ld = std::max(k.lookahead_min, k.lookahead_s * c.u);
+    const PathPoint q = path_at(s.path, s.s + ld);
+    const double dx = q.x - c.x, dy = q.y - c.y;
+    const double lx = cp * dx + sp * dy, ly = -sp * dx + cp * dy;
+    const double alpha = std::atan2(ly, lx);
+    const double beta = std::atan2(c.v, std::max(c.u, 1.0));
+    double delta = std::atan(L * 2 * std::sin(alpha) / ld) + k.counter_steer * beta;
+    // the speed profile: the slowest of the corner speeds ahead, reached by braking at brake_acc
+    double v_target = 100;
+    for (double d = 0; d <= 250; d += 2) {
+        const double kap = std::fabs(path_at(s.path, s.s + d).curvature);
+        const double vc = kap > 1e-6 ? std::sqrt(k.lat_acc / kap) : 100.0;
+        v_target = std::min(v_target, std::sqrt(vc * vc + 2 * k.brake_acc * d));
+    }
+    double accel = clip(0.5 * (v_target - c.u), -1.0, 1.0);
+    int hb = 0;
+    if (k.hand_brake) {
+        // the heading difference to the path hb_lookahead ahead
+        const double e = wrap(path_at(s.path, s.s + k.hb_lookahead).heading - c.psi);
+        const bool held = s.prev_hb != 0;
+        if (c.u > k.hb_min_speed && (std::fabs(e) > k.hb_on || (held && std::fabs(e) > k.hb_off))) {
+            hb = 1;
+            accel = 0;
+            delta = e > 0 ? kCar.delta_max : -kCar.delta_max;
+        }
+    }
+    return {accel, clip(delta / kCar.delta_max, -1.0, 1.0), hb};
+}
+
+void drive_unscale_params(double* params, const float* scaled) {
+    params[0] = scaled[0];
+    params[1] = scaled[1];
+}
+
+template void drive_reset<StreamRng>(DriveState&, StreamRng&);
+
+HSAC_ENV_BATCH_INSTANTIATE(DriveTask, StreamRng)
+
+namespace {
+
+// a first setting sized for the 15 minutes a seed (about 500k updates of 2x128 networks at
+// batch 128 on one core); not yet measured against the completion targets (docs/RESULTS.md)
+constexpr EnvPreset kDrivePresets[] = {
+    {"default", "2x128 networks, 8 envs, 500,000 env steps, gamma 0.99 (20 Hz: a 5 s horizon)",
+     "gamma=0.99 buffer=500000 batch=128 actor_hidden=128,128 critic_hidden=128,128 lr_actor=0.0003 "
+     "lr_critic=0.0003 lr_alpha=0.0003 tau=0.005 num_envs=8 total_env_steps=500000 warmup_steps=5000 "
+     "learning_starts=5000 eval_every=25000 eval_episodes=16 final_eval_episodes=64"},
+};
+
+}  // namespace
+
+const EnvInfo& drive_env_info() {
+    static const EnvInfo info = {
+        "drive",
+        "drift-drive (specs/drive.md): follow a generated path fast, throttle/brake, "
+        "steering and a hand brake",
+        &kDriveSpec,
+        1.0,
+        nullptr,
+        kDrivePresets,
+        std::nullopt,
+        {},
+        &any_batch_create<DriveTask>};
+    return info;
+}
+
+}  // namespace hsac::envs

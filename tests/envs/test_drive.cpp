@@ -1,0 +1,253 @@
+// drift-drive (specs/drive.md): the car model against §2.2's derived numbers, the generator against
+// §3.1's measured statistics, the projection's window, and §5.3's reading that hairpins tighter than
+// the steering lock's circle need the hand brake.
+#include <cmath>
+#include <memory>
+
+#include <catch2/catch.hpp>
+
+#include "envs/drive.h"
+#include "envs/rng.h"
+
+using namespace hsac::envs;
+
+namespace {
+
+constexpr double kPi = 3.141592653589793;
+
+DriveCar at_rest() {
+    return {0, 0, 0, 0, 0, 0, 0, 0};
+}
+
+// seconds of full throttle from rest until u reaches v (or -1)
+double time_to(double v) {
+    DriveCar c = at_rest();
+    const DriveCarParams p;
+    for (int k = 1; k <= 20 * 60; k++) {
+        drive_car_step(c, p, 1, 0, false);
+        if (c.u >= v) return 0.05 * k;
+    }
+    return -1;
+}
+
+// a corner of §5.3: a 200 m straight, the arc, a 60 m straight; the car enters at 40 m/s
+std::unique_ptr<DriveState> corner(double radius, double angle_deg) {
+    auto s = std::make_unique<DriveState>();
+    const DriveSegment segs[] = {{200, 0, 0}, {0, radius, angle_deg * kPi / 180}, {60, 0, 0}};
+    REQUIRE(drive_path_from_segments(s->path, segs, 3, 0));
+    s->mode = DriveMode::Evaluate;
+    drive_start(*s, 0, 40);
+    return s;
+}
+
+struct CornerRun {
+    bool finished;
+    double seconds;
+    int hb_steps;
+};
+
+CornerRun drive_corner(double radius, double angle_deg, const DriveControllerParams& k) {
+    auto s = corner(radius, angle_deg);
+    for (;;) {
+        const DriveCommand c = drive_controller(*s, k);
+        const DriveStepResult r = drive_step(*s, c.accel, c.steer, c.hand_brake);
+        if (r.outcome != DriveOutcome::Running)
+            return {r.outcome == DriveOutcome::Finished, 0.05 * s->steps, s->hb_steps};
+    }
+}
+
+DriveControllerParams sample_controller(StreamRng& r, bool hand_brake) {
+    DriveControllerParams k;
+    k.lookahead_s = r.uniform(0.2, 0.8);
+    k.lookahead_min = r.uniform(2, 8);
+    k.lat_acc = r.uniform(4, 10);
+    k.brake_acc = r.uniform(3, 8);
+    k.counter_steer = r.uniform(0, 1.5);
+    k.hand_brake = hand_brake;
+    k.hb_lookahead = r.uniform(3, 28);
+    k.hb_on = r.uniform(0.2, 1.5);
+    k.hb_off = r.uniform(0.05, k.hb_on);
+    k.hb_min_speed = r.uniform(2, 10);
+    return k;
+}
+
+}  // namespace
+
+TEST_CASE("drive: the car's top speed, 0-100 km/h and braking distance are section 2.2's", "[envs][drive]") {
+    // top speed: full throttle for two minutes
+    DriveCar c = at_rest();
+    const DriveCarParams p;
+    for (int k = 0; k < 20 * 120; k++) drive_car_step(c, p, 1, 0, false);
+    CHECK(c.u == Approx(58.0).epsilon(0.02));
+    CHECK(time_to(100 / 3.6) == Approx(10.0).epsilon(0.02));
+    // foot brake from 100 km/h to rest
+    c = at_rest();
+    c.u = 100 / 3.6;
+    double x0 = c.x;
+    for (int k = 0; k < 20 * 20 && c.u > 0.05; k++) drive_car_step(c, p, -1, 0, false);
+    CHECK(c.u <= 0.05);
+    CHECK(c.x - x0 == Approx(54.0).epsilon(0.03));
+    // and a straight line keeps its heading exactly
+    CHECK(c.psi == 0);
+    CHECK(c.y == 0);
+}
+
+TEST_CASE("drive: at 3 m/s on full lock the centre of gravity circles at 8.5 m", "[envs][drive]") {
+    DriveCar c = at_rest();
+    c.u = 3;
+    const DriveCarParams p;
+    // a speed hold on the throttle; 30 s to settle
+    for (int k = 0; k < 20 * 30; k++) drive_car_step(c, p, std::clamp(2.0 * (3 - c.u), 0.0, 1.0), 1, false);
+    const double speed = std::hypot(c.u, c.v);
+    CHECK(speed == Approx(3.0).epsilon(0.02));
+    CHECK(speed / c.r == Approx(8.55).epsilon(0.02));
+}
+
+TEST_CASE("drive: steering the other way mirrors the trajectory", "[envs][drive]") {
+    DriveCar a = at_rest(), b = at_rest();
+    a.u = b.u = 20;
+    const DriveCarParams p;
+    StreamRng r = stream_rng(5, 0);
+    for (int k = 0; k < 400; k++) {
+        const double acc = r.uniform(-1, 1), st = r.uniform(-1, 1);
+        const bool hb = r.next_double() < 0.2;
+        drive_car_step(a, p, acc, st, hb);
+        drive_car_step(b, p, acc, -st, hb);
+        REQUIRE(a.x == Approx(b.x).margin(1e-9));
+        REQUIRE(a.y == Approx(-b.y).margin(1e-9));
+        REQUIRE(a.psi == Approx(-b.psi).margin(1e-9));
+        REQUIRE(a.v == Approx(-b.v).margin(1e-9));
+        REQUIRE(a.r == Approx(-b.r).margin(1e-9));
+    }
+}
+
+TEST_CASE("drive: the generator's rejections, lengths and corners are section 3.1's", "[envs][drive]") {
+    auto p = std::make_unique<DrivePath>();
+    int draws = 0, n = 1000;
+    double length = 0, hairpins = 0, medium = 0, fast = 0, chicanes = 0;
+    for (int seed = 0; seed < n; seed++) {
+        drive_path_generate(*p, std::uint64_t(seed));
+        REQUIRE_FALSE(drive_path_self_intersects(*p));
+        draws += p->attempts;
+        length += p->length();
+        hairpins += p->counts[int(DrivePiece::Hairpin)];
+        medium += p->counts[int(DrivePiece::Medium)];
+        fast += p->counts[int(DrivePiece::FastBend)];
+        chicanes += p->counts[int(DrivePiece::Chicane)];
+        REQUIRE(p->length() >= 1600);
+        REQUIRE(p->length() < 1850);
+    }
+    const double rejected = 1 - double(n) / draws;
+    INFO("rejected " << rejected << " length " << length / n << " hairpins " << hairpins / n << " medium "
+                     << medium / n << " fast " << fast / n);
+    // the spec's 3000 draws: 34 % rejected; 1670 m, 1.1 hairpins, 4.4 medium and 2.0 fast corners
+    CHECK(rejected == Approx(0.34).margin(0.05));
+    CHECK(length / n == Approx(1670).margin(30));
+    CHECK(hairpins / n == Approx(1.1).margin(0.15));
+    CHECK(fast / n == Approx(2.0).margin(0.2));
+    // the spec does not say whether its medium count takes a chicane as one corner or as two (both
+    // are medium-radius arcs): 4.4 lies between the two readings
+    CHECK(medium / n + chicanes / n < 4.4 + 0.3);
+    CHECK(medium / n + 2 * chicanes / n > 4.4 - 0.3);
+    // the same seed gives the same path; the test track does not cross itself
+    auto q = std::make_unique<DrivePath>();
+    drive_path_generate(*p, 77);
+    drive_path_generate(*q, 77);
+    CHECK(std::equal(p->x, p->x + p->n, q->x));
+    drive_path_generate(*q, kDriveTestTrack);
+    CHECK_FALSE(drive_path_self_intersects(*q));
+    CHECK(q->length() > 900);
+}
+
+TEST_CASE("drive: a path's heading change is the sum of its arcs' angles", "[envs][drive]") {
+    auto p = std::make_unique<DrivePath>();
+    const DriveSegment segs[] = {{50, 0, 0}, {0, 20, kPi / 2}, {30, 0, 0}, {0, 4, -kPi}, {20, 0, 0}};
+    REQUIRE(drive_path_from_segments(*p, segs, 5, 0));
+    CHECK(p->heading[p->n - 1] == Approx(-kPi / 2).margin(2e-3));
+    CHECK(p->length() == Approx(50 + 20 * kPi / 2 + 10 + 30 + 4 * kPi + 2 * kPi + 20).margin(0.6));
+}
+
+TEST_CASE("drive: the projection follows the car and never jumps across a hairpin", "[envs][drive]") {
+    // the scripted hand-brake controller around the test track and a generated path, and random
+    // actions: progress moves by at most 30 m a step and stays within the window
+    for (std::uint64_t seed : {kDriveTestTrack, std::uint64_t(3)}) {
+        auto s = std::make_unique<DriveState>();
+        s->mode = DriveMode::Evaluate;
+        s->eval_seed = seed;
+        StreamRng r = stream_rng(1, 0);
+        drive_reset(*s, r);
+        DriveControllerParams k;
+        k.hand_brake = true;
+        int steps = 0;
+        for (;;) {
+            const double before = s->s;
+            const DriveCommand c = drive_controller(*s, k);
+            const DriveStepResult res = drive_step(*s, c.accel, c.steer, c.hand_brake);
+            REQUIRE(std::fabs(s->s - before) <= 30);
+            float obs[kDriveObsDim];
+            drive_observe(obs, *s);
+            for (float v : obs) REQUIRE(std::fabs(v) <= 3.0f);
+            REQUIRE(drive_state_valid(*s));
+            steps++;
+            if (res.outcome != DriveOutcome::Running) break;
+        }
+        CHECK(steps > 100);
+    }
+}
+
+TEST_CASE("drive: a 4 m hairpin needs the hand brake, a 30 m corner is faster without it (section 5.3)",
+          "[envs][drive]") {
+    // the same controller family with and without the hand brake, 300 sampled parameter sets each
+    StreamRng r = stream_rng(53, 0);
+    int hb_ok = 0, grip_ok = 0;
+    double best_grip_30 = 1e9, best_hb_30 = 1e9;
+    for (int i = 0; i < 300; i++) {
+        const DriveControllerParams hb = sample_controller(r, true), grip = sample_controller(r, false);
+        const CornerRun a = drive_corner(4.0, 180, hb), b = drive_corner(4.0, 180, grip);
+        hb_ok += a.finished && a.hb_steps > 0;
+        grip_ok += b.finished;
+        const CornerRun c = drive_corner(30, 90, hb), d = drive_corner(30, 90, grip);
+        if (c.finished && c.hb_steps > 0) best_hb_30 = std::min(best_hb_30, c.seconds);
+        if (d.finished) best_grip_30 = std::min(best_grip_30, d.seconds);
+    }
+    INFO("4 m hairpin: " << hb_ok << " hand-brake and " << grip_ok
+                         << " grip controllers of 300 finish; 30 m: best " << best_hb_30 << " s with, "
+                         << best_grip_30 << " s without");
+    CHECK(hb_ok > 0);
+    CHECK(grip_ok == 0);
+    CHECK(best_grip_30 < best_hb_30);
+}
+
+TEST_CASE("drive: training episodes start on the road and end by the task's rules", "[envs][drive]") {
+    auto s = std::make_unique<DriveState>();
+    StreamRng r = stream_rng(9, 2);
+    for (int ep = 0; ep < 5; ep++) {
+        s->mode = DriveMode::Train;
+        drive_reset(*s, r);
+        REQUIRE(drive_state_valid(*s));
+        CHECK(std::fabs(s->e_y) < 0.1);
+        CHECK(s->s <= s->path.length() - 299);
+        // full throttle, no steering: the first corner throws it off the road, a straight stalls nothing
+        DriveStepResult res{};
+        do res = drive_step(*s, 1, 0, 0);
+        while (res.outcome == DriveOutcome::Running);
+        CHECK((res.outcome == DriveOutcome::OffRoad || res.outcome == DriveOutcome::TimeLimit));
+        if (res.outcome == DriveOutcome::OffRoad) CHECK(res.reward < -5);
+        CHECK(s->steps <= kDriveTrainSteps);
+    }
+    // standing still stalls after 80 steps
+    s->mode = DriveMode::Evaluate;
+    s->eval_seed = 4;
+    drive_reset(*s, r);
+    DriveStepResult res{};
+    do res = drive_step(*s, 0, 0, 0);
+    while (res.outcome == DriveOutcome::Running);
+    CHECK(res.outcome == DriveOutcome::Stalled);
+    CHECK(s->steps == 80);
+    // the ablation's car never applies the hand brake
+    drive_start(*s, 0, 20);
+    s->no_hand_brake = 1;
+    drive_step(*s, 0, 1, 1);
+    CHECK(s->hb_steps == 0);
+    CHECK(s->prev_hb == 0);
+}
