@@ -43,6 +43,13 @@ inline double wrap(double a) {
     return a <= -kPi ? a + 2 * kPi : a;
 }
 
+// wrap for an angle within one turn of (−π, π] (a heading after one sub-step)
+inline double wrap_near(double a) {
+    if (a > kPi) return a - 2 * kPi;
+    if (a <= -kPi) return a + 2 * kPi;
+    return a;
+}
+
 const DriveCarParams kCar{};
 
 }  // namespace
@@ -57,9 +64,15 @@ DriveCarStep drive_car_step(DriveCar& c, const DriveCarParams& p, double a, doub
     const double bf = p.c_f / (p.shape * p.mu * fzf0), br = p.c_r / (p.shape * p.mu * fzr0);
     const double target = s * p.delta_max, dmax = p.steer_rate * p.dt;
     double alpha_r = 0;
+    double delta_trig = NAN, cd = 1, sd = 0;  // cos δ and sin δ, recomputed only when δ moves
     for (int k = 0; k < p.substeps; k++) {
         // 1. steering towards its target at the steering rate
         c.delta += clip(target - c.delta, -dmax, dmax);
+        if (c.delta != delta_trig) {
+            cd = std::cos(c.delta);
+            sd = std::sin(c.delta);
+            delta_trig = c.delta;
+        }
         // 2. axle loads with longitudinal load transfer, floored at 20 % of static
         const double transfer = p.m * c.ax * p.h / L;
         const double fzf = std::max(fzf0 - transfer, 0.2 * fzf0), fzr = std::max(fzr0 + transfer, 0.2 * fzr0);
@@ -95,9 +108,10 @@ DriveCarStep drive_car_step(DriveCar& c, const DriveCarParams& p, double a, doub
             fyr = -f * wy;
         }
         // 7. the front force in the body frame; drag and rolling resistance
-        const double cd = std::cos(c.delta), sd = std::sin(c.delta);
         const double fx_front = fxf * cd - fyf * sd, fy_front = fxf * sd + fyf * cd;
-        const double res = p.c_d * c.u * std::fabs(c.u) + p.c_rr * p.m * p.g * std::tanh(c.u / 0.5);
+        // tanh(x) rounds to exactly 1 for x > 19.1: skip the call at speed (same bits)
+        const double roll = c.u > 10 ? 1.0 : std::tanh(c.u / 0.5);
+        const double res = p.c_d * c.u * std::fabs(c.u) + p.c_rr * p.m * p.g * roll;
         const double fx = fx_front + fxr - res, fy = fy_front + fyr;
         // 8. semi-implicit Euler: velocities, then heading, then position with the new velocity
         const double du = fx / p.m + c.v * c.r, dv = fy / p.m - c.u * c.r;
@@ -107,14 +121,13 @@ DriveCarStep drive_car_step(DriveCar& c, const DriveCarParams& p, double a, doub
         c.v += dv * p.dt;
         c.r += dr * p.dt;
         if (a <= 0 && c.u < 0) c.u = 0;
-        c.psi = wrap(c.psi + c.r * p.dt);
+        c.psi = wrap_near(c.psi + c.r * p.dt);
         const double cp = std::cos(c.psi), sp = std::sin(c.psi);
         c.x += (c.u * cp - c.v * sp) * p.dt;
         c.y += (c.u * sp + c.v * cp) * p.dt;
     }
     // past the tyre curve's peak: C atan(B α) = π/2
-    const double alpha_peak = std::tan(kPi / (2 * p.shape)) / br;
-    return {alpha_r, h || std::fabs(alpha_r) > alpha_peak};
+    return {alpha_r, h || std::fabs(br * alpha_r) > std::tan(kPi / (2 * p.shape))};
 }
 
 // ---- paths ----
@@ -307,15 +320,17 @@ PathPoint path_at(const DrivePath& p, double s) {
 
 DriveProjection drive_project(const DrivePath& p, int index, double x, double y, double psi) {
     const int lo = std::max(0, index - kWindowBack), hi = std::min(p.n - 1, index + kWindowAhead);
+    // squared distances of the window (a loop the compiler vectorises), then the first minimum
+    double dist[kWindowBack + kWindowAhead + 1];
+    const int w = hi - lo + 1;
+    for (int i = 0; i < w; i++) dist[i] = sq(x - double(p.x[lo + i])) + sq(y - double(p.y[lo + i]));
     int best = std::clamp(index, 0, p.n - 1);
     double bd = 1e300;
-    for (int i = lo; i <= hi; i++) {
-        const double d = sq(x - double(p.x[i])) + sq(y - double(p.y[i]));
-        if (d < bd) {
-            bd = d;
-            best = i;
+    for (int i = 0; i < w; i++)
+        if (dist[i] < bd) {
+            bd = dist[i];
+            best = lo + i;
         }
-    }
     // refine on the segments either side of the closest sample
     double s = kDriveDs * best, e2 = bd;
     for (int j = std::max(0, best - 1); j <= std::min(best, p.n - 2); j++) {
