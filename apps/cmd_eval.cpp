@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "apps/cli.h"
 #include "apps/commands.h"
@@ -79,6 +80,67 @@ rl::EvalResult evaluate_policy_file(const nn::PolicyFile& f, int episodes, std::
     return rl::evaluate_policy(pol, f.params.data(), *batch, episodes, seed, mode);
 }
 
+// the policy of a file as an env suite's actor: deterministic actions (argmax, mean), pre-packed
+// weights, so each row acts as it would alone
+struct SuiteActor {
+    const nn::Policy* pol;
+    const float* params;
+    std::vector<float> packed;
+    nn::PolicyCache<float> cache;
+    int rows = 0;
+
+    static void act(void* ctx, int n, const float* obs, std::int32_t* ad, float* ac) {
+        auto& a = *static_cast<SuiteActor*>(ctx);
+        if (n > a.rows) {
+            a.cache = nn::policy_cache_create<float>(*a.pol, n);
+            a.rows = n;
+        }
+        nn::policy_act(ad, nullptr, a.cache, obs, nullptr, nullptr, a.params, *a.pol, n, a.packed.data());
+        const int C = a.pol->lay.C;
+        if (C > 0) std::copy(a.cache.b, a.cache.b + std::size_t(n) * std::size_t(C), ac);
+        if (a.pol->lay.D == 0) std::fill(ad, ad + n, 0);
+    }
+};
+
+// `hsac eval --paths WHICH`: the env's own held-out suite, one line per item and the summary
+int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json) {
+    const envs::EnvInfo& env = policy_env(f);
+    if (!env.suite) throw UsageError("eval --paths: env '" + f.env + "' has no held-out evaluation suite");
+    nn::ParamLayout layout;
+    const nn::Policy pol = nn::policy_layout(layout, f.spec);
+    SuiteActor a{&pol, f.params.data(), std::vector<float>(nn::mlp_packed_size(pol.net)), {}, 0};
+    nn::mlp_pack(a.packed.data(), f.params.data(), pol.net);
+    envs::EnvSuiteReport rep;
+    try {
+        rep = env.suite->run(which, envs::EnvActor{&a, &SuiteActor::act});
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(std::string("eval --paths: ") + e.what());
+    }
+    std::printf("%-12s", "path");
+    for (const std::string& c : rep.columns) std::printf(" %12s", c.c_str());
+    std::printf("\n");
+    for (std::size_t i = 0; i < rep.rows.size(); i++) {
+        std::printf("%-12s", rep.item_names[i].c_str());
+        for (double v : rep.rows[i]) std::printf(" %12.4g", v);
+        std::printf("\n");
+    }
+    std::printf("%s paths %s:", f.env.c_str(), which.c_str());
+    for (const auto& [k, v] : rep.summary) std::printf(" %s %.4g", k.c_str(), v);
+    std::printf("\n");
+    if (!json) return 0;
+    nlohmann::json j = {{"env", f.env}, {"paths", which}};
+    for (const auto& [k, v] : rep.summary) j[k] = v;
+    nlohmann::json items = nlohmann::json::array();
+    for (std::size_t i = 0; i < rep.rows.size(); i++) {
+        nlohmann::json row = {{"path", rep.item_names[i]}};
+        for (std::size_t c = 0; c < rep.columns.size(); c++) row[rep.columns[c]] = rep.rows[i][c];
+        items.push_back(row);
+    }
+    j["items"] = items;
+    std::printf("%s\n", j.dump().c_str());
+    return 0;
+}
+
 rl::ActMode mode_arg(const Args& args) {
     const std::string m = args.str("mode", "deterministic");
     if (m == "deterministic") return rl::ActMode::Deterministic;
@@ -116,6 +178,9 @@ int cmd_eval(int argc, char** argv, int first) {
                {"episodes", "N", "evaluation episodes", "the run's final evaluation's"},
                {"seed", "N", "evaluation seed", "the run's final evaluation's"},
                {"mode", "M", "deterministic (argmax, mean action) or stochastic (sampled)", "deterministic"},
+               {"paths", "WHICH",
+                "the env's held-out suite instead (drive: test = the 20 held-out paths and the test track, "
+                "track, or A-B), deterministic, one episode per path"},
                {"json", "", "print one JSON object as the last line"}},
               argc, argv, first);
     if (args.help()) {
@@ -133,6 +198,12 @@ int cmd_eval(int argc, char** argv, int first) {
     const nn::PolicyFile f = args.has("checkpoint")
                                  ? policy_of_checkpoint(args.str("checkpoint", ""), env_steps)
                                  : policy_read(args.str("policy", ""));
+    if (args.has("paths")) {
+        if (args.has("episodes") || args.has("seed") || mode != rl::ActMode::Deterministic)
+            throw UsageError(
+                "eval --paths: the suite sets its own episodes; --episodes, --seed and --mode do not apply");
+        return eval_suite(f, args.str("paths", ""), args.flag("json"));
+    }
     const int episodes = static_cast<int>(args.integer("episodes", f.eval.episodes, 1, 100000000));
     const std::uint64_t seed = std::uint64_t(args.integer("seed", std::int64_t(f.eval.seed), 0, INT64_MAX));
     const rl::EvalResult e = evaluate_policy_file(f, episodes, seed, mode);

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <iterator>
 #include <memory>
+#include <stdexcept>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "envs/registry.h"
@@ -557,6 +560,180 @@ DriveCommand drive_controller(const DriveState& s, const DriveControllerParams& 
     return {accel, clip(delta / kCar.delta_max, -1.0, 1.0), hb};
 }
 
+const char* drive_outcome_name(DriveOutcome o) {
+    switch (o) {
+        case DriveOutcome::Finished:
+            return "finished";
+        case DriveOutcome::OffRoad:
+            return "off_road";
+        case DriveOutcome::Spun:
+            return "spun";
+        case DriveOutcome::Stalled:
+            return "stalled";
+        case DriveOutcome::TimeLimit:
+            return "time_limit";
+        default:
+            return "running";
+    }
+}
+
+namespace {
+
+constexpr double kHairpinCurvature = 1 / 5.0 - 1e-9;  // R ≤ 5 m
+constexpr double kStraightCurvature = 1 / 500.0;
+constexpr double kHairpinLeadM = 25;
+
+// the paths of a selector, as seeds (kDriveTestTrack for the track)
+std::vector<std::uint64_t> suite_seeds(std::string_view which) {
+    std::vector<std::uint64_t> seeds;
+    if (which == "test") {
+        for (int i = 0; i < kDriveTestPaths; i++) seeds.push_back(kDriveTestSeed0 + std::uint64_t(i));
+        seeds.push_back(kDriveTestTrack);
+        return seeds;
+    }
+    if (which == "track") return {kDriveTestTrack};
+    const std::size_t dash = which.find('-');
+    auto number = [](std::string_view t, std::uint64_t& v) {
+        if (t.empty() || t.size() > 12) return false;
+        v = 0;
+        for (char ch : t) {
+            if (ch < '0' || ch > '9') return false;
+            v = v * 10 + std::uint64_t(ch - '0');
+        }
+        return true;
+    };
+    std::uint64_t a = 0, b = 0;
+    if (dash == std::string_view::npos || !number(which.substr(0, dash), a) ||
+        !number(which.substr(dash + 1), b) || b < a || b - a >= 10000)
+        throw std::invalid_argument("drive paths: '" + std::string(which.substr(0, 40)) +
+                                    "' is not test, track or a range A-B of at most 10,000 generated paths");
+    for (std::uint64_t v = a; v <= b; v++) seeds.push_back(v);
+    return seeds;
+}
+
+// the samples of hairpins (R ≤ 5 m) as [first, last] runs, and a per-sample straight flag
+struct PathMarks {
+    std::vector<std::pair<int, int>> hairpins;
+    std::vector<std::uint8_t> straight;
+};
+
+PathMarks path_marks(const DrivePath& p) {
+    PathMarks m;
+    for (int i = 0; i < p.n; i++) {
+        if (std::fabs(double(p.curvature[i])) < kHairpinCurvature) continue;
+        if (!m.hairpins.empty() && m.hairpins.back().second == i - 1)
+            m.hairpins.back().second = i;
+        else
+            m.hairpins.push_back({i, i});
+    }
+    // straight at i: every sample from 10 m behind to 50 m ahead below 1/500 (a running count)
+    std::vector<int> curved(std::size_t(p.n) + 1, 0);
+    for (int i = 0; i < p.n; i++)
+        curved[std::size_t(i) + 1] =
+            curved[std::size_t(i)] + (std::fabs(double(p.curvature[i])) >= kStraightCurvature ? 1 : 0);
+    m.straight.resize(std::size_t(p.n));
+    for (int i = 0; i < p.n; i++) {
+        const int lo = std::max(0, i - 20), hi = std::min(p.n - 1, i + 100);
+        m.straight[std::size_t(i)] = curved[std::size_t(hi) + 1] - curved[std::size_t(lo)] == 0;
+    }
+    return m;
+}
+
+// what one path's drive counted beyond its state
+struct PathTally {
+    double progress = 0;
+    int straight_steps = 0, straight_hb = 0;
+    std::vector<std::uint8_t> reached, with_hb;  // per hairpin
+};
+
+}  // namespace
+
+EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor) {
+    const std::vector<std::uint64_t> seeds = suite_seeds(which);
+    const std::size_t n = seeds.size();
+    std::vector<DriveState> st(n);
+    std::vector<PathMarks> marks(n);
+    std::vector<PathTally> tally(n);
+    StreamRng unused = stream_rng(0, 0);  // an Evaluate reset draws nothing
+    for (std::size_t i = 0; i < n; i++) {
+        st[i].mode = DriveMode::Evaluate;
+        st[i].eval_seed = seeds[i];
+        drive_reset(st[i], unused);
+        marks[i] = path_marks(st[i].path);
+        tally[i].reached.assign(marks[i].hairpins.size(), 0);
+        tally[i].with_hb.assign(marks[i].hairpins.size(), 0);
+    }
+    std::vector<float> obs(n * kDriveObsDim), params(n * 2);
+    std::vector<std::int32_t> ad(n);
+    std::size_t running = n;
+    while (running > 0) {
+        for (std::size_t i = 0; i < n; i++) drive_observe(obs.data() + i * kDriveObsDim, st[i]);
+        actor.act(actor.ctx, static_cast<int>(n), obs.data(), ad.data(), params.data());
+        for (std::size_t i = 0; i < n; i++) {
+            DriveState& s = st[i];
+            if (s.outcome != DriveOutcome::Running) continue;
+            PathTally& t = tally[i];
+            const double s0 = s.s;
+            const bool straight = marks[i].straight[std::size_t(s.index)] != 0;
+            const DriveStepResult r = drive_step(s, params[i * 2], params[i * 2 + 1], ad[i]);
+            t.progress += s.s - s0;
+            t.straight_steps += straight ? 1 : 0;
+            t.straight_hb += straight && s.prev_hb ? 1 : 0;
+            const auto& hps = marks[i].hairpins;
+            for (std::size_t h = 0; h < hps.size(); h++) {
+                const double first = kDriveDs * hps[h].first, last = kDriveDs * hps[h].second;
+                if (s.s >= first) t.reached[h] = 1;
+                if (s.prev_hb && s.s >= first - kHairpinLeadM && s.s <= last) t.with_hb[h] = 1;
+            }
+            if (r.outcome != DriveOutcome::Running) running--;
+        }
+    }
+    EnvSuiteReport rep;
+    rep.columns = {"finished", "time_s",   "mean_speed",  "outcome",        "steps",
+                   "hb_steps", "hairpins", "hairpins_hb", "straight_steps", "straight_hb_steps"};
+    int generated = 0, done = 0, hairpins = 0, hairpins_hb = 0, straights = 0, straights_hb = 0;
+    double time_sum = 0;
+    for (std::size_t i = 0; i < n; i++) {
+        const DriveState& s = st[i];
+        const PathTally& t = tally[i];
+        const bool fin = s.outcome == DriveOutcome::Finished;
+        const double secs = kStepS * s.steps;
+        int hr = 0, hh = 0;
+        for (std::size_t h = 0; h < t.reached.size(); h++) {
+            hr += t.reached[h];
+            hh += t.reached[h] && t.with_hb[h] ? 1 : 0;
+        }
+        const bool track = seeds[i] == kDriveTestTrack;
+        rep.item_names.push_back(track ? "track" : std::to_string(seeds[i]));
+        rep.rows.push_back({fin ? 1.0 : 0.0, fin ? secs : 0.0, secs > 0 ? t.progress / secs : 0.0,
+                            double(int(s.outcome)), double(s.steps), double(s.hb_steps), double(hr),
+                            double(hh), double(t.straight_steps), double(t.straight_hb)});
+        hairpins += hr;
+        hairpins_hb += hh;
+        straights += t.straight_steps;
+        straights_hb += t.straight_hb;
+        if (track) {
+            rep.summary.push_back({"test_track_finished", fin ? 1.0 : 0.0});
+            rep.summary.push_back({"test_track_time_s", fin ? secs : 0.0});
+            continue;
+        }
+        generated++;
+        if (fin) {
+            done++;
+            time_sum += secs;
+        }
+    }
+    if (generated > 0) {
+        rep.summary.insert(rep.summary.begin(), {"mean_completion_time_s", done > 0 ? time_sum / done : 0.0});
+        rep.summary.insert(rep.summary.begin(), {"completion_rate", double(done) / generated});
+    }
+    rep.summary.push_back({"hairpin_hand_brake_rate", hairpins > 0 ? double(hairpins_hb) / hairpins : -1.0});
+    rep.summary.push_back(
+        {"straight_hand_brake_rate", straights > 0 ? double(straights_hb) / straights : -1.0});
+    rep.summary.push_back({"hairpins", double(hairpins)});
+    return rep;
+}
+
 void drive_unscale_params(double* params, const float* scaled) {
     params[0] = scaled[0];
     params[1] = scaled[1];
@@ -577,6 +754,10 @@ constexpr EnvPreset kDrivePresets[] = {
      "learning_starts=5000 eval_every=25000 eval_episodes=16 final_eval_episodes=64"},
 };
 
+constexpr EnvSuite kDriveSuite = {
+    "test (the 20 held-out paths and the test track), track, or A-B (generated paths A..B)",
+    &drive_run_suite};
+
 }  // namespace
 
 const EnvInfo& drive_env_info() {
@@ -590,7 +771,9 @@ const EnvInfo& drive_env_info() {
         kDrivePresets,
         std::nullopt,
         {},
-        &any_batch_create<DriveTask>};
+        &any_batch_create<DriveTask>,
+        nullptr,
+        &kDriveSuite};
     return info;
 }
 

@@ -22,8 +22,10 @@
 #pragma once
 
 #include <cstdint>
+#include <string_view>
 
 #include "envs/batch.h"
+#include "envs/registry.h"
 #include "envs/spec.h"
 
 namespace hsac::envs {
@@ -202,6 +204,22 @@ struct DriveCommand {
 };
 
 DriveCommand drive_controller(const DriveState& s, const DriveControllerParams& c);
+
+// the name of an outcome ("finished", "off_road", "spun", "stalled", "time_limit", "running")
+const char* drive_outcome_name(DriveOutcome o);
+
+// §4.3's evaluation of the paths `which` selects: "test" (the 20 held-out generated paths, seeds
+// 2^31 + i, then the hand-written test track), "track" (the test track alone) or "A-B" (generated
+// paths A..B, at most 10,000). Each path is driven once from its start at rest, the actor choosing
+// every step (all paths step together, one actor call per step). Per path: finished, time_s (0 if
+// not), mean_speed (progress over time driven), outcome (DriveOutcome), steps, hb_steps, hairpins
+// (R ≤ 5 m hairpins the car reached), hairpins_hb (of those, taken with the hand brake on at some
+// step from 25 m before the hairpin to its end), straight_steps and straight_hb_steps (steps on
+// a straight: |κ| < 1/500 from 10 m behind to 50 m ahead). Summary: completion_rate and
+// mean_completion_time_s over the generated paths, test_track_finished and test_track_time_s when
+// the track is in, hairpin_hand_brake_rate and straight_hand_brake_rate over all paths (−1 when no
+// hairpin or straight was reached). Throws std::invalid_argument naming a bad selector.
+EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor);
 
 // the learner's columns [acceleration, steering] are already in [−1, 1]: identity
 void drive_unscale_params(double* params, const float* scaled);

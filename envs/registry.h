@@ -11,6 +11,8 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "envs/batch.h"
 #include "envs/reference.h"
@@ -43,6 +45,30 @@ struct EnvHeuristic {
     void (*act)(void* state, std::int32_t* discrete, float* params, const float* obs);
 };
 
+// a policy as an env's own evaluation loops call it (EnvSuite): actions for n rows of observations,
+// discrete rows (n × max(D, 1)) and parameter rows (n × C) in [−1, 1], as EnvBatch takes them
+struct EnvActor {
+    void* ctx;
+    void (*act)(void* ctx, int n, const float* obs, std::int32_t* discrete, float* params);
+};
+
+// what an evaluation suite measured: one row of `columns` per item, and the suite's summary
+struct EnvSuiteReport {
+    std::vector<std::string> columns;
+    std::vector<std::string> item_names;
+    std::vector<std::vector<double>> rows;
+    std::vector<std::pair<std::string, double>> summary;
+};
+
+// held-out evaluation items beyond the training distribution (`hsac eval --paths`: drive's test
+// paths), run by the env itself so that it can measure what only it knows (a hairpin, a straight)
+struct EnvSuite {
+    const char* help;  // what the selector accepts
+    // one episode per item of `which`, each under the suite's own protocol; throws
+    // std::invalid_argument naming a selector it does not know
+    EnvSuiteReport (*run)(std::string_view which, const EnvActor& actor);
+};
+
 struct EnvInfo {
     const char* name;  // what --env takes
     const char* help;  // one line for `hsac --help` and `hsac train --help`
@@ -54,6 +80,7 @@ struct EnvInfo {
     std::span<const PublishedResult> published;  // success rate (or return) of published agents
     std::unique_ptr<AnyBatch> (*create)(int n, std::uint64_t seed);  // training envs from (seed, env id)
     const EnvHeuristic* heuristic = nullptr;                         // a hand-written controller, or null
+    const EnvSuite* suite = nullptr;                                 // held-out evaluation items, or null
 };
 
 // every environment, in the registry's order

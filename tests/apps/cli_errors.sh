@@ -113,6 +113,11 @@ for f in "--seed 3" "--env goal" "--preset paper" "--out $dir/x" "--config $dir/
     # shellcheck disable=SC2086
     expect "train --resume: ${f%% *} cannot change on resume" "$hsac" train --resume "$dir/done" $f
 done
+# held-out suites: an env without one, and a selector the env does not know
+expect "env 'platform' has no held-out evaluation suite" "$hsac" eval --checkpoint "$dir/done/checkpoints/latest.bin" \
+    --paths test
+expect "--episodes, --seed and --mode do not apply" "$hsac" eval --checkpoint "$dir/done/checkpoints/latest.bin" \
+    --paths test --episodes 3
 expect "train --resume: --set lr_actor would change the run" "$hsac" train --resume "$dir/done" --set lr_actor=1
 expect "train --resume: --set actor_hidden would change the run" "$hsac" train --resume "$dir/done" \
     --set actor_hidden=8

@@ -3,6 +3,8 @@
 // the steering lock's circle need the hand brake.
 #include <cmath>
 #include <memory>
+#include <stdexcept>
+#include <string>
 
 #include <catch2/catch.hpp>
 
@@ -250,4 +252,55 @@ TEST_CASE("drive: training episodes start on the road and end by the task's rule
     drive_step(*s, 0, 1, 1);
     CHECK(s->hb_steps == 0);
     CHECK(s->prev_hb == 0);
+}
+
+namespace {
+
+// a policy that ignores its observations: full throttle straight ahead, the hand brake as given
+struct ConstantActor {
+    int hand_brake;
+
+    static void act(void* ctx, int n, const float*, std::int32_t* ad, float* p) {
+        for (int i = 0; i < n; i++) {
+            ad[i] = static_cast<const ConstantActor*>(ctx)->hand_brake;
+            p[2 * i] = 1;
+            p[2 * i + 1] = 0;
+        }
+    }
+};
+
+double summary_of(const EnvSuiteReport& r, const std::string& key) {
+    for (const auto& [k, v] : r.summary)
+        if (k == key) return v;
+    FAIL("no summary key " << key);
+    return 0;
+}
+
+}  // namespace
+
+TEST_CASE("drive: the held-out suite drives each path once and counts what the spec asks", "[envs][drive]") {
+    ConstantActor grip{0}, braked{1};
+    // straight ahead at full throttle leaves the test track at its first hairpin
+    const EnvSuiteReport t = drive_run_suite("track", EnvActor{&grip, &ConstantActor::act});
+    REQUIRE(t.rows.size() == 1);
+    CHECK(t.item_names[0] == "track");
+    CHECK(t.rows[0][0] == 0);  // not finished
+    CHECK(t.rows[0][3] == double(int(DriveOutcome::OffRoad)));
+    CHECK(t.rows[0][8] > 50);  // steps on the 200 m straight
+    CHECK(summary_of(t, "test_track_finished") == 0);
+    CHECK(summary_of(t, "straight_hand_brake_rate") == 0);
+    // the hand brake held all along: every straight step is a hand-brake step, and the car crawls
+    const EnvSuiteReport b = drive_run_suite("0-2", EnvActor{&braked, &ConstantActor::act});
+    REQUIRE(b.rows.size() == 3);
+    CHECK(b.item_names[2] == "2");
+    CHECK(summary_of(b, "straight_hand_brake_rate") == 1);
+    CHECK(summary_of(b, "completion_rate") == 0);
+    for (const auto& row : b.rows) CHECK(row[5] == row[4]);  // hb_steps == steps
+    // the selectors
+    const EnvSuiteReport all = drive_run_suite("test", EnvActor{&grip, &ConstantActor::act});
+    CHECK(all.rows.size() == kDriveTestPaths + 1);
+    CHECK(all.item_names[0] == std::to_string(kDriveTestSeed0));
+    CHECK(all.item_names.back() == "track");
+    for (const char* bad : {"", "x", "5-2", "0-20000", "1-", "-3", "2-3-4"})
+        CHECK_THROWS_AS(drive_run_suite(bad, EnvActor{&grip, &ConstantActor::act}), std::invalid_argument);
 }
