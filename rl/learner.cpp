@@ -992,6 +992,8 @@ void LearnerT<T>::load_state(std::string_view blob) {
     alpha_t_ = lt;
     updates_ = upd;
     rng_ = RngStream(seed, stream, pos);
+    // the targets of the last update, as an uninterrupted learner holds them (its metrics report them)
+    if (cfg_.entropy_anneal_updates > 0 && updates_ > 0) discrete_targets(updates_ - 1);
 }
 
 template class LearnerT<float>;

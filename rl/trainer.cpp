@@ -246,6 +246,7 @@ TrainMetrics Trainer::metrics(double now) const {
     m.wall_s = time_.wall_offset + now - time_.wall0;
     m.train_return_mean = episode_book_recent_mean(book_);
     m.last = learn_.last;
+    m.target_entropy_d = learner_->target_entropy_d();
     m.env_s = time_.env_s;
     m.learn_s = time_.learn_s;
     m.eval_s = time_.eval_s;

@@ -85,6 +85,7 @@ struct TrainMetrics {
     EvalResult eval;
     double train_return_mean = 0;   // over the last 100 training episodes
     UpdateStats last;               // the last update's statistics
+    double target_entropy_d = 0;    // the discrete target entropy of the last update (it may anneal)
     double env_s = 0, learn_s = 0;  // time spent in act_step and learn so far (the overlap ratio)
     double eval_s = 0, ckpt_s = 0;  // time spent in evaluations and checkpoint writes (serial)
     // the parameter-collapse monitor (algorithm.md §7.7, rl/collapse_monitor.h), over the policy's

@@ -82,7 +82,7 @@ std::vector<std::string> metrics_row(const MetricsSpec& spec, const rl::TrainMet
                                   fmt("%.6g", updated ? m.last.alpha_c : spec.start_alpha_c),
                                   disc(stat(m.last.entropy_d)),
                                   stat(m.last.entropy_c),
-                                  disc(fmt("%.6g", spec.target_entropy_d)),
+                                  disc(fmt("%.6g", updated ? m.target_entropy_d : spec.target_entropy_d)),
                                   fmt("%.6g", spec.target_entropy_c),
                                   stat(m.last.critic_loss),
                                   stat(m.last.actor_loss),

@@ -4,7 +4,8 @@
 //   env_steps, updates, wall_s, eval_return_mean, eval_return_std,
 //   eval_goal_rate        always present; empty when the env has no success metric
 //   eval_length_mean, train_return_mean, alpha_d, alpha_c, entropy_d, entropy_c,
-//   target_entropy_d      H̄_d, summed over discrete components like entropy_d
+//   target_entropy_d      H̄_d of the last update (annealed with entropy_anneal_updates), summed over
+//                         discrete components like entropy_d
 //   (alpha_d, entropy_d and target_entropy_d are empty without a discrete component: Pendulum)
 //   target_entropy_c      H̄_c, averaged over the continuous temperatures
 //   critic_loss, actor_loss, q_mean, env_steps_per_s, updates_per_s,

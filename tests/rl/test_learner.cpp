@@ -593,6 +593,10 @@ TEST_CASE("MP-DQN's initial parameter policy and the annealed discrete target", 
     for (int u = 0; u < 6; u++) A.update(data.view(), 8);
     // the sixth update (u = 5) used ε = 0.1 + 0.4 · (1 − 5/10) = 0.3
     CHECK(A.target_entropy_d() == Approx(hr::epsgreedy_entropy(3, 0.3)));
+    // a learner loaded from that state reports the same target before its first update
+    hr::Learner B(an);
+    B.load_state(A.save_state());
+    CHECK(B.target_entropy_d() == A.target_entropy_d());
     for (int u = 0; u < 10; u++) A.update(data.view(), 8);
     CHECK(A.target_entropy_d() == Approx(hr::epsgreedy_entropy(3, 0.1)));
 }

@@ -47,6 +47,7 @@ hsac::rl::TrainMetrics row_at(std::int64_t steps, bool updated) {
         m.last.critic_loss = 0.00209084;
         m.last.actor_loss = -0.428149;
         m.last.q_mean = 0.347952;
+        m.target_entropy_d = 0.5;
     }
     m.action_freq = {0.423, 0.57467, 0.0023333};
     m.head_log_std = {-0.42319, -1.2998, -1.107};
@@ -94,6 +95,10 @@ TEST_CASE("metrics.csv: rows keep the first writer's number formats", "[run][met
     CHECK(g[9] == "0.25");
     for (int c : {10, 11, 14, 15, 16}) CHECK(g[std::size_t(c)].empty());
     CHECK(g[12] == "0.5");  // the targets are known before any update
+    // an annealed discrete target: the row reports the last update's, not the start's
+    hsac::rl::TrainMetrics annealed = row_at(5000, true);
+    annealed.target_entropy_d = 0.29114;
+    CHECK(hr::metrics_row(platform_like(false), annealed)[12] == "0.29114");
     // frequencies the trainer does not report are empty cells
     hr::MetricsSpec multi = platform_like(false);
     multi.discrete_actions = {3, 2};
