@@ -374,27 +374,29 @@ namespace {
 
 // the training pool, generated once per process (a path costs about 1 ms to draw and check, a step
 // about 2 us): each path's samples packed back to back
+struct PoolPath {
+    std::size_t offset;  // into TrainPool::samples
+    int n, attempts;
+    std::uint64_t seed;
+    int counts[5];
+};
+
 struct TrainPool {
     std::vector<float> samples;  // per path: x[n], y[n], heading[n], curvature[n]
-    std::vector<std::size_t> offset;
-    std::vector<DrivePath> head;  // n, seed, attempts, counts (sample arrays unused)
+    std::vector<PoolPath> paths;
 };
 
 const TrainPool& train_pool() {
     static const TrainPool pool = [] {
         TrainPool t;
         auto p = std::make_unique<DrivePath>();
-        t.head.resize(kDriveTrainPaths);
         for (int i = 0; i < kDriveTrainPaths; i++) {
             drive_path_generate(*p, std::uint64_t(i));
-            t.offset.push_back(t.samples.size());
+            PoolPath h{t.samples.size(), p->n, p->attempts, p->seed, {}};
+            std::copy(std::begin(p->counts), std::end(p->counts), h.counts);
+            t.paths.push_back(h);
             for (const float* v : {p->x, p->y, p->heading, p->curvature})
                 t.samples.insert(t.samples.end(), v, v + p->n);
-            DrivePath& h = t.head[std::size_t(i)];
-            h.n = p->n;
-            h.seed = p->seed;
-            h.attempts = p->attempts;
-            std::copy(std::begin(p->counts), std::end(p->counts), h.counts);
         }
         return t;
     }();
@@ -405,12 +407,12 @@ const TrainPool& train_pool() {
 
 void drive_train_path(DrivePath& p, int i) {
     const TrainPool& t = train_pool();
-    const DrivePath& h = t.head[std::size_t(i)];
+    const PoolPath& h = t.paths[std::size_t(i)];
     p.n = h.n;
     p.seed = h.seed;
     p.attempts = h.attempts;
     std::copy(std::begin(h.counts), std::end(h.counts), p.counts);
-    const float* src = t.samples.data() + t.offset[std::size_t(i)];
+    const float* src = t.samples.data() + h.offset;
     for (float* dst : {p.x, p.y, p.heading, p.curvature}) {
         std::copy(src, src + h.n, dst);
         src += h.n;
