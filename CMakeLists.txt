@@ -15,6 +15,14 @@ set(HSAC_ARCH "native" CACHE STRING "value passed to -march")
 set(HSAC_SANITIZE "" CACHE STRING "empty, address,undefined or thread")
 option(HSAC_BUILD_TESTS "build the Catch2 tests" ${PROJECT_IS_TOP_LEVEL})
 option(HSAC_BUILD_PERF "build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+# MPI sweeps (dist/): on when Debian's OpenMPI (libopenmpi-dev) is found; the README's two commands
+# never need it
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API from C++; no deprecated C++ bindings
+find_package(MPI COMPONENTS CXX QUIET)
+option(HSAC_MPI "MPI sweeps over ranks (dist/; needs libopenmpi-dev)" ${MPI_CXX_FOUND})
+if(HSAC_MPI AND NOT MPI_CXX_FOUND)
+    message(FATAL_ERROR "HSAC_MPI=ON but no MPI was found: install libopenmpi-dev, or configure with -DHSAC_MPI=OFF")
+endif()
 
 # only explicit fma contracts: scalar references and env ports are then bit-reproducible
 add_compile_options(-ffp-contract=off)
@@ -58,6 +66,7 @@ add_subdirectory(kernels)
 add_subdirectory(nn)
 add_subdirectory(rl)
 add_subdirectory(run)
+add_subdirectory(dist)
 add_subdirectory(research)
 add_subdirectory(envs)
 include(GNUInstallDirs)

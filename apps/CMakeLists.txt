@@ -21,7 +21,7 @@ add_library(hsac_app STATIC
     cmd_plot.cpp
 )
 target_include_directories(hsac_app PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(hsac_app PUBLIC hsac::rl hsac::run hsac::research hsac::envs hsac_baselines TBB::tbb nlohmann_json::nlohmann_json
+target_link_libraries(hsac_app PUBLIC hsac::rl hsac::run hsac::dist hsac::research hsac::envs hsac_baselines TBB::tbb nlohmann_json::nlohmann_json
                       PRIVATE hsac_warnings)
 
 add_executable(hsac main.cpp)

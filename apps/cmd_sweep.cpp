@@ -13,6 +13,8 @@
 //   each seed's latest evaluation at every evaluation step (a seed that ended keeps its final
 //   evaluation: an episode budget ends seeds at different env steps), so the curve ends at the
 //   table's numbers; the thin grey lines are the individual seeds.
+// - Under mpirun (dist/sweep_mpi.h) rank 0 plans, trains its share and writes every output; the
+//   other ranks train the seeds it hands them. --jobs is per rank.
 #include <algorithm>
 #include <chrono>
 #include <cinttypes>
@@ -34,6 +36,8 @@
 #include "run/sweep_report.h"
 #include "run/sweep_stats.h"
 
+#include "dist/sweep_mpi.h"
+#include "dist/world.h"
 #include <nlohmann/json.hpp>
 
 namespace hsac::apps {
@@ -61,6 +65,10 @@ Args sweep_args(int argc, char** argv, int first, int hw) {
          {"out", "DIR", "sweep directory: DIR/seed-S/ per seed, sweep.json, table.md, curve.svg (required)"},
          {"jobs", "N", "trainings at once", std::to_string(hw) + ", the cores this process may use"},
          {"threads-per-job", "N", "worker threads of each training (--set threads wins)", "1"},
+         {"rank-timeout", "S",
+          "under mpirun: a rank silent this long is lost and its seeds go to other ranks (launch with "
+          "mpirun --enable-recovery for the job to outlive it)",
+          "60"},
          {"quiet", "", "no progress line"},
          {"json", "", "print the statistics as one JSON object on the last line"}},
         argc, argv, first);
@@ -82,7 +90,12 @@ int sweep_help(const Args& args) {
                 "reported).\n"
                 "--json: the last line has mean, std, ci95, ci95_low, ci95_high, n, min, max, median, "
                 "metric,\n"
-                "env, failed and wall_s.")
+                "env, failed and wall_s.\n"
+                "Under mpirun (a build with MPI): rank 0 hands seeds to every rank (--jobs trainings at once "
+                "on each),\n"
+                "gathers their results and writes the same outputs; DIR must be on a filesystem every rank "
+                "sees.\n"
+                "e.g. mpirun -n 4 --hostfile HOSTS --enable-recovery hsac sweep --env goal --out DIR")
             .c_str());
     return 0;
 }
@@ -176,7 +189,9 @@ void print_progress(const run::SweepSpec& spec, const std::vector<run::SweepSeed
 }
 
 // trains the pending seeds, reporting each as it ends
-void train_seeds(const run::SweepSpec& spec, std::vector<run::SweepSeed>& seeds, bool quiet, double t0) {
+// (over every rank when ranks has more than one entry)
+void train_seeds(const run::SweepSpec& spec, std::vector<run::SweepSeed>& seeds, bool quiet, double t0,
+                 const dist::World& world, const std::vector<dist::RankInfo>& ranks, double rank_timeout) {
     const run::SweepSeed* last = nullptr;
     const bool tty = ::isatty(STDERR_FILENO) == 1;
     const char* nl = tty ? "\n" : "";  // ends a progress line drawn in place
@@ -201,7 +216,10 @@ void train_seeds(const run::SweepSpec& spec, std::vector<run::SweepSeed>& seeds,
     hooks.on_progress = [&] {
         if (!quiet && tty) print_progress(spec, seeds, last, t0, true);
     };
-    run::sweep_pool_run(seeds, spec, hooks);
+    if (ranks.size() > 1)
+        dist::sweep_coordinate(seeds, spec, hooks, world, ranks, rank_timeout);
+    else
+        run::sweep_pool_run(seeds, spec, hooks);
     if (!quiet && tty) std::fprintf(stderr, "\n");
 }
 
@@ -241,23 +259,40 @@ int cmd_sweep(int argc, char** argv, int first) {
     std::vector<std::uint64_t> seed_list;
     const run::SweepSpec spec = sweep_spec(args, hw, seed_list);
     const bool quiet = args.flag("quiet");
+    const double rank_timeout = args.real("rank-timeout", 60, 1, 86400);
+    dist::World world;  // MPI under mpirun, else one rank
+    if (world.rank() > 0) return dist::sweep_work(spec, world, rank_timeout);
 
     // the sweep directory: same configuration or refusal, and one sweep at a time
     run::DirLock lock;
-    run::sweep_dir_claim(spec, lock);
-    std::vector<run::SweepSeed> seeds = run::sweep_plan(spec, seed_list);
+    std::vector<run::SweepSeed> seeds;
+    std::vector<dist::RankInfo> ranks;
+    try {
+        run::sweep_dir_claim(spec, lock);
+        seeds = run::sweep_plan(spec, seed_list);
+    } catch (...) {
+        if (world.size() > 1) dist::sweep_abort_workers(world);
+        throw;
+    }
+    if (world.size() > 1) ranks = dist::sweep_start_workers(world, spec, rank_timeout);
     if (!quiet) {
         std::size_t done = 0, resume = 0;
         for (const auto& s : seeds) {
             done += s.status == run::SeedStatus::Done;
             resume += s.resume;
         }
-        std::fprintf(stderr,
-                     "sweep %s: %zu seeds, %zu finished already, %zu to resume, %zu to train; %d jobs\n",
-                     spec.env.c_str(), seeds.size(), done, resume, seeds.size() - done - resume, spec.jobs);
+        std::string where = std::to_string(spec.jobs) + " jobs";
+        if (ranks.size() > 1) {
+            int slots = 0;
+            for (const auto& r : ranks) slots += r.slots;
+            where = std::to_string(ranks.size()) + " MPI ranks, " + std::to_string(slots) + " jobs in all";
+        }
+        std::fprintf(stderr, "sweep %s: %zu seeds, %zu finished already, %zu to resume, %zu to train; %s\n",
+                     spec.env.c_str(), seeds.size(), done, resume, seeds.size() - done - resume,
+                     where.c_str());
     }
     const double t0 = now_s();
-    train_seeds(spec, seeds, quiet, t0);
+    train_seeds(spec, seeds, quiet, t0, world, ranks, rank_timeout);
     write_outputs(spec, seeds, t0);
     return print_result(spec, seeds, t0, args.flag("json"));
 }

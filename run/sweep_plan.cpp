@@ -146,28 +146,29 @@ void sweep_dir_claim(const SweepSpec& spec, DirLock& lock) {
     if (!path_exists(settings_path)) atomic_write(settings_path, spec.settings.dump(2) + "\n");
 }
 
+SweepSeed seed_plan(const SweepSpec& spec, std::uint64_t seed) {
+    SweepSeed e;
+    e.seed = seed;
+    e.dir = spec.dir + "/seed-" + std::to_string(seed);
+    const Json summary = summary_read(e.dir);
+    switch (seed_classify(summary, path_exists(checkpoint_latest_path(e.dir)), spec.trainer, spec.metric)) {
+        case SeedPlan::Done:
+            e.status = SeedStatus::Done;
+            e.summary = summary;
+            break;
+        case SeedPlan::Resume:
+            e.resume = true;
+            break;
+        case SeedPlan::Fresh:
+            if (path_exists(e.dir)) fs::remove_all(e.dir);
+            break;
+    }
+    return e;
+}
+
 std::vector<SweepSeed> sweep_plan(const SweepSpec& spec, const std::vector<std::uint64_t>& seeds) {
     std::vector<SweepSeed> out;
-    for (std::uint64_t s : seeds) {
-        SweepSeed e;
-        e.seed = s;
-        e.dir = spec.dir + "/seed-" + std::to_string(s);
-        const Json summary = summary_read(e.dir);
-        switch (
-            seed_classify(summary, path_exists(checkpoint_latest_path(e.dir)), spec.trainer, spec.metric)) {
-            case SeedPlan::Done:
-                e.status = SeedStatus::Done;
-                e.summary = summary;
-                break;
-            case SeedPlan::Resume:
-                e.resume = true;
-                break;
-            case SeedPlan::Fresh:
-                if (path_exists(e.dir)) fs::remove_all(e.dir);
-                break;
-        }
-        out.push_back(std::move(e));
-    }
+    for (std::uint64_t s : seeds) out.push_back(seed_plan(spec, s));
     return out;
 }
 

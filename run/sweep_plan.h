@@ -95,7 +95,12 @@ void sweep_config_check(const std::string& path, const nlohmann::json& now);
 // is new
 void sweep_dir_claim(const SweepSpec& spec, DirLock& lock);
 
-// every seed's directory classified (seed_classify); a Fresh seed's leftover directory is removed
+// one seed's directory classified (seed_classify): Done with its summary, Pending with resume set,
+// or Pending with its leftover directory removed (Fresh). Also re-plans a seed whose training was
+// lost with its rank (dist/), from what that training left.
+SweepSeed seed_plan(const SweepSpec& spec, std::uint64_t seed);
+
+// every seed's directory classified (seed_plan)
 std::vector<SweepSeed> sweep_plan(const SweepSpec& spec, const std::vector<std::uint64_t>& seeds);
 
 // a seed's training exited with `wait_status` (waitpid): reads its summary and sets the seed Done

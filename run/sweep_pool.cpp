@@ -62,48 +62,6 @@ pid_t seed_spawn(const SweepSpec& spec, const SweepSeed& s, int devnull) {
     return pid;
 }
 
-// the pool's loop: start up to jobs children, reap one, repeat
-void pool_loop(std::vector<SweepSeed>& seeds, const SweepSpec& spec, const PoolHooks& hooks,
-               std::map<pid_t, std::size_t>& running, int devnull) {
-    std::size_t next = 0;
-    double last_progress = 0;
-    auto pending = [&] {
-        while (next < seeds.size() && seeds[next].status != SeedStatus::Pending) next++;
-        return next < seeds.size();
-    };
-    while (true) {
-        while (int(running.size()) < spec.jobs && pending()) {
-            SweepSeed& s = seeds[next];
-            s.pid = seed_spawn(spec, s, devnull);
-            s.status = SeedStatus::Running;
-            s.ran = true;
-            running[s.pid] = next;
-        }
-        if (running.empty()) return;
-        int status = 0;
-        const pid_t pid = ::waitpid(-1, &status, WNOHANG);
-        if (pid < 0 && errno != EINTR)
-            throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
-        if (pid <= 0) {
-            if (now_s() - last_progress >= 1.0) {
-                if (hooks.on_progress) hooks.on_progress();
-                last_progress = now_s();
-            }
-            ::usleep(20000);
-            continue;
-        }
-        const auto it = running.find(pid);
-        if (it == running.end()) continue;
-        const std::size_t k = it->second;
-        running.erase(it);
-        seeds[k].pid = -1;
-        hooks.on_exit(seeds[k], status);
-        if (seeds[k].status == SeedStatus::Pending) next = std::min(next, k);
-        if (hooks.on_progress) hooks.on_progress();
-        last_progress = now_s();
-    }
-}
-
 }  // namespace
 
 int default_jobs() {
@@ -125,19 +83,76 @@ std::vector<std::string> seed_train_args(const SweepSpec& spec, const SweepSeed&
     return a;
 }
 
-void sweep_pool_run(std::vector<SweepSeed>& seeds, const SweepSpec& spec, const PoolHooks& hooks) {
-    const int devnull = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
-    std::map<pid_t, std::size_t> running;
-    try {
-        pool_loop(seeds, spec, hooks, running, devnull);
-    } catch (...) {
-        // leave no orphans behind: they would keep writing into DIR
-        for (const auto& [pid, k] : running) ::kill(pid, SIGKILL);
-        for (const auto& [pid, k] : running) ::waitpid(pid, nullptr, 0);
-        if (devnull >= 0) ::close(devnull);
-        throw;
+SeedPool::SeedPool(const SweepSpec& spec) : spec_(spec), devnull_(::open("/dev/null", O_RDONLY | O_CLOEXEC)) {
+    if (devnull_ < 0) throw std::runtime_error(std::string("cannot open /dev/null: ") + std::strerror(errno));
+}
+
+SeedPool::~SeedPool() {
+    kill_all();
+    ::close(devnull_);
+}
+
+void SeedPool::start(SweepSeed& s) {
+    s.pid = seed_spawn(spec_, s, devnull_);
+    s.status = SeedStatus::Running;
+    s.ran = true;
+    children_[s.pid] = &s;
+}
+
+SweepSeed* SeedPool::reap(int& wait_status) {
+    while (!children_.empty()) {
+        int status = 0;
+        const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+        if (pid < 0 && errno == EINTR) continue;
+        if (pid < 0) throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+        if (pid == 0) return nullptr;
+        const auto it = children_.find(pid);
+        if (it == children_.end()) continue;  // not a training of this pool
+        SweepSeed* s = it->second;
+        children_.erase(it);
+        s->pid = -1;
+        wait_status = status;
+        return s;
     }
-    if (devnull >= 0) ::close(devnull);
+    return nullptr;
+}
+
+void SeedPool::kill_all() {
+    for (const auto& [pid, s] : children_) ::kill(pid, SIGKILL);
+    for (const auto& [pid, s] : children_) {
+        while (::waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {
+        }
+        s->pid = -1;
+    }
+    children_.clear();
+}
+
+void sweep_pool_run(std::vector<SweepSeed>& seeds, const SweepSpec& spec, const PoolHooks& hooks) {
+    SeedPool pool(spec);
+    std::size_t next = 0;
+    double last_progress = 0;
+    auto pending = [&] {
+        while (next < seeds.size() && seeds[next].status != SeedStatus::Pending) next++;
+        return next < seeds.size();
+    };
+    while (true) {
+        while (pool.running() < spec.jobs && pending()) pool.start(seeds[next]);
+        if (pool.running() == 0) return;
+        int status = 0;
+        SweepSeed* s = pool.reap(status);
+        if (!s) {
+            if (now_s() - last_progress >= 1.0) {
+                if (hooks.on_progress) hooks.on_progress();
+                last_progress = now_s();
+            }
+            ::usleep(20000);
+            continue;
+        }
+        hooks.on_exit(*s, status);
+        if (s->status == SeedStatus::Pending) next = std::min(next, std::size_t(s - seeds.data()));
+        if (hooks.on_progress) hooks.on_progress();
+        last_progress = now_s();
+    }
 }
 
 std::string file_tail(const std::string& path, int n) {

@@ -10,10 +10,13 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "run/sweep_plan.h"
+
+#include <sys/types.h>
 
 namespace hsac::run {
 
@@ -30,6 +33,32 @@ struct PoolHooks {
     std::function<void(SweepSeed& s, int wait_status)> on_exit;
     // about once a second while trainings run, and after every exit
     std::function<void()> on_progress;
+};
+
+// the child trainings of one process, started and reaped one at a time (sweep_pool_run's loop, and
+// each rank of an MPI sweep, dist/sweep_mpi.h). A seed must stay at its address while it runs. The
+// destructor kills and reaps every child still running: orphans would keep writing into DIR.
+class SeedPool {
+public:
+    explicit SeedPool(const SweepSpec& spec);
+    ~SeedPool();
+    SeedPool(const SeedPool&) = delete;
+    SeedPool& operator=(const SeedPool&) = delete;
+
+    int running() const { return static_cast<int>(children_.size()); }
+
+    // starts `hsac train` for s (seed_train_args): s becomes Running and ran, s.pid its child
+    void start(SweepSeed& s);
+    // a child that has exited, without waiting: its seed (pid reset to -1) and waitpid status, or
+    // nullptr when none has
+    SweepSeed* reap(int& wait_status);
+    // kills and reaps every running child; their seeds are left Running
+    void kill_all();
+
+private:
+    const SweepSpec& spec_;
+    int devnull_ = -1;
+    std::map<pid_t, SweepSeed*> children_;
 };
 
 // trains every Pending seed, at most spec.jobs at once, in order; returns when none is pending or

@@ -5,7 +5,8 @@ set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config clang-format
       libeigen3-dev libtbb-dev libxsimd-dev xtl-dev libbox2d-dev catch2 libbenchmark-dev
       libxsmm-dev libopenblas-dev libssl-dev nlohmann-json3-dev
-      libonnx-dev libprotobuf-dev python3-onnx python3-numpy)
+      libonnx-dev libprotobuf-dev python3-onnx python3-numpy
+      openmpi-bin libopenmpi-dev)  # MPI sweeps (dist/, HSAC_MPI) and their test
 missing=()
 for p in "${pkgs[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -155,6 +155,12 @@ add_test(NAME apps/kill_anywhere COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/kill_a
 set_tests_properties(apps/kill_anywhere PROPERTIES LABELS "nosan;e2e")
 add_test(NAME apps/sweep COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep.sh $<TARGET_FILE:hsac>)
 set_tests_properties(apps/sweep PROPERTIES TIMEOUT 600 LABELS e2e)
+# hsac sweep under mpirun (issue 20): the single-process numbers, a lost rank and a killed training
+# finished elsewhere, refusals on every rank. Built with MPI only (HSAC_MPI)
+if(HSAC_MPI)
+    add_test(NAME dist/sweep_mpi COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dist/sweep_mpi.sh $<TARGET_FILE:hsac>)
+    set_tests_properties(dist/sweep_mpi PROPERTIES TIMEOUT 600 LABELS "nosan;e2e")
+endif()
 
 # capi/: the C API from C++ (policy files from nn/, compared with nn::policy_act); the two-thread case
 # carries the tsan label

@@ -9,16 +9,18 @@ set(allowed_rl "kernels;nn;rl")
 set(allowed_research "kernels;nn;rl;research")
 # run/: the run library (run directories, checkpoints, metrics, sweeps); below apps, above rl
 set(allowed_run "kernels;nn;rl;run")
+# dist/: MPI sweeps and actors, above the run library
+set(allowed_dist "kernels;nn;rl;run;dist")
 set(allowed_envs "envs")
 # capi/: the C API's libraries over include/hsac/ ("hsac/..."); policy.cpp may use only nn and
 # kernels (checked below), env.cpp the env registry
 set(allowed_capi "kernels;nn;envs;hsac;capi")
 # export/: other formats of a policy file (ONNX)
 set(allowed_export "kernels;nn;export")
-set(allowed_apps "kernels;nn;rl;run;research;envs;apps;perf;hsac;export")
+set(allowed_apps "kernels;nn;rl;run;dist;research;envs;apps;perf;hsac;export")
 set(allowed_perf "kernels;nn;rl;run;research;envs;perf")
 set(bad "")
-foreach(layer kernels nn rl run research envs capi export apps perf)
+foreach(layer kernels nn rl run dist research envs capi export apps perf)
     file(GLOB_RECURSE files "${ROOT}/${layer}/*.h" "${ROOT}/${layer}/*.cpp")
     foreach(f ${files})
         file(STRINGS "${f}" lines REGEX "^[ \t]*#[ \t]*include[ \t]*\"[a-z_]+/")
