@@ -18,6 +18,7 @@ add_library(hsac_app STATIC
     cmd_toy.cpp
     svg.cpp
     plot.cpp
+    plot_trace.cpp
     cmd_plot.cpp
 )
 target_include_directories(hsac_app PUBLIC ${PROJECT_SOURCE_DIR})

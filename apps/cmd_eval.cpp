@@ -12,6 +12,7 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/env_adapter.h"
+#include "apps/plot_trace.h"
 #include "apps/run_wiring.h"
 #include "nn/policy_file.h"
 #include "rl/evaluate.h"
@@ -103,7 +104,8 @@ struct SuiteActor {
 };
 
 // `hsac eval --paths WHICH`: the env's own held-out suite, one line per item and the summary
-int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json) {
+int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json, const std::string& trace,
+               const std::string& source) {
     const envs::EnvInfo& env = policy_env(f);
     if (!env.suite) throw UsageError("eval --paths: env '" + f.env + "' has no held-out evaluation suite");
     nn::ParamLayout layout;
@@ -115,6 +117,15 @@ int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json) {
         rep = env.suite->run(which, envs::EnvActor{&a, &SuiteActor::act});
     } catch (const std::invalid_argument& e) {
         throw UsageError(std::string("eval --paths: ") + e.what());
+    }
+    if (!trace.empty()) {
+        if (rep.traces.empty())
+            throw UsageError("eval --trace: env '" + f.env + "'s suite records no traces");
+        try {
+            run::atomic_write(trace, suite_trace_json(rep, f.env, which, source).dump() + "\n");
+        } catch (const std::exception& e) {
+            throw UsageError(std::string("eval --trace: ") + e.what());
+        }
     }
     std::printf("%-12s", "path");
     for (const std::string& c : rep.columns) std::printf(" %12s", c.c_str());
@@ -181,6 +192,9 @@ int cmd_eval(int argc, char** argv, int first) {
                {"paths", "WHICH",
                 "the env's held-out suite instead (drive: test = the 20 held-out paths and the test track, "
                 "track, or A-B), deterministic, one episode per path"},
+               {"trace", "FILE",
+                "with --paths: every path's driven line to FILE (JSON; hsac plot FILE draws it), written "
+                "before the table is printed"},
                {"json", "", "print one JSON object as the last line"}},
               argc, argv, first);
     if (args.help()) {
@@ -198,11 +212,13 @@ int cmd_eval(int argc, char** argv, int first) {
     const nn::PolicyFile f = args.has("checkpoint")
                                  ? policy_of_checkpoint(args.str("checkpoint", ""), env_steps)
                                  : policy_read(args.str("policy", ""));
+    if (args.has("trace") && !args.has("paths")) throw UsageError("eval --trace: needs --paths WHICH");
     if (args.has("paths")) {
         if (args.has("episodes") || args.has("seed") || mode != rl::ActMode::Deterministic)
             throw UsageError(
                 "eval --paths: the suite sets its own episodes; --episodes, --seed and --mode do not apply");
-        return eval_suite(f, args.str("paths", ""), args.flag("json"));
+        return eval_suite(f, args.str("paths", ""), args.flag("json"), args.str("trace", ""),
+                          args.has("checkpoint") ? args.str("checkpoint", "") : args.str("policy", ""));
     }
     const int episodes = static_cast<int>(args.integer("episodes", f.eval.episodes, 1, 100000000));
     const std::uint64_t seed = std::uint64_t(args.integer("seed", std::int64_t(f.eval.seed), 0, INT64_MAX));

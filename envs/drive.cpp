@@ -650,6 +650,33 @@ struct PathTally {
 
 }  // namespace
 
+namespace {
+
+// one driven point: position, speed and whether the hand brake was on for the step that ended there
+void trace_step(EnvSuiteTrace& t, const DriveState& s) {
+    t.x.push_back(float(s.car.x));
+    t.y.push_back(float(s.car.y));
+    t.value.push_back(float(std::hypot(s.car.u, s.car.v)));
+    t.flag.push_back(s.prev_hb);
+}
+
+// a trace's course: the path's centre line every 2 m (and its last sample), the road's half-width
+void trace_course(EnvSuiteTrace& t, const DriveState& s) {
+    const int every = 4;  // samples are 0.5 m apart
+    for (int k = 0; k < s.path.n; k += every) {
+        t.course_x.push_back(s.path.x[k]);
+        t.course_y.push_back(s.path.y[k]);
+    }
+    if ((s.path.n - 1) % every != 0) {
+        t.course_x.push_back(s.path.x[s.path.n - 1]);
+        t.course_y.push_back(s.path.y[s.path.n - 1]);
+    }
+    t.course_half_width = kDriveHalfWidth;
+    trace_step(t, s);  // the start
+}
+
+}  // namespace
+
 EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor) {
     const std::vector<std::uint64_t> seeds = suite_seeds(which);
     const std::size_t n = seeds.size();
@@ -667,6 +694,8 @@ EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor) {
     }
     std::vector<float> obs(n * kDriveObsDim), params(n * 2);
     std::vector<std::int32_t> ad(n);
+    std::vector<EnvSuiteTrace> traces(n);
+    for (std::size_t i = 0; i < n; i++) trace_course(traces[i], st[i]);
     std::size_t running = n;
     while (running > 0) {
         for (std::size_t i = 0; i < n; i++) drive_observe(obs.data() + i * kDriveObsDim, st[i]);
@@ -687,10 +716,14 @@ EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor) {
                 if (s.s >= first) t.reached[h] = 1;
                 if (s.prev_hb && s.s >= first - kHairpinLeadM && s.s <= last) t.with_hb[h] = 1;
             }
+            trace_step(traces[i], s);
             if (r.outcome != DriveOutcome::Running) running--;
         }
     }
     EnvSuiteReport rep;
+    rep.traces = std::move(traces);
+    rep.value_label = "speed (m/s)";
+    rep.flag_label = "hand brake on";
     rep.columns = {"finished", "time_s",   "mean_speed",  "outcome",        "steps",
                    "hb_steps", "hairpins", "hairpins_hb", "straight_steps", "straight_hb_steps"};
     int generated = 0, done = 0, hairpins = 0, hairpins_hb = 0, straights = 0, straights_hb = 0;
@@ -707,6 +740,7 @@ EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor) {
         }
         const bool track = seeds[i] == kDriveTestTrack;
         rep.item_names.push_back(track ? "track" : std::to_string(seeds[i]));
+        rep.outcomes.push_back(drive_outcome_name(s.outcome));
         rep.rows.push_back({fin ? 1.0 : 0.0, fin ? secs : 0.0, secs > 0 ? t.progress / secs : 0.0,
                             double(int(s.outcome)), double(s.steps), double(s.hb_steps), double(hr),
                             double(hh), double(t.straight_steps), double(t.straight_hb)});

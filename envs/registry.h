@@ -52,12 +52,26 @@ struct EnvActor {
     void (*act)(void* ctx, int n, const float* obs, std::int32_t* discrete, float* params);
 };
 
-// what an evaluation suite measured: one row of `columns` per item, and the suite's summary
+// what one suite item's episode looked like, for `hsac plot`: the course (a centre line and its
+// half-width, in metres) and the driven points, one per step, each with a value (drawn as colour)
+// and a flag (drawn as a mark)
+struct EnvSuiteTrace {
+    std::vector<float> course_x, course_y;
+    double course_half_width = 0;
+    std::vector<float> x, y, value;
+    std::vector<std::uint8_t> flag;
+};
+
+// what an evaluation suite measured: one row of `columns` per item, and the suite's summary; with
+// traces (one per item, or none) labelled by value_label and flag_label
 struct EnvSuiteReport {
     std::vector<std::string> columns;
     std::vector<std::string> item_names;
+    std::vector<std::string> outcomes;  // per item, how its episode ended in words (or none)
     std::vector<std::vector<double>> rows;
     std::vector<std::pair<std::string, double>> summary;
+    std::vector<EnvSuiteTrace> traces;
+    std::string value_label, flag_label;
 };
 
 // held-out evaluation items beyond the training distribution (`hsac eval --paths`: drive's test

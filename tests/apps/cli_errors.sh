@@ -118,6 +118,13 @@ expect "env 'platform' has no held-out evaluation suite" "$hsac" eval --checkpoi
     --paths test
 expect "--episodes, --seed and --mode do not apply" "$hsac" eval --checkpoint "$dir/done/checkpoints/latest.bin" \
     --paths test --episodes 3
+expect "eval --trace: needs --paths WHICH" "$hsac" eval --checkpoint "$dir/done/checkpoints/latest.bin" \
+    --trace "$dir/t.json"
+[ ! -e "$dir/t.json" ] || { echo "FAIL: a refused eval wrote its trace"; fail=1; }
+echo '{"kind": "hsac-suite-trace", "version": 1, "items": [{"course": {"x": [0], "y": [0], "half_width": 1}, "x": [1, 2], "y": [1]}]}' > "$dir/bad_trace.json"
+expect "'y' has 1 values, not 2" "$hsac" plot "$dir/bad_trace.json"
+[ ! -e "$dir/bad_trace.svg" ] || { echo "FAIL: a refused plot wrote bad_trace.svg"; fail=1; }
+expect "is not a suite trace" "$hsac" plot "$dir/dup.json"
 expect "train --resume: --set lr_actor would change the run" "$hsac" train --resume "$dir/done" --set lr_actor=1
 expect "train --resume: --set actor_hidden would change the run" "$hsac" train --resume "$dir/done" \
     --set actor_hidden=8

@@ -296,6 +296,26 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
     CHECK(summary_of(b, "straight_hand_brake_rate") == 1);
     CHECK(summary_of(b, "completion_rate") == 0);
     for (const auto& row : b.rows) CHECK(row[5] == row[4]);  // hb_steps == steps
+    // the traces: the start and one point per step, flagged where the hand brake was on, on a
+    // course that is the path's centre line from its start to its end
+    REQUIRE(b.traces.size() == 3);
+    REQUIRE(b.outcomes.size() == 3);
+    for (std::size_t i = 0; i < 3; i++) {
+        const EnvSuiteTrace& tr = b.traces[i];
+        const std::size_t steps = std::size_t(b.rows[i][4]);
+        REQUIRE(tr.x.size() == steps + 1);
+        CHECK(tr.y.size() == steps + 1);
+        CHECK(tr.value.size() == steps + 1);
+        CHECK(tr.flag[0] == 0);
+        CHECK(std::count(tr.flag.begin(), tr.flag.end(), 1) == std::ptrdiff_t(steps));
+        CHECK(tr.course_half_width == kDriveHalfWidth);
+        auto p = std::make_unique<DrivePath>();
+        drive_path_generate(*p, i);  // "0-2" names the generated paths of seeds 0, 1, 2
+        CHECK(tr.course_x.front() == p->x[0]);
+        CHECK(tr.course_y.back() == p->y[p->n - 1]);
+        CHECK(tr.x[0] == Approx(p->x[0]).margin(1e-4));
+        CHECK(b.outcomes[i] == drive_outcome_name(DriveOutcome(int(b.rows[i][3]))));
+    }
     // the selectors
     const EnvSuiteReport all = drive_run_suite("test", EnvActor{&grip, &ConstantActor::act});
     CHECK(all.rows.size() == kDriveTestPaths + 1);
