@@ -44,6 +44,8 @@ nn::PolicyFile policy_of_checkpoint(const std::string& path, std::int64_t& env_s
     f.eval.seed = rl::evaluation_seed(cfg.seed, env_steps);
     f.spec = learner.policy().spec;
     f.params.assign(learner.actor_params(), learner.actor_params() + learner.actor_size());
+    const nlohmann::json j = config_to_json(cfg);
+    if (j.contains("env_options")) f.env_options = j["env_options"].dump();
     return f;
 }
 
@@ -72,12 +74,29 @@ const envs::EnvInfo& policy_env(const nn::PolicyFile& f) {
     return env;
 }
 
+// the env settings the policy was trained with (its file's env_options, checked against the env's
+// row; the defaults when it has none)
+std::vector<double> policy_env_options(const nn::PolicyFile& f) {
+    RunConfig c;
+    c.env = f.env;
+    for (const envs::EnvOption& o : env_info(f.env).options) c.env_options.push_back(o.def);
+    if (f.env_options.empty()) return c.env_options;
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(f.env_options);
+    } catch (const std::exception& e) {
+        throw UsageError(std::string("policy file: field 'env_options' is not JSON: ") + e.what());
+    }
+    config_apply_json(c, nlohmann::json{{"env_options", j}}, "policy file");
+    return c.env_options;
+}
+
 rl::EvalResult evaluate_policy_file(const nn::PolicyFile& f, int episodes, std::uint64_t seed,
                                     rl::ActMode mode) {
     const envs::EnvInfo& env = policy_env(f);
     nn::ParamLayout layout;
     const nn::Policy pol = nn::policy_layout(layout, f.spec);
-    auto batch = env_create(env, rl::evaluate_num_envs(f.eval.envs, episodes), seed);
+    auto batch = env_create(env, rl::evaluate_num_envs(f.eval.envs, episodes), seed, policy_env_options(f));
     return rl::evaluate_policy(pol, f.params.data(), *batch, episodes, seed, mode);
 }
 
@@ -114,7 +133,7 @@ int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json, con
     nn::mlp_pack(a.packed.data(), f.params.data(), pol.net);
     envs::EnvSuiteReport rep;
     try {
-        rep = env.suite->run(which, envs::EnvActor{&a, &SuiteActor::act});
+        rep = env.suite->run(which, envs::EnvActor{&a, &SuiteActor::act}, policy_env_options(f));
     } catch (const std::invalid_argument& e) {
         throw UsageError(std::string("eval --paths: ") + e.what());
     }

@@ -20,7 +20,10 @@ constexpr std::uint32_t kEnvVersion = 2;  // 2: batch bytes from envs::batch_sav
 
 class EnvAdapter final : public rl::BatchEnv {
 public:
-    EnvAdapter(const envs::EnvInfo& env, int n, std::uint64_t seed) : env_(env), b_(env.create(n, seed)) {}
+    EnvAdapter(const envs::EnvInfo& env, int n, std::uint64_t seed, std::span<const double> options)
+        : env_(env), b_(env.create(n, seed)) {
+        if (!options.empty()) b_->set_options(options);
+    }
 
     int num_envs() const override { return b_->num_envs(); }
 
@@ -84,8 +87,9 @@ std::string env_help_lines(const std::string& indent) {
     return out;
 }
 
-std::unique_ptr<rl::BatchEnv> env_create(const envs::EnvInfo& env, int n, std::uint64_t seed) {
-    return std::make_unique<EnvAdapter>(env, n, seed);
+std::unique_ptr<rl::BatchEnv> env_create(const envs::EnvInfo& env, int n, std::uint64_t seed,
+                                         std::span<const double> options) {
+    return std::make_unique<EnvAdapter>(env, n, seed, options);
 }
 
 nn::ActionSpace env_action_space(const envs::EnvInfo& env, int flows) {

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 
 #include "envs/registry.h"
@@ -16,8 +17,10 @@ namespace hsac::apps {
 // the registry row for --env NAME; throws UsageError naming the known envs
 const envs::EnvInfo& env_info(const std::string& name);
 
-// n training instances of the env seeded from (seed, env id)
-std::unique_ptr<rl::BatchEnv> env_create(const envs::EnvInfo& env, int n, std::uint64_t seed);
+// n training instances of the env seeded from (seed, env id), with its option values (empty: the
+// env's defaults)
+std::unique_ptr<rl::BatchEnv> env_create(const envs::EnvInfo& env, int n, std::uint64_t seed,
+                                         std::span<const double> options = {});
 
 // the learner's action space for the env's action description: the same components, parameters
 // normalised to [−1, 1] (the env maps them to its own units), `flows` radial flows per head

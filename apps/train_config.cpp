@@ -377,6 +377,7 @@ RunConfig preset_config(const std::string& env, const std::string& preset) {
     c.learner.multipass = true;
     c.learner.grad_clip = 1.0f;
     c.trainer.threads = 2;
+    for (const envs::EnvOption& o : info.options) c.env_options.push_back(o.def);
     std::istringstream settings(p->settings);
     for (std::string kv; settings >> kv;) {
         const auto eq = kv.find('=');
@@ -387,7 +388,36 @@ RunConfig preset_config(const std::string& env, const std::string& preset) {
     return c;
 }
 
+namespace {
+
+std::string fmt_real(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", v);
+    return b;
+}
+
+// `env.NAME` = v, or the member NAME of "env_options", checked against the env's row
+void env_option_set(RunConfig& cfg, const std::string& name, double v, const std::string& source) {
+    const envs::EnvInfo& env = env_info(cfg.env);
+    const int k = envs::env_option_index(env, name);
+    if (k < 0)
+        throw UsageError(source + ": unknown option 'env." + clip(name) + "' of env " + cfg.env +
+                         " (known: " + envs::env_option_names(env) + ")");
+    const envs::EnvOption& o = env.options[std::size_t(k)];
+    if (!(v >= o.lo && v <= o.hi))
+        throw UsageError(source + ": env." + name + " = " + fmt_real(v) + " is outside [" + fmt_real(o.lo) +
+                         ", " + fmt_real(o.hi) + "]");
+    cfg.env_options.resize(env.options.size());
+    cfg.env_options[std::size_t(k)] = v;
+}
+
+}  // namespace
+
 void config_set(RunConfig& cfg, const std::string& key, const std::string& value) {
+    if (key.rfind("env.", 0) == 0) {
+        env_option_set(cfg, key.substr(4), parse_real(value, "--set " + clip(key)), "--set");
+        return;
+    }
     const Key& k = find_key(key);
     const nlohmann::json v = parse_value(k, value);
     check_value(k, v, "--set");
@@ -406,6 +436,17 @@ void config_apply_json(RunConfig& cfg, const nlohmann::json& j, const std::strin
             cfg.seed = it.value().get<std::uint64_t>();
             continue;
         }
+        if (it.key() == "env_options") {
+            if (!it.value().is_object())
+                throw UsageError(source +
+                                 ": key 'env_options' must be an object of option names and numbers");
+            for (auto o = it.value().begin(); o != it.value().end(); ++o) {
+                if (!o.value().is_number())
+                    throw UsageError(source + ": env_options." + clip(o.key()) + " must be a number");
+                env_option_set(cfg, o.key(), o.value().get<double>(), source);
+            }
+            continue;
+        }
         const Key& k = find_key(it.key());
         check_value(k, it.value(), source);
         k.set(cfg, it.value());
@@ -415,6 +456,14 @@ void config_apply_json(RunConfig& cfg, const nlohmann::json& j, const std::strin
 nlohmann::json config_to_json(const RunConfig& cfg) {
     nlohmann::json j = {{"env", cfg.env}, {"preset", cfg.preset}, {"seed", cfg.seed}};
     for (const Key& k : keys()) j[k.name] = k.get(cfg);
+    // only for an env that has options: configurations (and sweeps) of the others stay as they were
+    const envs::EnvInfo& env = env_info(cfg.env);
+    if (!env.options.empty()) {
+        nlohmann::json o = nlohmann::json::object();
+        for (std::size_t k = 0; k < env.options.size(); k++)
+            o[env.options[k].name] = k < cfg.env_options.size() ? cfg.env_options[k] : env.options[k].def;
+        j["env_options"] = o;
+    }
     return j;
 }
 
@@ -518,6 +567,15 @@ std::string config_keys_help(const RunConfig& defaults) {
             text = b;
         }
         os << " [default: " << clip(text) << "]\n";
+    }
+    const envs::EnvInfo& env = env_info(defaults.env);
+    for (std::size_t k = 0; k < env.options.size(); k++) {
+        const envs::EnvOption& o = env.options[k];
+        std::string left = "  env." + std::string(o.name) + " (real)";
+        if (left.size() < 52) left.resize(52, ' ');
+        os << left << " " << o.help << " [" << fmt_real(o.lo) << ", " << fmt_real(o.hi)
+           << "] [default: " << fmt_real(k < defaults.env_options.size() ? defaults.env_options[k] : o.def)
+           << "]\n";
     }
     return os.str();
 }

@@ -26,6 +26,9 @@ struct RunConfig {
     double checkpoint_every_s = 60;
     rl::LearnerConfig learner;
     rl::TrainerConfig trainer;
+    // the env's option values, in its registry row's order (envs::EnvOption; `--set env.NAME=V`, the
+    // JSON object "env_options"; empty for an env without options)
+    std::vector<double> env_options;
 };
 
 // the presets an environment has (the first is its default)

@@ -39,6 +39,7 @@
 #include <cstdint>
 #include <cstring>
 #include <memory>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -338,6 +339,9 @@ public:
     virtual void step_range(int begin, int end, const BatchActions& a, const BatchOutputs& out) = 0;
     virtual std::string save() const = 0;
     virtual void load(std::string_view bytes) = 0;
+    // the env's option values (EnvInfo::options order) on every instance, for the episodes to come
+    // and the current ones; a task without options takes only an empty list (std::invalid_argument)
+    virtual void set_options(std::span<const double> values) = 0;
 };
 
 template <class Task, class Rng = StreamRng>
@@ -358,6 +362,14 @@ public:
     std::string save() const override { return batch_save(b_); }
 
     void load(std::string_view bytes) override { batch_load(b_, bytes); }
+
+    void set_options(std::span<const double> values) override {
+        if constexpr (requires(typename Task::State & st) { Task::set_options(st, values); }) {
+            for (auto& st : b_.state) Task::set_options(st, values);
+        } else if (!values.empty()) {
+            throw std::invalid_argument("this env has no options");
+        }
+    }
 
 private:
     EnvBatch<Task, Rng> b_;

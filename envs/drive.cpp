@@ -677,7 +677,8 @@ void trace_course(EnvSuiteTrace& t, const DriveState& s) {
 
 }  // namespace
 
-EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor) {
+EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor,
+                               std::span<const double> options) {
     const std::vector<std::uint64_t> seeds = suite_seeds(which);
     const std::size_t n = seeds.size();
     std::vector<DriveState> st(n);
@@ -687,6 +688,8 @@ EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor) {
     for (std::size_t i = 0; i < n; i++) {
         st[i].mode = DriveMode::Evaluate;
         st[i].eval_seed = seeds[i];
+        st[i].no_hand_brake = 0;
+        if (!options.empty()) DriveTask::set_options(st[i], options);
         drive_reset(st[i], unused);
         marks[i] = path_marks(st[i].path);
         tally[i].reached.assign(marks[i].hairpins.size(), 0);
@@ -790,6 +793,10 @@ constexpr EnvPreset kDrivePresets[] = {
      "learning_starts=5000 eval_every=25000 eval_episodes=16 final_eval_episodes=64"},
 };
 
+constexpr EnvOption kDriveOptions[] = {
+    {"hand_brake", "1: the agent's hand brake acts; 0: it never does (the ablation of specs/drive.md §5)", 0,
+     1, 1}};
+
 constexpr EnvSuite kDriveSuite = {
     "test (the 20 held-out paths and the test track), track, or A-B (generated paths A..B)",
     &drive_run_suite};
@@ -809,7 +816,8 @@ const EnvInfo& drive_env_info() {
         {},
         &any_batch_create<DriveTask>,
         nullptr,
-        &kDriveSuite};
+        &kDriveSuite,
+        kDriveOptions};
     return info;
 }
 

@@ -22,6 +22,8 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
+#include <stdexcept>
 #include <string_view>
 
 #include "envs/batch.h"
@@ -219,7 +221,8 @@ const char* drive_outcome_name(DriveOutcome o);
 // mean_completion_time_s over the generated paths, test_track_finished and test_track_time_s when
 // the track is in, hairpin_hand_brake_rate and straight_hand_brake_rate over all paths (−1 when no
 // hairpin or straight was reached). Throws std::invalid_argument naming a bad selector.
-EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor);
+EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor,
+                               std::span<const double> options = {});
 
 // the learner's columns [acceleration, steering] are already in [−1, 1]: identity
 void drive_unscale_params(double* params, const float* scaled);
@@ -253,6 +256,12 @@ struct DriveTask {
     template <class Rng>
     static void reset(State& s, Rng& rng) {
         drive_reset(s, rng);
+    }
+
+    // kDriveOptions: hand_brake (1: the agent's hand brake acts; 0: never, the ablation)
+    static void set_options(State& s, std::span<const double> v) {
+        if (v.size() != 1) throw std::invalid_argument("drive takes 1 option value");
+        s.no_hand_brake = v[0] == 0 ? 1 : 0;
     }
 
     template <class Rng>

@@ -55,4 +55,16 @@ std::string env_preset_names(const EnvInfo& env) {
     return s;
 }
 
+int env_option_index(const EnvInfo& env, std::string_view name) {
+    for (std::size_t k = 0; k < env.options.size(); k++)
+        if (name == env.options[k].name) return static_cast<int>(k);
+    return -1;
+}
+
+std::string env_option_names(const EnvInfo& env) {
+    std::string out;
+    for (const EnvOption& o : env.options) out += (out.empty() ? "" : ", ") + std::string(o.name);
+    return out.empty() ? "none" : out;
+}
+
 }  // namespace hsac::envs

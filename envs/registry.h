@@ -78,9 +78,18 @@ struct EnvSuiteReport {
 // paths), run by the env itself so that it can measure what only it knows (a hairpin, a straight)
 struct EnvSuite {
     const char* help;  // what the selector accepts
-    // one episode per item of `which`, each under the suite's own protocol; throws
-    // std::invalid_argument naming a selector it does not know
-    EnvSuiteReport (*run)(std::string_view which, const EnvActor& actor);
+    // one episode per item of `which`, each under the suite's own protocol, with the env's option
+    // values (EnvInfo::options order); throws std::invalid_argument naming a selector it does not know
+    EnvSuiteReport (*run)(std::string_view which, const EnvActor& actor, std::span<const double> options);
+};
+
+// a setting of an env that a run's configuration changes (`--set env.NAME=VALUE`): a number in
+// [lo, hi] (a switch is 0 or 1), kept in config.json, checkpoints and policy files, applied to the
+// training, evaluation and suite envs alike (AnyBatch::set_options)
+struct EnvOption {
+    const char* name;
+    const char* help;
+    double lo, hi, def;
 };
 
 struct EnvInfo {
@@ -95,7 +104,14 @@ struct EnvInfo {
     std::unique_ptr<AnyBatch> (*create)(int n, std::uint64_t seed);  // training envs from (seed, env id)
     const EnvHeuristic* heuristic = nullptr;                         // a hand-written controller, or null
     const EnvSuite* suite = nullptr;                                 // held-out evaluation items, or null
+    std::span<const EnvOption> options = {};                         // its settings (none for most envs)
 };
+
+// the option's index in env.options, or −1
+int env_option_index(const EnvInfo& env, std::string_view name);
+
+// "hand_brake" (the env's option names joined by ", "; "none" when it has none)
+std::string env_option_names(const EnvInfo& env);
 
 // every environment, in the registry's order
 std::span<const EnvInfo* const> env_registry();

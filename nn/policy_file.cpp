@@ -11,7 +11,7 @@ namespace hsac::nn {
 namespace {
 
 constexpr char kPolicyMagic[] = "hsac-policy";
-constexpr std::uint32_t kPolicyVersion = 2;  // 2: the passthrough
+constexpr std::uint32_t kPolicyVersion = 3;  // 2: the passthrough; 3: the env options
 
 [[noreturn]] void bad(const std::string& what, const std::string& why) {
     throw std::runtime_error(what + ": " + why);
@@ -41,6 +41,7 @@ std::string policy_file_encode(const PolicyFile& f) {
     }
     w.put_array(s.passthrough.data(), s.passthrough.size());
     w.put_array(f.params.data(), f.params.size());
+    w.put_string(f.env_options);
     return w.finish();
 }
 
@@ -113,6 +114,10 @@ PolicyFile policy_file_decode(std::string_view bytes, const std::string& what) {
     if (f.params.size() != layout.size)
         bad(what, "field 'parameters' has " + std::to_string(f.params.size()) +
                       " entries, the network needs " + std::to_string(layout.size));
+    if (rd.version() >= 3) {
+        f.env_options = rd.get_string();
+        if (f.env_options.size() > 4096) bad(what, "field 'env_options' is longer than 4096 characters");
+    }
     rd.expect_end();
     for (std::size_t i = 0; i < f.params.size(); i++)
         if (!std::isfinite(f.params[i])) bad(what, "parameter " + std::to_string(i) + " is not finite");

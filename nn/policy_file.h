@@ -7,6 +7,9 @@
 //   activation | log-std min, max |
 //                      discrete K_i | continuous (dims, mode, discrete, action, flows, lo[], hi[]) |
 //                      parameters (the policy block of nn::policy_layout, floats)
+//                 v2:  + the passthrough (before the parameters)
+//                 v3:  + the env's options (after the parameters): a JSON object of name → number,
+//                      empty for the env's defaults; apps/ checks it against the env's registry row
 //
 // Reading checks every field against what the format allows (counts, widths and depths within the
 // limits below, a valid action space, the parameter count of that shape, finite parameters), so a
@@ -42,6 +45,7 @@ struct PolicyFile {
     PolicyEvalProtocol eval;
     PolicySpec spec;            // obs, hidden, act, space (normalised units and bounds), log-std range
     std::vector<float> params;  // the policy's block (nn::policy_layout from offset 0)
+    std::string env_options;    // the env settings it was trained with (JSON object text; empty: defaults)
 };
 
 // the file's bytes

@@ -141,3 +141,41 @@ TEST_CASE("config.json writes the value the user gave, not float noise", "[apps]
     CHECK(d.learner.lr_actor == c.learner.lr_actor);
     CHECK(d.learner.adam_eps == c.learner.adam_eps);
 }
+
+TEST_CASE("env options: --set env.NAME, config.json's env_options, refused by name", "[apps]") {
+    ha::RunConfig c = ha::preset_config("drive", "default");
+    REQUIRE(c.env_options == std::vector<double>{1.0});
+    ha::config_set(c, "env.hand_brake", "0");
+    CHECK(c.env_options == std::vector<double>{0.0});
+    const nlohmann::json j = ha::config_to_json(c);
+    CHECK(j["env_options"]["hand_brake"] == 0.0);
+    ha::RunConfig d = ha::preset_config("drive", "default");
+    ha::config_apply_json(d, j, "config.json");
+    CHECK(d.env_options == std::vector<double>{0.0});
+    // an env without options keeps its config.json as before
+    CHECK_FALSE(ha::config_to_json(ha::preset_config("platform", "default")).contains("env_options"));
+    auto refused = [](auto f, const std::string& what) {
+        try {
+            f();
+            FAIL("accepted: " << what);
+        } catch (const ha::UsageError& e) {
+            CHECK(std::string(e.what()).find(what) != std::string::npos);
+        }
+    };
+    refused([&] { ha::config_set(c, "env.hand_brake", "2"); }, "env.hand_brake = 2 is outside [0, 1]");
+    refused([&] { ha::config_set(c, "env.x", "0"); },
+            "unknown option 'env.x' of env drive (known: hand_brake)");
+    refused([&] { ha::config_set(c, "env.hand_brake", "off"); }, "env.hand_brake");
+    ha::RunConfig p = ha::preset_config("platform", "default");
+    refused([&] { ha::config_set(p, "env.hand_brake", "0"); }, "(known: none)");
+    refused(
+        [&] {
+            ha::config_apply_json(c, nlohmann::json{{"env_options", 3}}, "f.json");
+        },
+        "f.json: key 'env_options' must be an object");
+    refused(
+        [&] {
+            ha::config_apply_json(c, nlohmann::json{{"env_options", {{"hand_brake", "no"}}}}, "f.json");
+        },
+        "env_options.hand_brake must be a number");
+}

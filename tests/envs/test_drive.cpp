@@ -316,6 +316,15 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
         CHECK(tr.x[0] == Approx(p->x[0]).margin(1e-4));
         CHECK(b.outcomes[i] == drive_outcome_name(DriveOutcome(int(b.rows[i][3]))));
     }
+    // the ablation (env option hand_brake = 0): the same actor never gets its hand brake
+    const double off[] = {0.0};
+    const EnvSuiteReport nb = drive_run_suite("0-2", EnvActor{&braked, &ConstantActor::act}, off);
+    for (const auto& row : nb.rows) CHECK(row[5] == 0);
+    CHECK(summary_of(nb, "straight_hand_brake_rate") == 0);
+    for (const auto& tr : nb.traces) CHECK(std::count(tr.flag.begin(), tr.flag.end(), 1) == 0);
+    const double bad_count[] = {0.0, 1.0};
+    CHECK_THROWS_AS(drive_run_suite("0", EnvActor{&braked, &ConstantActor::act}, bad_count),
+                    std::invalid_argument);
     // the selectors
     const EnvSuiteReport all = drive_run_suite("test", EnvActor{&grip, &ConstantActor::act});
     CHECK(all.rows.size() == kDriveTestPaths + 1);
@@ -323,4 +332,51 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
     CHECK(all.item_names.back() == "track");
     for (const char* bad : {"", "x", "5-2", "0-20000", "1-", "-3", "2-3-4"})
         CHECK_THROWS_AS(drive_run_suite(bad, EnvActor{&grip, &ConstantActor::act}), std::invalid_argument);
+}
+
+TEST_CASE("drive: the hand_brake option reaches every env of a batch and survives its checkpoint",
+          "[envs][drive]") {
+    const EnvInfo& info = env_get("drive");
+    REQUIRE(env_option_index(info, "hand_brake") == 0);
+    CHECK(env_option_index(info, "x") == -1);
+    CHECK(env_option_names(info) == "hand_brake");
+    CHECK(env_option_names(env_get("platform")) == "none");
+    const int n = 3;
+    auto on = info.create(n, 7), off = info.create(n, 7), grip = info.create(n, 7);
+    const double zero[] = {0.0};
+    off->set_options(zero);
+    const double two[] = {0.0, 1.0};
+    CHECK_THROWS_AS(off->set_options(two), std::invalid_argument);
+    const double one[] = {1.0};
+    CHECK_THROWS_AS(env_get("platform").create(1, 0)->set_options(one), std::invalid_argument);
+    const int obs = info.spec->obs_dim;
+    std::vector<float> o(std::size_t(n * obs)), no(o.size()), fo(o.size()), r(n), rn(n);
+    std::vector<std::uint8_t> term(n), trunc(n);
+    std::vector<float> go(o.size());
+    on->reset_range(0, n, o.data());
+    off->reset_range(0, n, o.data());
+    grip->reset_range(0, n, o.data());
+    std::vector<std::int32_t> no_hb(n, 0);
+    // full throttle with the hand brake held: the ablation's cars go on, the others slide
+    std::vector<std::int32_t> hb(n, 1);
+    std::vector<float> params(std::size_t(n * 2), 0.0f);
+    for (int i = 0; i < n; i++) params[std::size_t(i * 2)] = 1.0f;
+    const BatchActions a{hb.data(), params.data()};
+    for (int t = 0; t < 20; t++) {
+        on->step_range(0, n, a, {o.data(), fo.data(), r.data(), term.data(), trunc.data(), nullptr, nullptr});
+        off->step_range(0, n, a,
+                        {no.data(), fo.data(), rn.data(), term.data(), trunc.data(), nullptr, nullptr});
+        grip->step_range(0, n, {no_hb.data(), params.data()},
+                         {go.data(), fo.data(), rn.data(), term.data(), trunc.data(), nullptr, nullptr});
+    }
+    CHECK(o != no);
+    CHECK(no == go);  // forced off is exactly the hand brake never pulled
+    // a checkpoint of the ablation's batch restores it as the ablation: same steps, same bits
+    const std::string saved = off->save();
+    auto back = info.create(n, 7);
+    back->load(saved);
+    std::vector<float> b1(o.size()), b2(o.size());
+    off->step_range(0, n, a, {b1.data(), fo.data(), r.data(), term.data(), trunc.data(), nullptr, nullptr});
+    back->step_range(0, n, a, {b2.data(), fo.data(), r.data(), term.data(), trunc.data(), nullptr, nullptr});
+    CHECK(b1 == b2);
 }

@@ -46,7 +46,8 @@ std::string rechecksum(std::string b) {
 }  // namespace
 
 TEST_CASE("a policy file round-trips every field", "[nn]") {
-    const hn::PolicyFile f = sample_policy();
+    hn::PolicyFile f = sample_policy();
+    f.env_options = R"({"hand_brake":0.0})";
     const hn::PolicyFile g = hn::policy_file_decode(hn::policy_file_encode(f), "p.hsacpolicy");
     CHECK(g.env == f.env);
     CHECK(g.eval.envs == 8);
@@ -62,6 +63,7 @@ TEST_CASE("a policy file round-trips every field", "[nn]") {
     CHECK(g.spec.space.continuous[1].action == 2);
     CHECK(g.spec.passthrough == f.spec.passthrough);
     CHECK(g.params == f.params);
+    CHECK(g.env_options == f.env_options);
     CHECK(hn::policy_file_encode(g) == hn::policy_file_encode(f));
 }
 
