@@ -164,8 +164,9 @@ void write_outputs(const run::SweepSpec& spec, const std::vector<run::SweepSeed>
 }
 
 // the progress line: redrawn in place on a terminal, a plain line as each seed ends on a pipe or file
+// (slots: the trainings at once over every rank)
 void print_progress(const run::SweepSpec& spec, const std::vector<run::SweepSeed>& seeds,
-                    const run::SweepSeed* last, double t0, bool in_place) {
+                    const run::SweepSeed* last, double t0, bool in_place, int slots) {
     int done = 0, running = 0, failed = 0;
     for (const auto& s : seeds) {
         done += s.status == run::SeedStatus::Done;
@@ -175,7 +176,7 @@ void print_progress(const run::SweepSpec& spec, const std::vector<run::SweepSeed
     const run::SampleStats m = run::sample_stats(run::sweep_values(seeds, spec.metric));
     const run::SampleStats w = run::sample_stats(run::sweep_values(seeds, "wall_s"));
     const int left = static_cast<int>(seeds.size()) - done - failed;
-    const double eta = done == 0 ? -1 : w.mean * left / spec.jobs;
+    const double eta = done == 0 ? -1 : w.mean * left / std::max(1, slots);
     std::string lastv = "-";
     if (last)
         lastv = "seed " + std::to_string(last->seed) + " " +
@@ -193,6 +194,8 @@ void print_progress(const run::SweepSpec& spec, const std::vector<run::SweepSeed
 void train_seeds(const run::SweepSpec& spec, std::vector<run::SweepSeed>& seeds, bool quiet, double t0,
                  const dist::World& world, const std::vector<dist::RankInfo>& ranks, double rank_timeout) {
     const run::SweepSeed* last = nullptr;
+    int slots = ranks.empty() ? spec.jobs : 0;
+    for (const auto& r : ranks) slots += r.slots;
     const bool tty = ::isatty(STDERR_FILENO) == 1;
     const char* nl = tty ? "\n" : "";  // ends a progress line drawn in place
     run::PoolHooks hooks;
@@ -211,10 +214,10 @@ void train_seeds(const run::SweepSpec& spec, std::vector<run::SweepSeed>& seeds,
                          s.failure.c_str(), s.dir.c_str(), run::file_tail(s.dir + "/train.log", 12).c_str());
         }
         write_outputs(spec, seeds, t0);
-        if (!quiet && !tty) print_progress(spec, seeds, last, t0, false);
+        if (!quiet && !tty) print_progress(spec, seeds, last, t0, false, slots);
     };
     hooks.on_progress = [&] {
-        if (!quiet && tty) print_progress(spec, seeds, last, t0, true);
+        if (!quiet && tty) print_progress(spec, seeds, last, t0, true, slots);
     };
     if (ranks.size() > 1)
         dist::sweep_coordinate(seeds, spec, hooks, world, ranks, rank_timeout);
