@@ -24,6 +24,8 @@
 #include "run/metrics.h"
 #include "run/summary.h"
 
+#include "dist/actors.h"
+#include "dist/world.h"
 #include <nlohmann/json.hpp>
 
 namespace hsac::apps {
@@ -67,6 +69,16 @@ Args train_args(int argc, char** argv, int first) {
          {"stop-at", "N",
           "stop after N env steps, with a checkpoint (a partial run that --resume "
           "continues)"},
+         {"distributed", "",
+          "under mpirun -n R: rank 0 learns, ranks 1..R-1 step the num_envs envs with policy copies "
+          "(dist/actors.h)"},
+         {"deterministic", "",
+          "with --distributed: the same bits for the same ranks and seed (see --max-lag)"},
+         {"max-lag", "K", "with --distributed: ticks an actor may run ahead of the learner", "0"},
+         {"snapshot-every", "M", "with --distributed: updates between the policy copies sent to the actors",
+          "1"},
+         {"actor-timeout", "S", "with --distributed: an actor the learner waited on this long is dropped",
+          "30"},
          {"quiet", "", "no progress line"},
          {"help-keys", "", "list every config key with its default for --env (and --preset)"},
          {"json", "", "print the summary as one JSON object on the last line"}},
@@ -279,11 +291,45 @@ struct Checkpointer {
     }
 };
 
+// --distributed's settings
+dist::ActorsConfig actors_config(const Args& args) {
+    dist::ActorsConfig c;
+    c.deterministic = args.flag("deterministic");
+    c.max_lag = static_cast<int>(args.integer("max-lag", 0, 0, 1000));
+    c.snapshot_every = args.integer("snapshot-every", 1, 1, 1000000000);
+    c.timeout_s = args.real("actor-timeout", 30, 0.1, 86400);
+    return c;
+}
+
 }  // namespace
 
 int cmd_train(int argc, char** argv, int first) {
     const Args args = train_args(argc, argv, first);
     if (args.help() || args.flag("help-keys")) return train_help(args);
+    const bool distributed = args.flag("distributed");
+    for (const char* f : {"deterministic", "max-lag", "snapshot-every", "actor-timeout"})
+        if (args.has(f) && !distributed)
+            throw UsageError(std::string("train --") + f + ": needs --distributed");
+    dist::World world;  // MPI under mpirun; it outlives the trainer and its actors' batch
+    if (world.size() > 1 && !distributed)
+        throw UsageError("train: launched on " + std::to_string(world.size()) +
+                         " MPI ranks without --distributed (every rank would train into the same directory)");
+    dist::ActorsConfig actors;
+    if (distributed) {
+        if (world.size() < 2)
+            throw UsageError(
+                "train --distributed: run it under mpirun with at least 2 ranks (1 learner, 1 actor)");
+        if (args.has("resume"))
+            throw UsageError("train --distributed: --resume of a distributed run is not supported");
+        actors = actors_config(args);
+        if (world.rank() > 0) {
+            const RunConfig cfg = config_from_flags(args);
+            const envs::EnvInfo& env = env_info(cfg.env);
+            return dist::actor_run(
+                world, cfg.learner, cfg.trainer,
+                [&](std::uint64_t seed, int n) { return env_create(env, n, seed, cfg.env_options); }, actors);
+        }
+    }
     const bool quiet = args.flag("quiet"), tty = ::isatty(STDERR_FILENO) == 1;
     const std::int64_t stop_at = args.integer("stop-at", 0, 0, (1LL << 62));  // before anything is made
     TrainSetup s;
@@ -294,13 +340,24 @@ int cmd_train(int argc, char** argv, int first) {
     }
     const RunConfig& cfg = s.cfg;
 
-    auto trainer = trainer_create(cfg);
+    std::unique_ptr<rl::Trainer> trainer;
+    if (distributed) {
+        const int max_steps = env_create(env_info(cfg.env), 1, 0, cfg.env_options)->max_episode_steps();
+        trainer =
+            trainer_create(cfg, dist::remote_actors(world, cfg.learner, cfg.trainer, max_steps, actors));
+    } else {
+        trainer = trainer_create(cfg);
+    }
     if (!s.resume_state.empty()) {
         try {
             trainer->load_state(s.resume_state);
         } catch (const std::exception& e) {
             throw UsageError(std::string("train --resume: ") + e.what());
         }
+        if (!trainer->env_state_restored())
+            throw UsageError("train --resume: '" + s.dir +
+                             "' is a distributed run (hsac train --distributed), whose checkpoints hold no "
+                             "actor envs; it cannot be resumed (hsac eval and hsac export read it)");
         if (!quiet)
             std::fprintf(stderr, "resuming %s at %" PRId64 " env steps\n", s.dir.c_str(),
                          trainer->env_steps());

@@ -19,6 +19,14 @@ std::unique_ptr<rl::Trainer> trainer_create(const RunConfig& cfg) {
         [&env, options](std::uint64_t seed, int n) { return env_create(env, n, seed, options); });
 }
 
+std::unique_ptr<rl::Trainer> trainer_create(const RunConfig& cfg, std::unique_ptr<rl::BatchEnv> train_env) {
+    const envs::EnvInfo& env = env_info(cfg.env);
+    const std::vector<double> options = cfg.env_options;
+    return std::make_unique<rl::Trainer>(
+        cfg.learner, cfg.trainer, std::move(train_env),
+        [&env, options](std::uint64_t seed, int n) { return env_create(env, n, seed, options); });
+}
+
 std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state) {
     return run::checkpoint_encode({config_to_json(cfg).dump(), trainer_state});
 }

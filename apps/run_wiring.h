@@ -16,6 +16,9 @@ namespace hsac::apps {
 
 // the trainer of a configuration, on training envs from the registry (evaluations on fresh ones)
 std::unique_ptr<rl::Trainer> trainer_create(const RunConfig& cfg);
+// the same on another training batch (hsac train --distributed: the MPI actors); evaluation envs
+// are made here as always
+std::unique_ptr<rl::Trainer> trainer_create(const RunConfig& cfg, std::unique_ptr<rl::BatchEnv> env);
 
 // a checkpoint of this configuration and trainer state (file bytes)
 std::string checkpoint_blob(const RunConfig& cfg, const std::string& trainer_state);

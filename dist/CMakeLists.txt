@@ -2,6 +2,7 @@
 # in every configuration so apps/ needs no #if: without HSAC_MPI, dist::World is the one-rank world
 # and refuses a launch of several ranks by name.
 add_library(hsac_dist STATIC
+    actors.cpp
     sweep_mpi.cpp
     world.cpp
 )

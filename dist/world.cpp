@@ -12,6 +12,16 @@
 
 namespace hsac::dist {
 
+#if HSAC_MPI
+struct World::Posted {
+    int to = 0;
+    std::vector<char> data;
+    MPI_Request req = MPI_REQUEST_NULL;
+};
+#else
+struct World::Posted {};
+#endif
+
 namespace {
 
 int env_int(const char* name) {
@@ -57,7 +67,44 @@ World::World() : host_(host_name()) {
 }
 
 World::~World() {
-    if (initialised_ && finalize_) MPI_Finalize();
+    if (!initialised_) return;
+    if (finalize_)
+        for (auto& p : posted_) MPI_Wait(&p->req, MPI_STATUS_IGNORE);
+    if (finalize_) MPI_Finalize();
+}
+
+void World::post_bytes(int to, int tag, std::vector<char> data) const {
+    if (!initialised_) throw std::logic_error("dist::World::post_bytes outside MPI");
+    progress();
+    auto p = std::make_unique<Posted>();
+    p->to = to;
+    p->data = std::move(data);
+    MPI_Isend(p->data.data(), static_cast<int>(p->data.size()), MPI_BYTE, to, tag, MPI_COMM_WORLD, &p->req);
+    posted_.push_back(std::move(p));
+}
+
+void World::progress() const {
+    for (std::size_t k = 0; k < posted_.size();) {
+        int done = 0;
+        if (MPI_Test(&posted_[k]->req, &done, MPI_STATUS_IGNORE) != MPI_SUCCESS || done) {
+            posted_[k] = std::move(posted_.back());
+            posted_.pop_back();
+        } else {
+            k++;
+        }
+    }
+}
+
+void World::forget(int to) const {
+    for (std::size_t k = 0; k < posted_.size();) {
+        if (posted_[k]->to == to) {
+            forgotten_.push_back(std::move(posted_[k]));
+            posted_[k] = std::move(posted_.back());
+            posted_.pop_back();
+        } else {
+            k++;
+        }
+    }
 }
 
 bool World::send(int to, const nlohmann::json& msg) const {
@@ -85,6 +132,22 @@ std::optional<nlohmann::json> World::poll(int& from) const {
     return msg;
 }
 
+bool World::send_bytes(int to, int tag, const void* data, std::size_t n) const {
+    if (!initialised_) throw std::logic_error("dist::World::send_bytes outside MPI");
+    return MPI_Send(data, static_cast<int>(n), MPI_BYTE, to, tag, MPI_COMM_WORLD) == MPI_SUCCESS;
+}
+
+bool World::poll_bytes(int from, int tag, std::vector<char>& out) const {
+    if (!initialised_) throw std::logic_error("dist::World::poll_bytes outside MPI");
+    int flag = 0;
+    MPI_Status st;
+    if (MPI_Iprobe(from, tag, MPI_COMM_WORLD, &flag, &st) != MPI_SUCCESS || !flag) return false;
+    int count = 0;
+    MPI_Get_count(&st, MPI_BYTE, &count);
+    out.resize(static_cast<std::size_t>(count));
+    return MPI_Recv(out.data(), count, MPI_BYTE, from, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE) == MPI_SUCCESS;
+}
+
 #else
 
 bool mpi_built() {
@@ -108,6 +171,21 @@ std::optional<nlohmann::json> World::poll(int&) const {
     throw std::logic_error("dist::World::poll without MPI");
 }
 
+bool World::send_bytes(int, int, const void*, std::size_t) const {
+    throw std::logic_error("dist::World::send_bytes without MPI");
+}
+
+bool World::poll_bytes(int, int, std::vector<char>&) const {
+    throw std::logic_error("dist::World::poll_bytes without MPI");
+}
+
+void World::post_bytes(int, int, std::vector<char>) const {
+    throw std::logic_error("dist::World::post_bytes without MPI");
+}
+
+void World::progress() const {}
+
+void World::forget(int) const {}
 #endif
 
 }  // namespace hsac::dist

@@ -14,8 +14,10 @@
 //                    for speed.
 #pragma once
 
+#include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -48,13 +50,27 @@ public:
     // one message that has arrived from any rank, without waiting; `from` is its sender
     std::optional<nlohmann::json> poll(int& from) const;
 
+    // raw bytes with a tag ≥ 1 (tag 0 is the JSON messages'): the bulk traffic of MPI actors
+    bool send_bytes(int to, int tag, const void* data, std::size_t n) const;
+    // the same without waiting: the bytes are kept until MPI is done with them (progress, flush),
+    // so two ranks that post to each other never wait on each other
+    void post_bytes(int to, int tag, std::vector<char> data) const;
+    // frees the posted messages that have gone
+    void progress() const;
+    // gives up on rank `to`'s posted messages (a lost peer): their buffers live on, never waited for
+    void forget(int to) const;
+    // a message of `tag` from rank `from` if one has arrived, into out (resized to it)
+    bool poll_bytes(int from, int tag, std::vector<char>& out) const;
+
     // a rank was lost: end without MPI_Finalize, whose closing fence waits for every rank of the
     // job, the dead one too (seen with OpenMPI 4.1.4 here; mpirun --enable-recovery still exits 0)
     void abandon() const { finalize_ = false; }
 
 private:
     int rank_ = 0, size_ = 1;
+    struct Posted;
     bool initialised_ = false;
+    mutable std::vector<std::unique_ptr<Posted>> posted_, forgotten_;
     mutable bool finalize_ = true;
     std::string host_;
 };

@@ -17,6 +17,24 @@ struct EnvStepIO {
     std::uint8_t* success;     // (N): the episode ended in the task's success state (Goal: scored)
 };
 
+class PolicySnapshot;
+
+// the env state of a batch whose envs are not in this process (dist/: MPI actors): a trainer
+// loading it keeps its freshly created envs and says so (Trainer::env_state_restored), enough for
+// evaluation and export, not for resuming
+inline constexpr const char* kEnvStateAbsent = "hsac-env-state-absent";
+
+// a tick of a batch that acts on its own (BatchEnv::acts): the actions taken, their behaviour
+// log-probabilities, the step outputs, and which rows still have an env behind them
+struct ActingIO {
+    std::int32_t* ad;  // (N, max(D, 1))
+    float* ac;         // (N, max(C, 1))
+    float* logp_d;     // (N)
+    float* logp_c;     // (N)
+    EnvStepIO step;
+    std::uint8_t* live;  // (N): 0 for rows whose env is gone (nothing else of the row is read)
+};
+
 class BatchEnv {
 public:
     virtual ~BatchEnv() = default;
@@ -36,6 +54,15 @@ public:
     // every piece of env state (physics, random streams, step counters) for checkpoints
     virtual std::string save_state() const = 0;
     virtual void load_state(const std::string& blob) = 0;
+
+    // true for a batch whose envs act themselves with copies of the policy (dist/: MPI actors):
+    // the trainer then calls act_and_step instead of acting and step_range
+    virtual bool acts() const { return false; }
+
+    // tick `tick`'s actions and steps of every env; `warmup`: the trainer's warm-up (uniform
+    // actions); `snapshot` holds the newest actor the learner published
+    virtual void act_and_step(std::int64_t tick, bool warmup, const PolicySnapshot& snapshot,
+                              const ActingIO& io);
 };
 
 }  // namespace hsac::rl

@@ -146,6 +146,8 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
     tick_.trunc.assign(n, 0);
     tick_.success.assign(n, 0);
     tick_.ins_ep.assign(n, 0);
+    tick_.live.assign(n, 1);
+    tick_.live_rows = N_;
     env_->reset_range(0, N_, tick_.obs.data());
     count_.next_eval = tcfg_.eval_every > 0 ? tcfg_.eval_every : tcfg_.total_env_steps;
     count_.next_ckpt = tcfg_.checkpoint_every > 0 ? tcfg_.checkpoint_every : tcfg_.total_env_steps;
@@ -182,6 +184,18 @@ void Trainer::act_step() {
     commit_done_.load(std::memory_order_acquire);
     const double t0 = now_s();
     const nn::ActionLayout& lay = learner_->layout();
+    if (env_->acts()) {
+        // the envs act themselves with the newest published actor (dist/: MPI actors)
+        const EnvStepIO io{tick_.next_obs.data(), tick_.final_obs.data(), tick_.reward.data(),
+                           tick_.term.data(),     tick_.trunc.data(),     tick_.success.data()};
+        env_->act_and_step(count_.ticks, count_.env_steps < tcfg_.warmup_steps, *snapshot_,
+                           {tick_.ad.data(), tick_.ac.data(), tick_.logp_d.data(), tick_.logp_c.data(), io,
+                            tick_.live.data()});
+        tick_.live_rows = std::count(tick_.live.begin(), tick_.live.end(), std::uint8_t(1));
+        time_.env_s += now_s() - t0;
+        act_done_.fetch_add(1, std::memory_order_release);
+        return;
+    }
     if (count_.env_steps < tcfg_.warmup_steps) {
         // warm-up: uniform discrete actions and uniform parameters in [−1, 1] (not the policy's:
         // no behaviour log-probabilities, so staged returns give them no entropy bonus)
@@ -265,7 +279,7 @@ void Trainer::commit(const TrainerHooks& hooks) {
     }
     Tick& t = tick_;
     insert_tick();
-    count_.env_steps += N_;
+    count_.env_steps += t.live_rows;
     count_.ticks++;
     std::swap(t.obs, t.next_obs);
     episode_book_step(book_, t.reward.data(), t.term.data(), t.trunc.data());
@@ -319,6 +333,10 @@ void Trainer::insert_tick() {
         std::copy(src, src + od, &t.ins_next_obs[r * od]);
         t.ins_ep[r] = book_.id[r];
     }
+    if (!stage_.rows && t.live_rows < N_) {
+        insert_live_rows();
+        return;
+    }
     if (!stage_.rows) {
         TransitionView tv;
         tv.rows = std::size_t(N_);
@@ -343,6 +361,7 @@ void Trainer::insert_tick() {
     const double alpha_d = learner_->alpha_d(), alpha_c = cont ? learner_->alpha_c() : 0.0;
     int tails = 0;
     for (std::size_t r = 0; r < std::size_t(N_); r++) {
+        if (!t.live[r]) continue;  // a lost env's episode never ends, and never enters the replay
         staging_push(st, int(r), &t.obs[r * od], &t.ins_next_obs[r * od], &t.ad[r * dd], &t.ac[r * cd],
                      t.reward[r], t.logp_d[r], t.logp_c[r], alpha_d, alpha_c, t.ins_ep[r]);
         if (t.trunc[r] && lcfg_.mc_beta > 0) {
@@ -360,13 +379,55 @@ void Trainer::insert_tick() {
     }
     int tail = 0;
     for (std::size_t r = 0; r < std::size_t(N_); r++) {
-        if (!t.term[r] && !t.trunc[r]) continue;
+        if (!t.live[r] || (!t.term[r] && !t.trunc[r])) continue;
         const bool cut = !t.term[r];
         const double v = cut && lcfg_.mc_beta > 0 ? double(stage_.tail_v[std::size_t(tail++)]) : 0.0;
         const TransitionView tv = staging_finish(st, int(r), !cut, v);
         ring_->insert(tv);
         count_.committed += tv.rows;
     }
+}
+
+void Trainer::insert_live_rows() {
+    Tick& t = tick_;
+    const std::size_t od = std::size_t(obs_dim_), dd = std::size_t(dd_), cd = std::size_t(cd_);
+    const std::size_t n = std::size_t(t.live_rows);
+    if (t.pk_reward.size() < std::size_t(N_)) {  // once, the first time a batch loses envs
+        const std::size_t N = std::size_t(N_);
+        t.pk_obs.resize(N * od), t.pk_next_obs.resize(N * od), t.pk_ac.resize(N * cd);
+        t.pk_reward.resize(N), t.pk_logp_d.resize(N), t.pk_logp_c.resize(N), t.pk_ad.resize(N * dd);
+        t.pk_term.resize(N), t.pk_trunc.resize(N), t.pk_ep.resize(N);
+    }
+    std::size_t k = 0;
+    for (std::size_t r = 0; r < std::size_t(N_); r++) {
+        if (!t.live[r]) continue;
+        std::copy(&t.obs[r * od], &t.obs[r * od] + od, &t.pk_obs[k * od]);
+        std::copy(&t.ins_next_obs[r * od], &t.ins_next_obs[r * od] + od, &t.pk_next_obs[k * od]);
+        std::copy(&t.ad[r * dd], &t.ad[r * dd] + dd, &t.pk_ad[k * dd]);
+        std::copy(&t.ac[r * cd], &t.ac[r * cd] + cd, &t.pk_ac[k * cd]);
+        t.pk_reward[k] = t.reward[r], t.pk_logp_d[k] = t.logp_d[r], t.pk_logp_c[k] = t.logp_c[r];
+        t.pk_term[k] = t.term[r], t.pk_trunc[k] = t.trunc[r], t.pk_ep[k] = t.ins_ep[r];
+        k++;
+    }
+    if (n == 0) return;
+    TransitionView tv;
+    tv.rows = n;
+    tv.obs = t.pk_obs.data();
+    tv.next_obs = t.pk_next_obs.data();
+    tv.action_d = t.pk_ad.data();
+    tv.action_c = t.pk_ac.data();
+    tv.reward = t.pk_reward.data();
+    tv.terminated = t.pk_term.data();
+    tv.truncated = t.pk_trunc.data();
+    tv.logp_d = t.pk_logp_d.data();
+    tv.logp_c = t.pk_logp_c.data();
+    tv.episode = t.pk_ep.data();
+    ring_->insert(tv);
+    count_.committed += std::uint64_t(n);
+}
+
+void BatchEnv::act_and_step(std::int64_t, bool, const PolicySnapshot&, const ActingIO&) {
+    throw std::logic_error("BatchEnv::act_and_step called on a batch that does not act (acts() is false)");
 }
 
 bool Trainer::diverged_stats() {
@@ -639,7 +700,8 @@ void Trainer::load_state(const std::string& blob) {
                std::to_string(c.updates));
     }
     try {
-        env_->load_state(estate);
+        env_restored_ = estate != kEnvStateAbsent;
+        if (env_restored_) env_->load_state(estate);
     } catch (...) {
         learner_->load_state(before);
         throw;

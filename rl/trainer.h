@@ -183,6 +183,10 @@ public:
     // a budget is met: the run is over (its final evaluation is done)
     bool finished() const;
 
+    // false after load_state of a checkpoint without env state (kEnvStateAbsent: a distributed
+    // run's): the learner, replay and counters are back, the envs are fresh ones
+    bool env_state_restored() const { return env_restored_; }
+
 private:
     void write_state(nn::BlobWriter& w, bool timers) const;  // the fields after magic and version
 
@@ -191,6 +195,14 @@ private:
         std::vector<float> obs, next_obs, final_obs, reward, ac, logp_d, logp_c;
         std::vector<std::int32_t> ad;
         std::vector<std::uint8_t> term, trunc, success;
+        std::vector<std::uint8_t>
+            live;  // rows with an env behind them (all, unless a self-acting batch lost some)
+        std::int64_t live_rows = 0;  // how many
+        // the live rows packed together for the replay (a self-acting batch that lost envs only)
+        std::vector<float> pk_obs, pk_next_obs, pk_ac, pk_reward, pk_logp_d, pk_logp_c;
+        std::vector<std::int32_t> pk_ad;
+        std::vector<std::uint8_t> pk_term, pk_trunc;
+        std::vector<std::int64_t> pk_ep;
         std::vector<float> ins_next_obs;  // the transitions' s': final_obs where an episode ended
         std::vector<std::int64_t> ins_ep;
     };
@@ -225,6 +237,8 @@ private:
     void commit(const TrainerHooks& hooks);
     // the tick's rows into the ring: straight, or through staging as their episodes end
     void insert_tick();
+    // the live rows of a tick whose self-acting batch lost envs, packed, into the ring
+    void insert_live_rows();
     // records the first divergence (see DivergenceError) and stops the run; true if diverged
     bool diverged_stats();
     // the actor's parameters (before an evaluation), and with whole the learner's entire state
@@ -256,6 +270,7 @@ private:
     Timers time_;
     TrainMetrics last_metrics_;
     bool stop_ = false;
+    bool env_restored_ = true;
     std::int64_t stop_at_ = 0;
     std::unique_ptr<DivergenceError> diverged_;  // set by commit, thrown by run
     // release/acquire stamps at every cross-thread handoff of a tick: oneTBB's own synchronisation

@@ -10,6 +10,7 @@
 #include <sched.h>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 #include <thread>
 #include <unistd.h>
 
@@ -26,14 +27,29 @@ double now_s() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// this process's environment without an MPI launcher's variables: a seed's training is a process
+// of its own, never a rank of the sweep's job (it would try to join it)
+std::vector<std::string> child_environment() {
+    std::vector<std::string> env;
+    for (char** e = environ; e && *e; e++) {
+        const std::string_view v(*e);
+        if (v.starts_with("OMPI_") || v.starts_with("PMIX_") || v.starts_with("PMI_")) continue;
+        env.emplace_back(v);
+    }
+    return env;
+}
+
 // starts `hsac train` for one seed; returns its pid
-pid_t seed_spawn(const SweepSpec& spec, const SweepSeed& s, int devnull) {
+pid_t seed_spawn(const SweepSpec& spec, const SweepSeed& s, int devnull, std::vector<std::string>& env) {
     if (!s.resume) make_dirs(s.dir);
     std::vector<std::string> a = {"hsac"};
     for (auto& x : seed_train_args(spec, s)) a.push_back(std::move(x));
     std::vector<char*> argv;
     for (auto& x : a) argv.push_back(x.data());
     argv.push_back(nullptr);
+    std::vector<char*> envp;
+    for (auto& x : env) envp.push_back(x.data());
+    envp.push_back(nullptr);
     const std::string log = s.dir + "/train.log";
     // a resumed seed keeps the log of its first part
     const int fd =
@@ -53,7 +69,7 @@ pid_t seed_spawn(const SweepSpec& spec, const SweepSeed& s, int devnull) {
         ::dup2(devnull, 0);
         ::dup2(fd, 1);
         ::dup2(fd, 2);
-        ::execv("/proc/self/exe", argv.data());
+        ::execve("/proc/self/exe", argv.data(), envp.data());
         const char msg[] = "hsac sweep: cannot exec /proc/self/exe\n";
         [[maybe_unused]] const ssize_t n = ::write(2, msg, sizeof msg - 1);
         ::_exit(127);
@@ -83,7 +99,8 @@ std::vector<std::string> seed_train_args(const SweepSpec& spec, const SweepSeed&
     return a;
 }
 
-SeedPool::SeedPool(const SweepSpec& spec) : spec_(spec), devnull_(::open("/dev/null", O_RDONLY | O_CLOEXEC)) {
+SeedPool::SeedPool(const SweepSpec& spec)
+    : spec_(spec), devnull_(::open("/dev/null", O_RDONLY | O_CLOEXEC)), env_(child_environment()) {
     if (devnull_ < 0) throw std::runtime_error(std::string("cannot open /dev/null: ") + std::strerror(errno));
 }
 
@@ -93,7 +110,7 @@ SeedPool::~SeedPool() {
 }
 
 void SeedPool::start(SweepSeed& s) {
-    s.pid = seed_spawn(spec_, s, devnull_);
+    s.pid = seed_spawn(spec_, s, devnull_, env_);
     s.status = SeedStatus::Running;
     s.ran = true;
     children_[s.pid] = &s;

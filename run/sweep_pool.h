@@ -1,6 +1,7 @@
 // The trainings of `hsac sweep`: one child process per seed running this very binary,
 //
-//   fork/exec /proc/self/exe train ... --out DIR/seed-S --quiet   (at most --jobs at once)
+//   fork/exec /proc/self/exe train ... --out DIR/seed-S --quiet   (at most --jobs at once; without an
+//     MPI launcher's OMPI_/PMI_/PMIX_ variables: a training is never a rank of the sweep's job)
 //     stdout+stderr → DIR/seed-S/train.log (appended to when the seed resumes, so the log keeps its
 //     first part); stdin from /dev/null; SIGKILLed if the sweep dies (PR_SET_PDEATHSIG)
 //   waitpid, polled every 20 ms so the caller's progress line keeps ticking
@@ -58,6 +59,7 @@ public:
 private:
     const SweepSpec& spec_;
     int devnull_ = -1;
+    std::vector<std::string> env_;  // the trainings' environment (no MPI launcher variables)
     std::map<pid_t, SweepSeed*> children_;
 };
 

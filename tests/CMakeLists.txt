@@ -161,6 +161,10 @@ set_tests_properties(apps/sweep PROPERTIES TIMEOUT 600 LABELS e2e)
 if(HSAC_MPI)
     add_test(NAME dist/sweep_mpi COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dist/sweep_mpi.sh $<TARGET_FILE:hsac>)
     set_tests_properties(dist/sweep_mpi PROPERTIES TIMEOUT 600 LABELS "nosan;e2e")
+    # hsac train --distributed: 1 learner + 2 actors learn Platform, bit-identical reruns, a killed
+    # actor survived, refusals
+    add_test(NAME dist/train_mpi COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dist/train_mpi.sh $<TARGET_FILE:hsac>)
+    set_tests_properties(dist/train_mpi PROPERTIES TIMEOUT 900 LABELS "nosan;e2e")
 endif()
 
 # capi/: the C API from C++ (policy files from nn/, compared with nn::policy_act); the two-thread case
