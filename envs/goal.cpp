@@ -405,9 +405,19 @@ HSAC_ENV_BATCH_INSTANTIATE(GoalTask, NumpyRng)
 namespace {
 
 constexpr EnvPreset kGoalPresets[] = {
-    // per-action temperatures: the best of five weightings on 6 seeds under MP-DQN's protocol
-    // (docs/RESULTS.md, the collapse study)
-    {"default", "fastest known to reach the returns: 1x256 networks, 8 envs, per-action temperatures",
+    // issue 14: batch 256 and a discrete target annealed from the entropy of eps-greedy 0.5 to 0.1
+    // over the first 20,000 updates; 0.805 +- 0.011 over 30 seeds under MP-DQN's protocol, chosen
+    // among the variants of docs/RESULTS.md on seeds 0-9
+    {"default",
+     "1x256 networks, batch 256, 8 envs, per-action temperatures, the discrete target annealed (eps 0.5 to "
+     "0.1 over 20,000 updates)",
+     "gamma=0.95 buffer=20000 batch=256 actor_hidden=256 critic_hidden=256 lr_actor=0.001 lr_critic=0.001 "
+     "lr_alpha=0.001 tau=0.01 weighting=per_action_alpha target_entropy_d_eps_start=0.5 "
+     "entropy_anneal_updates=20000 num_envs=8 total_env_steps=150000 warmup_steps=2000 "
+     "learning_starts=1000 eval_every=7500 eval_episodes=100 final_eval_episodes=1000"},
+    // the default before issue 14's Goal study: per-action temperatures, the best of five weightings
+    // on 6 seeds under MP-DQN's protocol (docs/RESULTS.md, the collapse study)
+    {"peralpha", "the default before issue 14: 1x256 networks, batch 128, 8 envs, per-action temperatures",
      "gamma=0.95 buffer=20000 batch=128 actor_hidden=256 critic_hidden=256 lr_actor=0.001 lr_critic=0.001 "
      "lr_alpha=0.001 tau=0.01 weighting=per_action_alpha num_envs=8 total_env_steps=150000 warmup_steps=2000 "
      "learning_starts=1000 eval_every=7500 eval_episodes=100 final_eval_episodes=1000"},
