@@ -38,6 +38,17 @@ std::string plot_title(const std::string& dir) {
     return title.empty() ? dir : title + ": " + dir;
 }
 
+// writes the picture (atomically) and prints where
+int write_svg(const std::string& out, const std::string& svg) {
+    try {
+        run::atomic_write(out, svg);
+    } catch (const std::exception& e) {
+        throw UsageError(std::string("plot: ") + e.what());
+    }
+    std::printf("%s\n", out.c_str());
+    return 0;
+}
+
 // `hsac plot TRACE.json`: the suite trace's panels
 int plot_trace_file(const std::string& path, const Args& args) {
     nlohmann::json j;
@@ -49,14 +60,7 @@ int plot_trace_file(const std::string& path, const Args& args) {
     std::string def = path;
     if (def.size() > 5 && def.compare(def.size() - 5, 5, ".json") == 0) def.resize(def.size() - 5);
     const std::string out = args.str("out", def + ".svg");
-    const std::string svg = plot_trace_svg(j, path);
-    try {
-        run::atomic_write(out, svg);
-    } catch (const std::exception& e) {
-        throw UsageError(std::string("plot: ") + e.what());
-    }
-    std::printf("%s\n", out.c_str());
-    return 0;
+    return write_svg(out, plot_trace_svg(j, path));
 }
 
 }  // namespace
@@ -100,13 +104,7 @@ int cmd_plot(int argc, char** argv, int first) {
     } catch (const std::exception& e) {
         throw UsageError(std::string("plot: ") + e.what());
     }
-    try {
-        run::atomic_write(out, svg);
-    } catch (const std::exception& e) {
-        throw UsageError(std::string("plot: ") + e.what());
-    }
-    std::printf("%s\n", out.c_str());
-    return 0;
+    return write_svg(out, svg);
 }
 
 }  // namespace hsac::apps

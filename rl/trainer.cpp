@@ -155,6 +155,31 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
 
 Trainer::~Trainer() = default;
 
+namespace {
+
+// n one-step rows of a tick (or its packed live rows) as the replay takes them
+TransitionView rows_view(std::size_t n, const std::vector<float>& obs, const std::vector<float>& next_obs,
+                         const std::vector<std::int32_t>& ad, const std::vector<float>& ac,
+                         const std::vector<float>& reward, const std::vector<std::uint8_t>& term,
+                         const std::vector<std::uint8_t>& trunc, const std::vector<float>& logp_d,
+                         const std::vector<float>& logp_c, const std::vector<std::int64_t>& ep) {
+    TransitionView tv;
+    tv.rows = n;
+    tv.obs = obs.data();
+    tv.next_obs = next_obs.data();
+    tv.action_d = ad.data();
+    tv.action_c = ac.data();
+    tv.reward = reward.data();
+    tv.terminated = term.data();
+    tv.truncated = trunc.data();
+    tv.logp_d = logp_d.data();
+    tv.logp_c = logp_c.data();
+    tv.episode = ep.data();
+    return tv;
+}
+
+}  // namespace
+
 ReplaySpec Trainer::replay_spec() const {
     ReplaySpec rs;
     rs.capacity = tcfg_.buffer;
@@ -338,19 +363,8 @@ void Trainer::insert_tick() {
         return;
     }
     if (!stage_.rows) {
-        TransitionView tv;
-        tv.rows = std::size_t(N_);
-        tv.obs = t.obs.data();
-        tv.next_obs = t.ins_next_obs.data();
-        tv.action_d = t.ad.data();
-        tv.action_c = t.ac.data();
-        tv.reward = t.reward.data();
-        tv.terminated = t.term.data();
-        tv.truncated = t.trunc.data();
-        tv.logp_d = t.logp_d.data();
-        tv.logp_c = t.logp_c.data();
-        tv.episode = t.ins_ep.data();
-        ring_->insert(tv);
+        ring_->insert(rows_view(std::size_t(N_), t.obs, t.ins_next_obs, t.ad, t.ac, t.reward, t.term, t.trunc,
+                                t.logp_d, t.logp_c, t.ins_ep));
         count_.committed += std::uint64_t(N_);
         return;
     }
@@ -410,19 +424,8 @@ void Trainer::insert_live_rows() {
         k++;
     }
     if (n == 0) return;
-    TransitionView tv;
-    tv.rows = n;
-    tv.obs = t.pk_obs.data();
-    tv.next_obs = t.pk_next_obs.data();
-    tv.action_d = t.pk_ad.data();
-    tv.action_c = t.pk_ac.data();
-    tv.reward = t.pk_reward.data();
-    tv.terminated = t.pk_term.data();
-    tv.truncated = t.pk_trunc.data();
-    tv.logp_d = t.pk_logp_d.data();
-    tv.logp_c = t.pk_logp_c.data();
-    tv.episode = t.pk_ep.data();
-    ring_->insert(tv);
+    ring_->insert(rows_view(n, t.pk_obs, t.pk_next_obs, t.pk_ad, t.pk_ac, t.pk_reward, t.pk_term, t.pk_trunc,
+                            t.pk_logp_d, t.pk_logp_c, t.pk_ep));
     count_.committed += std::uint64_t(n);
 }
 
