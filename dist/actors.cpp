@@ -26,6 +26,17 @@ double now_s() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// a waiting loop's sleep: 20 us at first (a lock-step tick waits on the other rank's work), doubling
+// to 1 ms, so a rank that waits long leaves its core to the ranks that work
+struct Backoff {
+    useconds_t us = 20;
+
+    void wait() {
+        ::usleep(us);
+        us = std::min<useconds_t>(1000, us * 2);
+    }
+};
+
 struct CreditHead {
     std::int64_t tick;     // the learner committed this tick
     std::int64_t version;  // update count of the parameters that follow (when has_params)
@@ -180,10 +191,11 @@ private:
     // the message of `tag` from rank r, waiting at most the timeout
     bool wait(int r, int tag, std::vector<char>& b) {
         const double t0 = now_s();
+        Backoff nap;
         while (!w_.poll_bytes(r, tag, b)) {
             if (now_s() - t0 > c_.timeout_s) return false;
             w_.progress();
-            ::usleep(20);
+            nap.wait();
         }
         return true;
     }
@@ -288,6 +300,7 @@ int actor_run(const World& w, const rl::LearnerConfig& lcfg, const rl::TrainerCo
     bool warm = tcfg.warmup_steps > 0;
     double heard = now_s();
     std::vector<char> b, out;
+    Backoff nap;
     auto apply = [&](const Credit& k) {
         warm = k.warm;
         if (k.has_params) {
@@ -331,9 +344,10 @@ int actor_run(const World& w, const rl::LearnerConfig& lcfg, const rl::TrainerCo
                 return 1;
             }
             w.progress();
-            ::usleep(20);
+            nap.wait();
             continue;
         }
+        nap = Backoff{};
         while (!pending.empty() && pending.front().apply_at <= tau) {
             apply(pending.front());
             pending.pop_front();

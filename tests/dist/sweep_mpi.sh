@@ -55,7 +55,8 @@ before=$(stat -c '%n %.9Y' "$dir"/two/seed-*/summary.json)
 same_numbers "$dir/one/sweep.json" "$dir/two/sweep.json" || fail "the rerun changed the numbers"
 
 # 2. a worker rank killed while it trains: its seed goes to another rank; same numbers
-long=(--set total_env_steps=4000 --seeds 0-5)
+# trainings of a few seconds each, so a kill lands while one runs
+long=(--set total_env_steps=20000 --seeds 0-3)
 "$hsac" sweep "${sets[@]}" "${long[@]}" --out "$dir/ref" > "$dir/ref.out" 2>&1 || fail "reference sweep"
 "${mpi[@]}" 3 --enable-recovery "$hsac" sweep "${sets[@]}" "${long[@]}" --rank-timeout 3 --out "$dir/lost" \
     > "$dir/lost.out" 2> "$dir/lost.err" &
