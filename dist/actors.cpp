@@ -164,7 +164,6 @@ public:
             if (h.tick != tick)
                 throw std::runtime_error("dist: actor rank " + std::to_string(r) + " sent tick " +
                                          std::to_string(h.tick) + " for tick " + std::to_string(tick));
-            lag_ = std::max<std::int64_t>(lag_, std::int64_t(sent_version_) - h.version);
             take(b, at, io.ad + f * std::size_t(dd_), n * std::size_t(dd_));
             take(b, at, io.ac + f * std::size_t(cd_), n * std::size_t(cd_));
             take(b, at, io.logp_d + f, n);
@@ -238,7 +237,6 @@ private:
     std::vector<bool> alive_;
     std::vector<float> params_;
     std::uint64_t have_ = 0, sent_version_ = 0;
-    std::int64_t lag_ = 0;
     std::vector<char> buf_, msg_;
 };
 

@@ -20,7 +20,7 @@
 //   as they arrive (fresher, not reproducible). Results differ from the single-process trainer's
 //   (other acting streams and env seeds).
 // - Bounded staleness: the parameters acted with are at most K + 1 ticks plus M updates old; each
-//   row batch carries the version it was acted with (lag() reports the largest lag of the tick).
+//   row batch carries the update count it was acted with (not yet reported in metrics.csv).
 // - A lost actor: when the learner has waited timeout_s for an actor's rows, it drops that actor
 //   with a message and its rows are not live from then on (rl::ActingIO::live): the run continues on
 //   the others (launch with mpirun --enable-recovery, or mpirun ends every rank); with none left
