@@ -79,7 +79,7 @@ const envs::EnvInfo& policy_env(const nn::PolicyFile& f) {
 std::vector<double> policy_env_options(const nn::PolicyFile& f) {
     RunConfig c;
     c.env = f.env;
-    for (const envs::EnvOption& o : env_info(f.env).options) c.env_options.push_back(o.def);
+    c.env_options = env_option_defaults(f.env);
     if (f.env_options.empty()) return c.env_options;
     nlohmann::json j;
     try {

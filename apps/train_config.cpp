@@ -363,6 +363,12 @@ std::vector<std::string> preset_names(const std::string& env) {
     return names;
 }
 
+std::vector<double> env_option_defaults(const std::string& env) {
+    std::vector<double> v;
+    for (const envs::EnvOption& o : env_info(env).options) v.push_back(o.def);
+    return v;
+}
+
 RunConfig preset_config(const std::string& env, const std::string& preset) {
     const envs::EnvInfo& info = env_info(env);
     const envs::EnvPreset* p = envs::env_preset_find(info, preset);
@@ -377,7 +383,7 @@ RunConfig preset_config(const std::string& env, const std::string& preset) {
     c.learner.multipass = true;
     c.learner.grad_clip = 1.0f;
     c.trainer.threads = 2;
-    for (const envs::EnvOption& o : info.options) c.env_options.push_back(o.def);
+    c.env_options = env_option_defaults(env);
     std::istringstream settings(p->settings);
     for (std::string kv; settings >> kv;) {
         const auto eq = kv.find('=');

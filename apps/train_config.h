@@ -34,6 +34,9 @@ struct RunConfig {
 // the presets an environment has (the first is its default)
 std::vector<std::string> preset_names(const std::string& env);
 
+// the env's option values by default (its registry row's order)
+std::vector<double> env_option_defaults(const std::string& env);
+
 // env + preset defaults (UsageError for an unknown preset); the action space is derived from env
 RunConfig preset_config(const std::string& env, const std::string& preset);
 
