@@ -7,6 +7,7 @@
 #include <cinttypes>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -319,11 +320,17 @@ int cmd_train(int argc, char** argv, int first) {
         if (world.size() < 2)
             throw UsageError(
                 "train --distributed: run it under mpirun with at least 2 ranks (1 learner, 1 actor)");
-        if (args.has("resume"))
-            throw UsageError("train --distributed: --resume of a distributed run is not supported");
         actors = actors_config(args);
         if (world.rank() > 0) {
-            const RunConfig cfg = config_from_flags(args);
+            // the learner's configuration (a fresh run's or the resumed one's), so every rank has one
+            const std::optional<std::string> text =
+                dist::receive_run_config(world, 3 * actors.timeout_s + 60);
+            if (!text) {
+                std::fprintf(stderr, "hsac train: actor rank %d: no configuration came from rank 0\n",
+                             world.rank());
+                return 1;
+            }
+            const RunConfig cfg = config_from_text(*text, "train --distributed: rank 0's configuration");
             const envs::EnvInfo& env = env_info(cfg.env);
             return dist::actor_run(
                 world, cfg.learner, cfg.trainer,
@@ -342,6 +349,7 @@ int cmd_train(int argc, char** argv, int first) {
 
     std::unique_ptr<rl::Trainer> trainer;
     if (distributed) {
+        dist::send_run_config(world, config_to_json(cfg).dump());
         const int max_steps = env_create(env_info(cfg.env), 1, 0, cfg.env_options)->max_episode_steps();
         trainer =
             trainer_create(cfg, dist::remote_actors(world, cfg.learner, cfg.trainer, max_steps, actors));
@@ -355,9 +363,10 @@ int cmd_train(int argc, char** argv, int first) {
             throw UsageError(std::string("train --resume: ") + e.what());
         }
         if (!trainer->env_state_restored())
-            throw UsageError("train --resume: '" + s.dir +
-                             "' is a distributed run (hsac train --distributed), whose checkpoints hold no "
-                             "actor envs; it cannot be resumed (hsac eval and hsac export read it)");
+            throw UsageError(
+                "train --resume: '" + s.dir +
+                "' is a distributed run (hsac train --distributed): resume it under mpirun with "
+                "--distributed and the ranks it had (hsac eval and hsac export read it as it is)");
         if (!quiet)
             std::fprintf(stderr, "resuming %s at %" PRId64 " env steps\n", s.dir.c_str(),
                          trainer->env_steps());
@@ -368,7 +377,9 @@ int cmd_train(int argc, char** argv, int first) {
         [](const std::string& w) { return w.find("before learning starts") != std::string::npos; });
     for (const auto& w : s.warnings) std::fprintf(stderr, "hsac train: warning: %s\n", w.c_str());
     // after load_state: the learner's temperatures now are those of rows before its next update
-    run::MetricsWriter metrics(s.dir + "/metrics.csv", metrics_spec(cfg, trainer->learner()));
+    run::MetricsSpec mspec = metrics_spec(cfg, trainer->learner());
+    mspec.remote_acting = distributed;
+    run::MetricsWriter metrics(s.dir + "/metrics.csv", mspec);
     if (!s.resume_state.empty()) metrics.resume(trainer->env_steps());
     Checkpointer ckpt{cfg, s.dir, *trainer};
     rl::TrainerHooks hooks;

@@ -39,10 +39,15 @@ std::string checkpoint_blob(const RunConfig& cfg, const rl::Trainer& trainer) {
 RunConfig checkpoint_load(const std::string& path, std::string& trainer_state) {
     // InputError (a usage error: exit 2) naming the file when it is unreadable or damaged
     const run::Checkpoint ckpt = run::checkpoint_read(path);
-    const std::string what = "checkpoint '" + path + "' config";
+    RunConfig cfg = config_from_text(ckpt.config_json, "checkpoint '" + path + "' config");
+    trainer_state = ckpt.trainer_state;
+    return cfg;
+}
+
+RunConfig config_from_text(const std::string& text, const std::string& what) {
     RunConfig cfg;
     try {
-        const nlohmann::json j = nlohmann::json::parse(ckpt.config_json);
+        const nlohmann::json j = nlohmann::json::parse(text);
         cfg = preset_config(j.at("env").get<std::string>(), j.at("preset").get<std::string>());
         config_apply_json(cfg, j, what);
         config_finalise(cfg);
@@ -51,7 +56,6 @@ RunConfig checkpoint_load(const std::string& path, std::string& trainer_state) {
     } catch (const std::exception& e) {
         throw UsageError(what + ": " + e.what());
     }
-    trainer_state = ckpt.trainer_state;
     return cfg;
 }
 

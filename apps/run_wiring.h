@@ -31,6 +31,10 @@ std::string checkpoint_blob(const RunConfig& cfg, const rl::Trainer& trainer);
 // does not accept.
 RunConfig checkpoint_load(const std::string& path, std::string& trainer_state);
 
+// a configuration from its config.json text (env, preset, then the keys), finalised; UsageError
+// prefixed by `what` when it is not one this build accepts
+RunConfig config_from_text(const std::string& text, const std::string& what);
+
 // the metrics.csv columns of a run, and the learner's constants they hold (its entropy targets,
 // its temperatures now: call it before training)
 run::MetricsSpec metrics_spec(const RunConfig& cfg, const rl::Learner& learner);

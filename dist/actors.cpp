@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <deque>
@@ -10,6 +11,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "nn/blob.h"
 #include "rl/acting.h"
 #include "rl/learner.h"
 #include "rl/policy_snapshot.h"
@@ -19,8 +21,16 @@ namespace hsac::dist {
 
 namespace {
 
-constexpr int kTagInit = 1, kTagRows = 2, kTagCredit = 3, kTagCtrl = 4;
+constexpr int kTagInit = 1, kTagRows = 2, kTagCredit = 3, kTagCtrl = 4, kTagState = 5, kTagConfig = 6,
+              kTagBeat = 7;
 constexpr std::uint64_t kStreamActor = 21;  // beside the trainer's acting, sampling and tail streams
+
+// control bytes: learner → actor, then actor → learner
+constexpr char kGo = 'g', kResume = 'r', kStop = 's', kQuery = 'q', kAbandon = 'x';
+constexpr char kBye = 'b', kAck = 'a', kFail = 'e';
+
+constexpr std::string_view kActorMagic = "hsac-actor-state";
+constexpr std::uint32_t kActorVersion = 1, kRemoteVersion = 1;
 
 double now_s() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -38,7 +48,7 @@ struct Backoff {
 };
 
 struct CreditHead {
-    std::int64_t tick;     // the learner committed this tick
+    std::int64_t tick;     // the learner consumed this actor's rows up to this tick of the actor's
     std::int64_t version;  // update count of the parameters that follow (when has_params)
     std::uint8_t warm;     // the learner's warm-up flag for the tick after it
     std::uint8_t has_params;
@@ -46,8 +56,8 @@ struct CreditHead {
 };
 
 struct RowsHead {
-    std::int64_t tick;
-    std::int64_t version;  // update count of the parameters acted with
+    std::int64_t tick;     // the actor's tick
+    std::int64_t version;  // update count of the parameters acted with (−1: warm-up, uniform actions)
 };
 
 // appends n elements of p to a byte buffer
@@ -70,6 +80,11 @@ int ceil_cols(int n) {
     return std::max(n, 1);
 }
 
+// the bytes of one rows message of n envs
+std::size_t rows_bytes(std::size_t n, std::size_t od, std::size_t dd, std::size_t cd) {
+    return sizeof(RowsHead) + n * (dd * sizeof(std::int32_t) + (cd + 2 + 2 * od + 1) * sizeof(float) + 3);
+}
+
 // the learner's side: the trainer's env batch
 class RemoteActors final : public rl::BatchEnv {
 public:
@@ -80,35 +95,36 @@ public:
           N_(tcfg.num_envs),
           od_(lcfg.obs_dim),
           max_steps_(max_steps),
-          alive_(std::size_t(w.size()), true) {
+          peer_(std::size_t(w.size())) {
         rl::Learner probe(lcfg);  // the action layout and the actor's size, as the trainer's learner has them
         dd_ = ceil_cols(probe.layout().D);
         cd_ = ceil_cols(probe.layout().C);
         params_.resize(probe.actor_size());
-        alive_[0] = false;
+        last_obs_.assign(std::size_t(N_) * std::size_t(od_), 0.0f);
+        peer_[0].alive = false;
+        for (int r = 1; r < w.size(); r++) peer_[std::size_t(r)].share = actor_share(N_, w.size() - 1, r);
     }
 
     ~RemoteActors() override {
-        // stop every actor and wait (briefly) for its goodbye, so no message is left in flight
+        // stop every actor and wait (briefly) for its goodbye, so no message is left in flight; after
+        // a lost actor, the others end without MPI_Finalize too (its fence would wait for the dead)
+        const char stop[2] = {kStop, lost_ ? kAbandon : kStop};
         for (int r = 1; r < w_.size(); r++)
-            if (alive_[std::size_t(r)]) {
-                const char stop = 's';
-                w_.send_bytes(r, kTagCtrl, &stop, 1);
-            }
+            if (peer_[std::size_t(r)].alive) w_.send_bytes(r, kTagCtrl, stop, 2);
         std::vector<char> b;
         for (int r = 1; r < w_.size(); r++) {
-            if (!alive_[std::size_t(r)]) continue;
+            if (!peer_[std::size_t(r)].alive) continue;
             // the rows of ticks it ran ahead, until its goodbye, then those posted before it
             const double t0 = now_s();
             bool bye = false;
             while (!bye && now_s() - t0 < 5) {
-                while (w_.poll_bytes(r, kTagRows, b)) {
+                while (w_.poll_bytes(r, kTagRows, b) || w_.poll_bytes(r, kTagBeat, b)) {
                 }
-                bye = w_.poll_bytes(r, kTagCtrl, b);
+                bye = w_.poll_bytes(r, kTagCtrl, b) && !b.empty() && b[0] == kBye;
                 w_.progress();
                 ::usleep(200);
             }
-            while (w_.poll_bytes(r, kTagRows, b)) {
+            while (w_.poll_bytes(r, kTagRows, b) || w_.poll_bytes(r, kTagBeat, b)) {
             }
         }
     }
@@ -125,16 +141,17 @@ public:
         if (begin != 0 || end != N_) throw std::logic_error("RemoteActors: resets the whole batch only");
         std::vector<char> b;
         for (int r = 1; r < w_.size(); r++) {
-            const EnvShare s = actor_share(N_, w_.size() - 1, r);
+            const EnvShare s = peer_[std::size_t(r)].share;
+            float* dst = obs + std::size_t(s.first) * std::size_t(od_);
+            const std::size_t n = std::size_t(s.count) * std::size_t(od_);
             if (!wait(r, kTagInit, b)) {
                 drop(r, "its first observations");
-                std::fill(obs + std::size_t(s.first) * std::size_t(od_),
-                          obs + std::size_t(s.first + s.count) * std::size_t(od_), 0.0f);
+                std::fill(dst, dst + n, 0.0f);
                 continue;
             }
             std::size_t at = 0;
-            take(b, at, obs + std::size_t(s.first) * std::size_t(od_),
-                 std::size_t(s.count) * std::size_t(od_));
+            take(b, at, dst, n);
+            std::copy(dst, dst + n, &last_obs_[std::size_t(s.first) * std::size_t(od_)]);
         }
     }
 
@@ -144,49 +161,68 @@ public:
 
     void act_and_step(std::int64_t tick, bool warmup, const rl::PolicySnapshot& snap,
                       const rl::ActingIO& io) override {
-        if (tick > 0) credit(tick - 1, warmup, snap);
-        std::vector<char>& b = buf_;
-        for (int r = 1; r < w_.size(); r++) {
-            const EnvShare s = actor_share(N_, w_.size() - 1, r);
-            const std::size_t f = std::size_t(s.first), n = std::size_t(s.count), od = std::size_t(od_);
-            if (alive_[std::size_t(r)] && !wait(r, kTagRows, b)) drop(r, "tick " + std::to_string(tick));
-            if (!alive_[std::size_t(r)]) {
-                std::fill(io.live + f, io.live + f + n, std::uint8_t(0));
-                std::fill(io.step.reward + f, io.step.reward + f + n, 0.0f);
-                std::fill(io.step.terminated + f, io.step.terminated + f + n, std::uint8_t(0));
-                std::fill(io.step.truncated + f, io.step.truncated + f + n, std::uint8_t(0));
-                std::fill(io.step.success + f, io.step.success + f + n, std::uint8_t(0));
-                continue;
+        start();
+        credit(warmup, snap);
+        drain_beats();
+        if (c_.deterministic) {
+            // rank order, each actor's rows of this very tick
+            for (int r = 1; r < w_.size(); r++) {
+                Peer& p = peer_[std::size_t(r)];
+                if (p.alive && !next_rows(r, buf_, true)) drop(r, "tick " + std::to_string(tick));
+                if (p.alive)
+                    consume(r, buf_, io);
+                else
+                    idle(r, io);
             }
-            std::size_t at = 0;
-            RowsHead h{};
-            take(b, at, &h, 1);
-            if (h.tick != tick)
-                throw std::runtime_error("dist: actor rank " + std::to_string(r) + " sent tick " +
-                                         std::to_string(h.tick) + " for tick " + std::to_string(tick));
-            take(b, at, io.ad + f * std::size_t(dd_), n * std::size_t(dd_));
-            take(b, at, io.ac + f * std::size_t(cd_), n * std::size_t(cd_));
-            take(b, at, io.logp_d + f, n);
-            take(b, at, io.logp_c + f, n);
-            take(b, at, io.step.obs + f * od, n * od);
-            take(b, at, io.step.final_obs + f * od, n * od);
-            take(b, at, io.step.reward + f, n);
-            take(b, at, io.step.terminated + f, n);
-            take(b, at, io.step.truncated + f, n);
-            take(b, at, io.step.success + f, n);
-            std::fill(io.live + f, io.live + f + n, std::uint8_t(1));
+        } else {
+            arrivals(io);
         }
-        if (std::none_of(alive_.begin(), alive_.end(), [](bool a) { return a; }))
+        last_tick_ = tick;
+        if (live_actors() == 0)
             throw std::runtime_error("train --distributed: every actor rank is lost; the run cannot go on");
     }
 
-    std::string save_state() const override { return rl::kEnvStateAbsent; }
+    // Called by the trainer only in commit (never beside act_and_step): it asks every actor for its
+    // state and moves the rows it has posted since into the inbox, which changes nothing the run
+    // computes, so the const method does it through a non-const this.
+    std::string save_state() const override { return const_cast<RemoteActors*>(this)->gather_state(); }
 
-    void load_state(const std::string&) override {
-        throw std::logic_error("RemoteActors: a distributed run is never resumed");
+    void load_state(const std::string& blob) override;
+
+    bool take_acting_lag(rl::ActingLag* out) override {
+        lag_.actors = w_.size() - 1;
+        lag_.actors_live = live_actors();
+        *out = lag_;
+        lag_ = rl::ActingLag{};
+        return true;
     }
 
 private:
+    struct Peer {
+        bool alive = true;
+        EnvShare share;
+        std::int64_t next = 0;                // the actor's next tick to consume
+        std::int64_t credited = -1;           // the tick its last credit acknowledged
+        std::uint64_t sent_version = 0;       // the update count of the parameters it was last sent
+        std::deque<std::vector<char>> inbox;  // its rows moved out of MPI by a state query
+        double heard = 0;                     // when its rows or heartbeat last came (arrival order)
+    };
+
+    int live_actors() const {
+        return int(std::count_if(peer_.begin(), peer_.end(), [](const Peer& p) { return p.alive; }));
+    }
+
+    // the first tick (or a state query before one) lets the actors go, unless a resume did
+    void start() {
+        if (started_) return;
+        started_ = true;
+        const double t = now_s();
+        for (int r = 1; r < w_.size(); r++) {
+            peer_[std::size_t(r)].heard = t;
+            if (peer_[std::size_t(r)].alive) w_.send_bytes(r, kTagCtrl, &kGo, 1);
+        }
+    }
+
     // the message of `tag` from rank r, waiting at most the timeout
     bool wait(int r, int tag, std::vector<char>& b) {
         const double t0 = now_s();
@@ -199,8 +235,109 @@ private:
         return true;
     }
 
+    // actor r's next rows message (from the inbox first), waiting for it or not
+    bool next_rows(int r, std::vector<char>& b, bool block) {
+        Peer& p = peer_[std::size_t(r)];
+        if (!p.inbox.empty()) {
+            b = std::move(p.inbox.front());
+            p.inbox.pop_front();
+            return true;
+        }
+        if (block ? wait(r, kTagRows, b) : w_.poll_bytes(r, kTagRows, b)) {
+            p.heard = now_s();
+            return true;
+        }
+        return false;
+    }
+
+    void drain_beats() {
+        for (int r = 1; r < w_.size(); r++)
+            while (peer_[std::size_t(r)].alive && w_.poll_bytes(r, kTagBeat, beat_))
+                peer_[std::size_t(r)].heard = now_s();
+    }
+
+    // without --deterministic: the actors whose rows have come, in the order they come; the others'
+    // rows are idle this tick (the learner never waits on a slow actor, only for a first arrival)
+    void arrivals(const rl::ActingIO& io) {
+        got_.assign(std::size_t(w_.size()), 0);
+        Backoff nap;
+        for (bool any = false;;) {
+            for (int r = 1; r < w_.size(); r++) {
+                if (!peer_[std::size_t(r)].alive || got_[std::size_t(r)] || !next_rows(r, buf_, false))
+                    continue;
+                consume(r, buf_, io);
+                got_[std::size_t(r)] = 1;
+                any = true;
+            }
+            if (any) break;
+            drain_beats();
+            silent_drops();
+            if (live_actors() == 0) return;
+            w_.progress();
+            nap.wait();
+        }
+        silent_drops();
+        for (int r = 1; r < w_.size(); r++)
+            if (!got_[std::size_t(r)]) idle(r, io);
+    }
+
+    // arrival order: an actor neither rows nor heartbeat came from for the timeout is lost
+    void silent_drops() {
+        const double t = now_s();
+        for (int r = 1; r < w_.size(); r++) {
+            const Peer& p = peer_[std::size_t(r)];
+            if (p.alive && (got_.empty() || !got_[std::size_t(r)]) && t - p.heard > c_.timeout_s)
+                drop(r, "its rows or a heartbeat");
+        }
+    }
+
+    // rank r's rows into the batch
+    void consume(int r, const std::vector<char>& b, const rl::ActingIO& io) {
+        Peer& p = peer_[std::size_t(r)];
+        const std::size_t f = std::size_t(p.share.first), n = std::size_t(p.share.count),
+                          od = std::size_t(od_);
+        std::size_t at = 0;
+        RowsHead h{};
+        take(b, at, &h, 1);
+        if (h.tick != p.next)
+            throw std::runtime_error("dist: actor rank " + std::to_string(r) + " sent tick " +
+                                     std::to_string(h.tick) + " for tick " + std::to_string(p.next));
+        take(b, at, io.ad + f * std::size_t(dd_), n * std::size_t(dd_));
+        take(b, at, io.ac + f * std::size_t(cd_), n * std::size_t(cd_));
+        take(b, at, io.logp_d + f, n);
+        take(b, at, io.logp_c + f, n);
+        take(b, at, io.step.obs + f * od, n * od);
+        take(b, at, io.step.final_obs + f * od, n * od);
+        take(b, at, io.step.reward + f, n);
+        take(b, at, io.step.terminated + f, n);
+        take(b, at, io.step.truncated + f, n);
+        take(b, at, io.step.success + f, n);
+        std::fill(io.live + f, io.live + f + n, std::uint8_t(1));
+        std::copy(io.step.obs + f * od, io.step.obs + (f + n) * od, &last_obs_[f * od]);
+        p.next++;
+        if (h.version < 0) return;  // warm-up rows: no policy to be stale
+        const std::int64_t lag = std::max<std::int64_t>(0, std::int64_t(tag_now_) - h.version);
+        lag_.batches++;
+        lag_.lag_sum += double(lag);
+        lag_.lag_max = std::max(lag_.lag_max, lag);
+    }
+
+    // rank r's rows take no step this tick: they keep the observation they hold
+    void idle(int r, const rl::ActingIO& io) {
+        const EnvShare s = peer_[std::size_t(r)].share;
+        const std::size_t f = std::size_t(s.first), n = std::size_t(s.count), od = std::size_t(od_);
+        std::fill(io.live + f, io.live + f + n, std::uint8_t(0));
+        std::fill(io.step.reward + f, io.step.reward + f + n, 0.0f);
+        std::fill(io.step.terminated + f, io.step.terminated + f + n, std::uint8_t(0));
+        std::fill(io.step.truncated + f, io.step.truncated + f + n, std::uint8_t(0));
+        std::fill(io.step.success + f, io.step.success + f + n, std::uint8_t(0));
+        std::copy(&last_obs_[f * od], &last_obs_[(f + n) * od], io.step.obs + f * od);
+    }
+
     void drop(int r, const std::string& what) {
-        alive_[std::size_t(r)] = false;
+        lost_ = true;
+        peer_[std::size_t(r)].alive = false;
+        peer_[std::size_t(r)].inbox.clear();
         w_.forget(r);
         w_.abandon();
         std::fprintf(stderr,
@@ -209,36 +346,206 @@ private:
                      r, c_.timeout_s, what.c_str());
     }
 
-    // tick t is committed: the next tick's warm-up flag, and the actor's parameters when they are
-    // at least M updates newer than the last ones sent
-    void credit(std::int64_t t, bool warmup, const rl::PolicySnapshot& snap) {
-        CreditHead h{};
-        h.tick = t;
-        h.warm = warmup ? 1 : 0;
+    // An actor whose rows were consumed since its last credit gets one: its rows are consumed up to
+    // its tick next − 1, the next tick's warm-up flag, and the actor's parameters when they are at
+    // least M updates newer than the last ones it was sent. One credit per consumed rows message, so
+    // an actor that has stopped consuming (dead, or slow) is never flooded: at most K + 1 credits
+    // are ever in flight to it. In deterministic mode every actor is consumed every tick, so every
+    // one gets every tick's credit, with the same parameters.
+    void credit(bool warmup, const rl::PolicySnapshot& snap) {
         rl::SnapshotRead info;
         if (snap.read_if_newer(params_.data(), have_, &info)) {
             have_ = info.version;
-            if (std::int64_t(info.tag) - std::int64_t(sent_version_) >= c_.snapshot_every) {
-                h.has_params = 1;
-                sent_version_ = info.tag;
-            }
+            tag_now_ = info.tag;
         }
-        h.version = std::int64_t(sent_version_);
-        msg_.clear();
-        put(msg_, &h, 1);
-        if (h.has_params) put(msg_, params_.data(), params_.size());
-        for (int r = 1; r < w_.size(); r++)
-            if (alive_[std::size_t(r)]) w_.post_bytes(r, kTagCredit, msg_);
+        CreditHead h{};
+        h.warm = warmup ? 1 : 0;
+        for (int r = 1; r < w_.size(); r++) {
+            Peer& p = peer_[std::size_t(r)];
+            if (!p.alive || p.next - 1 <= p.credited) continue;
+            h.tick = p.credited = p.next - 1;
+            h.has_params = std::int64_t(tag_now_) - std::int64_t(p.sent_version) >= c_.snapshot_every ? 1 : 0;
+            if (h.has_params) p.sent_version = tag_now_;
+            h.version = std::int64_t(p.sent_version);
+            msg_.clear();
+            put(msg_, &h, 1);
+            if (h.has_params) put(msg_, params_.data(), params_.size());
+            w_.post_bytes(r, kTagCredit, msg_);
+        }
     }
+
+    std::string gather_state();
 
     const World& w_;
     ActorsConfig c_;
     int N_, od_, max_steps_, dd_ = 1, cd_ = 1;
-    std::vector<bool> alive_;
-    std::vector<float> params_;
-    std::uint64_t have_ = 0, sent_version_ = 0;
-    std::vector<char> buf_, msg_;
+    std::vector<Peer> peer_;
+    std::vector<float> params_, last_obs_;
+    std::uint64_t have_ = 0, tag_now_ = 0;
+    std::int64_t last_tick_ = -1;
+    bool started_ = false, lost_ = false;
+    rl::ActingLag lag_;
+    std::vector<char> buf_, msg_, beat_;
+    std::vector<std::uint8_t> got_;
 };
+
+// The checkpoint's env state: the counters above, then per actor its state (after its tick
+// last_tick + K in deterministic mode, so the blob is the same at any timing; its latest otherwise)
+// and the rows it posted up to it, which the resumed learner consumes first.
+std::string RemoteActors::gather_state() {
+    start();
+    // the tick after the last one the credits sent so far let an actor compute
+    const std::int64_t target =
+        c_.deterministic ? std::max<std::int64_t>(last_tick_, 0) + c_.max_lag + 1 : -1;
+    std::vector<char> q(1 + sizeof target);
+    q[0] = kQuery;
+    std::memcpy(q.data() + 1, &target, sizeof target);
+    for (int r = 1; r < w_.size(); r++)
+        if (peer_[std::size_t(r)].alive) w_.send_bytes(r, kTagCtrl, q.data(), q.size());
+    std::vector<std::string> state(std::size_t(w_.size()));
+    std::vector<char> b;
+    for (int r = 1; r < w_.size(); r++) {
+        Peer& p = peer_[std::size_t(r)];
+        if (!p.alive) continue;
+        if (!wait(r, kTagState, b)) {
+            drop(r, "its state for a checkpoint");
+            continue;
+        }
+        std::int64_t tau = 0;
+        std::size_t at = 0;
+        take(b, at, &tau, 1);
+        if (c_.deterministic && tau != target)
+            throw std::logic_error("dist: actor rank " + std::to_string(r) + " saved its state at tick " +
+                                   std::to_string(tau) + ", not " + std::to_string(target));
+        state[std::size_t(r)].assign(b.data() + at, b.size() - at);
+        // the rows it posted before its state
+        while (p.alive && p.next + std::int64_t(p.inbox.size()) < tau) {
+            if (!wait(r, kTagRows, b)) {
+                drop(r, "its rows before a checkpoint");
+                break;
+            }
+            p.heard = now_s();
+            p.inbox.push_back(b);
+        }
+    }
+    nn::BlobWriter bw(rl::kEnvStateRemoteMagic, kRemoteVersion);
+    bw.put<std::int32_t>(w_.size());
+    bw.put<std::int32_t>(N_);
+    bw.put<std::int32_t>(c_.max_lag);
+    bw.put<std::int64_t>(c_.snapshot_every);
+    bw.put<std::uint8_t>(c_.deterministic ? 1 : 0);
+    bw.put<std::int64_t>(last_tick_);
+    bw.put<std::uint64_t>(tag_now_);
+    bw.put<std::int64_t>(lag_.batches);
+    bw.put<double>(lag_.lag_sum);
+    bw.put<std::int64_t>(lag_.lag_max);
+    bw.put_array(last_obs_.data(), last_obs_.size());
+    for (int r = 1; r < w_.size(); r++) {
+        const Peer& p = peer_[std::size_t(r)];
+        bw.put<std::uint8_t>(p.alive ? 1 : 0);
+        bw.put<std::int64_t>(p.next);
+        bw.put<std::int64_t>(p.credited);
+        bw.put<std::uint64_t>(p.sent_version);
+        bw.put_string(p.alive ? state[std::size_t(r)] : std::string());
+        bw.put<std::uint64_t>(p.alive ? p.inbox.size() : 0);
+        if (p.alive)
+            for (const auto& m : p.inbox) bw.put_string(std::string_view(m.data(), m.size()));
+    }
+    return bw.finish();
+}
+
+void RemoteActors::load_state(const std::string& blob) {
+    nn::BlobReader rd(blob, rl::kEnvStateRemoteMagic, kRemoteVersion, "checkpoint (distributed actors)");
+    const auto ranks = rd.get<std::int32_t>(), n_envs = rd.get<std::int32_t>(), lag = rd.get<std::int32_t>();
+    const auto every = rd.get<std::int64_t>();
+    const auto det = rd.get<std::uint8_t>();
+    if (ranks != w_.size())
+        throw std::runtime_error("checkpoint: the run had " + std::to_string(ranks) +
+                                 " MPI ranks; resume it with mpirun -n " + std::to_string(ranks) + ", not " +
+                                 std::to_string(w_.size()));
+    if (n_envs != N_)
+        throw std::runtime_error("checkpoint: the actors stepped " + std::to_string(n_envs) +
+                                 " envs, this run " + std::to_string(N_));
+    if (lag != c_.max_lag || every != c_.snapshot_every || (det != 0) != c_.deterministic)
+        throw std::runtime_error("checkpoint: the run had --max-lag " + std::to_string(lag) +
+                                 " --snapshot-every " + std::to_string(every) +
+                                 (det ? " --deterministic" : " (not --deterministic)") +
+                                 "; a resume keeps them");
+    const auto last_tick = rd.get<std::int64_t>();
+    const auto tag = rd.get<std::uint64_t>();
+    rl::ActingLag lg;
+    lg.batches = rd.get<std::int64_t>();
+    lg.lag_sum = rd.get<double>();
+    lg.lag_max = rd.get<std::int64_t>();
+    std::vector<float> obs(last_obs_.size());
+    rd.get_array(obs.data(), obs.size(), "observations");
+    if (last_tick < -1 || lg.batches < 0 || !(lg.lag_sum >= 0) || lg.lag_max < 0)
+        throw std::runtime_error("checkpoint (distributed actors): a counter is negative");
+    std::vector<Peer> peers(peer_.size());
+    peers[0].alive = false;
+    std::vector<std::string> state(peer_.size());
+    const std::size_t dd = std::size_t(dd_), cd = std::size_t(cd_), od = std::size_t(od_);
+    for (int r = 1; r < w_.size(); r++) {
+        Peer& p = peers[std::size_t(r)];
+        p.share = peer_[std::size_t(r)].share;
+        const auto alive = rd.get<std::uint8_t>();
+        if (alive > 1)
+            throw std::runtime_error("checkpoint (distributed actors): a live flag is " +
+                                     std::to_string(alive));
+        p.alive = alive == 1;
+        p.next = rd.get<std::int64_t>();
+        p.credited = rd.get<std::int64_t>();
+        p.sent_version = rd.get<std::uint64_t>();
+        state[std::size_t(r)] = rd.get_string();
+        const auto held = rd.get<std::uint64_t>();
+        if (p.next < 0 || p.next > last_tick + 1 || p.credited < -1 || p.credited >= p.next ||
+            p.sent_version > tag || held > std::uint64_t(c_.max_lag) + 1 ||
+            (p.alive && state[std::size_t(r)].empty()))
+            throw std::runtime_error("checkpoint (distributed actors): rank " + std::to_string(r) +
+                                     "'s tick, rows or state is out of range");
+        const std::size_t want = rows_bytes(std::size_t(p.share.count), od, dd, cd);
+        for (std::uint64_t k = 0; k < held; k++) {
+            const std::string m = rd.get_string();
+            RowsHead h{};
+            if (m.size() == want) std::memcpy(&h, m.data(), sizeof h);
+            if (m.size() != want || h.tick != p.next + std::int64_t(k))
+                throw std::runtime_error("checkpoint (distributed actors): rank " + std::to_string(r) +
+                                         "'s held rows are not its next ticks");
+            p.inbox.emplace_back(m.begin(), m.end());
+        }
+    }
+    rd.expect_end();
+    // every field checked: the actors load theirs (each checks its own), then this side applies
+    std::vector<char> msg;
+    for (int r = 1; r < w_.size(); r++) {
+        if (!peers[std::size_t(r)].alive) {
+            w_.send_bytes(r, kTagCtrl, &kStop, 1);  // lost in the original run: its rows stay idle
+            continue;
+        }
+        msg.assign(1, kResume);
+        msg.insert(msg.end(), state[std::size_t(r)].begin(), state[std::size_t(r)].end());
+        w_.send_bytes(r, kTagCtrl, msg.data(), msg.size());
+    }
+    std::vector<char> b;
+    for (int r = 1; r < w_.size(); r++) {
+        if (!peers[std::size_t(r)].alive) continue;
+        if (!wait(r, kTagCtrl, b) || b.empty())
+            throw std::runtime_error("checkpoint: actor rank " + std::to_string(r) +
+                                     " did not load its state");
+        if (b[0] != kAck)
+            throw std::runtime_error("checkpoint: actor rank " + std::to_string(r) + ": " +
+                                     std::string(b.begin() + 1, b.end()));
+    }
+    const double t = now_s();
+    for (auto& p : peers) p.heard = t;
+    peer_ = std::move(peers);
+    last_obs_ = std::move(obs);
+    last_tick_ = last_tick;
+    tag_now_ = tag;
+    have_ = 0;
+    lag_ = lg;
+    started_ = true;
+}
 
 // a credit an actor holds until its tick comes
 struct Credit {
@@ -248,6 +555,278 @@ struct Credit {
     std::int64_t version = 0;
     std::vector<float> params;
 };
+
+// the actor's side: its envs, its policy copy and the credits it holds
+class Actor {
+public:
+    Actor(const World& w, const rl::LearnerConfig& lcfg, const rl::TrainerConfig& tcfg,
+          const rl::EnvFactory& make_env, const ActorsConfig& c)
+        : w_(w),
+          c_(c),
+          share_(actor_share(tcfg.num_envs, w.size() - 1, w.rank())),
+          seed_(actor_seed(tcfg.seed, w.rank())),
+          learner_(lcfg),
+          lay_(learner_.layout()),
+          dd_(ceil_cols(lay_.D)),
+          cd_(ceil_cols(lay_.C)),
+          od_(lcfg.obs_dim),
+          env_(make_env(seed_, share_.count)),
+          act_(acting_create(learner_.policy(), learner_.actor_params(), learner_.actor_size(), share_.count,
+                             rl::RngStream(seed_, kStreamActor))),
+          warm_(tcfg.warmup_steps > 0) {
+        const std::size_t N = std::size_t(share_.count);
+        obs_.resize(N * std::size_t(od_));
+        next_.resize(obs_.size());
+        fin_.resize(obs_.size());
+        reward_.resize(N), logp_d_.resize(N), logp_c_.resize(N), ac_.resize(N * std::size_t(cd_));
+        ad_.resize(N * std::size_t(dd_));
+        term_.resize(N), trunc_.resize(N), success_.resize(N);
+    }
+
+    int run();
+
+private:
+    void apply(const Credit& k) {
+        warm_ = k.warm;
+        if (k.has_params) {
+            act_.params = k.params;
+            version_ = k.version;
+        }
+    }
+
+    bool silent() {
+        if (now_s() - heard_ <= 3 * c_.timeout_s + 60) return false;
+        // the learner may be waiting out a lost actor (timeout_s each) or evaluating: patience, then this
+        std::fprintf(stderr, "hsac train: actor rank %d: the learner sent nothing for %.0f s; stopping\n",
+                     w_.rank(), now_s() - heard_);
+        w_.abandon();
+        return true;
+    }
+
+    void bye() const { w_.send_bytes(0, kTagCtrl, &kBye, 1); }
+
+    // while waiting: a heartbeat a second, so a learner that reads in arrival order knows it lives
+    void beat() {
+        const double t = now_s();
+        if (t - beat_at_ < 1.0) return;
+        beat_at_ = t;
+        w_.post_bytes(0, kTagBeat, std::vector<char>(1, 'h'));
+    }
+
+    void read_credits(std::vector<char>& b);
+    void step();
+    std::string save() const;
+    std::string load(const std::string& blob);  // an error message, empty when loaded
+
+    const World& w_;
+    ActorsConfig c_;
+    EnvShare share_;
+    std::uint64_t seed_;
+    rl::Learner learner_;  // the policy and its initial parameters, as rank 0's
+    const nn::ActionLayout& lay_;
+    int dd_, cd_, od_;
+    std::unique_ptr<rl::BatchEnv> env_;
+    rl::ActingState act_;
+    std::deque<Credit> pending_;
+    std::int64_t tau_ = 0, have_ = -1, version_ = 0;
+    bool warm_;
+    double heard_ = now_s(), beat_at_ = 0;
+    std::vector<float> obs_, next_, fin_, reward_, logp_d_, logp_c_, ac_;
+    std::vector<std::int32_t> ad_;
+    std::vector<std::uint8_t> term_, trunc_, success_;
+    std::vector<char> out_;
+};
+
+void Actor::read_credits(std::vector<char>& b) {
+    while (w_.poll_bytes(0, kTagCredit, b)) {
+        heard_ = now_s();
+        std::size_t at = 0;
+        CreditHead h{};
+        take(b, at, &h, 1);
+        Credit k;
+        k.apply_at = h.tick + c_.max_lag + 1;
+        k.warm = h.warm != 0;
+        k.has_params = h.has_params != 0;
+        k.version = h.version;
+        if (k.has_params) {
+            k.params.resize(act_.params.size());
+            take(b, at, k.params.data(), k.params.size());
+        }
+        have_ = std::max(have_, h.tick);
+        if (c_.deterministic)
+            pending_.push_back(std::move(k));
+        else
+            apply(k);
+    }
+}
+
+void Actor::step() {
+    const int n = share_.count;
+    const std::size_t N = std::size_t(n);
+    while (!pending_.empty() && pending_.front().apply_at <= tau_) {
+        apply(pending_.front());
+        pending_.pop_front();
+    }
+    if (warm_) {
+        rl::acting_random(ad_.data(), ac_.data(), act_.rng, lay_, cd_, n);
+        std::fill(logp_d_.begin(), logp_d_.end(), 0.0f);
+        std::fill(logp_c_.begin(), logp_c_.end(), 0.0f);
+    } else {
+        rl::acting_policy(ad_.data(), ac_.data(), logp_d_.data(), logp_c_.data(), act_, obs_.data(),
+                          learner_.policy(), n);
+    }
+    env_->step_range(
+        0, n, ad_.data(), ac_.data(),
+        {next_.data(), fin_.data(), reward_.data(), term_.data(), trunc_.data(), success_.data()});
+    out_.clear();
+    const RowsHead h{tau_, warm_ ? -1 : version_};
+    put(out_, &h, 1);
+    put(out_, ad_.data(), ad_.size());
+    put(out_, ac_.data(), ac_.size());
+    put(out_, logp_d_.data(), N);
+    put(out_, logp_c_.data(), N);
+    put(out_, next_.data(), next_.size());
+    put(out_, fin_.data(), fin_.size());
+    put(out_, reward_.data(), N);
+    put(out_, term_.data(), N);
+    put(out_, trunc_.data(), N);
+    put(out_, success_.data(), N);
+    w_.post_bytes(0, kTagRows, out_);
+    std::swap(obs_, next_);
+    tau_++;
+}
+
+// everything the actor's next ticks depend on, after tick tau − 1
+std::string Actor::save() const {
+    nn::BlobWriter bw(kActorMagic, kActorVersion);
+    bw.put<std::int32_t>(w_.rank());
+    bw.put<std::int32_t>(share_.count);
+    for (std::int64_t v : {tau_, have_, version_}) bw.put<std::int64_t>(v);
+    bw.put<std::uint8_t>(warm_ ? 1 : 0);
+    bw.put_array(act_.params.data(), act_.params.size());
+    bw.put<std::uint64_t>(act_.rng.position());
+    bw.put_array(obs_.data(), obs_.size());
+    bw.put_string(env_->save_state());
+    bw.put<std::uint64_t>(pending_.size());
+    for (const Credit& k : pending_) {
+        bw.put<std::int64_t>(k.apply_at);
+        bw.put<std::uint8_t>(k.warm ? 1 : 0);
+        bw.put<std::uint8_t>(k.has_params ? 1 : 0);
+        bw.put<std::int64_t>(k.version);
+        if (k.has_params) bw.put_array(k.params.data(), k.params.size());
+    }
+    return bw.finish();
+}
+
+std::string Actor::load(const std::string& blob) {
+    try {
+        nn::BlobReader rd(blob, kActorMagic, kActorVersion, "actor state");
+        const auto rank = rd.get<std::int32_t>(), count = rd.get<std::int32_t>();
+        if (rank != w_.rank() || count != share_.count)
+            return "its state is rank " + std::to_string(rank) + "'s with " + std::to_string(count) + " envs";
+        const auto tau = rd.get<std::int64_t>(), have = rd.get<std::int64_t>(),
+                   version = rd.get<std::int64_t>();
+        const auto warm = rd.get<std::uint8_t>();
+        std::vector<float> params(act_.params.size()), obs(obs_.size());
+        rd.get_array(params.data(), params.size(), "parameters");
+        const auto pos = rd.get<std::uint64_t>();
+        rd.get_array(obs.data(), obs.size(), "observations");
+        const std::string env = rd.get_string();
+        const auto held = rd.get<std::uint64_t>();
+        if (tau < 0 || have < -1 || have >= tau || version < 0 || warm > 1 ||
+            held > std::uint64_t(c_.max_lag) + 2)
+            return "its tick, credit, version or held credits are out of range";
+        std::deque<Credit> pending;
+        for (std::uint64_t i = 0; i < held; i++) {
+            Credit k;
+            k.apply_at = rd.get<std::int64_t>();
+            const auto kw = rd.get<std::uint8_t>(), kp = rd.get<std::uint8_t>();
+            k.version = rd.get<std::int64_t>();
+            if (kw > 1 || kp > 1 || k.apply_at <= tau - 1 || k.version < 0)
+                return "a held credit is out of range";
+            k.warm = kw == 1;
+            k.has_params = kp == 1;
+            if (k.has_params) {
+                k.params.resize(params.size());
+                rd.get_array(k.params.data(), k.params.size(), "credit parameters");
+            }
+            pending.push_back(std::move(k));
+        }
+        rd.expect_end();
+        for (float v : obs)
+            if (!std::isfinite(v)) return "an observation is not finite";
+        env_->load_state(env);  // checks its own blob; the last thing that can fail
+        tau_ = tau, have_ = have, version_ = version, warm_ = warm == 1;
+        act_.params = std::move(params);
+        act_.rng = rl::RngStream(seed_, kStreamActor, pos);
+        obs_ = std::move(obs);
+        pending_ = std::move(pending);
+        return {};
+    } catch (const std::exception& e) {
+        return e.what();
+    }
+}
+
+int Actor::run() {
+    env_->reset_range(0, share_.count, obs_.data());
+    w_.send_bytes(0, kTagInit, obs_.data(), obs_.size() * sizeof(float));
+    std::vector<char> b;
+    Backoff nap;
+    // the learner starts the actors afresh, or resumes them from its checkpoint
+    for (bool go = false; !go;) {
+        if (w_.poll_bytes(0, kTagCtrl, b) && !b.empty()) {
+            heard_ = now_s();
+            if (b[0] == kStop) {
+                if (b.size() > 1 && b[1] == kAbandon) w_.abandon();
+                bye();
+                return 0;
+            }
+            if (b[0] == kGo) go = true;
+            if (b[0] == kResume) {
+                const std::string err = load(std::string(b.begin() + 1, b.end()));
+                std::vector<char> reply(1, err.empty() ? kAck : kFail);
+                reply.insert(reply.end(), err.begin(), err.end());
+                w_.send_bytes(0, kTagCtrl, reply.data(), reply.size());
+                go = err.empty();  // a refused state: the learner stops this rank
+            }
+            continue;
+        }
+        if (silent()) return 1;
+        nap.wait();
+    }
+    std::int64_t save_at = -2;  // a state query's tick (−1: now; −2: none)
+    nap = Backoff{};
+    for (;;) {
+        if (w_.poll_bytes(0, kTagCtrl, b) && !b.empty()) {
+            heard_ = now_s();
+            if (b[0] == kStop) {
+                if (b.size() > 1 && b[1] == kAbandon) w_.abandon();
+                bye();
+                return 0;
+            }
+            if (b[0] == kQuery && b.size() == 1 + sizeof save_at)
+                std::memcpy(&save_at, b.data() + 1, sizeof save_at);
+        }
+        read_credits(b);
+        if (save_at != -2 && tau_ >= save_at) {
+            const std::string s = save();
+            std::vector<char> m(sizeof tau_);
+            std::memcpy(m.data(), &tau_, sizeof tau_);
+            m.insert(m.end(), s.begin(), s.end());
+            w_.send_bytes(0, kTagState, m.data(), m.size());
+            save_at = -2;
+        }
+        if (have_ < tau_ - c_.max_lag - 1) {
+            if (silent()) return 1;
+            beat();
+            w_.progress();
+            nap.wait();
+            continue;
+        }
+        nap = Backoff{};
+        step();
+    }
+}
 
 }  // namespace
 
@@ -277,106 +856,33 @@ std::unique_ptr<rl::BatchEnv> remote_actors(const World& w, const rl::LearnerCon
 
 int actor_run(const World& w, const rl::LearnerConfig& lcfg, const rl::TrainerConfig& tcfg,
               const rl::EnvFactory& make_env, const ActorsConfig& c) {
-    const EnvShare share = actor_share(tcfg.num_envs, w.size() - 1, w.rank());
-    const int n = share.count;
-    const std::uint64_t seed = actor_seed(tcfg.seed, w.rank());
-    rl::Learner learner(lcfg);  // the policy and its initial parameters, as rank 0's
-    const nn::ActionLayout& lay = learner.layout();
-    const int dd = ceil_cols(lay.D), cd = ceil_cols(lay.C), od = lcfg.obs_dim;
-    auto env = make_env(seed, n);
-    const std::size_t N = std::size_t(n);
-    std::vector<float> obs(N * std::size_t(od)), next(obs.size()), fin(obs.size()), reward(N), logp_d(N),
-        logp_c(N), ac(N * std::size_t(cd));
-    std::vector<std::int32_t> ad(N * std::size_t(dd));
-    std::vector<std::uint8_t> term(N), trunc(N), success(N);
-    env->reset_range(0, n, obs.data());
-    w.send_bytes(0, kTagInit, obs.data(), obs.size() * sizeof(float));
-    rl::ActingState act = acting_create(learner.policy(), learner.actor_params(), learner.actor_size(), n,
-                                        rl::RngStream(seed, kStreamActor));
-    std::deque<Credit> pending;
-    std::int64_t have = -1, version = 0;
-    bool warm = tcfg.warmup_steps > 0;
-    double heard = now_s();
-    std::vector<char> b, out;
+    Actor a(w, lcfg, tcfg, make_env, c);
+    return a.run();
+}
+
+std::size_t actor_rows_bytes(const rl::LearnerConfig& lcfg, int n) {
+    rl::Learner probe(lcfg);
+    return rows_bytes(std::size_t(n), std::size_t(lcfg.obs_dim), std::size_t(ceil_cols(probe.layout().D)),
+                      std::size_t(ceil_cols(probe.layout().C)));
+}
+
+std::size_t actor_credit_bytes(const rl::LearnerConfig& lcfg, bool with_params) {
+    return sizeof(CreditHead) + (with_params ? rl::Learner(lcfg).actor_size() * sizeof(float) : 0);
+}
+
+void send_run_config(const World& w, const std::string& text) {
+    for (int r = 1; r < w.size(); r++) w.send_bytes(r, kTagConfig, text.data(), text.size());
+}
+
+std::optional<std::string> receive_run_config(const World& w, double timeout_s) {
+    std::vector<char> b;
+    const double t0 = now_s();
     Backoff nap;
-    auto apply = [&](const Credit& k) {
-        warm = k.warm;
-        if (k.has_params) {
-            act.params = k.params;
-            version = k.version;
-        }
-    };
-    for (std::int64_t tau = 0;;) {
-        if (w.poll_bytes(0, kTagCtrl, b)) {
-            const char bye = 'b';
-            w.send_bytes(0, kTagCtrl, &bye, 1);
-            return 0;
-        }
-        while (w.poll_bytes(0, kTagCredit, b)) {
-            heard = now_s();
-            std::size_t at = 0;
-            CreditHead h{};
-            take(b, at, &h, 1);
-            Credit k;
-            k.apply_at = h.tick + c.max_lag + 1;
-            k.warm = h.warm != 0;
-            k.has_params = h.has_params != 0;
-            k.version = h.version;
-            if (k.has_params) {
-                k.params.resize(act.params.size());
-                take(b, at, k.params.data(), k.params.size());
-            }
-            have = h.tick;
-            if (c.deterministic)
-                pending.push_back(std::move(k));
-            else
-                apply(k);
-        }
-        if (have < tau - c.max_lag - 1) {
-            // the learner may be waiting out a lost actor (timeout_s each) or evaluating: patience
-            if (now_s() - heard > 3 * c.timeout_s + 60) {
-                std::fprintf(stderr,
-                             "hsac train: actor rank %d: the learner sent nothing for %.0f s; stopping\n",
-                             w.rank(), now_s() - heard);
-                w.abandon();
-                return 1;
-            }
-            w.progress();
-            nap.wait();
-            continue;
-        }
-        nap = Backoff{};
-        while (!pending.empty() && pending.front().apply_at <= tau) {
-            apply(pending.front());
-            pending.pop_front();
-        }
-        if (warm) {
-            rl::acting_random(ad.data(), ac.data(), act.rng, lay, cd, n);
-            std::fill(logp_d.begin(), logp_d.end(), 0.0f);
-            std::fill(logp_c.begin(), logp_c.end(), 0.0f);
-        } else {
-            rl::acting_policy(ad.data(), ac.data(), logp_d.data(), logp_c.data(), act, obs.data(),
-                              learner.policy(), n);
-        }
-        env->step_range(0, n, ad.data(), ac.data(),
-                        {next.data(), fin.data(), reward.data(), term.data(), trunc.data(), success.data()});
-        out.clear();
-        const RowsHead h{tau, version};
-        put(out, &h, 1);
-        put(out, ad.data(), ad.size());
-        put(out, ac.data(), ac.size());
-        put(out, logp_d.data(), N);
-        put(out, logp_c.data(), N);
-        put(out, next.data(), next.size());
-        put(out, fin.data(), fin.size());
-        put(out, reward.data(), N);
-        put(out, term.data(), N);
-        put(out, trunc.data(), N);
-        put(out, success.data(), N);
-        w.post_bytes(0, kTagRows, out);
-        std::swap(obs, next);
-        tau++;
+    while (!w.poll_bytes(0, kTagConfig, b)) {
+        if (now_s() - t0 > timeout_s) return std::nullopt;
+        nap.wait();
     }
+    return std::string(b.begin(), b.end());
 }
 
 }  // namespace hsac::dist

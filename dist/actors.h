@@ -19,19 +19,36 @@
 //   the same bits for the same R, seed and config at any timing. Without it, parameters are applied
 //   as they arrive (fresher, not reproducible). Results differ from the single-process trainer's
 //   (other acting streams and env seeds).
+// - Arrival order: without --deterministic the learner consumes, each tick, the rows of every actor
+//   whose rows have come (it waits only for the first); the others' rows are idle that tick (not
+//   live: no step, they keep their observation) and are consumed at a later tick. Credits are per
+//   actor (its rows consumed up to its own tick), so a slow actor never stalls the others and a
+//   fast one never runs more than K + 1 of its ticks ahead. An actor is dropped there when neither
+//   rows nor a heartbeat (a second, while it waits) came for timeout_s.
 // - Bounded staleness: the parameters acted with are at most K + 1 ticks plus M updates old; each
-//   row batch carries the update count it was acted with (not yet reported in metrics.csv).
+//   row batch carries the update count it was acted with, and the lag (the learner's update count
+//   when it consumed the batch minus that one) goes to metrics.csv (BatchEnv::take_acting_lag).
 // - A lost actor: when the learner has waited timeout_s for an actor's rows, it drops that actor
 //   with a message and its rows are not live from then on (rl::ActingIO::live): the run continues on
 //   the others (launch with mpirun --enable-recovery, or mpirun ends every rank); with none left
 //   the run stops with an error. An actor whose learner is silent for 3 × timeout_s + 60 s (it may
 //   be waiting out a lost actor, or evaluating) stops.
-// - Checkpoints of a distributed run hold the learner but not the actors' envs: hsac eval and
-//   export read them; --resume of one is refused by name.
+// - Checkpoints: the learner's env state (rl::kEnvStateRemoteMagic) holds each actor's state — its
+//   envs, acting stream, policy copy, tick and the credits it holds — taken on a query after its
+//   tick t + K (t: the learner's last tick; deterministic mode, so the blob is the same at any
+//   timing) or at once (otherwise), and the rows it posted up to then, which a resumed learner
+//   consumes first. `mpirun -n R hsac train --distributed --resume DIR` (same R, K, M and mode)
+//   sends each actor its state back: a deterministic run resumed is the uninterrupted run's bits.
+//   An actor lost before the checkpoint stays lost. hsac eval and export read such checkpoints
+//   with envs of their own.
+// - Startup: the actors take the run's configuration from rank 0 (send_run_config), send their
+//   first observations, and wait for a go (a fresh run's first tick) or their saved state.
 #pragma once
 
 #include <cstdint>
 #include <memory>
+#include <optional>
+#include <string>
 
 #include "rl/trainer.h"
 
@@ -65,5 +82,15 @@ std::unique_ptr<rl::BatchEnv> remote_actors(const World& w, const rl::LearnerCon
 // the exit code (1 when rank 0 fell silent)
 int actor_run(const World& w, const rl::LearnerConfig& lcfg, const rl::TrainerConfig& tcfg,
               const rl::EnvFactory& make_env, const ActorsConfig& c);
+
+// the bytes of one rows message of an actor with n envs, and of a credit that carries the actor's
+// parameters (the snapshot an actor is sent), for the learner configuration lcfg
+std::size_t actor_rows_bytes(const rl::LearnerConfig& lcfg, int n);
+std::size_t actor_credit_bytes(const rl::LearnerConfig& lcfg, bool with_params);
+
+// rank 0: the run's configuration (config.json's text) to every actor; actors: it, or nothing after
+// timeout_s
+void send_run_config(const World& w, const std::string& text);
+std::optional<std::string> receive_run_config(const World& w, double timeout_s);
 
 }  // namespace hsac::dist

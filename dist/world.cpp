@@ -55,7 +55,7 @@ bool mpi_built() {
 World::World() : host_(host_name()) {
     if (launched_size() <= 1) return;
     int provided = 0;
-    if (MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided) != MPI_SUCCESS)
+    if (MPI_Init_thread(nullptr, nullptr, MPI_THREAD_SERIALIZED, &provided) != MPI_SUCCESS)
         throw std::runtime_error("MPI_Init_thread failed");
     initialised_ = true;
     MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);

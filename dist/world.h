@@ -3,7 +3,8 @@
 //   launched_size()  the world size a launcher announced in the environment (OpenMPI's
 //                    OMPI_COMM_WORLD_SIZE, Hydra/PMI's PMI_SIZE): 1 outside mpirun. Read without
 //                    touching MPI, so a plain `hsac sweep` never initialises it.
-//   World            MPI_Init_thread (funneled) only when launched_size() > 1; errors are returned,
+//   World            MPI_Init_thread (serialized: the trainer's act and commit nodes call
+//                    it from pool threads, never at once) only when launched_size() > 1; errors are returned,
 //                    not fatal (MPI_ERRORS_RETURN), so a lost peer is the caller's to handle (run
 //                    under `mpirun --enable-recovery` for the job to outlive a dead rank); finalised
 //                    by the destructor unless a peer was lost (abandon). A build without MPI (HSAC_MPI off)
@@ -57,6 +58,10 @@ public:
     void post_bytes(int to, int tag, std::vector<char> data) const;
     // frees the posted messages that have gone
     void progress() const;
+
+    // posted messages not yet gone (after progress)
+    std::size_t in_flight() const { return posted_.size(); }
+
     // gives up on rank `to`'s posted messages (a lost peer): their buffers live on, never waited for
     void forget(int to) const;
     // a message of `tag` from rank `from` if one has arrived, into out (resized to it)

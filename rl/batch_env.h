@@ -3,7 +3,9 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 #include <string>
+#include <string_view>
 
 namespace hsac::rl {
 
@@ -24,6 +26,30 @@ class PolicySnapshot;
 // evaluation and export, not for resuming
 inline constexpr const char* kEnvStateAbsent = "hsac-env-state-absent";
 
+// the magic of a batch's state whose envs live in other processes but travel with it (dist/: the
+// MPI actors' envs, streams and in-flight rows): only a batch of the same kind loads it; a trainer
+// whose own envs are in-process keeps them, as for kEnvStateAbsent
+inline constexpr std::string_view kEnvStateRemoteMagic = "hsac-remote-actors";
+
+// whether blob is an nn::BlobWriter blob with kEnvStateRemoteMagic (u64 length, then the magic)
+inline bool is_remote_env_state(std::string_view blob) {
+    const std::size_t n = kEnvStateRemoteMagic.size();
+    if (blob.size() < sizeof(std::uint64_t) + n) return false;
+    std::uint64_t len = 0;
+    std::memcpy(&len, blob.data(), sizeof len);
+    return len == n && blob.substr(sizeof len, n) == kEnvStateRemoteMagic;
+}
+
+// how stale the policy copies of a batch that acts on its own were (dist/: MPI actors), over the
+// row batches consumed since the last take: the learner's update count when a batch was consumed
+// minus the update count of the parameters it was acted with
+struct ActingLag {
+    int actors = 0, actors_live = 0;
+    std::int64_t batches = 0;  // row batches consumed
+    double lag_sum = 0;        // Σ lag over them
+    std::int64_t lag_max = 0;
+};
+
 // a tick of a batch that acts on its own (BatchEnv::acts): the actions taken, their behaviour
 // log-probabilities, the step outputs, and which rows still have an env behind them
 struct ActingIO {
@@ -32,7 +58,9 @@ struct ActingIO {
     float* logp_d;     // (N)
     float* logp_c;     // (N)
     EnvStepIO step;
-    std::uint8_t* live;  // (N): 0 for rows whose env is gone (nothing else of the row is read)
+    // (N): 0 for rows with no step this tick: their env is gone, or (dist/ without --deterministic)
+    // it delivered nothing yet; such a row's obs is the one it holds, nothing else of it is read
+    std::uint8_t* live;
 };
 
 class BatchEnv {
@@ -63,6 +91,13 @@ public:
     // actions); `snapshot` holds the newest actor the learner published
     virtual void act_and_step(std::int64_t tick, bool warmup, const PolicySnapshot& snapshot,
                               const ActingIO& io);
+
+    // a batch that acts on its own: its staleness since the last call (then reset); false for the
+    // others
+    virtual bool take_acting_lag(ActingLag* out) {
+        (void)out;
+        return false;
+    }
 };
 
 }  // namespace hsac::rl

@@ -326,6 +326,7 @@ void Trainer::commit(const TrainerHooks& hooks) {
         time_.eval_s += now_s() - te;
         m.eval_s = time_.eval_s;
         collapse_monitor_take(m.action_freq, m.head_log_std, monitor_, learner_->layout());
+        m.remote_acting = env_->take_acting_lag(&m.acting);
         last_metrics_ = m;
         if (hooks.on_eval) hooks.on_eval(m);
         while (count_.next_eval <= count_.env_steps)
@@ -657,10 +658,16 @@ void Trainer::load_state(const std::string& blob) {
                    ", " + std::to_string(hi) + "]");
     };
     counter("env_steps", c.env_steps, 0, kMax);
-    if (c.env_steps % N != 0)
-        refuse("env_steps = " + std::to_string(c.env_steps) +
-               " is not a multiple of num_envs = " + std::to_string(N));
-    counter("ticks", c.ticks, c.env_steps / N, c.env_steps / N);
+    // envs in other processes (dist/) step only the rows that are live: at most N a tick
+    const bool remote = estate == kEnvStateAbsent || is_remote_env_state(estate);
+    if (remote) {
+        counter("ticks", c.ticks, (c.env_steps + N - 1) / N, kMax);
+    } else {
+        if (c.env_steps % N != 0)
+            refuse("env_steps = " + std::to_string(c.env_steps) +
+                   " is not a multiple of num_envs = " + std::to_string(N));
+        counter("ticks", c.ticks, c.env_steps / N, c.env_steps / N);
+    }
     const std::int64_t waiting = stage ? staging_rows(*stage) : 0;
     if (c.committed + std::uint64_t(waiting) != std::uint64_t(c.env_steps))
         refuse("committed = " + std::to_string(c.committed) + " plus " + std::to_string(waiting) +
@@ -703,7 +710,15 @@ void Trainer::load_state(const std::string& blob) {
                std::to_string(c.updates));
     }
     try {
-        env_restored_ = estate != kEnvStateAbsent;
+        // a distributed run's envs: restored only into a batch of remote actors; a trainer with envs
+        // of its own (hsac eval, export) keeps its fresh ones
+        env_restored_ = estate != kEnvStateAbsent && (env_->acts() || !is_remote_env_state(estate));
+        if (env_->acts() && estate == kEnvStateAbsent)
+            throw std::runtime_error(
+                "checkpoint: it holds no actor envs (written before distributed runs "
+                "could resume); hsac eval and hsac export read it");
+        if (env_->acts() && !is_remote_env_state(estate))
+            throw std::runtime_error("checkpoint: it is a single-process run's, not a distributed run's");
         if (env_restored_) env_->load_state(estate);
     } catch (...) {
         learner_->load_state(before);
@@ -716,6 +731,8 @@ void Trainer::load_state(const std::string& blob) {
     // checkpoints are written in commit, right after the actor was published: the next tick of the
     // original run acts with exactly the learner's parameters, and so does the resumed one
     snapshot_ = std::make_unique<PolicySnapshot>(learner_->actor_size(), learner_->actor_params(), 3);
+    // published as the original run's commit did: tagged with the update count (remote actors read it)
+    snapshot_->publish(learner_->actor_params(), std::uint64_t(c.updates));
     act_.params.assign(learner_->actor_params(), learner_->actor_params() + learner_->actor_size());
     act_.version = 0;
     act_.rng = RngStream(rs[0], rs[1], rs[2]);

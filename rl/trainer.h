@@ -93,6 +93,9 @@ struct TrainMetrics {
     // action was chosen (Σ K_i, component-major: component 0's K_0 actions, then component 1's, ...)
     // and each Gaussian head's mean bounded log-std (H heads, averaged over its dims)
     std::vector<double> action_freq, head_log_std;
+    // a batch that acts on its own (dist/: MPI actors), over the rows since the previous evaluation
+    bool remote_acting = false;
+    ActingLag acting;
 };
 
 // A run that diverged: a loss, the batch's mean Q or a gradient norm of the tick's last update, or

@@ -51,6 +51,8 @@ std::vector<std::string> metrics_header(const MetricsSpec& spec) {
     for (int k = 0; k < spec.heads; k++) h.push_back("log_std_" + std::to_string(k));
     h.push_back("total_env_steps");
     h.push_back("total_episodes");
+    if (spec.remote_acting)
+        for (const char* c : {"actors_live", "actor_lag_mean", "actor_lag_max"}) h.push_back(c);
     return h;
 }
 
@@ -96,6 +98,13 @@ std::vector<std::string> metrics_row(const MetricsSpec& spec, const rl::TrainMet
                                                            : "");
     r.push_back(fmt_int(spec.total_env_steps));
     r.push_back(fmt_int(spec.total_episodes));
+    if (spec.remote_acting) {
+        const rl::ActingLag& a = m.acting;
+        const bool any = m.remote_acting && a.batches > 0;
+        r.push_back(m.remote_acting ? fmt_int(a.actors_live) : "");
+        r.push_back(any ? fmt("%.4g", a.lag_sum / double(a.batches)) : "");
+        r.push_back(any ? fmt_int(a.lag_max) : "");
+    }
     return r;
 }
 

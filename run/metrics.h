@@ -13,6 +13,10 @@
 //                         discrete components freq_<i>_<k>, component-major
 //   log_std_<h>           mean bounded log-std of continuous head h
 //   total_env_steps, total_episodes   the budgets the row was trained under (a resume may raise them)
+//   actors_live, actor_lag_mean, actor_lag_max   only in a distributed run (hsac train --distributed):
+//                         the actor ranks still in the run, and how stale the policy copies they
+//                         acted with were over the rows consumed since the previous row (learner
+//                         updates between the copy and the consumption; empty when none came)
 //
 // Each row is rewritten atomically with the whole file (a crash never leaves half a row), and a
 // resumed run keeps the rows up to its checkpoint's env steps, so its file reads as one run's.
@@ -38,6 +42,7 @@ struct MetricsSpec {
     double start_alpha_d = 0, start_alpha_c = 0;
     // the budgets in force for this process's rows (a resume may raise them: the rows record it)
     std::int64_t total_env_steps = 0, total_episodes = 0;
+    bool remote_acting = false;  // a distributed run: the actor columns
 };
 
 // the header's column names, in order

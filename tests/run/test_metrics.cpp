@@ -79,6 +79,36 @@ TEST_CASE("metrics.csv: the header follows the action layout and the success met
     CHECK(hr::metrics_header(cont).size() == 22);
 }
 
+TEST_CASE("metrics.csv: a distributed run's actor columns", "[run][metrics]") {
+    hr::MetricsSpec spec = platform_like(false);
+    spec.remote_acting = true;
+    const auto h = hr::metrics_header(spec);
+    REQUIRE(h.size() == 27 + 3);
+    CHECK(h[27] == "actors_live");
+    CHECK(h[28] == "actor_lag_mean");
+    CHECK(h[29] == "actor_lag_max");
+    hsac::rl::TrainMetrics m;
+    m.remote_acting = true;
+    m.acting.actors = 3;
+    m.acting.actors_live = 2;
+    m.acting.batches = 4;
+    m.acting.lag_sum = 10;
+    m.acting.lag_max = 7;
+    auto r = hr::metrics_row(spec, m);
+    REQUIRE(r.size() == h.size());
+    CHECK(r[27] == "2");
+    CHECK(r[28] == "2.5");
+    CHECK(r[29] == "7");
+    // no policy rows consumed since the last row (warm-up): the lag cells are empty, not zeros
+    m.acting.batches = 0;
+    r = hr::metrics_row(spec, m);
+    CHECK(r[27] == "2");
+    CHECK(r[28].empty());
+    CHECK(r[29].empty());
+    // a single-process run has none of the columns
+    CHECK(hr::metrics_header(platform_like(false)).size() == 27);
+}
+
 TEST_CASE("metrics.csv: rows keep the first writer's number formats", "[run][metrics]") {
     const auto r = hr::metrics_row(platform_like(false), row_at(5000, true));
     const std::vector<std::string> want = {
