@@ -11,6 +11,7 @@ add_library(hsac_app STATIC
     cmd_bench.cpp
     bench_dense.cpp
     bench_env.cpp
+    bench_mpi.cpp
     bench_act.cpp
     bench_update.cpp
     cmd_replay.cpp

@@ -7,5 +7,6 @@ int bench_dense(int argc, char** argv, int first);
 int bench_env(int argc, char** argv, int first);
 int bench_act(int argc, char** argv, int first);
 int bench_update(int argc, char** argv, int first);
+int bench_mpi(int argc, char** argv, int first);
 
 }  // namespace hsac::apps

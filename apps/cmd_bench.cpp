@@ -22,6 +22,8 @@ constexpr Bench kBenches[] = {
     {"act", "single-state action selection latency: deterministic and stochastic (us per call)", bench_act},
     {"update", "learner updates/s, GFLOP/s and % of peak (critic + actor + temperatures + Polyak)",
      bench_update},
+    {"mpi", "per-message cost of the MPI actors' protocol, under mpirun -n 2 (us per message, MB/s)",
+     bench_mpi},
 };
 
 }  // namespace

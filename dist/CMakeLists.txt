@@ -1,8 +1,9 @@
-# hsac::dist — MPI sweeps (and, with issue 20, actors) over the run library (DESIGN.md §2). Built
+# hsac::dist — MPI sweeps, actors and the message benchmark over the run library (DESIGN.md §2). Built
 # in every configuration so apps/ needs no #if: without HSAC_MPI, dist::World is the one-rank world
 # and refuses a launch of several ranks by name.
 add_library(hsac_dist STATIC
     actors.cpp
+    message_bench.cpp
     sweep_mpi.cpp
     world.cpp
 )
