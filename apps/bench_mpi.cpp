@@ -83,7 +83,8 @@ int bench_mpi(int argc, char** argv, int first) {
             {"bytes", c.bytes},         {"latency_us", js(c.latency_us)}, {"ingest_us", js(c.ingest_us)},
             {"post_us", js(c.post_us)}, {"ingest_mb_s", c.ingest_mb_s},   {"post_mb_s", c.post_mb_s}};
     }
-    j["rows_bytes_per_transition"] = double(sizes[1].bytes) / n;
+    // without the message's head
+    j["rows_bytes_per_transition"] = double(sizes[1].bytes - dist::actor_rows_bytes(cfg.learner, 0)) / n;
     if (json) std::printf("%s\n", j.dump().c_str());
     return 0;
 }

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <sched.h>
 #include <stdexcept>
 #include <string>
 #include <unistd.h>
@@ -36,12 +37,20 @@ double now_s() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-// a waiting loop's sleep: 20 us at first (a lock-step tick waits on the other rank's work), doubling
-// to 1 ms, so a rank that waits long leaves its core to the ranks that work
+// a waiting loop's pause: 64 yields first (a lock-step tick waits microseconds for the other rank's
+// work, and usleep(20) takes some 87 us here; a yield gives the core away only when
+// another process wants it), then sleeps from 20 us doubling to 1 ms, so a rank that waits long
+// leaves its core to the ranks that work
 struct Backoff {
+    int spins = 64;
     useconds_t us = 20;
 
     void wait() {
+        if (spins > 0) {
+            spins--;
+            ::sched_yield();
+            return;
+        }
         ::usleep(us);
         us = std::min<useconds_t>(1000, us * 2);
     }

@@ -101,4 +101,18 @@ expect "resume it with mpirun -n 3" timeout 300 mpirun --oversubscribe -n 2 "${l
 expect "a resume keeps them" "${mpi[@]}" "$hsac" train --distributed --deterministic --resume "$dir/e"
 "$hsac" train --env platform --set total_env_steps=2000 --quiet --out "$dir/s" > /dev/null 2>&1 || fail "single-process run"
 expect "single-process run's" "${mpi[@]}" "$hsac" train --distributed --resume "$dir/s"
+
+# 6. hsac bench mpi: sizes from the preset, positive times; refused outside mpirun
+timeout 120 mpirun --oversubscribe -n 2 "$hsac" bench mpi --env platform --reps 1 --count 10 --json > "$dir/bm.out" 2>&1 ||
+    fail "bench mpi exited $?: $(tail -3 "$dir/bm.out")"
+tail -1 "$dir/bm.out" | /usr/bin/python3 -c '
+import json, sys
+b = json.load(sys.stdin)
+assert b["rows"]["bytes"] == 16 + 8 * b["rows_bytes_per_transition"], b["rows"]
+assert b["credit"]["bytes"] == 24 and b["snapshot"]["bytes"] > 24, b
+for m in ("credit", "rows", "snapshot"):
+    for k in ("latency_us", "ingest_us", "post_us"):
+        assert 0 < b[m][k]["lo"] <= b[m][k]["median"] <= b[m][k]["hi"], (m, k, b[m][k])
+' || fail "bench mpi JSON: $(tail -1 "$dir/bm.out")"
+expect "run it under mpirun" "$hsac" bench mpi --env platform
 echo ok
