@@ -322,7 +322,8 @@ int cmd_train(int argc, char** argv, int first) {
                 "train --distributed: run it under mpirun with at least 2 ranks (1 learner, 1 actor)");
         actors = actors_config(args);
         if (world.rank() > 0) {
-            // the learner's configuration (a fresh run's or the resumed one's), so every rank has one
+            // the learner's configuration (a fresh run's or the resumed one's) and its --distributed
+            // settings, so every rank has the same
             const std::optional<std::string> text =
                 dist::receive_run_config(world, 3 * actors.timeout_s + 60);
             if (!text) {
@@ -330,7 +331,18 @@ int cmd_train(int argc, char** argv, int first) {
                              world.rank());
                 return 1;
             }
-            const RunConfig cfg = config_from_text(*text, "train --distributed: rank 0's configuration");
+            const char* what = "train --distributed: rank 0's configuration";
+            nlohmann::json j;
+            try {
+                j = nlohmann::json::parse(*text);
+                actors.max_lag = j.at("max_lag").get<int>();
+                actors.snapshot_every = j.at("snapshot_every").get<std::int64_t>();
+                actors.deterministic = j.at("deterministic").get<bool>();
+                actors.timeout_s = j.at("actor_timeout").get<double>();
+            } catch (const std::exception& e) {
+                throw UsageError(std::string(what) + ": " + e.what());
+            }
+            const RunConfig cfg = config_from_text(j["config"].dump(), what);
             const envs::EnvInfo& env = env_info(cfg.env);
             return dist::actor_run(
                 world, cfg.learner, cfg.trainer,
@@ -349,7 +361,12 @@ int cmd_train(int argc, char** argv, int first) {
 
     std::unique_ptr<rl::Trainer> trainer;
     if (distributed) {
-        dist::send_run_config(world, config_to_json(cfg).dump());
+        const nlohmann::json run = {{"config", config_to_json(cfg)},
+                                    {"max_lag", actors.max_lag},
+                                    {"snapshot_every", actors.snapshot_every},
+                                    {"deterministic", actors.deterministic},
+                                    {"actor_timeout", actors.timeout_s}};
+        dist::send_run_config(world, run.dump());
         const int max_steps = env_create(env_info(cfg.env), 1, 0, cfg.env_options)->max_episode_steps();
         trainer =
             trainer_create(cfg, dist::remote_actors(world, cfg.learner, cfg.trainer, max_steps, actors));

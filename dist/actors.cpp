@@ -27,7 +27,7 @@ constexpr int kTagInit = 1, kTagRows = 2, kTagCredit = 3, kTagCtrl = 4, kTagStat
 constexpr std::uint64_t kStreamActor = 21;  // beside the trainer's acting, sampling and tail streams
 
 // control bytes: learner → actor, then actor → learner
-constexpr char kGo = 'g', kResume = 'r', kStop = 's', kQuery = 'q', kAbandon = 'x';
+constexpr char kGo = 'g', kResume = 'r', kStop = 's', kQuery = 'q', kAbandon = 'x', kPark = 'p';
 constexpr char kBye = 'b', kAck = 'a', kFail = 'e';
 
 constexpr std::string_view kActorMagic = "hsac-actor-state";
@@ -107,6 +107,7 @@ public:
           peer_(std::size_t(w.size())) {
         rl::Learner probe(lcfg);  // the action layout and the actor's size, as the trainer's learner has them
         dd_ = ceil_cols(probe.layout().D);
+        choices_ = probe.layout().K;
         cd_ = ceil_cols(probe.layout().C);
         params_.resize(probe.actor_size());
         last_obs_.assign(std::size_t(N_) * std::size_t(od_), 0.0f);
@@ -118,23 +119,28 @@ public:
         // stop every actor and wait (briefly) for its goodbye, so no message is left in flight; after
         // a lost actor, the others end without MPI_Finalize too (its fence would wait for the dead)
         const char stop[2] = {kStop, lost_ ? kAbandon : kStop};
+        const auto stays = [](const Peer& p) { return p.alive || p.parked; };
         for (int r = 1; r < w_.size(); r++)
-            if (peer_[std::size_t(r)].alive) w_.send_bytes(r, kTagCtrl, stop, 2);
+            if (stays(peer_[std::size_t(r)])) w_.send_bytes(r, kTagCtrl, stop, 2);
         std::vector<char> b;
+        const auto drain = [&](int r) {
+            while (w_.poll_bytes(r, kTagRows, b) || w_.poll_bytes(r, kTagBeat, b) ||
+                   w_.poll_bytes(r, kTagState, b)) {
+            }
+        };
         for (int r = 1; r < w_.size(); r++) {
-            if (!peer_[std::size_t(r)].alive) continue;
-            // the rows of ticks it ran ahead, until its goodbye, then those posted before it
+            if (!stays(peer_[std::size_t(r)])) continue;
+            // the rows of ticks it ran ahead (and a state it posted), until its goodbye, then those
+            // posted before it
             const double t0 = now_s();
             bool bye = false;
             while (!bye && now_s() - t0 < 5) {
-                while (w_.poll_bytes(r, kTagRows, b) || w_.poll_bytes(r, kTagBeat, b)) {
-                }
+                drain(r);
                 bye = w_.poll_bytes(r, kTagCtrl, b) && !b.empty() && b[0] == kBye;
                 w_.progress();
                 ::usleep(200);
             }
-            while (w_.poll_bytes(r, kTagRows, b) || w_.poll_bytes(r, kTagBeat, b)) {
-            }
+            drain(r);
         }
     }
 
@@ -170,6 +176,9 @@ public:
 
     void act_and_step(std::int64_t tick, bool warmup, const rl::PolicySnapshot& snap,
                       const rl::ActingIO& io) override {
+        if (tick != last_tick_ + 1)
+            throw run::InputError("checkpoint: the trainer is at tick " + std::to_string(tick) +
+                                  ", its distributed actors' state after tick " + std::to_string(last_tick_));
         start();
         credit(warmup, snap);
         drain_beats();
@@ -210,9 +219,10 @@ private:
     struct Peer {
         bool alive = true;
         EnvShare share;
-        std::int64_t next = 0;                // the actor's next tick to consume
-        std::int64_t credited = -1;           // the tick its last credit acknowledged
-        std::uint64_t sent_version = 0;       // the update count of the parameters it was last sent
+        std::int64_t next = 0;           // the actor's next tick to consume
+        bool parked = false;             // lost before the checkpoint a run resumed from: idle until the end
+        std::int64_t credited = -1;      // the tick its last credit acknowledged
+        std::uint64_t sent_version = 0;  // the update count of the parameters it was last sent
         std::deque<std::vector<char>> inbox;  // its rows moved out of MPI by a state query
         double heard = 0;                     // when its rows or heartbeat last came (arrival order)
     };
@@ -385,11 +395,35 @@ private:
 
     std::string gather_state();
 
+    // a held rows message's content: discrete actions within the layout, finite numbers, flags 0 or 1
+    bool rows_valid(const std::string& m, int n) const {
+        const std::size_t N = std::size_t(n), dd = std::size_t(dd_), cd = std::size_t(cd_),
+                          od = std::size_t(od_);
+        std::size_t at = sizeof(RowsHead);
+        std::vector<std::int32_t> ad(N * dd);
+        std::memcpy(ad.data(), m.data() + at, ad.size() * sizeof(std::int32_t));
+        at += ad.size() * sizeof(std::int32_t);
+        for (std::size_t i = 0; i < N; i++)
+            for (std::size_t k = 0; k < dd; k++) {
+                const std::int32_t a = ad[i * dd + k], K = choices_.empty() ? 1 : choices_[k];
+                if (a < 0 || a >= K) return false;
+            }
+        std::vector<float> f(N * (cd + 2 + 2 * od + 1));
+        std::memcpy(f.data(), m.data() + at, f.size() * sizeof(float));
+        at += f.size() * sizeof(float);
+        for (float v : f)
+            if (!std::isfinite(v)) return false;
+        for (std::size_t k = at; k < m.size(); k++)
+            if (static_cast<unsigned char>(m[k]) > 1) return false;
+        return true;
+    }
+
     const World& w_;
     ActorsConfig c_;
     int N_, od_, max_steps_, dd_ = 1, cd_ = 1;
     std::vector<Peer> peer_;
     std::vector<float> params_, last_obs_;
+    std::vector<int> choices_;  // K_i of each discrete component
     std::uint64_t have_ = 0, tag_now_ = 0;
     std::int64_t last_tick_ = -1;
     bool started_ = false, lost_ = false;
@@ -406,11 +440,16 @@ std::string RemoteActors::gather_state() {
     // the tick after the last one the credits sent so far let an actor compute
     const std::int64_t target =
         c_.deterministic ? std::max<std::int64_t>(last_tick_, 0) + c_.max_lag + 1 : -1;
-    std::vector<char> q(1 + sizeof target);
+    // and the credit it must have read first (MPI keeps no order between the credit and query tags)
+    std::vector<char> q(1 + 2 * sizeof target);
     q[0] = kQuery;
     std::memcpy(q.data() + 1, &target, sizeof target);
-    for (int r = 1; r < w_.size(); r++)
-        if (peer_[std::size_t(r)].alive) w_.send_bytes(r, kTagCtrl, q.data(), q.size());
+    for (int r = 1; r < w_.size(); r++) {
+        const Peer& p = peer_[std::size_t(r)];
+        if (!p.alive) continue;
+        std::memcpy(q.data() + 1 + sizeof target, &p.credited, sizeof p.credited);
+        w_.send_bytes(r, kTagCtrl, q.data(), q.size());
+    }
     std::vector<std::string> state(std::size_t(w_.size()));
     std::vector<char> b;
     for (int r = 1; r < w_.size(); r++) {
@@ -488,8 +527,12 @@ void RemoteActors::load_state(const std::string& blob) {
     lg.lag_max = rd.get<std::int64_t>();
     std::vector<float> obs(last_obs_.size());
     rd.get_array(obs.data(), obs.size(), "observations");
-    if (last_tick < -1 || lg.batches < 0 || !(lg.lag_sum >= 0) || lg.lag_max < 0)
-        throw std::runtime_error("checkpoint (distributed actors): a counter is negative");
+    if (last_tick < -1 || last_tick > (std::int64_t(1) << 62) || lg.batches < 0 || !(lg.lag_sum >= 0) ||
+        !std::isfinite(lg.lag_sum) || lg.lag_max < 0)
+        throw std::runtime_error("checkpoint (distributed actors): a counter is out of range");
+    for (float v : obs)
+        if (!std::isfinite(v))
+            throw std::runtime_error("checkpoint (distributed actors): an observation is not finite");
     std::vector<Peer> peers(peer_.size());
     peers[0].alive = false;
     std::vector<std::string> state(peer_.size());
@@ -502,6 +545,9 @@ void RemoteActors::load_state(const std::string& blob) {
             throw std::runtime_error("checkpoint (distributed actors): a live flag is " +
                                      std::to_string(alive));
         p.alive = alive == 1;
+        // an actor this run already lost (no first observations) cannot take its state
+        if (p.alive && !peer_[std::size_t(r)].alive)
+            throw std::runtime_error("checkpoint: actor rank " + std::to_string(r) + " of this run is lost");
         p.next = rd.get<std::int64_t>();
         p.credited = rd.get<std::int64_t>();
         p.sent_version = rd.get<std::uint64_t>();
@@ -512,14 +558,22 @@ void RemoteActors::load_state(const std::string& blob) {
             (p.alive && state[std::size_t(r)].empty()))
             throw std::runtime_error("checkpoint (distributed actors): rank " + std::to_string(r) +
                                      "'s tick, rows or state is out of range");
+        // deterministic mode: every live actor was read every tick, credited up to the tick before,
+        // and queried after its tick last_tick + K
+        if (c_.deterministic && p.alive && last_tick >= 0 &&
+            (p.next != last_tick + 1 || p.credited != last_tick - 1 || held != std::uint64_t(c_.max_lag)))
+            throw std::runtime_error("checkpoint (distributed actors): rank " + std::to_string(r) +
+                                     "'s ticks are not a deterministic run's");
         const std::size_t want = rows_bytes(std::size_t(p.share.count), od, dd, cd);
         for (std::uint64_t k = 0; k < held; k++) {
             const std::string m = rd.get_string();
             RowsHead h{};
             if (m.size() == want) std::memcpy(&h, m.data(), sizeof h);
-            if (m.size() != want || h.tick != p.next + std::int64_t(k))
-                throw std::runtime_error("checkpoint (distributed actors): rank " + std::to_string(r) +
-                                         "'s held rows are not its next ticks");
+            if (m.size() != want || h.tick != p.next + std::int64_t(k) || !rows_valid(m, p.share.count))
+                throw std::runtime_error(
+                    "checkpoint (distributed actors): rank " + std::to_string(r) +
+                    "'s held rows are not its next ticks, or hold an action, number or flag "
+                    "out of range");
             p.inbox.emplace_back(m.begin(), m.end());
         }
     }
@@ -528,7 +582,10 @@ void RemoteActors::load_state(const std::string& blob) {
     std::vector<char> msg;
     for (int r = 1; r < w_.size(); r++) {
         if (!peers[std::size_t(r)].alive) {
-            w_.send_bytes(r, kTagCtrl, &kStop, 1);  // lost in the original run: its rows stay idle
+            // lost in the original run: its rows stay idle, and the rank waits for the end with the others
+            // (ended apart, its MPI_Finalize would wait for them, or mpirun would end the job)
+            peers[std::size_t(r)].parked = true;
+            w_.send_bytes(r, kTagCtrl, &kPark, 1);
             continue;
         }
         msg.assign(1, kResume);
@@ -613,6 +670,21 @@ private:
     }
 
     void bye() const { w_.send_bytes(0, kTagCtrl, &kBye, 1); }
+
+    // a rank the resumed run has no place for: waits for the learner's stop (no time limit: it is
+    // the learner's to end it, and mpirun ends it if the learner dies)
+    int park() const {
+        std::vector<char> b;
+        Backoff nap;
+        for (;;) {
+            if (w_.poll_bytes(0, kTagCtrl, b) && !b.empty() && b[0] == kStop) {
+                if (b.size() > 1 && b[1] == kAbandon) w_.abandon();
+                bye();
+                return 0;
+            }
+            nap.wait();
+        }
+    }
 
     // while waiting: a heartbeat a second, so a learner that reads in arrival order knows it lives
     void beat() {
@@ -751,19 +823,25 @@ std::string Actor::load(const std::string& blob) {
             k.apply_at = rd.get<std::int64_t>();
             const auto kw = rd.get<std::uint8_t>(), kp = rd.get<std::uint8_t>();
             k.version = rd.get<std::int64_t>();
-            if (kw > 1 || kp > 1 || k.apply_at <= tau - 1 || k.version < 0)
+            // held credits apply in order, each at a tick from tau to the newest credit's tick + K + 1
+            const std::int64_t first = pending.empty() ? tau : pending.back().apply_at;
+            if (kw > 1 || kp > 1 || k.apply_at < first || k.apply_at > have + c_.max_lag + 1 || k.version < 0)
                 return "a held credit is out of range";
             k.warm = kw == 1;
             k.has_params = kp == 1;
             if (k.has_params) {
                 k.params.resize(params.size());
                 rd.get_array(k.params.data(), k.params.size(), "credit parameters");
+                for (float v : k.params)
+                    if (!std::isfinite(v)) return "a held credit's parameter is not finite";
             }
             pending.push_back(std::move(k));
         }
         rd.expect_end();
         for (float v : obs)
             if (!std::isfinite(v)) return "an observation is not finite";
+        for (float v : params)
+            if (!std::isfinite(v)) return "a policy parameter is not finite";
         env_->load_state(env);  // checks its own blob; the last thing that can fail
         tau_ = tau, have_ = have, version_ = version, warm_ = warm == 1;
         act_.params = std::move(params);
@@ -791,6 +869,7 @@ int Actor::run() {
                 return 0;
             }
             if (b[0] == kGo) go = true;
+            if (b[0] == kPark) return park();
             if (b[0] == kResume) {
                 const std::string err = load(std::string(b.begin() + 1, b.end()));
                 std::vector<char> reply(1, err.empty() ? kAck : kFail);
@@ -803,26 +882,29 @@ int Actor::run() {
         if (silent()) return 1;
         nap.wait();
     }
-    std::int64_t save_at = -2;  // a state query's tick (−1: now; −2: none)
+    std::int64_t save_at = -2, save_credit = -1;  // a state query's tick (−1: now; −2: none), its credit
     nap = Backoff{};
     for (;;) {
         if (w_.poll_bytes(0, kTagCtrl, b) && !b.empty()) {
             heard_ = now_s();
             if (b[0] == kStop) {
                 if (b.size() > 1 && b[1] == kAbandon) w_.abandon();
+                read_credits(b);  // none left in flight, so the learner's posted sends complete
                 bye();
                 return 0;
             }
-            if (b[0] == kQuery && b.size() == 1 + sizeof save_at)
+            if (b[0] == kQuery && b.size() == 1 + 2 * sizeof save_at) {
                 std::memcpy(&save_at, b.data() + 1, sizeof save_at);
+                std::memcpy(&save_credit, b.data() + 1 + sizeof save_at, sizeof save_credit);
+            }
         }
         read_credits(b);
-        if (save_at != -2 && tau_ >= save_at) {
+        if (save_at != -2 && tau_ >= save_at && have_ >= save_credit) {
             const std::string s = save();
             std::vector<char> m(sizeof tau_);
             std::memcpy(m.data(), &tau_, sizeof tau_);
             m.insert(m.end(), s.begin(), s.end());
-            w_.send_bytes(0, kTagState, m.data(), m.size());
+            w_.post_bytes(0, kTagState, std::move(m));  // posted: a learner that gave up never blocks it
             save_at = -2;
         }
         if (have_ < tau_ - c_.max_lag - 1) {

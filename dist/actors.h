@@ -36,13 +36,14 @@
 // - Checkpoints: the learner's env state (rl::kEnvStateRemoteMagic) holds each actor's state — its
 //   envs, acting stream, policy copy, tick and the credits it holds — taken on a query after its
 //   tick t + K (t: the learner's last tick; deterministic mode, so the blob is the same at any
-//   timing) or at once (otherwise), and the rows it posted up to then, which a resumed learner
-//   consumes first. `mpirun -n R hsac train --distributed --resume DIR` (same R, K, M and mode)
-//   sends each actor its state back: a deterministic run resumed is the uninterrupted run's bits.
-//   An actor lost before the checkpoint stays lost. hsac eval and export read such checkpoints
-//   with envs of their own.
-// - Startup: the actors take the run's configuration from rank 0 (send_run_config), send their
-//   first observations, and wait for a go (a fresh run's first tick) or their saved state.
+//   timing; t ≥ 0: checkpoints follow ticks) or at once (otherwise), and the rows it posted up to
+//   then, which a resumed learner consumes first. `mpirun -n R hsac train --distributed --resume DIR` (same
+//   R, K, M and mode) sends each actor its state back: a deterministic run resumed is the uninterrupted run's
+//   bits. An actor lost before the checkpoint stays lost (its rank idles until the end). hsac eval and export
+//   read such checkpoints with envs of their own.
+// - Startup: the actors take the run's configuration and the --distributed settings from rank 0
+//   (send_run_config), send their first observations, and wait for a go (a fresh run's first
+//   tick), their saved state, or a park (lost before the checkpoint).
 #pragma once
 
 #include <cstdint>
@@ -88,8 +89,8 @@ int actor_run(const World& w, const rl::LearnerConfig& lcfg, const rl::TrainerCo
 std::size_t actor_rows_bytes(const rl::LearnerConfig& lcfg, int n);
 std::size_t actor_credit_bytes(const rl::LearnerConfig& lcfg, bool with_params);
 
-// rank 0: the run's configuration (config.json's text) to every actor; actors: it, or nothing after
-// timeout_s
+// rank 0: the run's configuration (apps/: config.json's object and the --distributed settings, as
+// JSON text) to every actor; actors: it, or nothing after timeout_s
 void send_run_config(const World& w, const std::string& text);
 std::optional<std::string> receive_run_config(const World& w, double timeout_s);
 

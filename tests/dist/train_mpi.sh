@@ -4,8 +4,9 @@
 # in metrics.csv; hsac eval of the run's checkpoint reproduces its number; a deterministic run
 # stopped and resumed (--max-lag 2, so rows in flight travel in the checkpoint) ends with the
 # uninterrupted run's bits and metrics; the arrival-order mode finishes, and resumes; a killed
-# actor rank is dropped and the run finishes on the other (both modes); wrong launches and wrong
-# resumes are refused (exit 2).
+# actor rank is dropped and the run finishes on the other (both modes), and that run resumes with
+# the lost rank idle; hsac bench mpi reports sane numbers; wrong launches and wrong resumes are
+# refused (exit 2).
 # Usage: train_mpi.sh path/to/hsac
 set -uo pipefail
 hsac=$1
@@ -80,6 +81,11 @@ kill_actor() {
 }
 kill_actor k "${train[@]}"
 kill_actor k2 "${fast[@]}"
+# the run that lost rank 2, resumed with a larger budget: rank 2 idles (parked), rank 1 steps on
+"${mpi[@]}" "$hsac" train --distributed --deterministic --resume "$dir/k" --set total_env_steps=24000 --quiet --json \
+    > "$dir/kr.out" 2> "$dir/kr.err" || fail "resume of the run that lost an actor exited $?: $(grep -v PMIX "$dir/kr.err" | tail -3)"
+[ "$(last_json "$dir/kr.out" env_steps)" -ge 24000 ] || fail "the resumed run that lost an actor stopped early"
+[ "$(tail -1 "$dir/k/metrics.csv" | cut -d, -f28)" = 1 ] || fail "the resumed run does not count one live actor"
 
 # 5. refusals
 expect() {
