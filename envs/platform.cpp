@@ -254,7 +254,7 @@ constexpr EnvPreset kPlatformPresets[] = {
      "redrawn after 5000, 10,000 and 15,000 updates (docs/RESULTS.md)",
      "gamma=0.9 buffer=10000 batch=128 actor_hidden=128 critic_hidden=128 lr_actor=0.001 lr_critic=0.001 "
      "lr_alpha=0.001 tau=0.01 num_envs=8 total_env_steps=20000 warmup_steps=2000 learning_starts=1000 "
-     "eval_every=1000 eval_episodes=100 final_eval_episodes=1000 target_entropy_d_eps=0.3 nstep=3 "
+     "eval_every=2500 eval_episodes=100 final_eval_episodes=1000 target_entropy_d_eps=0.3 nstep=3 "
      "mc_beta=0.2 return_entropy=collect reset_every=5000 reset_layers=2 reset_count=3"},
     {"paper", "MP-DQN-matched: 2x256 networks, one env, 200,000 env steps",
      "gamma=0.9 buffer=10000 batch=128 actor_hidden=256,256 critic_hidden=256,256 num_envs=1 "
