@@ -325,7 +325,8 @@ void Trainer::commit(const TrainerHooks& hooks) {
                           evaluation_seed(tcfg_.seed, count_.env_steps));
         time_.eval_s += now_s() - te;
         m.eval_s = time_.eval_s;
-        collapse_monitor_take(m.action_freq, m.head_log_std, monitor_, learner_->layout());
+        // remote actors choose their actions where this monitor cannot see them: no cells, not zeros
+        if (!env_->acts()) collapse_monitor_take(m.action_freq, m.head_log_std, monitor_, learner_->layout());
         m.remote_acting = env_->take_acting_lag(&m.acting);
         last_metrics_ = m;
         if (hooks.on_eval) hooks.on_eval(m);

@@ -11,7 +11,8 @@
 //   critic_loss, actor_loss, q_mean, env_steps_per_s, updates_per_s,
 //   freq_<k>              the share of training actions that chose discrete action k; with several
 //                         discrete components freq_<i>_<k>, component-major
-//   log_std_<h>           mean bounded log-std of continuous head h
+//   log_std_<h>           mean bounded log-std of continuous head h (freq_ and log_std_ are empty in
+//                         a distributed run: the actors choose the actions)
 //   total_env_steps, total_episodes   the budgets the row was trained under (a resume may raise them)
 //   actors_live, actor_lag_mean, actor_lag_max   only in a distributed run (hsac train --distributed):
 //                         the actor ranks still in the run, and how stale the policy copies they
