@@ -12,11 +12,8 @@
 namespace hsac::apps {
 
 std::unique_ptr<rl::Trainer> trainer_create(const RunConfig& cfg) {
-    const envs::EnvInfo& env = env_info(cfg.env);
-    const std::vector<double> options = cfg.env_options;
-    return std::make_unique<rl::Trainer>(
-        cfg.learner, cfg.trainer, env_create(env, cfg.trainer.num_envs, cfg.seed, options),
-        [&env, options](std::uint64_t seed, int n) { return env_create(env, n, seed, options); });
+    return trainer_create(cfg,
+                          env_create(env_info(cfg.env), cfg.trainer.num_envs, cfg.seed, cfg.env_options));
 }
 
 std::unique_ptr<rl::Trainer> trainer_create(const RunConfig& cfg, std::unique_ptr<rl::BatchEnv> train_env) {

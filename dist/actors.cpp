@@ -12,6 +12,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "nn/action_space.h"
 #include "nn/blob.h"
 #include "rl/acting.h"
 #include "rl/learner.h"
@@ -669,19 +670,22 @@ private:
         return true;
     }
 
-    void bye() const { w_.send_bytes(0, kTagCtrl, &kBye, 1); }
+    // the learner's stop b: without MPI_Finalize when it says so (a rank was lost), after the
+    // credits in flight (so the learner's posted sends complete), then the goodbye
+    int stop(std::vector<char>& b) {
+        if (b.size() > 1 && b[1] == kAbandon) w_.abandon();
+        read_credits(b);
+        w_.send_bytes(0, kTagCtrl, &kBye, 1);
+        return 0;
+    }
 
     // a rank the resumed run has no place for: waits for the learner's stop (no time limit: it is
     // the learner's to end it, and mpirun ends it if the learner dies)
-    int park() const {
+    int park() {
         std::vector<char> b;
         Backoff nap;
         for (;;) {
-            if (w_.poll_bytes(0, kTagCtrl, b) && !b.empty() && b[0] == kStop) {
-                if (b.size() > 1 && b[1] == kAbandon) w_.abandon();
-                bye();
-                return 0;
-            }
+            if (w_.poll_bytes(0, kTagCtrl, b) && !b.empty() && b[0] == kStop) return stop(b);
             nap.wait();
         }
     }
@@ -863,11 +867,7 @@ int Actor::run() {
     for (bool go = false; !go;) {
         if (w_.poll_bytes(0, kTagCtrl, b) && !b.empty()) {
             heard_ = now_s();
-            if (b[0] == kStop) {
-                if (b.size() > 1 && b[1] == kAbandon) w_.abandon();
-                bye();
-                return 0;
-            }
+            if (b[0] == kStop) return stop(b);
             if (b[0] == kGo) go = true;
             if (b[0] == kPark) return park();
             if (b[0] == kResume) {
@@ -887,12 +887,7 @@ int Actor::run() {
     for (;;) {
         if (w_.poll_bytes(0, kTagCtrl, b) && !b.empty()) {
             heard_ = now_s();
-            if (b[0] == kStop) {
-                if (b.size() > 1 && b[1] == kAbandon) w_.abandon();
-                read_credits(b);  // none left in flight, so the learner's posted sends complete
-                bye();
-                return 0;
-            }
+            if (b[0] == kStop) return stop(b);
             if (b[0] == kQuery && b.size() == 1 + 2 * sizeof save_at) {
                 std::memcpy(&save_at, b.data() + 1, sizeof save_at);
                 std::memcpy(&save_credit, b.data() + 1 + sizeof save_at, sizeof save_credit);
@@ -952,9 +947,9 @@ int actor_run(const World& w, const rl::LearnerConfig& lcfg, const rl::TrainerCo
 }
 
 std::size_t actor_rows_bytes(const rl::LearnerConfig& lcfg, int n) {
-    rl::Learner probe(lcfg);
-    return rows_bytes(std::size_t(n), std::size_t(lcfg.obs_dim), std::size_t(ceil_cols(probe.layout().D)),
-                      std::size_t(ceil_cols(probe.layout().C)));
+    const nn::ActionLayout lay = nn::action_layout(lcfg.space);
+    return rows_bytes(std::size_t(n), std::size_t(lcfg.obs_dim), std::size_t(ceil_cols(lay.D)),
+                      std::size_t(ceil_cols(lay.C)));
 }
 
 std::size_t actor_credit_bytes(const rl::LearnerConfig& lcfg, bool with_params) {

@@ -67,10 +67,9 @@ World::World() : host_(host_name()) {
 }
 
 World::~World() {
-    if (!initialised_) return;
-    if (finalize_)
-        for (auto& p : posted_) MPI_Wait(&p->req, MPI_STATUS_IGNORE);
-    if (finalize_) MPI_Finalize();
+    if (!initialised_ || !finalize_) return;
+    for (auto& p : posted_) MPI_Wait(&p->req, MPI_STATUS_IGNORE);
+    MPI_Finalize();
 }
 
 void World::post_bytes(int to, int tag, std::vector<char> data) const {

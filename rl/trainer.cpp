@@ -713,13 +713,13 @@ void Trainer::load_state(const std::string& blob) {
     try {
         // a distributed run's envs: restored only into a batch of remote actors; a trainer with envs
         // of its own (hsac eval, export) keeps its fresh ones
-        env_restored_ = estate != kEnvStateAbsent && (env_->acts() || !is_remote_env_state(estate));
-        if (env_->acts() && estate == kEnvStateAbsent)
-            throw std::runtime_error(
-                "checkpoint: it holds no actor envs (written before distributed runs "
-                "could resume); hsac eval and hsac export read it");
         if (env_->acts() && !is_remote_env_state(estate))
-            throw std::runtime_error("checkpoint: it is a single-process run's, not a distributed run's");
+            throw std::runtime_error(
+                estate == kEnvStateAbsent
+                    ? "checkpoint: it holds no actor envs (written before distributed "
+                      "runs could resume); hsac eval and hsac export read it"
+                    : "checkpoint: it is a single-process run's, not a distributed run's");
+        env_restored_ = env_->acts() || !remote;
         if (env_restored_) env_->load_state(estate);
     } catch (...) {
         learner_->load_state(before);

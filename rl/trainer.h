@@ -186,8 +186,9 @@ public:
     // a budget is met: the run is over (its final evaluation is done)
     bool finished() const;
 
-    // false after load_state of a checkpoint without env state (kEnvStateAbsent: a distributed
-    // run's): the learner, replay and counters are back, the envs are fresh ones
+    // false after load_state of a distributed run's checkpoint (kEnvStateAbsent or
+    // kEnvStateRemoteMagic) into envs of this process's own: the learner, replay and counters are
+    // back, the envs are fresh ones
     bool env_state_restored() const { return env_restored_; }
 
 private:
