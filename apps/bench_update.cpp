@@ -35,7 +35,7 @@ double mlp_flops(const nn::Mlp& net, double rows, bool fwd, bool bwd, bool first
     return f;
 }
 
-// flops of a critic twin at the policy's samples, on every pass of b states: the forward, and the
+// flops of one critic at the policy's samples, on every pass of b states: the forward, and the
 // input gradients at the action columns (the actor step's backward: no weight gradients, and layer
 // 0's dx only for the A action inputs). A multi-pass critic computes layer 0's observation part
 // once per state where the kernels split it exactly (nn/critic.h; the learner's weights are packed).
@@ -58,14 +58,15 @@ double learner_update_flops(const rl::Learner& L, int B) {
     const nn::Mlp& q = cr.q[0];
     const double b = B;
     double f = 0;
-    // critic step: actor at s', both target twins on every pass, both online twins fwd + bwd
+    // critic step: actor at s', the target subset on every pass, every online critic fwd + bwd
+    const double n = double(cr.q.size()), m = std::min(n, double(L.config().critic_subset));
     f += mlp_flops(pol, b, true, false, false);
-    f += 2 * critic_samples_flops(cr, b, false);
-    f += 2 * mlp_flops(q, b, true, true, false);
-    // actor step: actor fwd + bwd; both twins fwd and input gradients on every pass (the critics
+    f += m * critic_samples_flops(cr, b, false);
+    f += n * mlp_flops(q, b, true, true, false);
+    // actor step: actor fwd + bwd; every critic fwd and input gradients on every pass (the critics
     // are held fixed: no weight gradients are formed)
     f += mlp_flops(pol, b, true, true, false);
-    f += 2 * critic_samples_flops(cr, b, true);
+    f += n * critic_samples_flops(cr, b, true);
     return f;
 }
 

@@ -130,6 +130,9 @@ void resolve_config(run::SweepSpec& spec, const Args& args) {
                      {"protocol", spec.protocol}, {"protocol_sets", protocol_sets},
                      {"sets", user_sets},         {"config", config_to_json(cfg)}};
     spec.settings["config"].erase("seed");
+    RunConfig plain;
+    plain.env = cfg.env;
+    spec.config_defaults = config_to_json(plain);
 }
 
 // the sweep from its flags (UsageError for anything wrong), and the seeds it trains

@@ -261,7 +261,7 @@ int sweep_work(const run::SweepSpec& spec, const World& w, double rank_timeout_s
     if (!go || go->value("type", "") != "go") return 2;  // rank 0 reported why
     Json hello = {{"type", "hello"}, {"jobs", spec.jobs}, {"host", w.host()}, {"ok", true}};
     try {
-        run::sweep_config_check(spec.dir + "/sweep_config.json", spec.settings);
+        run::sweep_config_check(spec.dir + "/sweep_config.json", spec.settings, spec.config_defaults);
     } catch (const std::exception& e) {
         hello["ok"] = false;
         hello["error"] = e.what();

@@ -85,6 +85,9 @@ Critic critic_layout(ParamLayout& layout, const CriticSpec& spec, const ActionSp
                                         " outputs; use factored heads");
         cr.n_out = static_cast<int>(prod);
     }
+    if (spec.ensemble < 1 || spec.ensemble > kMaxCritics)
+        throw std::invalid_argument("critic: the ensemble needs 1 to " + std::to_string(kMaxCritics) +
+                                    " critics, got " + std::to_string(spec.ensemble));
     cr.passes = spec.multipass ? L.Kc : 1;
     cr.sel = spec.multipass ? L.Kc : cr.n_out;
     cr.in = spec.obs + L.critic_cont;
@@ -98,16 +101,18 @@ Critic critic_layout(ParamLayout& layout, const CriticSpec& spec, const ActionSp
     ms.out_gain = 1.0f;
     ms.layer_norm = spec.layer_norm;
     cr.begin = layout.size;
-    cr.q[0] = mlp_layout(layout, ms);
-    cr.q[1] = mlp_layout(layout, ms);
+    for (int i = 0; i < spec.ensemble; i++) cr.q.push_back(mlp_layout(layout, ms));
     cr.end = layout.size;
     return cr;
 }
 
 template <class T>
 void critic_init(T* params, const Critic& cr, std::uint64_t seed) {
-    mlp_init(params, cr.q[0], seed * 2 + 1);
-    mlp_init(params, cr.q[1], seed * 2 + 2);
+    // the twins' streams for members 0 and 1; the others from a mix of (seed, member), which no
+    // member of a neighbouring seed shares
+    for (std::size_t i = 0; i < cr.q.size(); i++)
+        mlp_init(params, cr.q[i],
+                 i < 2 ? seed * 2 + 1 + i : (seed ^ 0xC2B2AE3D27D4EB4Full) * 0x9E3779B97F4A7C15ull + i);
 }
 
 int critic_joint_index(const Critic& cr, const std::int32_t* a) {
@@ -121,14 +126,15 @@ CriticCache<T> critic_cache_create(const Critic& cr, int max_batch) {
     CriticCache<T> c;
     c.max_batch = max_batch;
     const int rows = max_batch * cr.passes;
-    c.mlp[0] = mlp_cache_create<T>(cr.q[0], rows);
-    c.mlp[1] = mlp_cache_create<T>(cr.q[1], rows);
+    const std::size_t n = cr.q.size();
+    for (const Mlp& net : cr.q) c.mlp.push_back(mlp_cache_create<T>(net, rows));
+    c.q.assign(n, nullptr);
+    c.qsel.assign(n, nullptr);
     auto carve = [&](Workspace<T>& ws) {
         c.in = workspace_alloc(ws, std::size_t(rows) * cr.in);
         c.din = workspace_alloc(ws, std::size_t(rows) * cr.in);
         c.dq = workspace_alloc(ws, std::size_t(rows) * cr.n_out);
-        c.qsel[0] = workspace_alloc(ws, std::size_t(max_batch) * cr.sel);
-        c.qsel[1] = workspace_alloc(ws, std::size_t(max_batch) * cr.sel);
+        for (std::size_t i = 0; i < n; i++) c.qsel[i] = workspace_alloc(ws, std::size_t(max_batch) * cr.sel);
         const int H = cr.q[0].dims[1];
         c.base = workspace_alloc(ws, std::size_t(max_batch) * H);
         c.wt = workspace_alloc(ws, std::size_t(std::max(cr.lay.critic_cont, 1)) * H);
@@ -155,9 +161,9 @@ void critic_forward(CriticCache<T>& c, const T* obs, const T* ac, const std::int
                 if (h.copy < 0 && h.action >= 0 && h.action != pass[r])
                     for (int d = 0; d < h.dims; d++) row[O + h.slot + d] = T(0);
     }
-    for (int i = 0; i < 2; i++)
+    for (std::size_t i = 0; i < cr.q.size(); i++)
         c.q[i] = mlp_forward(c.mlp[i], c.in, params, cr.q[i], B,
-                             packed ? packed + std::size_t(i) * mlp_packed_size(cr.q[0]) : nullptr);
+                             packed ? packed + i * mlp_packed_size(cr.q[0]) : nullptr);
     c.rows = B;
     c.B = B;
     c.actions = false;
@@ -165,23 +171,26 @@ void critic_forward(CriticCache<T>& c, const T* obs, const T* ac, const std::int
 }
 
 std::size_t critic_packed_size(const Critic& cr) {
-    return 2 * mlp_packed_size(cr.q[0]);
+    return cr.q.size() * mlp_packed_size(cr.q[0]);
 }
 
 template <class T>
 void critic_pack(T* packed, const T* params, const Critic& cr) {
-    for (int i = 0; i < 2; i++) mlp_pack(packed + std::size_t(i) * mlp_packed_size(cr.q[0]), params, cr.q[i]);
+    for (std::size_t i = 0; i < cr.q.size(); i++)
+        mlp_pack(packed + i * mlp_packed_size(cr.q[0]), params, cr.q[i]);
 }
 
 template <class T>
-void critic_backward(T* grads, T* dac, CriticCache<T>& c, const T* dq1, const T* dq2, const T* params,
+void critic_backward(T* grads, T* dac, CriticCache<T>& c, std::span<const T* const> dq, const T* params,
                      const Critic& cr) {
+    if (dq.size() != cr.q.size())
+        throw std::invalid_argument("critic_backward: " + std::to_string(dq.size()) + " upstreams for " +
+                                    std::to_string(cr.q.size()) + " critics");
     const ActionLayout& L = cr.lay;
     const int B = c.rows, O = cr.spec.obs, A = L.critic_cont;
     const bool want_dx = dac && A > 0;
     if (want_dx) zero(c.din, std::size_t(B) * cr.in);
-    const T* dq[2] = {dq1, dq2};
-    for (int i = 0; i < 2; i++)
+    for (std::size_t i = 0; i < cr.q.size(); i++)
         if (dq[i])
             mlp_backward(want_dx ? c.din : nullptr, grads, c.mlp[i], dq[i], c.in, params, cr.q[i], B, O);
     if (!want_dx) return;
@@ -199,7 +208,7 @@ void critic_backward(T* grads, T* dac, CriticCache<T>& c, const T* dq1, const T*
 
 template <class T>
 void critic_forward_actions(CriticCache<T>& c, const T* obs, const T* sample, const T* params,
-                            const Critic& cr, int B, const T* packed) {
+                            const Critic& cr, int B, const T* packed, std::span<const int> which) {
     const ActionLayout& L = cr.lay;
     const int O = cr.spec.obs, P = cr.passes;
     const bool mp = cr.spec.multipass;
@@ -216,8 +225,10 @@ void critic_forward_actions(CriticCache<T>& c, const T* obs, const T* sample, co
     }
     const int rows = B * P;
     const bool share = critic_shares_observation(cr, B, packed != nullptr);
-    for (int i = 0; i < 2; i++) {
-        const T* pk = packed ? packed + std::size_t(i) * mlp_packed_size(cr.q[0]) : nullptr;
+    const int n = which.empty() ? int(cr.q.size()) : int(which.size());
+    for (int j = 0; j < n; j++) {
+        const std::size_t i = which.empty() ? std::size_t(j) : std::size_t(which[std::size_t(j)]);
+        const T* pk = packed ? packed + i * mlp_packed_size(cr.q[0]) : nullptr;
         if (share) {
             forward_shared_layer0(c, obs, params, cr, cr.q[i], c.mlp[i], B, pk);
             c.q[i] = mlp_forward_rest(c.mlp[i], params, cr.q[i], rows, pk);
@@ -235,15 +246,17 @@ void critic_forward_actions(CriticCache<T>& c, const T* obs, const T* sample, co
 }
 
 template <class T>
-void critic_backward_actions(T* dsample, T* grads, CriticCache<T>& c, const T* dqsel1, const T* dqsel2,
+void critic_backward_actions(T* dsample, T* grads, CriticCache<T>& c, std::span<const T* const> dsel,
                              const T* params, const Critic& cr) {
+    if (dsel.size() != cr.q.size())
+        throw std::invalid_argument("critic_backward_actions: " + std::to_string(dsel.size()) +
+                                    " upstreams for " + std::to_string(cr.q.size()) + " critics");
     const ActionLayout& L = cr.lay;
     const int B = c.B, P = cr.passes, rows = c.rows, O = cr.spec.obs;
     const bool mp = cr.spec.multipass;
     const bool want_dx = dsample && L.C > 0;
     if (want_dx) zero(c.din, std::size_t(rows) * cr.in);
-    const T* dsel[2] = {dqsel1, dqsel2};
-    for (int i = 0; i < 2; i++) {
+    for (std::size_t i = 0; i < cr.q.size(); i++) {
         if (!dsel[i]) continue;
         const T* dq = dsel[i];
         if (mp) {
@@ -277,17 +290,18 @@ template void critic_forward<double>(CriticCache<double>&, const double*, const 
                                      const double*, const Critic&, int, const double*);
 template void critic_pack<float>(float*, const float*, const Critic&);
 template void critic_pack<double>(double*, const double*, const Critic&);
-template void critic_backward<float>(float*, float*, CriticCache<float>&, const float*, const float*,
+template void critic_backward<float>(float*, float*, CriticCache<float>&, std::span<const float* const>,
                                      const float*, const Critic&);
-template void critic_backward<double>(double*, double*, CriticCache<double>&, const double*, const double*,
+template void critic_backward<double>(double*, double*, CriticCache<double>&, std::span<const double* const>,
                                       const double*, const Critic&);
 template void critic_forward_actions<float>(CriticCache<float>&, const float*, const float*, const float*,
-                                            const Critic&, int, const float*);
+                                            const Critic&, int, const float*, std::span<const int>);
 template void critic_forward_actions<double>(CriticCache<double>&, const double*, const double*,
-                                             const double*, const Critic&, int, const double*);
-template void critic_backward_actions<float>(float*, float*, CriticCache<float>&, const float*, const float*,
-                                             const float*, const Critic&);
-template void critic_backward_actions<double>(double*, double*, CriticCache<double>&, const double*,
-                                              const double*, const double*, const Critic&);
+                                             const double*, const Critic&, int, const double*,
+                                             std::span<const int>);
+template void critic_backward_actions<float>(float*, float*, CriticCache<float>&,
+                                             std::span<const float* const>, const float*, const Critic&);
+template void critic_backward_actions<double>(double*, double*, CriticCache<double>&,
+                                              std::span<const double* const>, const double*, const Critic&);
 
 }  // namespace hsac::nn

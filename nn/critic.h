@@ -1,6 +1,7 @@
-// Twin Q critics: two MLPs over [obs | continuous action] returning Q for every discrete action
-// (algorithm.md §1, §3), single-pass or multi-pass (MP-DQN, Bester et al. 2019), with joint or
-// factored heads for several discrete components (§3.6), and input gradients for the actor step.
+// Q critics: an ensemble of N MLPs (N = 2: the twins of algorithm.md §1; more: REDQ, Chen et al.
+// 2021) over [obs | continuous action] returning Q for every discrete action (algorithm.md §1, §3),
+// single-pass or multi-pass (MP-DQN, Bester et al. 2019), with joint or factored heads for several
+// discrete components (§3.6), and input gradients for the actor step.
 //
 // Continuous input: the ActionLayout's critic slots (each continuous component once, normalised
 // units). Outputs per row, n_out of them:
@@ -23,6 +24,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "kernels/dense.h"
@@ -45,25 +47,29 @@ struct CriticSpec {
     bool multipass = false;
     CriticHeads heads = CriticHeads::Joint;
     bool layer_norm = false;  // layer norm on every hidden layer (nn/mlp.h)
+    int ensemble = 2;         // critics in the ensemble (1 … kMaxCritics)
 };
+
+inline constexpr int kMaxCritics = 32;
 
 struct Critic {
     CriticSpec spec;
     ActionLayout lay;
-    Mlp q[2];        // the twins, adjacent in the block
-    int in = 0;      // obs + lay.critic_cont
-    int n_out = 0;   // outputs per row
-    int passes = 1;  // K for a multi-pass critic
-    int sel = 0;     // width of critic_forward_actions' output: n_out, or K when multi-pass
+    std::vector<Mlp> q;  // the ensemble (spec.ensemble members), adjacent in the block
+    int in = 0;          // obs + lay.critic_cont
+    int n_out = 0;       // outputs per row
+    int passes = 1;      // K for a multi-pass critic
+    int sel = 0;         // width of critic_forward_actions' output: n_out, or K when multi-pass
     std::size_t begin = 0, end = 0;
 };
 
 // validates the spec against the action space (std::invalid_argument names the problem: Conditioned
 // components need a multi-pass critic, multi-pass needs one discrete component and dependent
-// continuous components) and reserves both twins in layout
+// continuous components, the ensemble size) and reserves every member in layout
 Critic critic_layout(ParamLayout& layout, const CriticSpec& spec, const ActionSpace& space);
 
-// seeded initialisation of both twins (different streams)
+// seeded initialisation of every member (different streams; members 0 and 1 draw what the twins
+// always drew)
 template <class T>
 void critic_init(T* params, const Critic& cr, std::uint64_t seed);
 
@@ -78,15 +84,15 @@ struct CriticCache {
     int B = 0;
     bool actions = false;  // the last forward was critic_forward_actions
     const std::int32_t* pass =
-        nullptr;  // the pass array of the last critic_forward (kept alive by the caller)
-    MlpCache<T> mlp[2];
-    T* in = nullptr;                     // (rows, in) assembled inputs
-    const T* q[2] = {nullptr, nullptr};  // (rows, n_out) outputs of the last forward
-    T* qsel[2] = {nullptr, nullptr};     // (B, sel) outputs of critic_forward_actions
-    T* dq = nullptr;                     // (rows, n_out) scratch
-    T* din = nullptr;                    // (rows, in) scratch
-    T* base = nullptr;                   // (max_batch, hidden[0]) the shared observation part
-    T* wt = nullptr;                     // (critic_cont, hidden[0]) layer 0's action columns, transposed
+        nullptr;                   // the pass array of the last critic_forward (kept alive by the caller)
+    std::vector<MlpCache<T>> mlp;  // one per member
+    T* in = nullptr;               // (rows, in) assembled inputs
+    std::vector<const T*> q;       // per member: (rows, n_out) outputs of the last forward
+    std::vector<T*> qsel;          // per member: (B, sel) outputs of critic_forward_actions
+    T* dq = nullptr;               // (rows, n_out) scratch
+    T* din = nullptr;              // (rows, in) scratch
+    T* base = nullptr;             // (max_batch, hidden[0]) the shared observation part
+    T* wt = nullptr;               // (critic_cont, hidden[0]) layer 0's action columns, transposed
     Workspace<T> mem;
 };
 
@@ -96,26 +102,27 @@ CriticCache<T> critic_cache_create(const Critic& cr, int max_batch);
 
 // Q of stored transitions: obs (B, obs), ac (B, critic_cont) in slot layout (ignored when there is
 // no continuous input), pass (B) the taken discrete action for a multi-pass critic (null otherwise:
-// all slots as given). Writes cache.q[0], cache.q[1], each (B, n_out).
-// packed (optional, every forward here): both twins' weights pre-packed by critic_pack from params
+// all slots as given). Writes cache.q[i] of every member i, each (B, n_out).
+// packed (optional, every forward here): every member's weights pre-packed by critic_pack from params
 template <class T>
 void critic_forward(CriticCache<T>& cache, const T* obs, const T* ac, const std::int32_t* pass,
                     const T* params, const Critic& cr, int B, const T* packed = nullptr);
 
-// floats of critic_pack's output and the pack (both twins, nn::mlp_pack each)
+// floats of critic_pack's output and the pack (every member, nn::mlp_pack each)
 std::size_t critic_packed_size(const Critic& cr);
 template <class T>
 void critic_pack(T* packed, const T* params, const Critic& cr);
 
-// Backward of the last critic_forward: dq1, dq2 (B, n_out) upstream (either may be null: that twin is
-// skipped). Accumulates grads (both twins' offsets) and dac (B, critic_cont) += dLoss/da^c (null:
+// Backward of the last critic_forward: dq (one (B, n_out) upstream per member; a null entry skips
+// that member). Accumulates grads (the members' offsets) and dac (B, critic_cont) += dLoss/da^c (null:
 // skipped; for a multi-pass critic only the slots the row's pass used receive gradient).
 template <class T>
-void critic_backward(T* grads, T* dac, CriticCache<T>& cache, const T* dq1, const T* dq2, const T* params,
+void critic_backward(T* grads, T* dac, CriticCache<T>& cache, std::span<const T* const> dq, const T* params,
                      const Critic& cr);
 
 // Q at the policy's samples: obs (B, obs), sample (B, C) the policy's normalised actions (head
-// layout; ignored without continuous heads). Writes cache.qsel[0], cache.qsel[1], each (B, sel).
+// layout; ignored without continuous heads). Writes cache.qsel[i], each (B, sel), of the members in
+// `which` (empty: every member; the others' outputs are left as they were).
 // A multi-pass critic's K passes of a row share its observation: layer 0's observation part is
 // computed once per row and continued over the action inputs once per pass (kernels::
 // dense_forward_continue), the same bits as K whole rows where the kernels' FMA chains allow the
@@ -126,13 +133,15 @@ bool critic_shares_observation(const Critic& cr, int B, bool packed);
 
 template <class T>
 void critic_forward_actions(CriticCache<T>& cache, const T* obs, const T* sample, const T* params,
-                            const Critic& cr, int B, const T* packed = nullptr);
+                            const Critic& cr, int B, const T* packed = nullptr,
+                            std::span<const int> which = {});
 
-// Backward of the last critic_forward_actions for dqsel1, dqsel2 (B, sel) (either may be null).
-// Accumulates dsample (B, C) += dLoss/dsample (null: skipped) and grads += the twins' parameter
-// gradients (null: skipped — the actor step holds the critics fixed and needs only dsample).
+// Backward of the last critic_forward_actions for dqsel (one (B, sel) per member; a null entry skips
+// that member, and members the forward left out must be null). Accumulates dsample (B, C) +=
+// dLoss/dsample (null: skipped) and grads += the members' parameter gradients (null: skipped — the
+// actor step holds the critics fixed and needs only dsample).
 template <class T>
-void critic_backward_actions(T* dsample, T* grads, CriticCache<T>& cache, const T* dqsel1, const T* dqsel2,
+void critic_backward_actions(T* dsample, T* grads, CriticCache<T>& cache, std::span<const T* const> dqsel,
                              const T* params, const Critic& cr);
 
 }  // namespace hsac::nn

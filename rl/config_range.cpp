@@ -41,6 +41,8 @@ constexpr ConfigRange kRanges[] = {
     {"reset_every", 0, kBig, false, false, true},
     {"reset_layers", 1, 16, false, false, true},
     {"reset_count", 0, kBig, false, false, true},
+    {"critics", 1, 32, false, false, true},  // nn::kMaxCritics
+    {"critic_subset", 1, 32, false, false, true},
     // trainer
     {"num_envs", 1, 4096, false, false, true},
     {"total_env_steps", 1, kBig, false, false, true},

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 #include <type_traits>
 
@@ -63,6 +64,26 @@ void zero_any(T* x, std::size_t n) {
 
 }  // namespace
 
+void critic_subset_draw(int* out, std::uint64_t seed, std::uint64_t u, int N, int M) {
+    if (N < 1 || N > nn::kMaxCritics || M < 1 || M > N)
+        throw std::invalid_argument("critic_subset_draw: " + std::to_string(M) + " of " + std::to_string(N));
+    int all[nn::kMaxCritics];
+    std::iota(all, all + N, 0);
+    if (M < N) {
+        // a partial Fisher–Yates shuffle driven by splitmix64 of (seed, u)
+        std::uint64_t h = (seed + 0x243F6A8885A308D3ull) * 0x9E3779B97F4A7C15ull ^ u;
+        const auto next = [&h] {
+            std::uint64_t z = (h += 0x9E3779B97F4A7C15ull);
+            z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+            z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+            return z ^ (z >> 31);
+        };
+        for (int j = 0; j < M; j++) std::swap(all[j], all[j + int(next() % std::uint64_t(N - j))]);
+        std::sort(all, all + M);
+    }
+    std::copy(all, all + M, out);
+}
+
 void learner_config_validate(const LearnerConfig& cfg) {
     auto bad = [](const std::string& what) { throw std::invalid_argument("learner config: " + what); };
     // the ranges of rl/config_range.h, by config key
@@ -112,6 +133,9 @@ void learner_config_validate(const LearnerConfig& cfg) {
     range("reset_every", double(cfg.reset_every));
     range("reset_layers", cfg.reset_layers);
     range("reset_count", double(cfg.reset_count));
+    range("critics", cfg.critics);
+    range("critic_subset", cfg.critic_subset);
+    if (int(cfg.critic_actor) < 0 || int(cfg.critic_actor) > 1) bad("critic_actor is not a mode");
     // the initial parameter policies: one value per continuous column, or C × (obs + 1)
     const std::size_t C = std::size_t(nn::action_layout(cfg.space).C);
     if (!cfg.init_params.empty() && cfg.init_params.size() != C)
@@ -196,9 +220,10 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     obs_ = cfg_.obs_dim;
     cc_ = lay.critic_cont;
 
-    // twin critics in one block, and their targets; conditioned heads share a slot, so they need
-    // one pass per discrete action
+    // the critics (the twins, or an ensemble) in one block, and their targets; conditioned heads
+    // share a slot, so they need one pass per discrete action
     nn::CriticSpec cs;
+    cs.ensemble = cfg_.critics;
     cs.obs = obs_;
     cs.hidden = cfg_.critic_hidden;
     cs.act = cfg_.hidden_act;
@@ -212,6 +237,8 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     nn::critic_init(critic_.p, critic_net_, cfg_.seed * 3 + 2);
     if (cfg_.reset_every > 0) reset_tmp_.assign(std::max(actor_.n, critic_.n), T(0));
     target_.assign(critic_.p, critic_.p + critic_.n);
+    subset_.resize(std::size_t(std::min(cfg_.critic_subset, cfg_.critics)));
+    draw_subset(0);
     D_ = lay.D;
     nd_ = std::max(D_, 1);
     md_k_ = lay.K;
@@ -283,14 +310,17 @@ void LearnerT<T>::work_create(Work& w, int rows, bool first) {
     const std::size_t sb = std::size_t(rows), sc = std::size_t(std::max(C_, 1)),
                       sk = std::size_t(std::max({Kc_, critic_net_.n_out, lay.n_logits}));
     const std::size_t own = first ? 0 : critic_.n + actor_.n;
-    const std::size_t need = sb * std::size_t(std::max(cc_, 1)) + sb * sk * 6 + sb * sc + sb * 3 + sk +
-                             std::size_t(nd_) + own + 20 * nn::kArenaAlign;
+    const std::size_t nq = std::size_t(cfg_.critics);
+    const std::size_t need = sb * std::size_t(std::max(cc_, 1)) + sb * sk * (6 + nq) + sb * sc + sb * 3 + sk +
+                             std::size_t(nd_) + own + (20 + nq) * nn::kArenaAlign;
     nn::workspace_reserve(w.mem, need);
     auto take = [&](std::size_t n) { return nn::workspace_alloc(w.mem, n); };
     w.slots = take(sb * std::size_t(std::max(cc_, 1)));
-    w.dq1 = take(sb * sk);
-    w.dq2 = take(sb * sk);
+    w.dq.resize(nq);
+    for (T*& d : w.dq) d = take(sb * sk);
     w.qmin = take(sb * sk);
+    w.dqhat = take(sb * sk);
+    w.dqnone = take(sb * sk);
     w.dp = take(sb * sk);
     w.dlogp = take(sb * sk);
     w.dellk = take(sb * sk);
@@ -421,6 +451,47 @@ const T* LearnerT<T>::ell_column(Work& w, int B) {
 }
 
 template <class T>
+void LearnerT<T>::draw_subset(std::uint64_t u) {
+    critic_subset_draw(subset_.data(), cfg_.seed, u, cfg_.critics, int(subset_.size()));
+}
+
+template <class T>
+void LearnerT<T>::ensemble_q(Work& w, std::size_t n) {
+    const std::vector<T*>& q = w.cc.qsel;
+    if (cfg_.critic_actor == CriticActor::Mean) {
+        const T inv = T(1) / T(q.size());
+        for (std::size_t i = 0; i < n; i++) {
+            T sum = q[0][i];
+            for (std::size_t m = 1; m < q.size(); m++) sum += q[m][i];
+            w.qmin[i] = sum * inv;
+        }
+        return;
+    }
+    std::copy(q[0], q[0] + n, w.qmin);
+    for (std::size_t m = 1; m < q.size(); m++)
+        for (std::size_t i = 0; i < n; i++) w.qmin[i] = std::min(w.qmin[i], q[m][i]);
+}
+
+template <class T>
+void LearnerT<T>::ensemble_dq(Work& w, std::size_t n) {
+    const std::vector<T*>& q = w.cc.qsel;
+    const std::size_t N = q.size();
+    if (cfg_.critic_actor == CriticActor::Mean) {
+        const T inv = T(1) / T(N);
+        for (std::size_t m = 0; m < N; m++)
+            for (std::size_t i = 0; i < n; i++) w.dq[m][i] = w.dqhat[i] * inv;
+        return;
+    }
+    // the min's gradient goes to the first member that attains it
+    for (std::size_t i = 0; i < n; i++) {
+        std::size_t arg = 0;
+        for (std::size_t m = 1; m < N; m++)
+            if (q[m][i] < q[arg][i]) arg = m;
+        for (std::size_t m = 0; m < N; m++) w.dq[m][i] = m == arg ? w.dqhat[i] : T(0);
+    }
+}
+
+template <class T>
 double LearnerT<T>::entropy_sum(const Work& w, int b) const {
     double h = 0;
     for (int i = 0; i < D_; i++) h += double(w.pc.entropy[std::ptrdiff_t(i) * w.pc.B + b]);
@@ -435,8 +506,9 @@ double LearnerT<T>::critic_grads_multi(Work& w, const LearnerBatch<T>& batch, in
     zero_any(w.cg, critic_.n);
     nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr), nullptr,
                        critic_.p, critic_net_, B, packed(1));
-    const double loss = double(multi_critic_loss(w.dq1, w.cc.q[0], batch.action_d, w.y, md_, B)) +
-                        double(multi_critic_loss(w.dq2, w.cc.q[1], batch.action_d, w.y, md_, B));
+    double loss = 0;
+    for (std::size_t i = 0; i < w.dq.size(); i++)
+        loss += double(multi_critic_loss(w.dq[i], w.cc.q[i], batch.action_d, w.y, md_, B));
     double qs = 0;
     for (int r = 0; r < B; r++) {
         const std::int32_t* a = batch.action_d + at(r, 0, D_);
@@ -448,7 +520,7 @@ double LearnerT<T>::critic_grads_multi(Work& w, const LearnerBatch<T>& batch, in
         }
     }
     w.q_mean = qs / B;
-    nn::critic_backward(w.cg, static_cast<T*>(nullptr), w.cc, w.dq1, w.dq2, critic_.p, critic_net_);
+    nn::critic_backward<T>(w.cg, nullptr, w.cc, w.dq, critic_.p, critic_net_);
     return loss;
 }
 
@@ -457,10 +529,13 @@ double LearnerT<T>::actor_grads_multi(Work& w, const LearnerBatch<T>& batch, int
     nn::policy_forward(w.pc, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B, packed(0));
     nn::critic_forward_actions(w.cc, batch.obs, w.pc.b, critic_.p, critic_net_, B, packed(1));
     for (int i = 0; i < D_; i++) w.alpha_di[i] = static_cast<T>(alpha_d(i));
-    // dJ/dell goes to w.v (free in the actor step)
-    const double J = double(multi_actor_loss(w.dp, w.dlogp, C_ > 0 ? w.v : static_cast<T*>(nullptr), w.dq1,
-                                             w.dq2, w.pc.p, w.pc.logp, ell_column(w, B), w.cc.qsel[0],
-                                             w.cc.qsel[1], w.alpha_di, static_cast<T>(alpha_c(0)), md_, B));
+    // dJ/dell goes to w.v (free in the actor step); dJ/dQhat to w.dqhat, then to the members
+    const std::size_t nq = std::size_t(B) * std::size_t(md_.n_out);
+    ensemble_q(w, nq);
+    const double J = double(multi_actor_loss(w.dp, w.dlogp, C_ > 0 ? w.v : static_cast<T*>(nullptr), w.dqhat,
+                                             w.dqnone, w.pc.p, w.pc.logp, ell_column(w, B), w.qmin, w.qmin,
+                                             w.alpha_di, static_cast<T>(alpha_c(0)), md_, B));
+    ensemble_dq(w, nq);
     zero_any(w.ag, actor_.n);
     nn::PolicyGrad<T> up;
     up.dp = w.dp;
@@ -470,8 +545,7 @@ double LearnerT<T>::actor_grads_multi(Work& w, const LearnerBatch<T>& batch, int
         zero_any(w.dellk, std::size_t(B) * std::size_t(Kc_));
         for (int b = 0; b < B; b++) w.dellk[at(b, 0, Kc_)] = w.v[b];
         zero_any(w.dsample, std::size_t(B) * C_);
-        nn::critic_backward_actions(w.dsample, static_cast<T*>(nullptr), w.cc, w.dq1, w.dq2, critic_.p,
-                                    critic_net_);
+        nn::critic_backward_actions<T>(w.dsample, nullptr, w.cc, w.dq, critic_.p, critic_net_);
         up.dsample = w.dsample;
         up.dellk = w.dellk;
     }
@@ -499,10 +573,25 @@ void LearnerT<T>::to_slots(T* dst, const T* b, const std::int32_t* taken, int B)
 template <class T>
 void LearnerT<T>::target_values(Work& w, const T* next_obs, int B, const T* eps_next) {
     nn::policy_forward(w.pc, next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B, packed(0));
-    nn::critic_forward_actions(w.cc, next_obs, w.pc.b, target_.data(), critic_net_, B, packed(2));
+    nn::critic_forward_actions(w.cc, next_obs, w.pc.b, target_.data(), critic_net_, B, packed(2),
+                               std::span<const int>(subset_));
+    // the min over the target subset, folded in its (ascending) order
+    const auto subset_min = [&](std::size_t n) {
+        const T* q0 = w.cc.qsel[std::size_t(subset_[0])];
+        if (subset_.size() == 1) {
+            std::copy(q0, q0 + n, w.qmin);
+            return;
+        }
+        const T* q1 = w.cc.qsel[std::size_t(subset_[1])];
+        for (std::size_t i = 0; i < n; i++) w.qmin[i] = std::min(q0[i], q1[i]);
+        for (std::size_t j = 2; j < subset_.size(); j++) {
+            const T* qj = w.cc.qsel[std::size_t(subset_[j])];
+            for (std::size_t i = 0; i < n; i++) w.qmin[i] = std::min(w.qmin[i], qj[i]);
+        }
+    };
     if (D_ > 1) {
         const std::size_t nq = std::size_t(B) * std::size_t(md_.n_out);
-        for (std::size_t i = 0; i < nq; i++) w.qmin[i] = std::min(w.cc.qsel[0][i], w.cc.qsel[1][i]);
+        subset_min(nq);
         for (int i = 0; i < D_; i++) w.alpha_di[i] = static_cast<T>(alpha_d(i));
         multi_soft_value(w.v, w.pc.p, w.pc.logp, w.qmin, ell_column(w, B), w.alpha_di,
                          static_cast<T>(alpha_c(0)), md_, B);
@@ -512,7 +601,7 @@ void LearnerT<T>::target_values(Work& w, const T* next_obs, int B, const T* eps_
     const std::size_t nk = std::size_t(B) * Kc_;
     const T* p = lay.D > 0 ? w.pc.p : tmp_p_;
     const T* logp = lay.D > 0 ? w.pc.logp : tmp_logp_;
-    for (std::size_t i = 0; i < nk; i++) w.qmin[i] = std::min(w.cc.qsel[0][i], w.cc.qsel[1][i]);
+    subset_min(nk);
     for (int k = 0; k < Kc_; k++) w.alpha_ck[k] = static_cast<T>(alpha_c(k));
     soft_value(w.v, p, logp, w.qmin, C_ > 0 ? w.pc.ellk : static_cast<const T*>(nullptr),
                static_cast<T>(alpha_d()), w.alpha_ck, B, Kc_);
@@ -553,6 +642,7 @@ template <class T>
 void LearnerT<T>::soft_values(T* v, const T* obs, int B, const T* eps) {
     if (B < 1 || B > cfg_.max_batch) throw std::invalid_argument("soft_values: B outside [1, max_batch]");
     Work& w = *sh_[0];
+    draw_subset(updates_);  // the subset the next update will draw
     target_values(w, obs, B, eps);
     std::copy(w.v, w.v + B, v);
 }
@@ -571,12 +661,13 @@ double LearnerT<T>::critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B
     zero_any(w.cg, critic_.n);
     nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr),
                        critic_net_.spec.multipass ? ad : nullptr, critic_.p, critic_net_, B, packed(1));
-    const double loss = double(critic_loss(w.dq1, w.cc.q[0], ad, w.y, B, Kc_)) +
-                        double(critic_loss(w.dq2, w.cc.q[1], ad, w.y, B, Kc_));
+    double loss = 0;
+    for (std::size_t i = 0; i < w.dq.size(); i++)
+        loss += double(critic_loss(w.dq[i], w.cc.q[i], ad, w.y, B, Kc_));
     double qs = 0;
     for (int r = 0; r < B; r++) qs += double(w.cc.q[0][at(r, ad[r], Kc_)]);
     w.q_mean = qs / B;
-    nn::critic_backward(w.cg, static_cast<T*>(nullptr), w.cc, w.dq1, w.dq2, critic_.p, critic_net_);
+    nn::critic_backward<T>(w.cg, nullptr, w.cc, w.dq, critic_.p, critic_net_);
     return loss;
 }
 
@@ -589,17 +680,21 @@ double LearnerT<T>::actor_grads_on(Work& w, const LearnerBatch<T>& batch, int B,
     const T* logp = lay.D > 0 ? w.pc.logp : tmp_logp_;
     nn::critic_forward_actions(w.cc, batch.obs, w.pc.b, critic_.p, critic_net_, B, packed(1));
     for (int k = 0; k < Kc_; k++) w.alpha_ck[k] = static_cast<T>(alpha_c(k));
-    const double J = double(actor_loss(w.dp, w.dlogp, C_ > 0 ? w.dellk : static_cast<T*>(nullptr), w.dq1,
-                                       w.dq2, p, logp, C_ > 0 ? w.pc.ellk : static_cast<const T*>(nullptr),
-                                       w.cc.qsel[0], w.cc.qsel[1], static_cast<T>(alpha_d()), w.alpha_ck,
+    // Qhat (the min or mean of the members) in w.qmin, passed as both "twins": the loss's dJ/dQhat
+    // lands in w.dqhat (ties go to the first) and ensemble_dq spreads it over the members
+    const std::size_t nk = std::size_t(B) * Kc_;
+    ensemble_q(w, nk);
+    const double J = double(actor_loss(w.dp, w.dlogp, C_ > 0 ? w.dellk : static_cast<T*>(nullptr), w.dqhat,
+                                       w.dqnone, p, logp, C_ > 0 ? w.pc.ellk : static_cast<const T*>(nullptr),
+                                       w.qmin, w.qmin, static_cast<T>(alpha_d()), w.alpha_ck,
                                        cfg_.discrete_target_includes_cont_entropy, cfg_.weighting, B, Kc_));
+    ensemble_dq(w, nk);
     zero_any(w.ag, actor_.n);
     if (C_ > 0) {
         // the critics' input gradients at the sampled parameters (their parameter gradients land
         // in a scratch block and are discarded: the critics are held fixed in the actor step)
         zero_any(w.dsample, std::size_t(B) * C_);
-        nn::critic_backward_actions(w.dsample, static_cast<T*>(nullptr), w.cc, w.dq1, w.dq2, critic_.p,
-                                    critic_net_);
+        nn::critic_backward_actions<T>(w.dsample, nullptr, w.cc, w.dq, critic_.p, critic_net_);
     }
     nn::PolicyGrad<T> up;
     if (lay.D > 0) {
@@ -655,6 +750,7 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
     UpdateStats st;
     // the discrete target entropy of this update (annealed from target_entropy_d_eps_start)
     if (cfg_.entropy_anneal_updates > 0) discrete_targets(updates_);
+    draw_subset(updates_);
     const bool actor_turn = updates_ % std::uint64_t(cfg_.policy_delay) == 0;
     const bool simultaneous = cfg_.order == UpdateOrder::Simultaneous;
     if (C_ > 0) {
@@ -709,13 +805,15 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
                              [&](Work& w, const LearnerBatch<T>& part, int n, const T* e) {
                                  return critic_grads_on(w, part, n, e);
                              }) /
-                     2;
+                     double(cfg_.critics);
     st.q_mean = sh_[0]->q_mean;
-    const nn::Mlp& q1 = critic_net_.q[0];
-    const nn::Mlp& q2 = critic_net_.q[1];
-    const double n1 = clip_any(critic_.g + q1.begin, q1.end - q1.begin, cfg_.grad_clip);
-    const double n2 = clip_any(critic_.g + q2.begin, q2.end - q2.begin, cfg_.grad_clip);
-    st.critic_grad_norm = std::sqrt(n1 * n1 + n2 * n2);
+    // each member clipped on its own, as the twins always were
+    double sq = 0;
+    for (const nn::Mlp& q : critic_net_.q) {
+        const double n = clip_any(critic_.g + q.begin, q.end - q.begin, cfg_.grad_clip);
+        sq += n * n;
+    }
+    st.critic_grad_norm = std::sqrt(sq);
     adam(critic_, cfg_.lr_critic);
     pack_ok_[1] = false;
     if (!simultaneous && actor_turn) actor_step();
@@ -757,8 +855,7 @@ void LearnerT<T>::reset_layers() {
     keep_last(actor_, policy_.net, nullptr);
     init_param_policy();
     nn::critic_init(reset_tmp_.data(), critic_net_, s * 3 + 2);
-    keep_last(critic_, critic_net_.q[0], target_.data());
-    keep_last(critic_, critic_net_.q[1], target_.data());
+    for (const nn::Mlp& q : critic_net_.q) keep_last(critic_, q, target_.data());
     invalidate_packs();
 }
 
@@ -822,8 +919,9 @@ void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, Ac
     } else if (mode == ActMode::Stochastic) {
         sample_into(ad);
     } else {
-        // best of N: keep, per row, the candidate with the largest min-Q at its own discrete action
-        // (several components: the joint entry, or the mean of the factored heads' entries)
+        // best of N: keep, per row, the candidate with the largest min-Q (or ensemble mean, as the
+        // actor step uses) at its own discrete action (several components: the joint entry, or the
+        // mean of the factored heads' entries)
         std::int32_t* cand = tmp_ad_.data() == ad ? cand_.data() + std::size_t(B) : tmp_ad_.data();
         const int nd = std::max(lay.D, 1), no = critic_net_.n_out;
         for (int r = 0; r < B; r++) w.y[r] = -std::numeric_limits<T>::infinity();
@@ -832,22 +930,23 @@ void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, Ac
             if (cc_ > 0) to_slots(w.slots, w.pc.b, cand, B);
             nn::critic_forward(w.cc, obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr),
                                critic_net_.spec.multipass ? cand : nullptr, critic_.p, critic_net_, B);
-            const T* o1 = w.cc.q[0];
-            const T* o2 = w.cc.q[1];
+            const bool mean = cfg_.critic_actor == CriticActor::Mean;
             for (int r = 0; r < B; r++) {
                 const std::int32_t* c = cand + at(r, 0, nd);
-                T q;
-                if (lay.D <= 1 || md_.joint) {
-                    const int j = lay.D <= 1 ? c[0] : multi_joint_index(md_, c);
-                    q = std::min(o1[at(r, j, no)], o2[at(r, j, no)]);
-                } else {
-                    T s1 = 0, s2 = 0;
-                    for (int i = 0; i < lay.D; i++) {
-                        s1 += o1[at(r, lay.logit_off[std::size_t(i)] + c[i], no)];
-                        s2 += o2[at(r, lay.logit_off[std::size_t(i)] + c[i], no)];
-                    }
-                    q = std::min(s1, s2) / T(lay.D);
-                }
+                // member m's Q of the candidate
+                const auto member = [&](std::size_t m) {
+                    const T* o = w.cc.q[m];
+                    if (lay.D <= 1 || md_.joint)
+                        return o[at(r, lay.D <= 1 ? c[0] : multi_joint_index(md_, c), no)];
+                    T sum = 0;
+                    for (int i = 0; i < lay.D; i++) sum += o[at(r, lay.logit_off[std::size_t(i)] + c[i], no)];
+                    return sum;
+                };
+                T q = member(0);
+                for (std::size_t m = 1; m < w.cc.q.size(); m++)
+                    q = mean ? q + member(m) : std::min(q, member(m));
+                if (mean) q /= T(w.cc.q.size());
+                if (lay.D > 1 && !md_.joint) q /= T(lay.D);
                 if (q <= w.y[r]) continue;
                 w.y[r] = q;
                 std::copy(c, c + nd, ad + at(r, 0, nd));

@@ -1,13 +1,16 @@
-// The Hybrid SAC learner: twin critics with targets, the hybrid policy, two temperatures, and the
+// The Hybrid SAC learner: twin critics (or an ensemble of N, REDQ-style) with targets, the hybrid
+// policy, two temperatures, and the
 // update step of algorithm.md §2.3 for every representation: one discrete component (cases 1–5 and
 // their mixes with independent continuous actions) and several (case 6, §3.6: joint or factored
 // critic heads, one temperature per component, continuous components independent). Design:
 //
 //   batch (s, a^d, a^c, r, s', terminated)
 //     │  critic step: y = r·scale + γ(1 − terminated)·V̄(s'), V̄ from the current actor at s' and the
-//     │  target critics (one multi-pass batch of Kc·B rows when the parameters depend on a^d);
-//     │  ½(Q_i(s, a^c)[a^d] − y)² on the taken action only
-//     │  actor step: fresh eps, Q̂_k = min_i Q_i(s, a_k)[k] on the (just-updated) online critics,
+//     │  target critics (one multi-pass batch of Kc·B rows when the parameters depend on a^d; min
+//     │  over both twins, or over a random subset of an ensemble); ½(Q_i(s, a^c)[a^d] − y)² on the
+//     │  taken action only, for every critic i
+//     │  actor step: fresh eps, Q̂_k = min_i Q_i(s, a_k)[k] (or the ensemble mean) on the
+//     │  (just-updated) online critics,
 //     │  J = Σ_k p_k (α_d logp_k + α_c ℓ_k − Q̂_k): logits through categorical_backward, parameters
 //     │  pathwise through the critics' input gradients (weighted per ContWeighting)
 //     │  temperature step: log α_d against H̄_d (ε-greedy entropy), log α_c against H̄_c
@@ -58,6 +61,10 @@ struct UpdateStats {
     bool actor_stepped = false;
 };
 
+// the target critics of update u of a run with this seed: M distinct members of N, ascending (all of
+// them when M = N), from splitmix64 of (seed, u) alone, so a resumed run draws the same subsets
+void critic_subset_draw(int* out, std::uint64_t seed, std::uint64_t u, int N, int M);
+
 template <class T>
 class LearnerT {
 public:
@@ -70,7 +77,7 @@ public:
     UpdateStats update(const LearnerBatch<T>& batch, int B);
 
     // The pieces, with the noise supplied (tests). Each zeroes and fills its gradient block and
-    // returns the loss: critic_grads the sum of both critics' losses (each twin descends its own) (eps_next
+    // returns the loss: critic_grads the sum of every critic's loss (each descends its own) (eps_next
     // (B, C) for the sample at s'); actor_grads the actor objective J at eps (B, C), the critics held fixed;
     // the temperature gradients use the policy quantities of the last actor_grads.
     double critic_grads(const LearnerBatch<T>& batch, int B, const T* eps_next);
@@ -159,7 +166,8 @@ private:
         nn::PolicyCache<T> pc;
         nn::CriticCache<T> cc;
         nn::Workspace<T> mem;
-        T *slots = nullptr, *dq1 = nullptr, *dq2 = nullptr, *qmin = nullptr, *v = nullptr, *y = nullptr;
+        std::vector<T*> dq;  // per critic: the upstream of its backward
+        T *slots = nullptr, *qmin = nullptr, *dqhat = nullptr, *dqnone = nullptr, *v = nullptr, *y = nullptr;
         T *dsample = nullptr, *dp = nullptr, *dlogp = nullptr, *dellk = nullptr, *ell = nullptr;
         T *alpha_ck = nullptr, *alpha_di = nullptr;
         T *cg = nullptr, *ag = nullptr;
@@ -215,6 +223,12 @@ private:
     const T* ell_column(Work& w, int B);
     // discrete entropies summed over components, per row: Σ_i H_i
     double entropy_sum(const Work& w, int b) const;
+    // subset_ = the target's critics of update u (critic_subset_draw)
+    void draw_subset(std::uint64_t u);
+    // the actor step over the ensemble: w.qmin (n) = the min or mean of the members' qsel (n each);
+    // after the loss has put dJ/dQhat in w.dqhat, each member's share of it into w.dq
+    void ensemble_q(Work& w, std::size_t n);
+    void ensemble_dq(Work& w, std::size_t n);
 
     LearnerConfig cfg_;
     nn::Policy policy_;
@@ -229,6 +243,7 @@ private:
     std::int64_t alpha_t_ = 0;
     std::vector<double> target_d_;  // per discrete component
     std::vector<double> target_c_;
+    std::vector<int> subset_;  // the target critics of this update (draw_subset)
     std::uint64_t updates_ = 0;
     RngStream rng_;
 

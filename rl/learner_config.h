@@ -32,6 +32,12 @@ enum class ReturnEntropy : int {
     Update = 2,   // with the temperatures at the update that reads the row
 };
 
+// what the actor step maximises over an ensemble of critics
+enum class CriticActor : int {
+    Min = 0,   // the smallest member (the twins' clipped double Q)
+    Mean = 1,  // the ensemble mean (REDQ's policy objective)
+};
+
 struct LearnerConfig {
     nn::ActionSpace space;
     int obs_dim = 0;
@@ -74,7 +80,14 @@ struct LearnerConfig {
     float log_std_max = 2.0f;
 
     bool critic_layer_norm = false;  // layer norm on the critics' hidden layers (nn/mlp.h)
-    bool multipass = true;           // MP-DQN critic: pass k sees only action k's parameters
+    // the critic ensemble (REDQ, Chen et al. 2021): `critics` members, each regressed on the same
+    // target; the target's soft value takes the min over a random subset of min(critic_subset,
+    // critics) target members, a fresh subset each update (all members when the subset is all of
+    // them: 2 and 2 are the twins); the actor maximises the min or the mean of every member
+    int critics = 2;
+    int critic_subset = 2;
+    CriticActor critic_actor = CriticActor::Min;
+    bool multipass = true;  // MP-DQN critic: pass k sees only action k's parameters
     // several discrete components (case 6): joint outputs (exact, Π K_i) or factored branching heads
     nn::CriticHeads critic_heads = nn::CriticHeads::Joint;
     bool discrete_target_includes_cont_entropy = false;

@@ -99,7 +99,7 @@ Json sweep_comparable_config(const Json& config) {
     return j;
 }
 
-void sweep_config_check(const std::string& path, const Json& now) {
+void sweep_config_check(const std::string& path, const Json& now, const Json& defaults) {
     Json was;
     try {
         was = Json::parse(read_file(path));
@@ -121,7 +121,11 @@ void sweep_config_check(const std::string& path, const Json& now) {
     for (auto it = cb.begin(); it != cb.end(); ++it) keys[it.key()] = 1;
     for (const auto& [k, unused] : keys) {
         const Json a = ca.value(k, Json()), b = cb.value(k, Json());
-        if (a != b) diffs.push_back(k + " = " + json_short(a) + " there, " + json_short(b) + " now");
+        if (a == b) continue;
+        // a key the other side's binary did not have yet: the behaviour it hard-wired is the default
+        const bool one_side = !ca.contains(k) || !cb.contains(k);
+        if (one_side && defaults.contains(k) && (ca.contains(k) ? a : b) == defaults[k]) continue;
+        diffs.push_back(k + " = " + json_short(a) + " there, " + json_short(b) + " now");
     }
     if (diffs.empty()) return;
     std::string msg = "sweep: '" + path + "' was written for another configuration (seeds of two " +
@@ -133,7 +137,7 @@ void sweep_config_check(const std::string& path, const Json& now) {
 void sweep_dir_claim(const SweepSpec& spec, DirLock& lock) {
     const std::string settings_path = spec.dir + "/sweep_config.json";
     if (path_exists(settings_path)) {
-        sweep_config_check(settings_path, spec.settings);
+        sweep_config_check(settings_path, spec.settings, spec.config_defaults);
     } else if (path_exists(spec.dir)) {
         for (const auto& e : fs::directory_iterator(spec.dir))
             if (e.path().filename().string().rfind("seed-", 0) == 0)

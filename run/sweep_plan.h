@@ -48,6 +48,9 @@ struct SweepSpec {
                                 // sets and the resolved config (without its seed)
     rl::TrainerConfig trainer;  // the resolved budget every seed trains to
     std::vector<PaperRow> paper;
+    // every key's built-in default (a config of no preset and no sets): a key that a directory's
+    // older sweep_config.json lacks is the same configuration when its value now is this default
+    nlohmann::json config_defaults = nlohmann::json::object();
 };
 
 enum class SeedStatus { Pending, Running, Done, Failed };
@@ -86,8 +89,11 @@ SeedPlan seed_classify(const nlohmann::json& summary, bool has_checkpoint, const
 nlohmann::json sweep_comparable_config(const nlohmann::json& config);
 
 // refuses (InputError) DIR/sweep_config.json at path written for another configuration than
-// `now` (a settings object), naming every difference, or one that cannot be read
-void sweep_config_check(const std::string& path, const nlohmann::json& now);
+// `now` (a settings object), naming every difference, or one that cannot be read. A key on one side
+// only (written by a binary that did not have it yet) differs only when its value is not the key's
+// entry in defaults.
+void sweep_config_check(const std::string& path, const nlohmann::json& now,
+                        const nlohmann::json& defaults = nlohmann::json::object());
 
 // the sweep directory before anything is written: its sweep_config.json matches spec.settings,
 // or it has none and holds no seed directories (InputError otherwise); then creates DIR, takes

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
@@ -73,7 +74,8 @@ TEST_CASE("critic input and parameter gradients on stored transitions match fini
         };
         loss();
         std::vector<double> grads(params.size(), 0.0), dac(ac.size(), 0.0);
-        hn::critic_backward(grads.data(), dac.data(), cache, c1.data(), c2.data(), params.data(), cr);
+        hn::critic_backward<double>(grads.data(), dac.data(), cache, ht::twins(c1.data(), c2.data()),
+                                    params.data(), cr);
         ht::require_fd(ht::fd_check(loss, params, grads, 2000, ht::kFdNetScaleFloor), "critic params");
         ht::require_fd(ht::fd_check(loss, ac, dac, 2000, ht::kFdNetScaleFloor), "dQ/da^c");
         if (k.multipass && cr.lay.heads.size() == 3 && cr.lay.heads[0].copy < 0) {
@@ -86,7 +88,8 @@ TEST_CASE("critic input and parameter gradients on stored transitions match fini
         // only one twin: the other's parameters receive nothing
         loss();
         std::vector<double> g1(params.size(), 0.0);
-        hn::critic_backward<double>(g1.data(), nullptr, cache, c1.data(), nullptr, params.data(), cr);
+        hn::critic_backward<double>(g1.data(), nullptr, cache, ht::twins<double>(c1.data(), nullptr),
+                                    params.data(), cr);
         for (std::size_t j = cr.q[1].begin; j < cr.q[1].end; j++) REQUIRE(g1[j] == 0.0);
         double s = 0;
         for (std::size_t j = cr.q[0].begin; j < cr.q[0].end; j++) s += std::fabs(g1[j]);
@@ -130,14 +133,15 @@ TEST_CASE("critic gradients at the policy's samples match finite differences", "
         };
         loss();
         std::vector<double> grads(params.size(), 0.0), ds(sample.size(), 0.0);
-        hn::critic_backward_actions(ds.data(), grads.data(), cache, c1.data(), c2.data(), params.data(), cr);
+        hn::critic_backward_actions<double>(ds.data(), grads.data(), cache, ht::twins(c1.data(), c2.data()),
+                                            params.data(), cr);
         ht::require_fd(ht::fd_check(loss, sample, ds, 2000, ht::kFdNetScaleFloor), "dQ/dsample");
         ht::require_fd(ht::fd_check(loss, params, grads, 2000, ht::kFdNetScaleFloor), "critic params");
         // without a gradient block only the sample gradient is formed, and it is the same
         std::vector<double> ds2(sample.size(), 0.0);
         loss();
-        hn::critic_backward_actions(ds2.data(), static_cast<double*>(nullptr), cache, c1.data(), c2.data(),
-                                    params.data(), cr);
+        hn::critic_backward_actions<double>(ds2.data(), nullptr, cache, ht::twins(c1.data(), c2.data()),
+                                            params.data(), cr);
         for (std::size_t j = 0; j < ds.size(); j++) REQUIRE(ds2[j] == ds[j]);
     }
 }
@@ -213,8 +217,10 @@ TEST_CASE("float critic (SIMD kernels) agrees with the double critic", "[nn][cri
         REQUIRE(ht::max_scaled_error(kf.qsel[1], kd.qsel[1], std::size_t(B) * 3, t, t) <= 1.0);
         std::vector<float> dsf(sf.size(), 0.0f), gf(pf.size(), 0.0f);
         std::vector<double> dsd(sd.size(), 0.0), gd(pd.size(), 0.0);
-        hn::critic_backward_actions(dsf.data(), gf.data(), kf, cf.data(), cf.data(), pf.data(), cr);
-        hn::critic_backward_actions(dsd.data(), gd.data(), kd, cd.data(), cd.data(), pd.data(), cr);
+        hn::critic_backward_actions<float>(dsf.data(), gf.data(), kf, ht::twins(cf.data(), cf.data()),
+                                           pf.data(), cr);
+        hn::critic_backward_actions<double>(dsd.data(), gd.data(), kd, ht::twins(cd.data(), cd.data()),
+                                            pd.data(), cr);
         REQUIRE(ht::max_scaled_error(dsf.data(), dsd.data(), dsd.size(), t, t) <= 1.0);
         REQUIRE(ht::max_scaled_error(gf.data(), gd.data(), gd.size(), t * B, t) <= 1.0);
     }
@@ -267,4 +273,49 @@ TEST_CASE("multi-pass critic: the shared observation part gives the bits of whol
             }
         }
     }
+}
+
+TEST_CASE("critic ensembles: adjacent members, the twins' draws, a subset forward, upstream counts",
+          "[nn][critic][ensemble]") {
+    const auto space = hn::action_space_parameterised({2, 1, 1});
+    hn::ParamLayout l2, l5;
+    hn::CriticSpec s2 = tiny(true), s5 = s2;
+    s5.ensemble = 5;
+    const hn::Critic twins = hn::critic_layout(l2, s2, space), five = hn::critic_layout(l5, s5, space);
+    REQUIRE(twins.q.size() == 2);
+    REQUIRE(five.q.size() == 5);
+    REQUIRE(l5.size == l2.size / 2 * 5);
+    for (std::size_t i = 1; i < five.q.size(); i++) REQUIRE(five.q[i].begin == five.q[i - 1].end);
+    // members 0 and 1 are the twins' draws; the others differ from both and from each other
+    std::vector<double> p2(l2.size), p5(l5.size);
+    hn::critic_init(p2.data(), twins, 3);
+    hn::critic_init(p5.data(), five, 3);
+    for (std::size_t j = 0; j < l2.size; j++) REQUIRE(p5[j] == p2[j]);
+    const std::size_t n = five.q[0].end - five.q[0].begin;
+    for (std::size_t i = 2; i < 5; i++)
+        for (std::size_t k = 0; k < i; k++)
+            REQUIRE(!std::equal(p5.begin() + std::ptrdiff_t(five.q[i].begin),
+                                p5.begin() + std::ptrdiff_t(five.q[i].begin + n),
+                                p5.begin() + std::ptrdiff_t(five.q[k].begin)));
+    // a forward of members {1, 3} gives their outputs of the whole forward and leaves the others
+    const int B = 3;
+    const auto obs = ht::random_vec<double>(std::size_t(B) * kObs, 4);
+    const auto sample = ht::random_vec<double>(std::size_t(B) * five.lay.C, 5);
+    auto whole = hn::critic_cache_create<double>(five, B), part = hn::critic_cache_create<double>(five, B);
+    hn::critic_forward_actions(whole, obs.data(), sample.data(), p5.data(), five, B);
+    for (double* q : part.qsel) std::fill(q, q + std::size_t(B) * five.sel, -7.0);
+    const int which[] = {1, 3};
+    hn::critic_forward_actions<double>(part, obs.data(), sample.data(), p5.data(), five, B, nullptr,
+                                       std::span<const int>(which));
+    for (std::size_t i = 0; i < 5; i++)
+        for (int k = 0; k < B * five.sel; k++)
+            REQUIRE(part.qsel[i][k] == (i == 1 || i == 3 ? whole.qsel[i][k] : -7.0));
+    // an upstream per member, or the call is refused
+    std::vector<double> g(l5.size), ds(std::size_t(B) * five.lay.C);
+    REQUIRE_THROWS_WITH(hn::critic_backward_actions<double>(
+                            ds.data(), g.data(), whole, ht::twins<double>(nullptr, nullptr), p5.data(), five),
+                        Catch::Matchers::Contains("2 upstreams for 5 critics"));
+    s5.ensemble = 0;
+    hn::ParamLayout l0;
+    REQUIRE_THROWS_WITH(hn::critic_layout(l0, s5, space), Catch::Matchers::Contains("ensemble"));
 }

@@ -110,8 +110,8 @@ void end_to_end(const char* name, const hn::ActionSpace& space, bool multipass, 
         forward(with_critic);
         std::vector<double> dsample = c.cs;
         if (with_critic)
-            hn::critic_backward_actions(dsample.data(), grads.data(), cc, c.c1.data(), c.c2.data(),
-                                        params.data(), cr);
+            hn::critic_backward_actions<double>(dsample.data(), grads.data(), cc,
+                                                ht::twins(c.c1.data(), c.c2.data()), params.data(), cr);
         hn::PolicyGrad<double> up;
         up.dp = c.cp.data();
         up.dlogp = c.cl.data();

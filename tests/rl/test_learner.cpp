@@ -677,3 +677,150 @@ TEST_CASE("reset_count limits periodic resets to the first ones", "[learner][res
     for (std::size_t k = wl; k < an.end; k++) same += A.actor_params()[k] == B.actor_params()[k];
     CHECK(same < int(an.end - wl) / 10);
 }
+
+TEST_CASE("critic ensembles: finite differences, the subset's min, resume and no allocation",
+          "[learner][fd][ensemble]") {
+    const std::vector<Rep> reps = representations();
+    // parameterised (multi-pass), mixed, case 6 joint and factored; min and mean actors
+    for (int which : {4, 6, 7, 8})
+        for (auto actor : {hr::CriticActor::Min, hr::CriticActor::Mean}) {
+            const Rep& rep = reps[std::size_t(which)];
+            INFO(rep.name << (actor == hr::CriticActor::Mean ? ", mean" : ", min"));
+            hr::LearnerConfig cfg = tiny_config(rep);
+            cfg.critics = 4;
+            cfg.critic_subset = 2;
+            cfg.critic_actor = actor;
+            hr::LearnerT<double> L(cfg);
+            REQUIRE(L.critic().q.size() == 4);
+            const int B = 3, C = L.layout().C;
+            const auto warm = random_batch<double>(B, 3, L.layout(), 100);
+            for (int k = 0; k < 3; k++) L.update(warm.view(), B);
+            const auto batch = random_batch<double>(B, 3, L.layout(), 200);
+            const auto eps = ht::random_vec<double>(std::size_t(B) * std::max(C, 1), 300);
+            L.critic_grads(batch.view(), B, eps.data());
+            std::vector<double> gc(L.critic_grad(), L.critic_grad() + L.critic_size());
+            auto critic_loss = [&] { return L.critic_grads(batch.view(), B, eps.data()); };
+            require_fd_composite(critic_loss, L.critic_params(), gc.data(), L.critic_size(), "critic loss");
+            // every member is regressed: each one's block has gradient
+            for (const hn::Mlp& q : L.critic().q) {
+                double s = 0;
+                for (std::size_t j = q.begin; j < q.end; j++) s += std::fabs(gc[j]);
+                CHECK(s > 0.0);
+            }
+            L.actor_grads(batch.view(), B, eps.data());
+            std::vector<double> ga(L.actor_grad(), L.actor_grad() + L.actor_size());
+            auto actor_loss = [&] { return L.actor_grads(batch.view(), B, eps.data()); };
+            require_fd_composite(actor_loss, L.actor_params(), ga.data(), L.actor_size(), "actor loss");
+        }
+
+    SECTION("the target's min over a subset is at least the min over every member") {
+        // the members' initialisation does not depend on the subset, so before any update two
+        // learners hold the same critics; V̄ is increasing in the min, and a subset's min ≥ the whole's
+        hr::LearnerConfig all = tiny_config(reps[4]);
+        all.critics = all.critic_subset = 5;
+        hr::LearnerConfig sub = all;
+        sub.critic_subset = 2;
+        hr::LearnerT<double> A(all), S(sub);
+        const int B = 4;
+        const auto obs = ht::random_vec<double>(std::size_t(B) * 3, 21);
+        const auto eps = ht::random_vec<double>(std::size_t(B) * std::max(A.layout().C, 1), 22);
+        std::vector<double> va(B), vs(B);
+        A.soft_values(va.data(), obs.data(), B, eps.data());
+        S.soft_values(vs.data(), obs.data(), B, eps.data());
+        int strict = 0;
+        for (int b = 0; b < B; b++) {
+            CHECK(vs[std::size_t(b)] >= va[std::size_t(b)]);
+            strict += vs[std::size_t(b)] > va[std::size_t(b)];
+        }
+        CHECK(strict > 0);
+        // one member: its own values, no min
+        hr::LearnerConfig one = all;
+        one.critics = 1;
+        one.critic_subset = 2;  // min(subset, critics)
+        hr::LearnerT<double> O(one);
+        O.soft_values(vs.data(), obs.data(), B, eps.data());
+        for (int b = 0; b < B; b++) CHECK(std::isfinite(vs[std::size_t(b)]));
+    }
+
+    SECTION("the subsets: distinct, sorted, a pure function of (seed, update), every member as often") {
+        const int N = 10, M = 2, U = 20000;
+        std::vector<int> count(N, 0), first(M), again(M);
+        int changed = 0;
+        for (int u = 0; u < U; u++) {
+            std::vector<int> s(M);
+            hr::critic_subset_draw(s.data(), 7, std::uint64_t(u), N, M);
+            for (int j = 0; j < M; j++) {
+                REQUIRE(s[std::size_t(j)] >= 0);
+                REQUIRE(s[std::size_t(j)] < N);
+                if (j > 0) REQUIRE(s[std::size_t(j)] > s[std::size_t(j) - 1]);
+                count[std::size_t(s[std::size_t(j)])]++;
+            }
+            if (u == 0) first = s;
+            changed += s != first;
+        }
+        hr::critic_subset_draw(again.data(), 7, 0, N, M);
+        REQUIRE(again == first);
+        CHECK(changed > U / 2);
+        // another seed, other subsets
+        int differ = 0;
+        for (int u = 0; u < 20; u++) {
+            hr::critic_subset_draw(first.data(), 7, std::uint64_t(u), N, M);
+            hr::critic_subset_draw(again.data(), 8, std::uint64_t(u), N, M);
+            differ += first != again;
+        }
+        CHECK(differ > 10);
+        // each member is drawn M/N of the time: 4000 of 20,000, binomial sd ≈ 57
+        for (int c : count) CHECK(std::abs(c - U * M / N) < 300);
+        // the whole ensemble: 0 … N−1
+        std::vector<int> whole(N);
+        hr::critic_subset_draw(whole.data(), 7, 3, N, N);
+        for (int j = 0; j < N; j++) REQUIRE(whole[std::size_t(j)] == j);
+    }
+
+    SECTION("same bits on rerun and after save and load, and no allocation") {
+        auto cfg = tiny_config(reps[4]);
+        cfg.hidden_act = hsac::kernels::Act::Relu;
+        cfg.critics = 6;
+        cfg.critic_subset = 2;
+        cfg.critic_actor = hr::CriticActor::Mean;
+        hr::Learner a(cfg), b(cfg);
+        const auto batch = random_batch<float>(4, 3, a.layout(), 11);
+        for (int k = 0; k < 7; k++) {
+            a.update(batch.view(), 4);
+            b.update(batch.view(), 4);
+        }
+        REQUIRE(std::memcmp(a.critic_params(), b.critic_params(), a.critic_size() * sizeof(float)) == 0);
+        hr::Learner c(cfg);
+        c.load_state(a.save_state());
+        std::vector<std::int32_t> ad(4);
+        std::vector<float> bb(std::size_t(4) * std::max(a.layout().C, 1)), env(bb.size());
+        hsac::rl::RngStream rng(1, 1);
+        g_allocs = 0;
+        g_counting = true;
+        for (int k = 0; k < 5; k++) {
+            a.update(batch.view(), 4);
+            c.update(batch.view(), 4);
+        }
+        a.act(ad.data(), bb.data(), env.data(), batch.obs.data(), 4, hr::ActMode::BestOfN, rng);
+        g_counting = false;
+        if (HSAC_COUNT_ALLOCATIONS) REQUIRE(g_allocs == 0);
+        REQUIRE(std::memcmp(a.actor_params(), c.actor_params(), a.actor_size() * sizeof(float)) == 0);
+        REQUIRE(std::memcmp(a.target_params(), c.target_params(), a.critic_size() * sizeof(float)) == 0);
+        // another ensemble size is another parameter block: refused by shape
+        auto other = cfg;
+        other.critics = 4;
+        hr::Learner d(other);
+        REQUIRE_THROWS_WITH(d.load_state(a.save_state()), Catch::Matchers::Contains("learner state"));
+    }
+
+    SECTION("config errors name the keys") {
+        auto cfg = tiny_config(reps[0]);
+        cfg.critics = 0;
+        REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("critics"));
+        cfg.critics = 33;
+        REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("critics"));
+        cfg = tiny_config(reps[0]);
+        cfg.critic_subset = 0;
+        REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("critic_subset"));
+    }
+}

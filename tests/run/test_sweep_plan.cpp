@@ -207,6 +207,16 @@ TEST_CASE("sweep plan: a directory of another configuration is refused naming th
         CHECK_THAT(msg, Catch::Contains("gamma = 0.9 there, 0.5 now"));
         CHECK_THAT(msg, Catch::Contains("lr = (none) there, 0.1 now"));
     }
+    // a key the directory's binary did not have: the same configuration when it holds its default
+    ha::SweepSpec newer = spec;
+    newer.settings["config"]["critics"] = 2;
+    newer.config_defaults = {{"critics", 2}};
+    CHECK_NOTHROW(
+        ha::sweep_config_check(tmp / "sw/sweep_config.json", newer.settings, newer.config_defaults));
+    newer.settings["config"]["critics"] = 10;
+    CHECK_THROWS_WITH(
+        ha::sweep_config_check(tmp / "sw/sweep_config.json", newer.settings, newer.config_defaults),
+        Catch::Contains("critics = (none) there, 10 now"));
     // seed directories without a sweep_config.json: not this sweep's
     ha::make_dirs(tmp / "loose/seed-0");
     ha::DirLock l;

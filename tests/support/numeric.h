@@ -1,6 +1,7 @@
 // Helpers for numeric tests: seeded random buffers, unaligned views, finite-difference checks.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <functional>
@@ -10,6 +11,12 @@
 #include "tests/support/tolerances.h"
 
 namespace hsac::test {
+
+// the two upstreams of a twin critic, as nn::critic_backward takes them
+template <class T>
+std::array<const T*, 2> twins(const T* a, const T* b) {
+    return {a, b};
+}
 
 // uniform values in [lo, hi), deterministic for a seed
 template <class T>
