@@ -103,6 +103,9 @@ public:
     // the unread bytes must be exactly the checksum
     void expect_end() const;
 
+    // nothing but the checksum is left (an optional trailing field is absent)
+    bool at_end() const { return pos_ == data_.size(); }
+
 private:
     void need(std::size_t n) const;
 

@@ -9,6 +9,7 @@ add_library(hsac_rl STATIC
     learner.cpp
     losses.cpp
     policy_snapshot.cpp
+    priority_tree.cpp
     replay_ring.cpp
     staging.cpp
     trainer.cpp

@@ -59,6 +59,10 @@ constexpr ConfigRange kRanges[] = {
     {"checkpoint_every", 0, kBig, false, false, true},
     {"threads", 1, 256, false, false, true},
     {"nstep", 1, 1000, false, false, true},
+    {"per_alpha", 0, 1},
+    {"per_beta", 0, 1},
+    {"per_beta_updates", 0, kBig, false, false, true},
+    {"per_eps", 1e-12, 1e3},
 };
 // clang-format on
 

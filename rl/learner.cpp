@@ -492,6 +492,13 @@ void LearnerT<T>::ensemble_dq(Work& w, std::size_t n) {
 }
 
 template <class T>
+void LearnerT<T>::mean_td(T* td, int B) const {
+    if (!td || cfg_.critics == 1) return;
+    const T inv = T(1) / T(cfg_.critics);
+    for (int b = 0; b < B; b++) td[b] *= inv;
+}
+
+template <class T>
 double LearnerT<T>::entropy_sum(const Work& w, int b) const {
     double h = 0;
     for (int i = 0; i < D_; i++) h += double(w.pc.entropy[std::ptrdiff_t(i) * w.pc.B + b]);
@@ -507,8 +514,11 @@ double LearnerT<T>::critic_grads_multi(Work& w, const LearnerBatch<T>& batch, in
     nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr), nullptr,
                        critic_.p, critic_net_, B, packed(1));
     double loss = 0;
+    if (batch.td) std::fill(batch.td, batch.td + B, T(0));
     for (std::size_t i = 0; i < w.dq.size(); i++)
-        loss += double(multi_critic_loss(w.dq[i], w.cc.q[i], batch.action_d, w.y, md_, B));
+        loss += double(
+            multi_critic_loss(w.dq[i], w.cc.q[i], batch.action_d, w.y, md_, B, batch.weight, batch.td));
+    mean_td(batch.td, B);
     double qs = 0;
     for (int r = 0; r < B; r++) {
         const std::int32_t* a = batch.action_d + at(r, 0, D_);
@@ -662,8 +672,10 @@ double LearnerT<T>::critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B
     nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr),
                        critic_net_.spec.multipass ? ad : nullptr, critic_.p, critic_net_, B, packed(1));
     double loss = 0;
+    if (batch.td) std::fill(batch.td, batch.td + B, T(0));
     for (std::size_t i = 0; i < w.dq.size(); i++)
-        loss += double(critic_loss(w.dq[i], w.cc.q[i], ad, w.y, B, Kc_));
+        loss += double(critic_loss(w.dq[i], w.cc.q[i], ad, w.y, B, Kc_, batch.weight, batch.td));
+    mean_td(batch.td, B);
     double qs = 0;
     for (int r = 0; r < B; r++) qs += double(w.cc.q[0][at(r, ad[r], Kc_)]);
     w.q_mean = qs / B;

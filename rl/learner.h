@@ -48,6 +48,11 @@ struct LearnerBatch {
     const std::uint8_t* terminated = nullptr;  // (B)
     // staged returns (n-step and Monte-Carlo, rl/staging.h); null discount: one-step rows, γ
     StagedReturns<T> ret{};
+    // prioritised replay: importance weights (B) of the rows in the critic loss (null: 1), and an
+    // output (B, null: not formed) the critic step fills with each row's |Q_i(s, a) − y| averaged
+    // over the critics, the rows' new priorities
+    const T* weight = nullptr;
+    T* td = nullptr;
 };
 
 struct UpdateStats {
@@ -223,6 +228,8 @@ private:
     const T* ell_column(Work& w, int B);
     // discrete entropies summed over components, per row: Σ_i H_i
     double entropy_sum(const Work& w, int b) const;
+    // td (B, null: nothing) summed over the critics → their mean
+    void mean_td(T* td, int B) const;
     // subset_ = the target's critics of update u (critic_subset_draw)
     void draw_subset(std::uint64_t u);
     // the actor step over the ensemble: w.qmin (n) = the min or mean of the members' qsel (n each);

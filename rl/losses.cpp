@@ -96,15 +96,22 @@ void staged_targets(T* y, const T* r, const std::uint8_t* terminated, const T* v
 }
 
 template <class T>
-T critic_loss(T* dq, const T* q, const std::int32_t* action, const T* y, int B, int K) {
+T critic_loss(T* dq, const T* q, const std::int32_t* action, const T* y, int B, int K, const T* weight,
+              T* td) {
     const T inv_b = T(1) / T(B);
     double loss = 0;
     for (int b = 0; b < B; b++) {
         for (int k = 0; k < K; k++) dq[at(b, k, K)] = T(0);
         const std::ptrdiff_t i = at(b, action[b], K);
         const T e = q[i] - y[b];
-        loss += 0.5 * double(e) * double(e);
-        dq[i] = e * inv_b;
+        if (td) td[b] += std::fabs(e);
+        if (weight) {
+            loss += 0.5 * double(weight[b]) * double(e) * double(e);
+            dq[i] = weight[b] * e * inv_b;
+        } else {
+            loss += 0.5 * double(e) * double(e);
+            dq[i] = e * inv_b;
+        }
     }
     return static_cast<T>(loss / B);
 }
@@ -229,16 +236,24 @@ void multi_soft_value(T* v, const T* p, const T* logp, const T* qmin, const T* e
 }
 
 template <class T>
-T multi_critic_loss(T* dq, const T* q, const std::int32_t* a, const T* y, const MultiDiscrete& md, int B) {
+T multi_critic_loss(T* dq, const T* q, const std::int32_t* a, const T* y, const MultiDiscrete& md, int B,
+                    const T* weight, T* td) {
     const T inv_b = T(1) / T(B);
     std::fill(dq, dq + std::ptrdiff_t(B) * md.n_out, T(0));
     double loss = 0;
+    const T share = md.joint ? T(1) : T(1) / T(md.D);  // td: the mean over the factored heads
     for (int b = 0; b < B; b++) {
         const std::int32_t* ab = a + at(b, 0, md.D);
         auto one = [&](int idx) {
             const T d = q[at(b, idx, md.n_out)] - y[b];
-            loss += 0.5 * double(d) * double(d);
-            dq[at(b, idx, md.n_out)] = d * inv_b;
+            if (td) td[b] += share * std::fabs(d);
+            if (weight) {
+                loss += 0.5 * double(weight[b]) * double(d) * double(d);
+                dq[at(b, idx, md.n_out)] = weight[b] * d * inv_b;
+            } else {
+                loss += 0.5 * double(d) * double(d);
+                dq[at(b, idx, md.n_out)] = d * inv_b;
+            }
         };
         if (md.joint) {
             one(multi_joint_index(md, ab));
@@ -317,7 +332,7 @@ T multi_actor_loss(T* dp, T* dlogp, T* dell, T* dq1, T* dq2, const T* p, const T
     template void td_targets<T>(T*, const T*, const std::uint8_t*, const T*, T, T, int);                     \
     template void staged_targets<T>(T*, const T*, const std::uint8_t*, const T*, const StagedReturns<T>&, T, \
                                     T, T, T, int);                                                           \
-    template T critic_loss<T>(T*, const T*, const std::int32_t*, const T*, int, int);                        \
+    template T critic_loss<T>(T*, const T*, const std::int32_t*, const T*, int, int, const T*, T*);          \
     template T actor_loss<T>(T*, T*, T*, T*, T*, const T*, const T*, const T*, const T*, const T*, T,        \
                              const T*, bool, const ContWeightingConfig&, int, int);                          \
     template double alpha_d_grad<T>(const T*, double, int);                                                  \
@@ -325,7 +340,8 @@ T multi_actor_loss(T* dp, T* dlogp, T* dell, T* dq1, T* dq2, const T* p, const T
                                   int, int);                                                                 \
     template void multi_soft_value<T>(T*, const T*, const T*, const T*, const T*, const T*, T,               \
                                       const MultiDiscrete&, int);                                            \
-    template T multi_critic_loss<T>(T*, const T*, const std::int32_t*, const T*, const MultiDiscrete&, int); \
+    template T multi_critic_loss<T>(T*, const T*, const std::int32_t*, const T*, const MultiDiscrete&, int,  \
+                                    const T*, T*);                                                           \
     template T multi_actor_loss<T>(T*, T*, T*, T*, T*, const T*, const T*, const T*, const T*, const T*,     \
                                    const T*, T, const MultiDiscrete&, int);
 

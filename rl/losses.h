@@ -71,10 +71,12 @@ template <class T>
 void staged_targets(T* y, const T* r, const std::uint8_t* terminated, const T* vbar,
                     const StagedReturns<T>& s, T reward_scale, T w_d, T w_c, T beta, int B);
 
-// DQN-style critic loss at the taken action only: returns mean_b ½(q[b, a_b] − y_b)² and writes
-// dq (B, K) = (q[b, a_b] − y_b)/B at a_b, 0 elsewhere.
+// DQN-style critic loss at the taken action only: returns mean_b ½ w_b (q[b, a_b] − y_b)² and writes
+// dq (B, K) = w_b (q[b, a_b] − y_b)/B at a_b, 0 elsewhere; w_b = weight[b] (importance weights of
+// prioritised replay), or 1 when weight is null. td (B, null: skipped) += |q[b, a_b] − y_b|.
 template <class T>
-T critic_loss(T* dq, const T* q, const std::int32_t* action, const T* y, int B, int K);
+T critic_loss(T* dq, const T* q, const std::int32_t* action, const T* y, int B, int K,
+              const T* weight = nullptr, T* td = nullptr);
 
 // Actor loss J = mean_b Σ_k p_k (alpha_d logp_k + alpha_c[k] ell_k − min(q1_k, q2_k)), returned (the
 // joint objective, for logging whatever the weighting). Gradients written, each (B, K):
@@ -130,9 +132,11 @@ void multi_soft_value(T* v, const T* p, const T* logp, const T* qmin, const T* e
                       T alpha_c, const MultiDiscrete& md, int B);
 
 // critic loss at the taken action tuple a (B, D): joint ½(q[a] − y)², factored Σ_i ½(q_i[a_i] − y)²,
-// mean over the batch; dq (B, n_out) written (zero except at the taken entries)
+// each row weighted by weight[b] (null: 1), mean over the batch; dq (B, n_out) written (zero except
+// at the taken entries); td (B, null: skipped) += |q[a] − y| (factored: the mean over the heads)
 template <class T>
-T multi_critic_loss(T* dq, const T* q, const std::int32_t* a, const T* y, const MultiDiscrete& md, int B);
+T multi_critic_loss(T* dq, const T* q, const std::int32_t* a, const T* y, const MultiDiscrete& md, int B,
+                    const T* weight = nullptr, T* td = nullptr);
 
 // Actor objective, returned, with Qhat = min(q1, q2) element-wise:
 //   joint:    J = mean_b [ Σ_i alpha_d[i] Σ_k p_i logp_i + alpha_c ell − Σ_a Π_i p_i(a_i) Qhat[a] ]

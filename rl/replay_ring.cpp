@@ -208,6 +208,15 @@ bool ReplayRing::sample_at(const BatchView& out, std::size_t batch, RngStream& r
     return ok;
 }
 
+bool ReplayRing::gather_at(const BatchView& out, const std::uint64_t* seqs, std::size_t batch,
+                           std::uint64_t end) const {
+    if (end <= origin_ || end > committed_.load(std::memory_order_acquire)) return false;
+    const std::uint64_t n = std::min<std::uint64_t>(end - origin_, spec_.capacity);
+    for (std::size_t i = 0; i < batch; i++)
+        if (seqs[i] < end - n || seqs[i] >= end || !read_row(out, i, seqs[i])) return false;
+    return true;
+}
+
 bool ReplayRing::read_range(const BatchView& out, std::uint64_t first, std::size_t rows) const {
     if (first < origin_ || first + rows > committed_.load(std::memory_order_acquire)) return false;
     for (std::size_t i = 0; i < rows; i++)

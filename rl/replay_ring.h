@@ -204,6 +204,13 @@ public:
     // more than max_insert rows past end); out is then partly written and rng still advanced.
     bool sample_at(const BatchView& out, std::size_t batch, RngStream& rng, std::uint64_t end) const;
 
+    // The rows of the given transition numbers (batch of them, each in the window of `end`:
+    // [end − min(end − start(), capacity), end)) into out, validated like sample_at; for samplers that
+    // choose their own rows (prioritised replay). Returns false, out partly written, if a number is
+    // outside that window or its row was already overwritten.
+    bool gather_at(const BatchView& out, const std::uint64_t* seqs, std::size_t batch,
+                   std::uint64_t end) const;
+
     // Copies transitions first … first+rows−1 in order into out (=), validated like sample_at; for
     // checkpoints (export [total_inserted() − size(), total_inserted())). Returns false if any of them
     // is not held (never published, or already overwritten). Safe concurrently with insert.

@@ -86,6 +86,12 @@ public:
     // uniform float in [0, 1) with 24 random bits (every value exactly representable)
     constexpr float uniform_float() { return static_cast<float>(next_u32() >> 8) * 0x1p-24f; }
 
+    // uniform double in [0, 1) with 53 random bits (two draws, the first the high bits)
+    constexpr double uniform_double() {
+        const std::uint64_t hi = next_u32() >> 5, lo = next_u32() >> 6;  // 27 + 26 bits
+        return static_cast<double>((hi << 26) | lo) * 0x1p-53;
+    }
+
     constexpr std::uint64_t seed() const { return (std::uint64_t{key_[1]} << 32) | key_[0]; }
 
     constexpr std::uint64_t stream() const { return stream_; }

@@ -94,6 +94,10 @@ void trainer_config_validate(const TrainerConfig& c) {
     range("checkpoint_every", double(c.checkpoint_every));
     range("threads", c.threads);
     range("nstep", c.nstep);
+    range("per_alpha", c.per_alpha);
+    range("per_beta", c.per_beta);
+    range("per_beta_updates", double(c.per_beta_updates));
+    range("per_eps", c.per_eps);
     if (c.eval_mode == ActMode::BestOfN) bad("eval_mode must be stochastic or deterministic");
 }
 
@@ -126,6 +130,12 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
     ring_ = std::make_unique<ReplayRing>(replay_spec());
     learn_.batch = std::make_unique<BatchStorage>(replay_spec(), std::size_t(tcfg_.batch));
     learn_.rng = RngStream(tcfg_.seed, kStreamSample);
+    if (tcfg_.per_alpha > 0) {
+        learn_.tree = std::make_unique<PriorityTree>(tcfg_.buffer);
+        learn_.seq.assign(std::size_t(tcfg_.batch), 0);
+        learn_.weight.assign(std::size_t(tcfg_.batch), 0.0f);
+        learn_.td.assign(std::size_t(tcfg_.batch), 0.0f);
+    }
     snapshot_ = std::make_unique<PolicySnapshot>(learner_->actor_size(), learner_->actor_params(), 3);
     act_ = acting_create(learner_->policy(), learner_->actor_params(), learner_->actor_size(), N_,
                          RngStream(tcfg_.seed, kStreamAct));
@@ -266,15 +276,64 @@ void Trainer::learn() {
         static_cast<std::int64_t>(std::floor(tcfg_.utd * double(count_.env_steps))) - count_.updates;
     const BatchView v = learn_.batch->view();
     for (std::int64_t u = 0; u < due; u++) {
-        if (!ring_->sample_at(v, std::size_t(tcfg_.batch), learn_.rng, count_.committed))
+        if (learn_.tree)
+            sample_prioritised(v, count_.committed);
+        else if (!ring_->sample_at(v, std::size_t(tcfg_.batch), learn_.rng, count_.committed))
             throw std::logic_error("trainer: replay sample lapped while the writer was idle");
         LearnerBatch<float> lb{v.obs, v.next_obs, v.action_d, v.action_c, v.reward, v.terminated};
         if (stage_.rows) lb.ret = {v.discount, v.pen_d, v.pen_c, v.mc_return, v.mc_pen_d, v.mc_pen_c};
+        if (learn_.tree) {
+            lb.weight = learn_.weight.data();
+            lb.td = learn_.td.data();
+        }
         learn_.last = learner_->update(lb, tcfg_.batch);
         count_.updates++;
+        if (learn_.tree) prioritise_batch();
     }
     time_.learn_s += now_s() - t0;
     learn_done_.fetch_add(1, std::memory_order_release);
+}
+
+void Trainer::sample_prioritised(const BatchView& v, std::uint64_t end) {
+    PriorityTree& tree = *learn_.tree;
+    const std::uint64_t cap = tcfg_.buffer, n = std::min<std::uint64_t>(end - ring_->start(), cap),
+                        first = end - n;
+    const int B = tcfg_.batch;
+    const double total = tree.total(), seg = total / B;
+    const double beta = per_beta(tcfg_.per_beta, tcfg_.per_beta_updates, count_.updates);
+    float wmax = 0;
+    for (int j = 0; j < B; j++) {
+        // one point per segment of [0, total): stratified, as Schaul et al. sample
+        const std::size_t leaf = tree.find((double(j) + learn_.rng.uniform_double()) * seg);
+        // the window's transition in that leaf: the one ≡ leaf (mod capacity) in [first, end)
+        const std::uint64_t seq = first + (leaf + cap - first % cap) % cap;
+        if (seq >= end) throw std::logic_error("trainer: a replay priority outside the window");
+        learn_.seq[std::size_t(j)] = seq;
+        const double prob = tree.get(leaf) / total;
+        learn_.weight[std::size_t(j)] = static_cast<float>(std::pow(double(n) * prob, -beta));
+        wmax = std::max(wmax, learn_.weight[std::size_t(j)]);
+    }
+    for (float& w : learn_.weight) w /= wmax;
+    if (!ring_->gather_at(v, learn_.seq.data(), std::size_t(B), end))
+        throw std::logic_error("trainer: replay sample lapped while the writer was idle");
+}
+
+void Trainer::prioritise_new(std::uint64_t from, std::uint64_t to) {
+    if (!learn_.tree) return;
+    PriorityTree& tree = *learn_.tree;
+    const double p = tree.max();
+    for (std::uint64_t s = from; s < to; s++) tree.set(std::size_t(s % tcfg_.buffer), p);
+}
+
+void Trainer::prioritise_batch() {
+    // in batch order: a row drawn twice keeps its later |δ|
+    PriorityTree& tree = *learn_.tree;
+    for (std::size_t j = 0; j < learn_.seq.size(); j++) {
+        const double d = double(learn_.td[j]);
+        // a diverged update is caught by the commit's checks; its priorities must not poison the tree
+        const double p = std::isfinite(d) ? std::pow(d + tcfg_.per_eps, tcfg_.per_alpha) : tree.max();
+        tree.set(std::size_t(learn_.seq[j] % tcfg_.buffer), p);
+    }
 }
 
 TrainMetrics Trainer::metrics(double now) const {
@@ -303,7 +362,9 @@ void Trainer::commit(const TrainerHooks& hooks) {
         return;
     }
     Tick& t = tick_;
+    const std::uint64_t before = count_.committed;
     insert_tick();
+    prioritise_new(before, count_.committed);
     count_.env_steps += t.live_rows;
     count_.ticks++;
     std::swap(t.obs, t.next_obs);
@@ -594,6 +655,9 @@ void Trainer::write_state(nn::BlobWriter& w, bool timers) const {
         staging_write(w, *stage_.rows);
         w.put<std::uint64_t>(stage_.rng.position());
     }
+    // the replay's priorities, last and only with prioritised replay (checkpoints without it keep
+    // the format they always had)
+    if (learn_.tree) w.put_string(learn_.tree->save());
 }
 
 void Trainer::load_state(const std::string& blob) {
@@ -638,6 +702,14 @@ void Trainer::load_state(const std::string& blob) {
     if (staged) {
         stage = std::make_unique<Staging>(staging_read(rd, staging_spec(), action_bounds_, book.id));
         tail_pos = rd.get<std::uint64_t>();
+    }
+    std::unique_ptr<PriorityTree> tree;
+    if (learn_.tree) {
+        if (rd.at_end()) refuse("it does not use prioritised replay and this run does (per_alpha > 0)");
+        tree = std::make_unique<PriorityTree>(tcfg_.buffer);
+        tree->load(rd.get_string());
+    } else if (!rd.at_end()) {
+        refuse("it uses prioritised replay (per_alpha > 0) and this run does not");
     }
     rd.expect_end();
     if (stepped > 1) refuse("the last update's actor flag is " + std::to_string(stepped));
@@ -689,6 +761,17 @@ void Trainer::load_state(const std::string& blob) {
     if (ring->size() < std::min<std::uint64_t>(c.committed, std::uint64_t(tcfg_.batch)))
         refuse("the replay holds " + std::to_string(ring->size()) + " rows of the " +
                std::to_string(c.committed) + " committed (fewer than a batch)");
+    // priorities: positive on the replay's window, 0 elsewhere (rl/priority_tree.h), so every draw
+    // lands on a held row
+    if (tree) {
+        const std::uint64_t cap = tcfg_.buffer, n = ring->size(), first = c.committed - n;
+        for (std::size_t i = 0; i < cap; i++) {
+            const bool held = first + (i + cap - first % cap) % cap < c.committed;
+            if (held != (tree->get(i) > 0))
+                refuse("replay priority " + std::to_string(i) +
+                       (held ? " is 0 for a held row" : " is set for a row the replay does not hold"));
+        }
+    }
     // episode ids: the running episodes' ids are below episodes + N
     for (std::size_t r = 0; r < book.id.size(); r++)
         counter("episode id", book.id[r], 0, book.episodes + N - 1);
@@ -726,6 +809,7 @@ void Trainer::load_state(const std::string& blob) {
         throw;
     }
     ring_ = std::move(ring);
+    if (tree) learn_.tree = std::move(tree);
     tick_.obs = std::move(obs);
     book_ = std::move(book);
     book_.recent.reserve(kRecentReturns);

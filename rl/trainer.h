@@ -46,6 +46,7 @@
 #include "rl/evaluate.h"
 #include "rl/learner.h"
 #include "rl/policy_snapshot.h"
+#include "rl/priority_tree.h"
 #include "rl/replay_ring.h"
 #include "rl/rng.h"
 #include "rl/staging.h"
@@ -73,6 +74,14 @@ struct TrainerConfig {
     // n-step returns: each row bootstraps from the state n steps on (rl/staging.h); with nstep > 1
     // or the learner's mc_beta > 0, episodes are staged and enter the replay when they end
     int nstep = 1;
+    // prioritised replay (Schaul et al. 2016, proportional; rl/priority_tree.h): rows drawn with
+    // probability p_i / Σ p, p_i = (|δ_i| + per_eps)^per_alpha after each row's last update (new
+    // rows: the largest priority so far), stratified over the batch; the critic loss weighs row i by
+    // (n·P(i))^−β / max over the batch, β from per_beta to 1 over per_beta_updates updates (0: fixed)
+    double per_alpha = 0.0;  // 0: uniform replay
+    double per_beta = 0.4;
+    std::int64_t per_beta_updates = 0;
+    double per_eps = 1e-6;
     std::uint64_t seed = 0;
 };
 
@@ -216,6 +225,11 @@ private:
         std::unique_ptr<BatchStorage> batch;
         RngStream rng{0, 0};  // minibatch draws
         UpdateStats last;
+        // prioritised replay (null tree: uniform): the batch's transition numbers, importance
+        // weights and |δ| (sized once)
+        std::unique_ptr<PriorityTree> tree;
+        std::vector<std::uint64_t> seq;
+        std::vector<float> weight, td;
     };
 
     struct Counters {
@@ -243,6 +257,11 @@ private:
     void insert_tick();
     // the live rows of a tick whose self-acting batch lost envs, packed, into the ring
     void insert_live_rows();
+    // prioritised replay: a batch drawn from the tree into the learn batch (seqs, importance
+    // weights), and the priorities of the rows just inserted / just updated
+    void sample_prioritised(const BatchView& v, std::uint64_t end);
+    void prioritise_new(std::uint64_t from, std::uint64_t to);
+    void prioritise_batch();
     // records the first divergence (see DivergenceError) and stops the run; true if diverged
     bool diverged_stats();
     // the actor's parameters (before an evaluation), and with whole the learner's entire state

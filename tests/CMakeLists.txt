@@ -43,6 +43,7 @@ add_executable(test_rl
     rl/test_learner.cpp
     rl/test_losses.cpp
     rl/test_policy_snapshot.cpp
+    rl/test_priority_replay.cpp
     rl/test_replay_columns.cpp
     rl/test_staging.cpp
     rl/test_replay_ring.cpp

@@ -801,3 +801,78 @@ TEST_CASE("staged returns need the env's episode limit", "[trainer][staging]") {
     REQUIRE_THROWS_WITH(hr::Trainer(s.l, s.t, std::make_unique<NoLimit>(), nullptr),
                         Catch::Matchers::Contains("episode limit"));
 }
+
+TEST_CASE("prioritised replay: the same bits at 1, 2 and 8 threads, and a resumed run continues them",
+          "[trainer][determinism][threads][per]") {
+    const auto per = [](int threads) {
+        Setup s(threads, 600);
+        s.t.per_alpha = 0.6;
+        s.t.per_beta = 0.4;
+        s.t.per_beta_updates = 200;
+        return s;
+    };
+    std::uint64_t reference = 0;
+    std::string learner;
+    for (int threads : {1, 2, 8}) {
+        CAPTURE(threads);
+        auto tr = per(threads).make();
+        const hr::TrainMetrics m = tr->run({});
+        REQUIRE(m.env_steps == 600);
+        if (threads == 1) {
+            reference = tr->state_hash();
+            learner = tr->learner().save_state();
+        }
+        REQUIRE(tr->state_hash() == reference);
+    }
+    // the draws differ from uniform replay's (same seed)
+    auto uniform = Setup(1, 600).make();
+    uniform->run({});
+    REQUIRE(uniform->learner().save_state() != learner);
+
+    // stopped at 300 steps (the ring has wrapped: buffer 300) and resumed: the uninterrupted bits
+    std::string ckpt;
+    hr::TrainerHooks hooks;
+    hooks.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) { ckpt = t.save_state(); };
+    Setup half = per(2);
+    half.t.checkpoint_every = 330;
+    auto first = half.make();
+    first->run(hooks, 330);
+    REQUIRE(!ckpt.empty());
+    auto resumed = half.make();
+    resumed->load_state(ckpt);
+    REQUIRE(resumed->state_hash() == first->state_hash());
+    resumed->run({});
+    REQUIRE(resumed->learner().save_state() == learner);
+    // a run without prioritised replay refuses the checkpoint, and the other way round
+    auto plain = Setup(2, 600).make();
+    REQUIRE_THROWS_WITH(plain->load_state(ckpt), Catch::Matchers::Contains("uses prioritised replay"));
+    std::string plain_ckpt;
+    hr::TrainerHooks keep;
+    keep.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) { plain_ckpt = t.save_state(); };
+    Setup p = Setup(2, 600);
+    p.t.checkpoint_every = 300;
+    p.make()->run(keep, 300);
+    auto victim = half.make();
+    const std::string before = victim->learner().save_state();
+    REQUIRE_THROWS_WITH(victim->load_state(plain_ckpt),
+                        Catch::Matchers::Contains("does not use prioritised replay"));
+    REQUIRE(victim->learner().save_state() == before);
+}
+
+TEST_CASE("prioritised replay with staged returns and an ensemble: same bits at 1 and 2 threads",
+          "[trainer][determinism][threads][per][staging]") {
+    std::uint64_t reference = 0;
+    for (int threads : {1, 2}) {
+        Setup s(threads, 600);
+        s.t.per_alpha = 1.0;
+        s.t.nstep = 3;
+        s.l.mc_beta = 0.2;
+        s.l.critics = 4;
+        s.l.critic_subset = 2;
+        s.l.critic_actor = hr::CriticActor::Mean;
+        auto tr = s.make();
+        tr->run({});
+        if (threads == 1) reference = tr->state_hash();
+        REQUIRE(tr->state_hash() == reference);
+    }
+}

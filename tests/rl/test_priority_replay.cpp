@@ -1,0 +1,232 @@
+// Prioritised replay's pieces: the sum tree, the ring's gather of chosen rows, and the critic loss
+// with importance weights and its |δ| output.
+#include <cmath>
+#include <cstdint>
+#include <numeric>
+#include <stdexcept>
+#include <vector>
+
+#include "rl/learner.h"
+#include "rl/losses.h"
+#include "rl/priority_tree.h"
+#include "rl/replay_ring.h"
+#include "rl/rng.h"
+#include "tests/rl/ring_rows.h"
+#include "tests/support/catch.h"
+#include "tests/support/gradcheck.h"
+#include "tests/support/numeric.h"
+
+namespace hr = hsac::rl;
+namespace hn = hsac::nn;
+namespace ht = hsac::test;
+
+TEST_CASE("priority tree: sums, find against prefix sums, stratified draws in proportion", "[rl][per]") {
+    for (std::size_t cap :
+         {std::size_t(1), std::size_t(2), std::size_t(5), std::size_t(64), std::size_t(1000)}) {
+        CAPTURE(cap);
+        hr::PriorityTree t(cap);
+        REQUIRE(t.total() == 0.0);
+        REQUIRE(t.max() == 1.0);
+        hr::RngStream rng(3, 4);
+        std::vector<double> p(cap);
+        for (std::size_t i = 0; i < cap; i++) {
+            // zeros among them: never found
+            p[i] = i % 3 == 1 ? 0.0 : 0.01 + double(rng.uniform_float()) * 3.0;
+            t.set(i, p[i]);
+        }
+        if (cap == 2) p[1] = 0.5, t.set(1, 0.5);  // every leaf positive somewhere
+        double sum = 0;
+        for (double v : p) sum += v;
+        REQUIRE(std::fabs(t.total() - sum) <= 1e-12 * sum);
+        REQUIRE(t.max() == std::max(1.0, *std::max_element(p.begin(), p.end())));
+        // find(u) is the leaf whose cumulative range holds u
+        for (int k = 0; k < 2000; k++) {
+            const double u = rng.uniform_double() * t.total();
+            const std::size_t i = t.find(u);
+            REQUIRE(i < cap);
+            REQUIRE(p[i] > 0);
+            double lo = 0;
+            for (std::size_t j = 0; j < i; j++) lo += p[j];
+            REQUIRE(u >= lo - 1e-9 * sum);
+            REQUIRE(u <= lo + p[i] + 1e-9 * sum);
+        }
+        // the edges: 0, the total itself and beyond are clamped onto positive leaves
+        for (double u : {0.0, t.total(), 2 * t.total(), -1.0}) REQUIRE(p[t.find(u)] > 0);
+    }
+    // stratified draws: counts ∝ priority (chi-square at the 0.1 % tail, fixed seed)
+    hr::PriorityTree t(8);
+    const double w[8] = {1, 2, 3, 4, 0, 6, 7, 9};
+    for (std::size_t i = 0; i < 8; i++) t.set(i, w[i]);
+    std::vector<double> count(8, 0.0);
+    hr::RngStream rng(9, 1);
+    const int draws = 64000, B = 64;
+    for (int k = 0; k < draws / B; k++)
+        for (int j = 0; j < B; j++) count[t.find((j + rng.uniform_double()) * t.total() / B)] += 1;
+    REQUIRE(count[4] == 0.0);
+    double chi2 = 0;
+    for (std::size_t i = 0; i < 8; i++) {
+        if (w[i] == 0) continue;
+        const double e = draws * w[i] / t.total();
+        chi2 += (count[i] - e) * (count[i] - e) / e;
+    }
+    CHECK(chi2 < 24.3);  // chi-square, 7 dof, 0.1 % (stratification makes it smaller, not larger)
+    CHECK_THROWS_AS(t.set(8, 1.0), std::invalid_argument);
+    CHECK_THROWS_AS(t.set(0, -1.0), std::invalid_argument);
+    CHECK_THROWS_AS(t.set(0, std::nan("")), std::invalid_argument);
+    CHECK_THROWS_AS(hr::PriorityTree(0), std::invalid_argument);
+}
+
+TEST_CASE("priority tree: save and load give the same tree; bad blobs are refused and change nothing",
+          "[rl][per]") {
+    hr::PriorityTree a(37);
+    hr::RngStream rng(5, 5);
+    for (int k = 0; k < 200; k++) a.set(rng.uniform_below(37), 0.001 + 4 * double(rng.uniform_float()));
+    const std::string blob = a.save();
+    hr::PriorityTree b(37);
+    b.load(blob);
+    REQUIRE(b.total() == a.total());  // the sums rebuilt from the leaves: the same bits
+    REQUIRE(b.max() == a.max());
+    for (std::size_t i = 0; i < 37; i++) REQUIRE(b.get(i) == a.get(i));
+    for (int k = 0; k < 100; k++) {
+        const double u = rng.uniform_double() * a.total();
+        REQUIRE(a.find(u) == b.find(u));
+    }
+    hr::PriorityTree c(36);
+    REQUIRE_THROWS_WITH(c.load(blob), Catch::Matchers::Contains("37 leaves, this replay has 36"));
+    std::string bad = blob;
+    bad[bad.size() / 2] ^= 4;
+    REQUIRE_THROWS_WITH(b.load(bad), Catch::Matchers::Contains("checksum"));
+    // valid checksums, bad values: a negative priority, one above the maximum, a non-positive max
+    const auto write = [](double mx, const std::vector<double>& leaves) {
+        hsac::nn::BlobWriter w("hsac-priorities", 1);
+        w.put<std::uint64_t>(leaves.size());
+        w.put<double>(mx);
+        w.put_array(leaves.data(), leaves.size());
+        return w.finish();
+    };
+    hr::PriorityTree d(3);
+    REQUIRE_THROWS_WITH(d.load(write(2.0, {1.0, -1.0, 0.5})), Catch::Matchers::Contains("negative"));
+    REQUIRE_THROWS_WITH(d.load(write(2.0, {1.0, 3.0, 0.5})), Catch::Matchers::Contains("above the maximum"));
+    REQUIRE_THROWS_WITH(d.load(write(0.0, {0.0, 0.0, 0.0})), Catch::Matchers::Contains("maximum priority"));
+    REQUIRE(d.total() == 0.0);
+    d.load(write(2.0, {1.0, 2.0, 0.5}));
+    REQUIRE(d.total() == 3.5);
+}
+
+TEST_CASE("importance-sampling exponent anneals to 1", "[rl][per]") {
+    REQUIRE(hr::per_beta(0.4, 0, 123) == 0.4);
+    REQUIRE(hr::per_beta(0.4, 100, 0) == 0.4);
+    REQUIRE(std::fabs(hr::per_beta(0.4, 100, 50) - 0.7) < 1e-15);
+    REQUIRE(hr::per_beta(0.4, 100, 100) == 1.0);
+    REQUIRE(hr::per_beta(0.4, 100, 1000) == 1.0);
+}
+
+TEST_CASE("ring gather_at: the chosen rows, only from the window", "[rl][per][replay]") {
+    hr::ReplaySpec spec;
+    spec.capacity = 10;
+    spec.obs_dim = 3;
+    spec.n_discrete = 1;
+    spec.cont_dim = 2;
+    spec.max_insert = 4;
+    hr::ReplayRing ring(spec);
+    ht::StampedRows rows(spec, 4);
+    for (std::uint64_t s = 0; s < 24; s += 4) ring.insert(rows.make(s, 4));
+    hr::BatchStorage out(spec, 4);
+    const hr::BatchView v = out.view();
+    const std::uint64_t seqs[4] = {14, 23, 14, 19};
+    REQUIRE(ring.gather_at(v, seqs, 4, 24));
+    for (std::size_t r = 0; r < 4; r++) {
+        REQUIRE(out.seq[r] == seqs[r]);
+        REQUIRE(ht::check_row(v, spec, r));
+    }
+    const std::uint64_t old[1] = {13}, future[1] = {24};
+    REQUIRE_FALSE(ring.gather_at(v, old, 1, 24));     // dropped from the window
+    REQUIRE_FALSE(ring.gather_at(v, future, 1, 24));  // not yet inserted at that end
+    REQUIRE_FALSE(ring.gather_at(v, seqs, 1, 25));    // an end beyond what was published
+}
+
+TEST_CASE("weighted critic loss: finite differences, weight 1 is the unweighted bits, |delta| output",
+          "[rl][per][fd]") {
+    const int B = 5, K = 3;
+    const auto q = ht::random_vec<double>(std::size_t(B) * K, 1),
+               y = ht::random_vec<double>(std::size_t(B), 2);
+    const auto w = ht::random_vec<double>(std::size_t(B), 3, 0.1, 1.0);
+    const std::vector<std::int32_t> a = {0, 2, 1, 1, 0};
+    std::vector<double> dq(q.size()), dq1(q.size()), td(B, 0.0);
+    const std::vector<double> ones(B, 1.0);
+    const double l1 = hr::critic_loss(dq1.data(), q.data(), a.data(), y.data(), B, K);
+    const double lw1 = hr::critic_loss(dq.data(), q.data(), a.data(), y.data(), B, K, ones.data(), td.data());
+    REQUIRE(lw1 == l1);
+    REQUIRE(dq == dq1);
+    for (int b = 0; b < B; b++)
+        REQUIRE(td[std::size_t(b)] ==
+                std::fabs(q[std::size_t(b * K + a[std::size_t(b)])] - y[std::size_t(b)]));
+    auto qq = q;
+    std::vector<double> scratch(q.size());
+    hr::critic_loss(dq.data(), qq.data(), a.data(), y.data(), B, K, w.data());
+    auto loss = [&] {
+        return hr::critic_loss(scratch.data(), qq.data(), a.data(), y.data(), B, K, w.data());
+    };
+    ht::require_fd(ht::fd_check(loss, qq, dq, 1000, 1.0), "weighted critic loss");
+    // several components: the same, with the factored heads' mean |delta|
+    const int Ks[2] = {2, 3}, off[2] = {0, 2};
+    hr::MultiDiscrete md{2, Ks, off, false, 5};
+    const std::vector<std::int32_t> a2 = {1, 2, 0, 0, 1, 1, 0, 2, 1, 0};
+    const auto q5 = ht::random_vec<double>(std::size_t(B) * 5, 4);
+    std::vector<double> m(q5.size()), mt(B, 0.0), mu(q5.size());
+    hr::multi_critic_loss(mu.data(), q5.data(), a2.data(), y.data(), md, B);
+    hr::multi_critic_loss(m.data(), q5.data(), a2.data(), y.data(), md, B, ones.data(), mt.data());
+    REQUIRE(m == mu);
+    for (int b = 0; b < B; b++) {
+        const double e0 = std::fabs(q5[std::size_t(b * 5 + a2[std::size_t(2 * b)])] - y[std::size_t(b)]);
+        const double e1 =
+            std::fabs(q5[std::size_t(b * 5 + 2 + a2[std::size_t(2 * b + 1)])] - y[std::size_t(b)]);
+        REQUIRE(std::fabs(mt[std::size_t(b)] - (e0 + e1) / 2) < 1e-15);
+    }
+}
+
+TEST_CASE("the learner's weighted critic step: finite differences and the rows' mean |delta|",
+          "[rl][per][learner][fd]") {
+    hr::LearnerConfig cfg;
+    cfg.space = hn::action_space_parameterised({1, 2});
+    cfg.obs_dim = 3;
+    cfg.actor_hidden = {5};
+    cfg.critic_hidden = {4};
+    cfg.hidden_act = hsac::kernels::Act::Tanh;
+    cfg.max_batch = 4;
+    cfg.critics = 3;
+    cfg.seed = 2;
+    hr::LearnerT<double> L(cfg);
+    const int B = 4, C = L.layout().C;
+    const auto obs = ht::random_vec<double>(std::size_t(B) * 3, 10),
+               next = ht::random_vec<double>(std::size_t(B) * 3, 11);
+    const auto ac = ht::random_vec<double>(std::size_t(B) * C, 12, -0.9, 0.9),
+               r = ht::random_vec<double>(std::size_t(B), 13);
+    const auto wt = ht::random_vec<double>(std::size_t(B), 14, 0.2, 1.0);
+    const auto eps = ht::random_vec<double>(std::size_t(B) * C, 15);
+    const std::vector<std::int32_t> ad = {0, 1, 1, 0};
+    const std::vector<std::uint8_t> term = {0, 0, 1, 0};
+    std::vector<double> td(B, -1.0);
+    hr::LearnerBatch<double> b{obs.data(), next.data(), ad.data(), ac.data(), r.data(), term.data()};
+    b.weight = wt.data();
+    b.td = td.data();
+    L.critic_grads(b, B, eps.data());
+    std::vector<double> g(L.critic_grad(), L.critic_grad() + L.critic_size());
+    for (double d : td) REQUIRE(d >= 0.0);
+    hr::LearnerBatch<double> quiet = b;
+    quiet.td = nullptr;
+    auto loss = [&] { return L.critic_grads(quiet, B, eps.data()); };
+    std::vector<double> p(L.critic_params(), L.critic_params() + L.critic_size());
+    double* cp = L.critic_params();
+    for (std::size_t k = 0; k < L.critic_size(); k += 7) {
+        const double num = ht::fd_derivative(loss, cp[k]);
+        REQUIRE(std::fabs(num - g[k]) <= 1e-6 * std::max(1.0, std::fabs(num)));
+    }
+    // the weights matter: unweighted gradients differ
+    hr::LearnerBatch<double> plain = quiet;
+    plain.weight = nullptr;
+    L.critic_grads(plain, B, eps.data());
+    bool differs = false;
+    for (std::size_t k = 0; k < L.critic_size(); k++) differs |= L.critic_grad()[k] != g[k];
+    REQUIRE(differs);
+}
