@@ -11,6 +11,7 @@
 #include "apps/bench.h"
 #include "apps/cli.h"
 #include "kernels/dense.h"
+#include "kernels/dense_bf16.h"
 #include "perf/baselines/aligned.h"
 #include "perf/baselines/dense_baselines.h"
 #include "perf/baselines/peak.h"
@@ -110,6 +111,29 @@ double dense_time_ours(DenseBench& d, std::vector<DenseRow>& rows) {
     };
     rows.push_back(
         dense_row(d, "ours_prepacked", perf::time_calls(ours_fwd_packed, d.reps, d.rep_s), ours_bwd_stats));
+    // bf16 inputs and pre-packed bf16 weights, fp32 sums (kernels/dense_bf16.h): forward only, its
+    // row's backward columns are the FP32 backward's
+    if (!kernels::dense_bf16_available()) {
+        std::printf("ours_bf16: not run (%s)\n", kernels::dense_bf16_unavailable_reason());
+        return pack_stats.median_s;
+    }
+    std::vector<kernels::bf16> wb(kernels::dense_bf16_packed_size(I, O)),
+        xs(kernels::dense_bf16_scratch_size(B, I));
+    kernels::dense_bf16_pack(wb.data(), d.w.data(), I, O);
+    const std::size_t xrow = kernels::dense_bf16_scratch_size(1, I);
+    auto ours_fwd_bf16 = [&] {
+        if (T == 1)
+            return kernels::dense_forward_bf16(d.y.data(), d.x.data(), wb.data(), d.b.data(), B, I, O,
+                                               kernels::Act::Relu, xs.data());
+        tbb::parallel_for(0, (B + grain - 1) / grain, [&](int s) {
+            const int r0 = s * grain, n = std::min(grain, B - r0);
+            kernels::dense_forward_bf16(d.y.data() + std::size_t(r0) * O, d.x.data() + std::size_t(r0) * I,
+                                        wb.data(), d.b.data(), n, I, O, kernels::Act::Relu,
+                                        xs.data() + std::size_t(r0) * xrow);
+        });
+    };
+    rows.push_back(
+        dense_row(d, "ours_bf16", perf::time_calls(ours_fwd_bf16, d.reps, d.rep_s), ours_bwd_stats));
     return pack_stats.median_s;
 }
 

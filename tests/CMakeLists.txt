@@ -17,6 +17,7 @@ set_tests_properties(layering_detects_violation PROPERTIES PASS_REGULAR_EXPRESSI
 
 add_executable(test_kernels
     kernels/test_dense.cpp
+    kernels/test_dense_bf16.cpp
     kernels/test_optim.cpp
     kernels/test_categorical.cpp
     kernels/test_squashed_gaussian.cpp

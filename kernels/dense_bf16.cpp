@@ -1,0 +1,241 @@
+// The bf16 dense forward (kernels/dense_bf16.h): an AVX512-BF16 register tile and its scalar twin.
+//
+// Kernel: tiles of kMR rows × kNV panels (16 fp32 outputs each): kMR·kNV zmm accumulators. For
+// every input pair k the tile loads its kNV panels' 32-bf16 rows of W once and, per row, broadcasts
+// that row's bf16 pair (one 32-bit word) against them with vdpbf16ps. The inputs are converted to
+// bf16 once per call into the caller's scratch (vcvtne2ps2bf16, 32 values per instruction), padded
+// to an even count. No per-call weight work: the pack is made once per parameter change.
+#include "kernels/dense_bf16.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <utility>
+
+#if HSAC_SIMD && defined(__AVX512BF16__) && defined(__AVX512BW__)
+#define HSAC_BF16_KERNEL 1
+#include <immintrin.h>
+
+#include "kernels/simd.h"
+#else
+#define HSAC_BF16_KERNEL 0
+#endif
+
+namespace hsac::kernels {
+
+namespace {
+
+inline std::uint32_t bits_of(float f) {
+    std::uint32_t u;
+    std::memcpy(&u, &f, sizeof u);
+    return u;
+}
+
+float act_scalar(float z, Act act) {
+    return act_apply<float>(z, act);
+}
+
+}  // namespace
+
+bf16 bf16_from_float(float f) {
+    std::uint32_t u = bits_of(f);
+    if ((u & 0x7F800000u) == 0x7F800000u && (u & 0x007FFFFFu) != 0)
+        return static_cast<bf16>((u >> 16) | 0x0040u);                          // NaN: quiet, sign kept
+    if ((u & 0x7F800000u) == 0) return static_cast<bf16>((u >> 16) & 0x8000u);  // zero, denormal → ±0
+    u += 0x7FFFu + ((u >> 16) & 1u);                                            // nearest, ties to even
+    return static_cast<bf16>(u >> 16);
+}
+
+float bf16_to_float(bf16 h) {
+    const std::uint32_t u = std::uint32_t(h) << 16;
+    float f;
+    std::memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+void dense_bf16_pack(bf16* wp, const float* w, int I, int O) {
+    const int P = (I + 1) / 2, panels = (O + kBf16NR - 1) / kBf16NR;
+    for (int p = 0; p < panels; p++)
+        for (int k = 0; k < P; k++)
+            for (int j = 0; j < kBf16NR; j++)
+                for (int h = 0; h < 2; h++) {
+                    const int o = p * kBf16NR + j, i = 2 * k + h;
+                    const float v =
+                        o < O && i < I ? w[std::size_t(o) * std::size_t(I) + std::size_t(i)] : 0.0f;
+                    wp[(std::size_t(p) * std::size_t(P) + std::size_t(k)) * 2 * kBf16NR +
+                       std::size_t(2 * j + h)] = bf16_from_float(v);
+                }
+}
+
+void dense_forward_bf16_ref(float* y, const float* x, const bf16* wp, const float* b, int B, int I, int O,
+                            Act act) {
+    const int P = (I + 1) / 2;
+    for (int r = 0; r < B; r++)
+        for (int o = 0; o < O; o++) {
+            const int p = o / kBf16NR, j = o % kBf16NR;
+            float acc = 0.0f;
+            for (int k = 0; k < P; k++) {
+                const bf16* wk =
+                    wp + (std::size_t(p) * std::size_t(P) + std::size_t(k)) * 2 * kBf16NR + 2 * j;
+                const float x0 =
+                    bf16_to_float(bf16_from_float(x[std::size_t(r) * std::size_t(I) + std::size_t(2 * k)]));
+                const float x1 = 2 * k + 1 < I
+                                     ? bf16_to_float(bf16_from_float(
+                                           x[std::size_t(r) * std::size_t(I) + std::size_t(2 * k + 1)]))
+                                     : 0.0f;
+                acc += x1 * bf16_to_float(wk[1]);
+                acc += x0 * bf16_to_float(wk[0]);
+            }
+            if (b) acc += b[o];
+            y[std::size_t(r) * std::size_t(O) + std::size_t(o)] = act_scalar(acc, act);
+        }
+}
+
+#if HSAC_BF16_KERNEL
+
+namespace {
+
+constexpr int kNV = 2;   // panels per tile: 32 outputs
+constexpr int kMR = 12;  // rows per tile: 24 accumulators
+
+inline __m512 act_zmm(__m512 v, Act act) {
+    switch (act) {
+        case Act::Identity:
+            return v;
+        case Act::Relu:
+            return _mm512_max_ps(v, _mm512_setzero_ps());
+        case Act::LeakyRelu: {
+            const __mmask16 neg = _mm512_cmp_ps_mask(v, _mm512_setzero_ps(), _CMP_LE_OQ);
+            return _mm512_mask_mul_ps(v, neg, v, _mm512_set1_ps(kLeakySlope));
+        }
+        case Act::Tanh:
+            return xsimd::tanh(simd::fbatch(v));
+    }
+    return v;
+}
+
+// rows r0 … r0+mr−1 × panels p0 … p0+nv−1 of y; xw the rows' bf16 pairs as 32-bit words (P per row)
+template <int MR, int NV>
+void tile(float* y, const std::uint32_t* xw, const bf16* wp, const float* b, int r0, int p0, int P, int O,
+          Act act) {
+    __m512 acc[MR][NV];
+#pragma GCC unroll 16
+    for (int r = 0; r < MR; r++)
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++) acc[r][v] = _mm512_setzero_ps();
+    const bf16* w0 = wp + std::size_t(p0) * std::size_t(P) * 2 * kBf16NR;
+    for (int k = 0; k < P; k++) {
+        __m512bh wv[NV];
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++)
+            wv[v] = reinterpret_cast<__m512bh>(
+                _mm512_loadu_si512(w0 + (std::size_t(v) * std::size_t(P) + std::size_t(k)) * 2 * kBf16NR));
+#pragma GCC unroll 16
+        for (int r = 0; r < MR; r++) {
+            const __m512bh xr = reinterpret_cast<__m512bh>(_mm512_set1_epi32(
+                static_cast<int>(xw[std::size_t(r0 + r) * std::size_t(P) + std::size_t(k)])));
+#pragma GCC unroll 4
+            for (int v = 0; v < NV; v++) acc[r][v] = _mm512_dpbf16_ps(acc[r][v], xr, wv[v]);
+        }
+    }
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; v++) {
+        const int o0 = (p0 + v) * kBf16NR, n = std::min(kBf16NR, O - o0);
+        const __mmask16 m = static_cast<__mmask16>(n >= 16 ? 0xFFFFu : (1u << n) - 1u);
+        const __m512 bias = b ? _mm512_maskz_loadu_ps(m, b + o0) : _mm512_setzero_ps();
+#pragma GCC unroll 16
+        for (int r = 0; r < MR; r++)
+            _mm512_mask_storeu_ps(y + std::size_t(r0 + r) * std::size_t(O) + std::size_t(o0), m,
+                                  act_zmm(_mm512_add_ps(acc[r][v], bias), act));
+    }
+}
+
+using TileFn = void (*)(float*, const std::uint32_t*, const bf16*, const float*, int, int, int, int, Act);
+
+template <int... R>
+constexpr auto tiles_for(std::integer_sequence<int, R...>) {
+    struct Row {
+        TileFn fn[kNV];
+    };
+
+    return std::array<Row, sizeof...(R)>{Row{{&tile<R + 1, 1>, &tile<R + 1, 2>}}...};
+}
+
+const auto kTiles = tiles_for(std::make_integer_sequence<int, kMR>{});
+
+bool cpu_has_bf16() {
+    static const bool has = __builtin_cpu_supports("avx512bf16") && __builtin_cpu_supports("avx512bw");
+    return has;
+}
+
+}  // namespace
+
+bool dense_bf16_available() {
+    return cpu_has_bf16();
+}
+
+const char* dense_bf16_unavailable_reason() {
+    return cpu_has_bf16() ? "" : "this CPU has no AVX512-BF16 (the build has the kernel)";
+}
+
+void bf16_convert(bf16* dst, const float* src, std::size_t n) {
+    std::size_t k = 0;
+    if (cpu_has_bf16())
+        for (; k + 32 <= n; k += 32) {
+            const __m512bh h = _mm512_cvtne2ps_pbh(_mm512_loadu_ps(src + k + 16), _mm512_loadu_ps(src + k));
+            _mm512_storeu_si512(dst + k, reinterpret_cast<__m512i>(h));
+        }
+    for (; k < n; k++) dst[k] = bf16_from_float(src[k]);
+}
+
+void dense_forward_bf16(float* y, const float* x, const bf16* wp, const float* b, int B, int I, int O,
+                        Act act, bf16* xs) {
+    if (!cpu_has_bf16()) {
+        dense_forward_bf16_ref(y, x, wp, b, B, I, O, act);
+        return;
+    }
+    // the inputs as bf16 pairs, rows padded to an even length
+    const int P = (I + 1) / 2;
+    for (int r = 0; r < B; r++) {
+        bf16* row = xs + std::size_t(r) * std::size_t(P) * 2;
+        bf16_convert(row, x + std::size_t(r) * std::size_t(I), std::size_t(I));
+        if (I % 2) row[I] = 0;
+    }
+    const auto* xw = reinterpret_cast<const std::uint32_t*>(xs);
+    const int panels = (O + kBf16NR - 1) / kBf16NR;
+    for (int p0 = 0; p0 < panels; p0 += kNV) {
+        const int nv = std::min(kNV, panels - p0);
+        for (int r0 = 0; r0 < B; r0 += kMR) {
+            const int mr = std::min(kMR, B - r0);
+            kTiles[std::size_t(mr - 1)].fn[nv - 1](y, xw, wp, b, r0, p0, P, O, act);
+        }
+    }
+}
+
+#else  // no AVX512-BF16 in this build: the reference
+
+bool dense_bf16_available() {
+    return false;
+}
+
+const char* dense_bf16_unavailable_reason() {
+#if !HSAC_SIMD
+    return "this build has no SIMD kernels (HSAC_SIMD=OFF)";
+#else
+    return "this build was compiled without AVX512-BF16 (-march has no avx512bf16)";
+#endif
+}
+
+void bf16_convert(bf16* dst, const float* src, std::size_t n) {
+    for (std::size_t k = 0; k < n; k++) dst[k] = bf16_from_float(src[k]);
+}
+
+void dense_forward_bf16(float* y, const float* x, const bf16* wp, const float* b, int B, int I, int O,
+                        Act act, bf16*) {
+    dense_forward_bf16_ref(y, x, wp, b, B, I, O, act);
+}
+
+#endif
+
+}  // namespace hsac::kernels

@@ -1,0 +1,125 @@
+// bf16 dense forward (kernels/dense_bf16.h): the conversion's rounding, the vector conversion and the
+// AVX512-BF16 tile against the scalar definition on awkward shapes and unaligned rows, and the error
+// against the fp32 forward within bf16's precision.
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#include "kernels/dense_bf16.h"
+#include "tests/support/catch.h"
+#include "tests/support/numeric.h"
+
+namespace hk = hsac::kernels;
+namespace ht = hsac::test;
+
+namespace {
+
+float from_bits(std::uint32_t u) {
+    float f;
+    std::memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+}  // namespace
+
+TEST_CASE("bf16 rounding: nearest, ties to even, NaN, infinities, denormals", "[kernels][bf16]") {
+    REQUIRE(hk::bf16_from_float(1.0f) == 0x3F80);
+    REQUIRE(hk::bf16_from_float(-2.0f) == 0xC000);
+    REQUIRE(hk::bf16_from_float(from_bits(0x3F808000u)) == 0x3F80);  // tie, even below
+    REQUIRE(hk::bf16_from_float(from_bits(0x3F818000u)) == 0x3F82);  // tie, even above
+    REQUIRE(hk::bf16_from_float(from_bits(0x3F808001u)) == 0x3F81);  // above the tie
+    REQUIRE(hk::bf16_from_float(from_bits(0x3F807FFFu)) == 0x3F80);  // below the tie
+    REQUIRE(hk::bf16_from_float(from_bits(0x7F7FFFFFu)) == 0x7F80);  // the largest float rounds to inf
+    REQUIRE(hk::bf16_from_float(INFINITY) == 0x7F80);
+    REQUIRE(hk::bf16_from_float(-INFINITY) == 0xFF80);
+    REQUIRE(std::isnan(hk::bf16_to_float(hk::bf16_from_float(NAN))));
+    REQUIRE(
+        std::isnan(hk::bf16_to_float(hk::bf16_from_float(from_bits(0x7F800001u)))));  // no rounding to inf
+    REQUIRE(hk::bf16_from_float(from_bits(0x00000001u)) == 0x0000);                   // denormal → +0
+    REQUIRE(hk::bf16_from_float(from_bits(0x80400000u)) == 0x8000);                   // denormal → −0
+    // every bf16 value that is not NaN converts back to itself
+    for (std::uint32_t h = 0; h < 65536; h++) {
+        const float f = hk::bf16_to_float(static_cast<hk::bf16>(h));
+        if (std::isnan(f) || (h & 0x7F80u) == 0) continue;
+        REQUIRE(hk::bf16_from_float(f) == h);
+    }
+}
+
+TEST_CASE("bf16 vector conversion equals the scalar rounding, tails and unaligned pointers included",
+          "[kernels][bf16][simd]") {
+    std::vector<float> src(1000 + 3);
+    std::uint64_t z = 12345;
+    for (float& f : src) {
+        z = z * 6364136223846793005ull + 1442695040888963407ull;
+        f = from_bits(static_cast<std::uint32_t>(z >> 32));  // every bit pattern: NaNs, denormals, ties
+    }
+    for (std::size_t n : {std::size_t(0), std::size_t(1), std::size_t(31), std::size_t(32), std::size_t(33),
+                          std::size_t(1000)}) {
+        std::vector<hk::bf16> v(n + 1), s(n + 1);
+        hk::bf16_convert(v.data() + 1, src.data() + 3, n);
+        for (std::size_t k = 0; k < n; k++) s[k + 1] = hk::bf16_from_float(src[k + 3]);
+        for (std::size_t k = 1; k <= n; k++) {
+            CAPTURE(n, k, src[k + 2]);
+            const bool nan = std::isnan(hk::bf16_to_float(s[k]));
+            if (nan)
+                REQUIRE(std::isnan(hk::bf16_to_float(v[k])));
+            else
+                REQUIRE(v[k] == s[k]);
+        }
+    }
+}
+
+TEST_CASE("bf16 dense forward: the kernel against the scalar definition and against fp32",
+          "[kernels][bf16][simd]") {
+    INFO("kernel available: " << hk::dense_bf16_available() << " " << hk::dense_bf16_unavailable_reason());
+
+    struct Shape {
+        int B, I, O;
+    };
+
+    const Shape shapes[] = {{1, 1, 1},   {3, 3, 5},     {13, 17, 16},  {12, 64, 32}, {25, 255, 33},
+                            {7, 2, 100}, {256, 64, 64}, {37, 128, 17}, {5, 9, 48}};
+    const hk::Act acts[] = {hk::Act::Identity, hk::Act::Relu, hk::Act::LeakyRelu, hk::Act::Tanh};
+    for (const Shape& s : shapes)
+        for (hk::Act act : acts) {
+            CAPTURE(s.B, s.I, s.O, int(act));
+            const auto w = ht::random_vec<float>(std::size_t(s.O) * s.I, 1);
+            const auto b = ht::random_vec<float>(std::size_t(s.O), 2);
+            // one float of offset: rows that are not 64-byte aligned
+            const auto xbuf = ht::random_vec<float>(std::size_t(s.B) * s.I + 1, 3);
+            const float* x = xbuf.data() + 1;
+            std::vector<hk::bf16> wp(hk::dense_bf16_packed_size(s.I, s.O)),
+                xs(hk::dense_bf16_scratch_size(s.B, s.I));
+            hk::dense_bf16_pack(wp.data(), w.data(), s.I, s.O);
+            std::vector<float> y(std::size_t(s.B) * s.O + 1, 7.0f), yr(std::size_t(s.B) * s.O);
+            hk::dense_forward_bf16(y.data(), x, wp.data(), b.data(), s.B, s.I, s.O, act, xs.data());
+            REQUIRE(y.back() == 7.0f);  // nothing written past y
+            hk::dense_forward_bf16_ref(yr.data(), x, wp.data(), b.data(), s.B, s.I, s.O, act);
+            // fp32 forward of the unrounded values
+            std::vector<float> yf(std::size_t(s.B) * s.O);
+            hk::dense_forward_ref<float>(yf.data(), x, w.data(), b.data(), s.B, s.I, s.O, act);
+            for (int r = 0; r < s.B; r++)
+                for (int o = 0; o < s.O; o++) {
+                    double mag = std::fabs(b[std::size_t(o)]);
+                    for (int i = 0; i < s.I; i++)
+                        mag += std::fabs(double(x[std::size_t(r) * s.I + i]) * w[std::size_t(o) * s.I + i]);
+                    const std::size_t k = std::size_t(r) * s.O + std::size_t(o);
+                    // the same rounded products: only the fp32 sums' order and rounding may differ
+                    REQUIRE(std::fabs(y[k] - yr[k]) <= 1e-6 * mag + 1e-30);
+                    // against fp32: each input and weight rounded to 8 significant bits (≤ 2^-8 each)
+                    REQUIRE(std::fabs(y[k] - yf[k]) <= 2 * 0x1p-8 * mag + 1e-6 * mag);
+                }
+        }
+    // weights of bf16 values and inputs of bf16 values with exact sums: the kernel is exact
+    const int B = 4, I = 6, O = 20;
+    std::vector<float> w(std::size_t(O) * I), x(std::size_t(B) * I);
+    for (std::size_t k = 0; k < w.size(); k++) w[k] = float(int(k % 7) - 3) * 0.5f;
+    for (std::size_t k = 0; k < x.size(); k++) x[k] = float(int(k % 5) - 2) * 0.25f;
+    std::vector<hk::bf16> wp(hk::dense_bf16_packed_size(I, O)), xs(hk::dense_bf16_scratch_size(B, I));
+    hk::dense_bf16_pack(wp.data(), w.data(), I, O);
+    std::vector<float> y(std::size_t(B) * O), yf(y.size());
+    hk::dense_forward_bf16(y.data(), x.data(), wp.data(), nullptr, B, I, O, hk::Act::Identity, xs.data());
+    hk::dense_forward_ref<float>(yf.data(), x.data(), w.data(), nullptr, B, I, O, hk::Act::Identity);
+    REQUIRE(y == yf);
+}
