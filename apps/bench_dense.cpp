@@ -111,8 +111,8 @@ double dense_time_ours(DenseBench& d, std::vector<DenseRow>& rows) {
     };
     rows.push_back(
         dense_row(d, "ours_prepacked", perf::time_calls(ours_fwd_packed, d.reps, d.rep_s), ours_bwd_stats));
-    // bf16 inputs and pre-packed bf16 weights, fp32 sums (kernels/dense_bf16.h): forward only, its
-    // row's backward columns are the FP32 backward's
+    // bf16 inputs and pre-packed bf16 weights (W and Wᵀ, once per optimiser step like the FP32
+    // pack), fp32 sums (kernels/dense_bf16.h); one thread for the backward, as ours
     if (!kernels::dense_bf16_available()) {
         std::printf("ours_bf16: not run (%s)\n", kernels::dense_bf16_unavailable_reason());
         return pack_stats.median_s;
@@ -132,8 +132,16 @@ double dense_time_ours(DenseBench& d, std::vector<DenseRow>& rows) {
                                         xs.data() + std::size_t(r0) * xrow);
         });
     };
-    rows.push_back(
-        dense_row(d, "ours_bf16", perf::time_calls(ours_fwd_bf16, d.reps, d.rep_s), ours_bwd_stats));
+    std::vector<kernels::bf16> wbt(kernels::dense_bf16_packed_size(O, I)),
+        bs(kernels::dense_bf16_backward_scratch_size(B, I, O));
+    kernels::dense_bf16_pack_t(wbt.data(), d.w.data(), O, I);
+    auto ours_bwd_bf16 = [&] {
+        kernels::dense_backward_bf16(d.dx.data(), d.dw.data(), d.db.data(), d.dz.data(), d.dy.data(),
+                                     d.y.data(), d.x.data(), wbt.data(), B, I, O, kernels::Act::Relu,
+                                     bs.data());
+    };
+    const auto bwd_bf16 = perf::time_calls(ours_bwd_bf16, d.reps, d.rep_s);
+    rows.push_back(dense_row(d, "ours_bf16", perf::time_calls(ours_fwd_bf16, d.reps, d.rep_s), bwd_bf16));
     return pack_stats.median_s;
 }
 

@@ -92,6 +92,75 @@ void dense_forward_bf16_ref(float* y, const float* x, const bf16* wp, const floa
         }
 }
 
+void dense_bf16_pack_t(bf16* wp, const float* m, int R, int C) {
+    // the pack of mᵀ (C outputs by R inputs): entry (panel p, pair k, lane j, h) = m[2k + h][p·16 + j]
+    const int P = (R + 1) / 2, panels = (C + kBf16NR - 1) / kBf16NR;
+    for (int p = 0; p < panels; p++)
+        for (int k = 0; k < P; k++)
+            for (int j = 0; j < kBf16NR; j++)
+                for (int h = 0; h < 2; h++) {
+                    const int c = p * kBf16NR + j, r = 2 * k + h;
+                    const float v =
+                        c < C && r < R ? m[std::size_t(r) * std::size_t(C) + std::size_t(c)] : 0.0f;
+                    wp[(std::size_t(p) * std::size_t(P) + std::size_t(k)) * 2 * kBf16NR +
+                       std::size_t(2 * j + h)] = bf16_from_float(v);
+                }
+}
+
+namespace {
+
+// dz = dy ⊙ act'(y) into dz (or dy itself for Identity without dz), as dense_backward
+const float* backward_dz(float* dz, const float* dy, const float* y, int B, int O, Act act) {
+    if (act == Act::Identity && !dz) return dy;
+    const std::size_t n = std::size_t(B) * std::size_t(O);
+    for (std::size_t k = 0; k < n; k++) dz[k] = dy[k] * act_grad_from_output<float>(y[k], act);
+    return dz;
+}
+
+}  // namespace
+
+void dense_backward_bf16_ref(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
+                             const float* x, const bf16* wpt, int B, int I, int O, Act act) {
+    const float* g = backward_dz(dz, dy, y, B, O, act);
+    const auto bf = [](float v) { return bf16_to_float(bf16_from_float(v)); };
+    if (db)
+        for (int r = 0; r < B; r++)
+            for (int o = 0; o < O; o++) db[o] += g[std::size_t(r) * std::size_t(O) + std::size_t(o)];
+    // dx[r][i] += Σ over pairs of outputs (2m, 2m + 1), the odd product first: Wᵀ's pack holds W[o][i]
+    const int PO = (O + 1) / 2;
+    for (int r = 0; dx && r < B; r++)
+        for (int i = 0; i < I; i++) {
+            const int p = i / kBf16NR, j = i % kBf16NR;
+            float acc = 0.0f;
+            for (int k = 0; k < PO; k++) {
+                const bf16* wk =
+                    wpt + (std::size_t(p) * std::size_t(PO) + std::size_t(k)) * 2 * kBf16NR + 2 * j;
+                const float g0 = bf(g[std::size_t(r) * std::size_t(O) + std::size_t(2 * k)]);
+                const float g1 =
+                    2 * k + 1 < O ? bf(g[std::size_t(r) * std::size_t(O) + std::size_t(2 * k + 1)]) : 0.0f;
+                acc += g1 * bf16_to_float(wk[1]);
+                acc += g0 * bf16_to_float(wk[0]);
+            }
+            dx[std::size_t(r) * std::size_t(I) + std::size_t(i)] += acc;
+        }
+    // dW[o][i] += Σ over pairs of batch rows (2m, 2m + 1), the odd product first
+    const int PB = (B + 1) / 2;
+    for (int o = 0; dw && o < O; o++)
+        for (int i = 0; i < I; i++) {
+            float acc = 0.0f;
+            for (int k = 0; k < PB; k++) {
+                const float g0 = bf(g[std::size_t(2 * k) * std::size_t(O) + std::size_t(o)]);
+                const float x0 = bf(x[std::size_t(2 * k) * std::size_t(I) + std::size_t(i)]);
+                const bool odd = 2 * k + 1 < B;
+                const float g1 = odd ? bf(g[std::size_t(2 * k + 1) * std::size_t(O) + std::size_t(o)]) : 0.0f;
+                const float x1 = odd ? bf(x[std::size_t(2 * k + 1) * std::size_t(I) + std::size_t(i)]) : 0.0f;
+                acc += g1 * x1;
+                acc += g0 * x0;
+            }
+            dw[std::size_t(o) * std::size_t(I) + std::size_t(i)] += acc;
+        }
+}
+
 #if HSAC_BF16_KERNEL
 
 namespace {
@@ -115,10 +184,12 @@ inline __m512 act_zmm(__m512 v, Act act) {
     return v;
 }
 
-// rows r0 … r0+mr−1 × panels p0 … p0+nv−1 of y; xw the rows' bf16 pairs as 32-bit words (P per row)
+// rows r0 … r0+mr−1 × panels p0 … p0+nv−1 of y (row stride ldy, O columns); xw the rows' bf16
+// pairs as 32-bit words, pair k of row r at xw[r·sr + k·sk] (P pairs); accumulate: y += the product
+// (no bias, no activation) instead of y = act(product + b)
 template <int MR, int NV>
-void tile(float* y, const std::uint32_t* xw, const bf16* wp, const float* b, int r0, int p0, int P, int O,
-          Act act) {
+void tile(float* y, const std::uint32_t* xw, std::size_t sr, std::size_t sk, const bf16* wp, const float* b,
+          int r0, int p0, int P, int O, int ldy, bool accumulate, Act act) {
     __m512 acc[MR][NV];
 #pragma GCC unroll 16
     for (int r = 0; r < MR; r++)
@@ -133,8 +204,8 @@ void tile(float* y, const std::uint32_t* xw, const bf16* wp, const float* b, int
                 _mm512_loadu_si512(w0 + (std::size_t(v) * std::size_t(P) + std::size_t(k)) * 2 * kBf16NR));
 #pragma GCC unroll 16
         for (int r = 0; r < MR; r++) {
-            const __m512bh xr = reinterpret_cast<__m512bh>(_mm512_set1_epi32(
-                static_cast<int>(xw[std::size_t(r0 + r) * std::size_t(P) + std::size_t(k)])));
+            const __m512bh xr = reinterpret_cast<__m512bh>(
+                _mm512_set1_epi32(static_cast<int>(xw[std::size_t(r0 + r) * sr + std::size_t(k) * sk])));
 #pragma GCC unroll 4
             for (int v = 0; v < NV; v++) acc[r][v] = _mm512_dpbf16_ps(acc[r][v], xr, wv[v]);
         }
@@ -145,13 +216,18 @@ void tile(float* y, const std::uint32_t* xw, const bf16* wp, const float* b, int
         const __mmask16 m = static_cast<__mmask16>(n >= 16 ? 0xFFFFu : (1u << n) - 1u);
         const __m512 bias = b ? _mm512_maskz_loadu_ps(m, b + o0) : _mm512_setzero_ps();
 #pragma GCC unroll 16
-        for (int r = 0; r < MR; r++)
-            _mm512_mask_storeu_ps(y + std::size_t(r0 + r) * std::size_t(O) + std::size_t(o0), m,
-                                  act_zmm(_mm512_add_ps(acc[r][v], bias), act));
+        for (int r = 0; r < MR; r++) {
+            float* dst = y + std::size_t(r0 + r) * std::size_t(ldy) + std::size_t(o0);
+            if (accumulate)
+                _mm512_mask_storeu_ps(dst, m, _mm512_add_ps(_mm512_maskz_loadu_ps(m, dst), acc[r][v]));
+            else
+                _mm512_mask_storeu_ps(dst, m, act_zmm(_mm512_add_ps(acc[r][v], bias), act));
+        }
     }
 }
 
-using TileFn = void (*)(float*, const std::uint32_t*, const bf16*, const float*, int, int, int, int, Act);
+using TileFn = void (*)(float*, const std::uint32_t*, std::size_t, std::size_t, const bf16*, const float*,
+                        int, int, int, int, int, bool, Act);
 
 template <int... R>
 constexpr auto tiles_for(std::integer_sequence<int, R...>) {
@@ -167,6 +243,38 @@ const auto kTiles = tiles_for(std::make_integer_sequence<int, kMR>{});
 bool cpu_has_bf16() {
     static const bool has = __builtin_cpu_supports("avx512bf16") && __builtin_cpu_supports("avx512bw");
     return has;
+}
+
+// y (M, N; row stride ldy) = act(A · Bᵀ + b), or y += A · Bᵀ: A as M rows of P bf16-pair words
+// (row r's pair k at aw[r·sr + k·sk]), B packed (N outputs by P input pairs)
+void gemm(float* y, int ldy, const std::uint32_t* aw, std::size_t sr, std::size_t sk, const bf16* bp,
+          const float* b, int M, int P, int N, bool accumulate, Act act) {
+    const int panels = (N + kBf16NR - 1) / kBf16NR;
+    for (int p0 = 0; p0 < panels; p0 += kNV) {
+        const int nv = std::min(kNV, panels - p0);
+        for (int r0 = 0; r0 < M; r0 += kMR) {
+            const int mr = std::min(kMR, M - r0);
+            kTiles[std::size_t(mr - 1)].fn[nv - 1](y, aw, sr, sk, bp, b, r0, p0, P, N, ldy, accumulate, act);
+        }
+    }
+}
+
+// out[j] = bf16(r0[j]) | bf16(r1[j]) << 16 for j < n (r1 null: zeros), the pair word of two rows'
+// elements j; the same rounding as bf16_from_float (vcvtneps2bf16)
+void pair_rows(std::uint32_t* out, const float* r0, const float* r1, int n) {
+    int j = 0;
+    for (; j + 16 <= n; j += 16) {
+        const __m512i lo =
+            _mm512_cvtepu16_epi32(reinterpret_cast<__m256i>(_mm512_cvtneps_pbh(_mm512_loadu_ps(r0 + j))));
+        const __m512i hi = r1 ? _mm512_slli_epi32(_mm512_cvtepu16_epi32(reinterpret_cast<__m256i>(
+                                                      _mm512_cvtneps_pbh(_mm512_loadu_ps(r1 + j)))),
+                                                  16)
+                              : _mm512_setzero_si512();
+        _mm512_storeu_si512(out + j, _mm512_or_si512(lo, hi));
+    }
+    for (; j < n; j++)
+        out[j] =
+            std::uint32_t(bf16_from_float(r0[j])) | (r1 ? std::uint32_t(bf16_from_float(r1[j])) << 16 : 0u);
 }
 
 }  // namespace
@@ -202,14 +310,53 @@ void dense_forward_bf16(float* y, const float* x, const bf16* wp, const float* b
         bf16_convert(row, x + std::size_t(r) * std::size_t(I), std::size_t(I));
         if (I % 2) row[I] = 0;
     }
-    const auto* xw = reinterpret_cast<const std::uint32_t*>(xs);
-    const int panels = (O + kBf16NR - 1) / kBf16NR;
-    for (int p0 = 0; p0 < panels; p0 += kNV) {
-        const int nv = std::min(kNV, panels - p0);
-        for (int r0 = 0; r0 < B; r0 += kMR) {
-            const int mr = std::min(kMR, B - r0);
-            kTiles[std::size_t(mr - 1)].fn[nv - 1](y, xw, wp, b, r0, p0, P, O, act);
+    gemm(y, O, reinterpret_cast<const std::uint32_t*>(xs), std::size_t(P), 1, wp, b, B, P, O, false, act);
+}
+
+void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
+                         const float* x, const bf16* wpt, int B, int I, int O, Act act, bf16* scratch) {
+    if (!cpu_has_bf16()) {
+        dense_backward_bf16_ref(dx, dw, db, dz, dy, y, x, wpt, B, I, O, act);
+        return;
+    }
+    const float* g = backward_dz(dz, dy, y, B, O, act);
+    if (db)
+        for (int r = 0; r < B; r++)
+            for (int o = 0; o < O; o++) db[o] += g[std::size_t(r) * std::size_t(O) + std::size_t(o)];
+    const int PO = (O + 1) / 2, PB = (B + 1) / 2;
+    bf16* a = scratch;  // dz rows as pairs along O (dx), then dzᵀ rows as pairs along B (dW)
+    if (dx) {
+        for (int r = 0; r < B; r++) {
+            bf16* row = a + std::size_t(r) * std::size_t(PO) * 2;
+            bf16_convert(row, g + std::size_t(r) * std::size_t(O), std::size_t(O));
+            if (O % 2) row[O] = 0;
         }
+        gemm(dx, I, reinterpret_cast<const std::uint32_t*>(a), std::size_t(PO), 1, wpt, nullptr, B, PO, I,
+             true, Act::Identity);
+    }
+    if (dw) {
+        // A = dzᵀ (O rows, pairs along the batch) stored pair-major: aw[k·O + o] pairs dz[2k][o] with
+        // dz[2k + 1][o], two rows of dz interleaved; B = xᵀ packed (I outputs by batch pairs), two rows
+        // of x interleaved per panel
+        auto* aw = reinterpret_cast<std::uint32_t*>(a);
+        for (int k = 0; k < PB; k++)
+            pair_rows(aw + std::size_t(k) * std::size_t(O), g + std::size_t(2 * k) * std::size_t(O),
+                      2 * k + 1 < B ? g + std::size_t(2 * k + 1) * std::size_t(O) : nullptr, O);
+        auto* xp = reinterpret_cast<std::uint32_t*>(a + std::size_t(O) * std::size_t(PB) * 2);
+        const int panels = (I + kBf16NR - 1) / kBf16NR;
+        for (int p = 0; p < panels; p++) {
+            const int i0 = p * kBf16NR, n = std::min(kBf16NR, I - i0);
+            for (int k = 0; k < PB; k++) {
+                std::uint32_t* dst = xp + (std::size_t(p) * std::size_t(PB) + std::size_t(k)) * kBf16NR;
+                pair_rows(
+                    dst, x + std::size_t(2 * k) * std::size_t(I) + std::size_t(i0),
+                    2 * k + 1 < B ? x + std::size_t(2 * k + 1) * std::size_t(I) + std::size_t(i0) : nullptr,
+                    n);
+                for (int j = n; j < kBf16NR; j++) dst[j] = 0;
+            }
+        }
+        gemm(dw, I, aw, 1, std::size_t(O), reinterpret_cast<const bf16*>(xp), nullptr, O, PB, I, true,
+             Act::Identity);
     }
 }
 
@@ -234,6 +381,11 @@ void bf16_convert(bf16* dst, const float* src, std::size_t n) {
 void dense_forward_bf16(float* y, const float* x, const bf16* wp, const float* b, int B, int I, int O,
                         Act act, bf16*) {
     dense_forward_bf16_ref(y, x, wp, b, B, I, O, act);
+}
+
+void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
+                         const float* x, const bf16* wpt, int B, int I, int O, Act act, bf16*) {
+    dense_backward_bf16_ref(dx, dw, db, dz, dy, y, x, wpt, B, I, O, act);
 }
 
 #endif

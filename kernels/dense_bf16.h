@@ -61,6 +61,31 @@ inline std::size_t dense_bf16_scratch_size(int B, int I) {
 void dense_forward_bf16(float* y, const float* x, const bf16* wp, const float* b, int B, int I, int O,
                         Act act, bf16* xs);
 
+// the pack of mᵀ for an (R, C) row-major m: C outputs by R inputs, as dense_bf16_pack(mᵀ); for the
+// backward pass, W (O, I) gives Wᵀ's pack (dense_bf16_packed_size(O, I) values), made once per
+// parameter change like the forward's
+void dense_bf16_pack_t(bf16* wp, const float* m, int R, int C);
+
+// bf16 values of dense_backward_bf16's scratch
+inline std::size_t dense_bf16_backward_scratch_size(int B, int I, int O) {
+    const std::size_t pb = static_cast<std::size_t>((B + 1) / 2) * 2;
+    const std::size_t dx = static_cast<std::size_t>(B) * static_cast<std::size_t>((O + 1) / 2) * 2;
+    const std::size_t dw = static_cast<std::size_t>(O) * pb + dense_bf16_packed_size(B, I);
+    return dx > dw ? dx : dw;
+}
+
+// Backward of dense_forward_bf16 with the contract of kernels::dense_backward (dx, dw, db accumulate;
+// each may be null; dz scratch receives dy ⊙ act'(y), may alias dy, may be null for Identity) and the
+// products in bf16: dx += bf16(dz) · bf16(W) from wpt = dense_bf16_pack_t(W, O, I) (pairs along O),
+// dW += bf16(dz)ᵀ · bf16(x) (pairs along the batch, x rounded per call), db in fp32. scratch holds
+// dense_bf16_backward_scratch_size(B, I, O) values.
+void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
+                         const float* x, const bf16* wpt, int B, int I, int O, Act act, bf16* scratch);
+
+// its scalar definition (pairs in order, the odd product first within a pair)
+void dense_backward_bf16_ref(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
+                             const float* x, const bf16* wpt, int B, int I, int O, Act act);
+
 // the scalar definition: y = act(b + Σ_k bf16(x_k)·bf16(w_k)) summed in fp32 over pairs k = (2m, 2m+1)
 // in order, the odd product first within a pair (as vdpbf16ps); wp packed as above
 void dense_forward_bf16_ref(float* y, const float* x, const bf16* wp, const float* b, int B, int I, int O,

@@ -123,3 +123,67 @@ TEST_CASE("bf16 dense forward: the kernel against the scalar definition and agai
     hk::dense_forward_ref<float>(yf.data(), x.data(), w.data(), nullptr, B, I, O, hk::Act::Identity);
     REQUIRE(y == yf);
 }
+
+TEST_CASE("bf16 dense backward: dx, dW, db against the scalar definition and fp32, accumulating",
+          "[kernels][bf16][simd]") {
+    struct Shape {
+        int B, I, O;
+    };
+
+    const Shape shapes[] = {{1, 1, 1},    {3, 5, 3},     {13, 17, 16}, {12, 64, 32},
+                            {25, 33, 65}, {256, 64, 64}, {7, 100, 2}};
+    for (const Shape& s : shapes)
+        for (hk::Act act : {hk::Act::Identity, hk::Act::Relu, hk::Act::Tanh}) {
+            CAPTURE(s.B, s.I, s.O, int(act));
+            const auto w = ht::random_vec<float>(std::size_t(s.O) * s.I, 11);
+            const auto xbuf = ht::random_vec<float>(std::size_t(s.B) * s.I + 1, 12);
+            const float* x = xbuf.data() + 1;  // unaligned rows
+            const auto dy = ht::random_vec<float>(std::size_t(s.B) * s.O, 13);
+            // a forward output with the activation's range (its derivative is read from y)
+            std::vector<float> y(std::size_t(s.B) * s.O);
+            hk::dense_forward_ref<float>(y.data(), x, w.data(), nullptr, s.B, s.I, s.O, act);
+            std::vector<hk::bf16> wpt(hk::dense_bf16_packed_size(s.O, s.I));
+            std::vector<hk::bf16> scratch(hk::dense_bf16_backward_scratch_size(s.B, s.I, s.O));
+            hk::dense_bf16_pack_t(wpt.data(), w.data(), s.O, s.I);
+            // start from non-zero gradients: the backward accumulates
+            const auto dx0 = ht::random_vec<float>(std::size_t(s.B) * s.I, 14),
+                       dw0 = ht::random_vec<float>(w.size(), 15),
+                       db0 = ht::random_vec<float>(std::size_t(s.O), 16);
+            std::vector<float> dx = dx0, dw = dw0, db = db0, dz(dy.size());
+            std::vector<float> dxr = dx0, dwr = dw0, dbr = db0, dzr(dy.size());
+            std::vector<float> dxf = dx0, dwf = dw0, dbf = db0, dzf(dy.size());
+            hk::dense_backward_bf16(dx.data(), dw.data(), db.data(), dz.data(), dy.data(), y.data(), x,
+                                    wpt.data(), s.B, s.I, s.O, act, scratch.data());
+            hk::dense_backward_bf16_ref(dxr.data(), dwr.data(), dbr.data(), dzr.data(), dy.data(), y.data(),
+                                        x, wpt.data(), s.B, s.I, s.O, act);
+            hk::dense_backward_ref<float>(dxf.data(), dwf.data(), dbf.data(), dzf.data(), dy.data(), y.data(),
+                                          x, w.data(), s.B, s.I, s.O, act);
+            REQUIRE(dz == dzr);
+            REQUIRE(db == dbr);
+            for (std::size_t k = 0; k < db.size(); k++)
+                REQUIRE(std::fabs(db[k] - dbf[k]) <= 1e-5 * (1 + std::fabs(dbf[k])));
+            for (int r = 0; r < s.B; r++)
+                for (int i = 0; i < s.I; i++) {
+                    double mag = std::fabs(dx0[std::size_t(r) * s.I + i]);
+                    for (int o = 0; o < s.O; o++)
+                        mag += std::fabs(double(dzf[std::size_t(r) * s.O + o]) * w[std::size_t(o) * s.I + i]);
+                    const std::size_t k = std::size_t(r) * s.I + std::size_t(i);
+                    REQUIRE(std::fabs(dx[k] - dxr[k]) <= 1e-6 * mag + 1e-30);
+                    REQUIRE(std::fabs(dx[k] - dxf[k]) <= 2 * 0x1p-8 * mag + 1e-6 * mag);
+                }
+            for (int o = 0; o < s.O; o++)
+                for (int i = 0; i < s.I; i++) {
+                    double mag = std::fabs(dw0[std::size_t(o) * s.I + i]);
+                    for (int r = 0; r < s.B; r++)
+                        mag += std::fabs(double(dzf[std::size_t(r) * s.O + o]) * x[std::size_t(r) * s.I + i]);
+                    const std::size_t k = std::size_t(o) * s.I + std::size_t(i);
+                    REQUIRE(std::fabs(dw[k] - dwr[k]) <= 1e-6 * mag + 1e-30);
+                    REQUIRE(std::fabs(dw[k] - dwf[k]) <= 2 * 0x1p-8 * mag + 1e-6 * mag);
+                }
+            // null outputs are skipped: input gradients only
+            std::vector<float> dxo = dx0, dzo(dy.size());
+            hk::dense_backward_bf16(dxo.data(), nullptr, nullptr, dzo.data(), dy.data(), y.data(), x,
+                                    wpt.data(), s.B, s.I, s.O, act, scratch.data());
+            REQUIRE(dxo == dx);
+        }
+}
