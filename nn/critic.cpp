@@ -130,6 +130,7 @@ CriticCache<T> critic_cache_create(const Critic& cr, int max_batch) {
     for (const Mlp& net : cr.q) c.mlp.push_back(mlp_cache_create<T>(net, rows));
     c.q.assign(n, nullptr);
     c.qsel.assign(n, nullptr);
+    c.fresh.assign(n, 0);
     auto carve = [&](Workspace<T>& ws) {
         c.in = workspace_alloc(ws, std::size_t(rows) * cr.in);
         c.din = workspace_alloc(ws, std::size_t(rows) * cr.in);
@@ -164,6 +165,7 @@ void critic_forward(CriticCache<T>& c, const T* obs, const T* ac, const std::int
     for (std::size_t i = 0; i < cr.q.size(); i++)
         c.q[i] = mlp_forward(c.mlp[i], c.in, params, cr.q[i], B,
                              packed ? packed + i * mlp_packed_size(cr.q[0]) : nullptr);
+    std::fill(c.fresh.begin(), c.fresh.end(), std::uint8_t(1));
     c.rows = B;
     c.B = B;
     c.actions = false;
@@ -225,10 +227,19 @@ void critic_forward_actions(CriticCache<T>& c, const T* obs, const T* sample, co
     }
     const int rows = B * P;
     const bool share = critic_shares_observation(cr, B, packed != nullptr);
+    std::uint64_t seen = 0;  // kMaxCritics ≤ 64
+    for (const int i : which) {
+        if (i < 0 || i >= int(cr.q.size()) || (seen >> i & 1u))
+            throw std::invalid_argument("critic_forward_actions: member " + std::to_string(i) +
+                                        " is out of range or repeated");
+        seen |= std::uint64_t(1) << i;
+    }
     const int n = which.empty() ? int(cr.q.size()) : int(which.size());
+    std::fill(c.fresh.begin(), c.fresh.end(), std::uint8_t(which.empty() ? 1 : 0));
     for (int j = 0; j < n; j++) {
         const std::size_t i = which.empty() ? std::size_t(j) : std::size_t(which[std::size_t(j)]);
         const T* pk = packed ? packed + i * mlp_packed_size(cr.q[0]) : nullptr;
+        c.fresh[i] = 1;
         if (share) {
             forward_shared_layer0(c, obs, params, cr, cr.q[i], c.mlp[i], B, pk);
             c.q[i] = mlp_forward_rest(c.mlp[i], params, cr.q[i], rows, pk);
@@ -258,6 +269,9 @@ void critic_backward_actions(T* dsample, T* grads, CriticCache<T>& c, std::span<
     if (want_dx) zero(c.din, std::size_t(rows) * cr.in);
     for (std::size_t i = 0; i < cr.q.size(); i++) {
         if (!dsel[i]) continue;
+        if (!c.fresh[i])
+            throw std::logic_error("critic_backward_actions: member " + std::to_string(i) +
+                                   " was not computed by the last forward");
         const T* dq = dsel[i];
         if (mp) {
             // only output k of pass k carries gradient

@@ -51,6 +51,7 @@ struct CriticSpec {
 };
 
 inline constexpr int kMaxCritics = 32;
+static_assert(kMaxCritics <= 64, "critic subsets are 64-bit masks");
 
 struct Critic {
     CriticSpec spec;
@@ -84,15 +85,16 @@ struct CriticCache {
     int B = 0;
     bool actions = false;  // the last forward was critic_forward_actions
     const std::int32_t* pass =
-        nullptr;                   // the pass array of the last critic_forward (kept alive by the caller)
-    std::vector<MlpCache<T>> mlp;  // one per member
-    T* in = nullptr;               // (rows, in) assembled inputs
-    std::vector<const T*> q;       // per member: (rows, n_out) outputs of the last forward
-    std::vector<T*> qsel;          // per member: (B, sel) outputs of critic_forward_actions
-    T* dq = nullptr;               // (rows, n_out) scratch
-    T* din = nullptr;              // (rows, in) scratch
-    T* base = nullptr;             // (max_batch, hidden[0]) the shared observation part
-    T* wt = nullptr;               // (critic_cont, hidden[0]) layer 0's action columns, transposed
+        nullptr;                      // the pass array of the last critic_forward (kept alive by the caller)
+    std::vector<MlpCache<T>> mlp;     // one per member
+    T* in = nullptr;                  // (rows, in) assembled inputs
+    std::vector<const T*> q;          // per member: (rows, n_out) outputs of the last forward
+    std::vector<T*> qsel;             // per member: (B, sel) outputs of critic_forward_actions
+    std::vector<std::uint8_t> fresh;  // per member: computed by the last forward (its backward may run)
+    T* dq = nullptr;                  // (rows, n_out) scratch
+    T* din = nullptr;                 // (rows, in) scratch
+    T* base = nullptr;                // (max_batch, hidden[0]) the shared observation part
+    T* wt = nullptr;                  // (critic_cont, hidden[0]) layer 0's action columns, transposed
     Workspace<T> mem;
 };
 
@@ -122,7 +124,8 @@ void critic_backward(T* grads, T* dac, CriticCache<T>& cache, std::span<const T*
 
 // Q at the policy's samples: obs (B, obs), sample (B, C) the policy's normalised actions (head
 // layout; ignored without continuous heads). Writes cache.qsel[i], each (B, sel), of the members in
-// `which` (empty: every member; the others' outputs are left as they were).
+// `which` (distinct members, empty: every member; the others' outputs are left as they were;
+// std::invalid_argument for an index out of range or repeated).
 // A multi-pass critic's K passes of a row share its observation: layer 0's observation part is
 // computed once per row and continued over the action inputs once per pass (kernels::
 // dense_forward_continue), the same bits as K whole rows where the kernels' FMA chains allow the

@@ -391,6 +391,9 @@ double LearnerT<T>::sharded(const LearnerBatch<T>& batch, int B, const T* eps, b
             part.ret = {rt.discount + r0,  rt.pen_d + r0,    rt.pen_c + r0,
                         rt.mc_return + r0, rt.mc_pen_d + r0, rt.mc_pen_c + r0};
         }
+        // prioritised replay's row weights and |δ| output, the shard's rows of them
+        if (batch.weight) part.weight = batch.weight + r0;
+        if (batch.td) part.td = batch.td + r0;
         out[std::size_t(sh)] = piece(*sh_[std::size_t(sh)], part, r1 - r0, eps ? eps + o(C_) : nullptr);
     });
     // gradients: g_0 ← Σ_s (rows_s / B)·g_s, blended in shard order (a fixed order: the bits depend

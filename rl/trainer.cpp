@@ -296,12 +296,11 @@ void Trainer::learn() {
 
 void Trainer::sample_prioritised(const BatchView& v, std::uint64_t end) {
     PriorityTree& tree = *learn_.tree;
-    const std::uint64_t cap = tcfg_.buffer, n = std::min<std::uint64_t>(end - ring_->start(), cap),
-                        first = end - n;
+    const std::uint64_t cap = tcfg_.buffer, first = end - std::min<std::uint64_t>(end - ring_->start(), cap);
     const int B = tcfg_.batch;
     const double total = tree.total(), seg = total / B;
     const double beta = per_beta(tcfg_.per_beta, tcfg_.per_beta_updates, count_.updates);
-    float wmax = 0;
+    double pmin = 0;
     for (int j = 0; j < B; j++) {
         // one point per segment of [0, total): stratified, as Schaul et al. sample
         const std::size_t leaf = tree.find((double(j) + learn_.rng.uniform_double()) * seg);
@@ -309,11 +308,13 @@ void Trainer::sample_prioritised(const BatchView& v, std::uint64_t end) {
         const std::uint64_t seq = first + (leaf + cap - first % cap) % cap;
         if (seq >= end) throw std::logic_error("trainer: a replay priority outside the window");
         learn_.seq[std::size_t(j)] = seq;
-        const double prob = tree.get(leaf) / total;
-        learn_.weight[std::size_t(j)] = static_cast<float>(std::pow(double(n) * prob, -beta));
-        wmax = std::max(wmax, learn_.weight[std::size_t(j)]);
+        const double p = tree.get(leaf);
+        pmin = j == 0 ? p : std::min(pmin, p);
     }
-    for (float& w : learn_.weight) w /= wmax;
+    // w_j = (n·P_j)^−β / max_k (n·P_k)^−β = (p_min / p_j)^β, in (0, 1] whatever the priorities' scale
+    for (int j = 0; j < B; j++)
+        learn_.weight[std::size_t(j)] = static_cast<float>(
+            std::pow(pmin / tree.get(std::size_t(learn_.seq[std::size_t(j)] % cap)), beta));
     if (!ring_->gather_at(v, learn_.seq.data(), std::size_t(B), end))
         throw std::logic_error("trainer: replay sample lapped while the writer was idle");
 }

@@ -72,7 +72,10 @@ TEST_CASE("bf16 vector conversion equals the scalar rounding, tails and unaligne
 
 TEST_CASE("bf16 dense forward: the kernel against the scalar definition and against fp32",
           "[kernels][bf16][simd]") {
-    INFO("kernel available: " << hk::dense_bf16_available() << " " << hk::dense_bf16_unavailable_reason());
+    // without the kernel the checks below compare the reference with itself: say so loudly
+    if (!hk::dense_bf16_available())
+        WARN("AVX512-BF16 kernel not run here (" << hk::dense_bf16_unavailable_reason()
+                                                 << "): only the scalar definition is checked");
 
     struct Shape {
         int B, I, O;

@@ -310,6 +310,26 @@ TEST_CASE("critic ensembles: adjacent members, the twins' draws, a subset forwar
     for (std::size_t i = 0; i < 5; i++)
         for (int k = 0; k < B * five.sel; k++)
             REQUIRE(part.qsel[i][k] == (i == 1 || i == 3 ? whole.qsel[i][k] : -7.0));
+    // a subset's indices are checked, and a member the forward left out has no backward
+    const int bad[] = {1, 1}, outside[] = {5};
+    REQUIRE_THROWS_WITH(hn::critic_forward_actions<double>(part, obs.data(), sample.data(), p5.data(), five,
+                                                           B, nullptr, std::span<const int>(bad)),
+                        Catch::Matchers::Contains("out of range or repeated"));
+    REQUIRE_THROWS_WITH(hn::critic_forward_actions<double>(part, obs.data(), sample.data(), p5.data(), five,
+                                                           B, nullptr, std::span<const int>(outside)),
+                        Catch::Matchers::Contains("out of range or repeated"));
+    {
+        hn::critic_forward_actions<double>(part, obs.data(), sample.data(), p5.data(), five, B, nullptr,
+                                           std::span<const int>(which));
+        std::vector<double> up(std::size_t(B) * five.sel, 1.0), gg(l5.size), dss(std::size_t(B) * five.lay.C);
+        std::vector<const double*> ups(5, nullptr);
+        ups[1] = ups[3] = up.data();
+        CHECK_NOTHROW(hn::critic_backward_actions<double>(dss.data(), gg.data(), part, ups, p5.data(), five));
+        ups[2] = up.data();
+        REQUIRE_THROWS_WITH(
+            hn::critic_backward_actions<double>(dss.data(), gg.data(), part, ups, p5.data(), five),
+            Catch::Matchers::Contains("member 2 was not computed"));
+    }
     // an upstream per member, or the call is refused
     std::vector<double> g(l5.size), ds(std::size_t(B) * five.lay.C);
     REQUIRE_THROWS_WITH(hn::critic_backward_actions<double>(

@@ -222,6 +222,38 @@ TEST_CASE("the learner's weighted critic step: finite differences and the rows' 
         const double num = ht::fd_derivative(loss, cp[k]);
         REQUIRE(std::fabs(num - g[k]) <= 1e-6 * std::max(1.0, std::fabs(num)));
     }
+    // one critic, weight 1: the loss is the batch mean of ½|δ|², so td holds exactly each row's |δ|
+    {
+        hr::LearnerConfig one = cfg;
+        one.critics = 1;
+        hr::LearnerT<double> L1(one);
+        std::vector<double> t1(B, -1.0);
+        hr::LearnerBatch<double> b1 = quiet;
+        b1.weight = nullptr;
+        b1.td = t1.data();
+        const double l1 = L1.critic_grads(b1, B, eps.data());
+        double half = 0;
+        for (double d : t1) half += 0.5 * d * d / B;
+        REQUIRE(std::fabs(l1 - half) <= 1e-12 * std::max(1.0, l1));
+        // a sharded update writes every row's |δ| too, the same values
+        hr::LearnerConfig sharded = one;
+        sharded.update_shards = 2;
+        hr::LearnerT<double> L2(sharded), L3(one);
+        std::vector<double> t2(B, -1.0), t3(B, -1.0);
+        hr::LearnerBatch<double> b2 = b1, b3 = b1;
+        b2.td = t2.data();
+        b3.td = t3.data();
+        b2.weight = b3.weight = wt.data();
+        L2.update(b2, B);
+        L3.update(b3, B);
+        for (int k = 0; k < B; k++) {
+            REQUIRE(t2[std::size_t(k)] >= 0.0);
+            REQUIRE(std::fabs(t2[std::size_t(k)] - t3[std::size_t(k)]) <= 1e-12 * (1 + t3[std::size_t(k)]));
+        }
+        // and the weights reach every shard: the sharded step equals the whole-batch one
+        for (std::size_t k = 0; k < L2.critic_size(); k++)
+            REQUIRE(std::fabs(L2.critic_params()[k] - L3.critic_params()[k]) <= 1e-12);
+    }
     // the weights matter: unweighted gradients differ
     hr::LearnerBatch<double> plain = quiet;
     plain.weight = nullptr;
