@@ -92,7 +92,9 @@ void dense_forward_bf16_ref(float* y, const float* x, const bf16* wp, const floa
         }
 }
 
-void dense_bf16_pack_t(bf16* wp, const float* m, int R, int C) {
+namespace {
+
+void pack_t_ref(bf16* wp, const float* m, int R, int C) {
     // the pack of mᵀ (C outputs by R inputs): entry (panel p, pair k, lane j, h) = m[2k + h][p·16 + j]
     const int P = (R + 1) / 2, panels = (C + kBf16NR - 1) / kBf16NR;
     for (int p = 0; p < panels; p++)
@@ -106,8 +108,6 @@ void dense_bf16_pack_t(bf16* wp, const float* m, int R, int C) {
                        std::size_t(2 * j + h)] = bf16_from_float(v);
                 }
 }
-
-namespace {
 
 // dz = dy ⊙ act'(y) into dz (or dy itself for Identity without dz), as dense_backward
 const float* backward_dz(float* dz, const float* dy, const float* y, int B, int O, Act act) {
@@ -277,10 +277,34 @@ void pair_rows(std::uint32_t* out, const float* r0, const float* r1, int n) {
             std::uint32_t(bf16_from_float(r0[j])) | (r1 ? std::uint32_t(bf16_from_float(r1[j])) << 16 : 0u);
 }
 
+// pack_t_ref's layout from pair words of two rows of m: panel p, pair k is m's rows 2k and 2k + 1 at
+// columns p·16 … p·16 + 15, interleaved (no transposition: the pairs run down m's rows)
+void pack_t_fast(bf16* wp, const float* m, int R, int C) {
+    const int P = (R + 1) / 2, panels = (C + kBf16NR - 1) / kBf16NR;
+    auto* out = reinterpret_cast<std::uint32_t*>(wp);
+    for (int p = 0; p < panels; p++) {
+        const int c0 = p * kBf16NR, n = std::min(kBf16NR, C - c0);
+        for (int k = 0; k < P; k++) {
+            std::uint32_t* dst = out + (std::size_t(p) * std::size_t(P) + std::size_t(k)) * kBf16NR;
+            pair_rows(dst, m + std::size_t(2 * k) * std::size_t(C) + std::size_t(c0),
+                      2 * k + 1 < R ? m + std::size_t(2 * k + 1) * std::size_t(C) + std::size_t(c0) : nullptr,
+                      n);
+            for (int j = n; j < kBf16NR; j++) dst[j] = 0;
+        }
+    }
+}
+
 }  // namespace
 
 bool dense_bf16_available() {
     return cpu_has_bf16();
+}
+
+void dense_bf16_pack_t(bf16* wp, const float* m, int R, int C) {
+    if (cpu_has_bf16())
+        pack_t_fast(wp, m, R, C);
+    else
+        pack_t_ref(wp, m, R, C);
 }
 
 const char* dense_bf16_unavailable_reason() {
@@ -342,21 +366,9 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
         for (int k = 0; k < PB; k++)
             pair_rows(aw + std::size_t(k) * std::size_t(O), g + std::size_t(2 * k) * std::size_t(O),
                       2 * k + 1 < B ? g + std::size_t(2 * k + 1) * std::size_t(O) : nullptr, O);
-        auto* xp = reinterpret_cast<std::uint32_t*>(a + std::size_t(O) * std::size_t(PB) * 2);
-        const int panels = (I + kBf16NR - 1) / kBf16NR;
-        for (int p = 0; p < panels; p++) {
-            const int i0 = p * kBf16NR, n = std::min(kBf16NR, I - i0);
-            for (int k = 0; k < PB; k++) {
-                std::uint32_t* dst = xp + (std::size_t(p) * std::size_t(PB) + std::size_t(k)) * kBf16NR;
-                pair_rows(
-                    dst, x + std::size_t(2 * k) * std::size_t(I) + std::size_t(i0),
-                    2 * k + 1 < B ? x + std::size_t(2 * k + 1) * std::size_t(I) + std::size_t(i0) : nullptr,
-                    n);
-                for (int j = n; j < kBf16NR; j++) dst[j] = 0;
-            }
-        }
-        gemm(dw, I, aw, 1, std::size_t(O), reinterpret_cast<const bf16*>(xp), nullptr, O, PB, I, true,
-             Act::Identity);
+        bf16* xp = a + std::size_t(O) * std::size_t(PB) * 2;
+        pack_t_fast(xp, x, B, I);
+        gemm(dw, I, aw, 1, std::size_t(O), xp, nullptr, O, PB, I, true, Act::Identity);
     }
 }
 
@@ -364,6 +376,10 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
 
 bool dense_bf16_available() {
     return false;
+}
+
+void dense_bf16_pack_t(bf16* wp, const float* m, int R, int C) {
+    pack_t_ref(wp, m, R, C);
 }
 
 const char* dense_bf16_unavailable_reason() {

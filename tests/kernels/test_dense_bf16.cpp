@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <utility>
 #include <vector>
 
 #include "kernels/dense_bf16.h"
@@ -189,4 +190,19 @@ TEST_CASE("bf16 dense backward: dx, dW, db against the scalar definition and fp3
                                     wpt.data(), s.B, s.I, s.O, act, scratch.data());
             REQUIRE(dxo == dx);
         }
+}
+
+TEST_CASE("bf16 transposed pack: the pack of the explicit transpose, bit for bit", "[kernels][bf16][simd]") {
+    for (const auto& [R, C] :
+         {std::pair{1, 1}, std::pair{2, 16}, std::pair{3, 17}, std::pair{64, 33}, std::pair{255, 100}}) {
+        CAPTURE(R, C);
+        const auto m = ht::random_vec<float>(std::size_t(R) * C, 21);
+        std::vector<float> mt(m.size());
+        for (int r = 0; r < R; r++)
+            for (int c = 0; c < C; c++) mt[std::size_t(c) * R + r] = m[std::size_t(r) * C + c];
+        std::vector<hk::bf16> a(hk::dense_bf16_packed_size(R, C), 0xFFFF), b(a.size(), 0x1234);
+        hk::dense_bf16_pack_t(a.data(), m.data(), R, C);
+        hk::dense_bf16_pack(b.data(), mt.data(), R, C);
+        REQUIRE(a == b);
+    }
 }
