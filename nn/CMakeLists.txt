@@ -2,6 +2,7 @@
 add_library(hsac_nn STATIC
     arena.cpp
     mlp.cpp
+    mlp_bf16.cpp
     action_space.cpp
     policy.cpp
     critic.cpp

@@ -30,6 +30,7 @@ catch_discover_tests(test_kernels TEST_PREFIX "kernels/")
 add_executable(test_nn
     nn/test_arena.cpp
     nn/test_mlp.cpp
+    nn/test_mlp_bf16.cpp
     nn/test_action_space.cpp
     nn/test_policy.cpp
     nn/test_critic.cpp

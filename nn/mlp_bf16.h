@@ -1,0 +1,43 @@
+// An MLP's forward and backward with bf16 products (kernels/dense_bf16.h), for issue 19's bf16
+// learner path: the fp32 parameters stay the master copy (Adam, losses and activations are fp32);
+// mlp_bf16_pack rounds every layer's W once per parameter change into the forward pack and the
+// backward's Wᵀ pack, and the passes round the layer inputs and upstream gradients per call.
+//
+// Same cache, same contracts as mlp_forward / mlp_backward (nn/mlp.h) for float, with two
+// differences: networks with layer norm are refused (std::invalid_argument), and the backward
+// computes every column of dx (no dx_begin: a caller that needs only some columns reads those).
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include "kernels/dense_bf16.h"
+#include "nn/mlp.h"
+
+namespace hsac::nn {
+
+// every layer's weights in bf16: w (dense_bf16_pack) and wt (dense_bf16_pack_t), layer after layer
+struct MlpBf16 {
+    std::vector<kernels::bf16> w, wt;
+    std::vector<std::size_t> w_off, wt_off;  // per layer
+};
+
+// the packs' storage for net (allocated once; std::invalid_argument for a net with layer norm)
+MlpBf16 mlp_bf16_create(const Mlp& net);
+
+// p = net's weights in params, rounded to bf16
+void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net);
+
+// bf16 scratch values the passes need for up to max_batch rows
+std::size_t mlp_bf16_scratch_size(const Mlp& net, int max_batch);
+
+// mlp_forward with bf16 products: every layer's output into the cache, the network output returned
+const float* mlp_forward_bf16(MlpCache<float>& cache, const float* x, const float* params, const Mlp& net,
+                              int B, const MlpBf16& p, kernels::bf16* scratch);
+
+// mlp_backward of the last mlp_forward_bf16 on this cache, with bf16 products and the weights read
+// from p: grads (null: input gradients only) and dx (null: skipped; every column) accumulate
+void mlp_backward_bf16(float* dx, float* grads, MlpCache<float>& cache, const float* dy, const float* x,
+                       const Mlp& net, int B, const MlpBf16& p, kernels::bf16* scratch);
+
+}  // namespace hsac::nn
