@@ -39,14 +39,16 @@ double mlp_flops(const nn::Mlp& net, double rows, bool fwd, bool bwd, bool first
 // input gradients at the action columns (the actor step's backward: no weight gradients, and layer
 // 0's dx only for the A action inputs). A multi-pass critic computes layer 0's observation part
 // once per state where the kernels split it exactly (nn/critic.h; the learner's weights are packed).
-double critic_samples_flops(const nn::Critic& cr, double b, bool input_grads) {
+// bf16: whole rows (no shared observation part) and the whole layer-0 input gradient, as the bf16
+// kernels compute them
+double critic_samples_flops(const nn::Critic& cr, double b, bool input_grads, bool bf16) {
     const nn::Mlp& q = cr.q[0];
     const double P = cr.passes, H = q.dims[1], A = cr.lay.critic_cont, O = cr.spec.obs;
     double rest = 0;
     for (int l = 1; l < q.layers(); l++) rest += double(q.dims[std::size_t(l)]) * q.dims[std::size_t(l) + 1];
-    const bool split = nn::critic_shares_observation(cr, int(b), true);
+    const bool split = !bf16 && nn::critic_shares_observation(cr, int(b), true);
     double f = 2 * P * b * rest + (split ? 2 * b * O * H + 2 * P * b * A * H : 2 * P * b * (O + A) * H);
-    if (input_grads) f += 2 * P * b * (rest + A * H);
+    if (input_grads) f += 2 * P * b * (rest + (bf16 ? O + A : A) * H);
     return f;
 }
 
@@ -61,12 +63,12 @@ double learner_update_flops(const rl::Learner& L, int B) {
     // critic step: actor at s', the target subset on every pass, every online critic fwd + bwd
     const double n = double(cr.q.size()), m = std::min(n, double(L.config().critic_subset));
     f += mlp_flops(pol, b, true, false, false);
-    f += m * critic_samples_flops(cr, b, false);
+    f += m * critic_samples_flops(cr, b, false, L.bf16());
     f += n * mlp_flops(q, b, true, true, false);
     // actor step: actor fwd + bwd; every critic fwd and input gradients on every pass (the critics
     // are held fixed: no weight gradients are formed)
     f += mlp_flops(pol, b, true, true, false);
-    f += n * critic_samples_flops(cr, b, true);
+    f += n * critic_samples_flops(cr, b, true, L.bf16());
     return f;
 }
 
@@ -105,6 +107,7 @@ int bench_update(int argc, char** argv, int first) {
          {"shards", "S", "row shards of the update (default: T)", "T"},
          {"flows", "N", "radial flows per parameter head", "0"},
          {"single-pass", "", "P-DQN critic (all parameters in one pass) instead of multi-pass"},
+         {"precision", "P", "fp32, or bf16 (bf16 products, fp32 sums; AVX512-BF16)", "fp32"},
          {"reps", "N", "timed repetitions (median reported)", "5"},
          {"rep-seconds", "S", "length of one repetition", "0.5"},
          {"json", "", "print one JSON object as the last line"}},
@@ -137,8 +140,13 @@ int bench_update(int argc, char** argv, int first) {
     cfg.max_batch = B;
     cfg.multipass = !args.flag("single-pass");
     cfg.update_shards = shards;
+    const std::string precision = args.str("precision", "fp32");
+    if (precision != "fp32" && precision != "bf16")
+        throw UsageError("bench update --precision: '" + precision.substr(0, 40) + "' is not fp32 or bf16");
+    cfg.precision = precision == "bf16" ? rl::Precision::Bf16 : rl::Precision::Fp32;
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(T));
     rl::Learner L(cfg);
+    if (!L.precision_note().empty()) std::fprintf(stderr, "bench update: %s\n", L.precision_note().c_str());
     const int C = std::max(L.layout().C, 1), Kc = L.layout().Kc;
 
     std::mt19937 rng(3);
@@ -164,8 +172,9 @@ int bench_update(int argc, char** argv, int first) {
     const double ups = 1.0 / st.median_s, gflops = flops / st.median_s * 1e-9;
     std::printf("update: %s, hidden", nn::action_space_describe(cfg.space).c_str());
     for (int h : hidden) std::printf(" %d", h);
-    std::printf(", batch %d, %s critic, %d thread%s\n", B,
-                L.critic().spec.multipass ? "multi-pass" : "single-pass", T, T > 1 ? "s" : "");
+    std::printf(", batch %d, %s critic, %d thread%s, %s\n", B,
+                L.critic().spec.multipass ? "multi-pass" : "single-pass", T, T > 1 ? "s" : "",
+                L.bf16() ? "bf16 products" : "fp32");
     std::printf("  %.1f updates/s [%.1f, %.1f] (median of %d), %.3f ms each\n", ups, 1.0 / st.max_s,
                 1.0 / st.min_s, reps, st.median_s * 1e3);
     std::printf(
@@ -183,7 +192,8 @@ int bench_update(int argc, char** argv, int first) {
                             {"batch", B},
                             {"threads", T},
                             {"cores", cores},
-                            {"reps", reps}};
+                            {"reps", reps},
+                            {"precision", L.bf16() ? "bf16" : "fp32"}};
         std::printf("%s\n", j.dump().c_str());
     }
     return 0;

@@ -373,6 +373,9 @@ int cmd_train(int argc, char** argv, int first) {
     } else {
         trainer = trainer_create(cfg);
     }
+    // precision=bf16 on a CPU without AVX512-BF16: the run goes on in FP32, and says so
+    if (const std::string& note = trainer->learner().precision_note(); !note.empty())
+        std::fprintf(stderr, "hsac train: %s\n", note.c_str());
     if (!s.resume_state.empty()) {
         try {
             trainer->load_state(s.resume_state);

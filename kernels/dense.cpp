@@ -89,42 +89,6 @@ inline int lanes(int no, int v) {
 // ---------------------------------------------------------------------------------------------
 // forward, packed path
 
-#if defined(__AVX512F__)
-// r[j] (row j, 16 floats) → r[k] (column k: row j's element k in lane j): 16 × 16 floats in registers,
-// unpacks within 128-bit lanes, then a 4 × 4 transpose of the lanes
-inline void transpose16(__m512 r[16]) {
-    __m512 t[16];
-#pragma GCC unroll 8
-    for (int i = 0; i < 8; i++) {
-        t[2 * i] = _mm512_unpacklo_ps(r[2 * i], r[2 * i + 1]);
-        t[2 * i + 1] = _mm512_unpackhi_ps(r[2 * i], r[2 * i + 1]);
-    }
-    // per 128-bit lane L, u[4g + c] holds column 4L + c of rows 4g … 4g + 3
-    __m512 u[16];
-#pragma GCC unroll 4
-    for (int g = 0; g < 4; g++) {
-        const __m512d a = _mm512_castps_pd(t[4 * g]), b = _mm512_castps_pd(t[4 * g + 1]),
-                      c = _mm512_castps_pd(t[4 * g + 2]), d = _mm512_castps_pd(t[4 * g + 3]);
-        u[4 * g] = _mm512_castpd_ps(_mm512_unpacklo_pd(a, c));
-        u[4 * g + 1] = _mm512_castpd_ps(_mm512_unpackhi_pd(a, c));
-        u[4 * g + 2] = _mm512_castpd_ps(_mm512_unpacklo_pd(b, d));
-        u[4 * g + 3] = _mm512_castpd_ps(_mm512_unpackhi_pd(b, d));
-    }
-    // column 4L + c gathers lane L of u[c], u[4 + c], u[8 + c], u[12 + c]
-#pragma GCC unroll 4
-    for (int c = 0; c < 4; c++) {
-        const __m512 lo01 = _mm512_shuffle_f32x4(u[c], u[4 + c], 0x44),
-                     hi01 = _mm512_shuffle_f32x4(u[c], u[4 + c], 0xEE);
-        const __m512 lo23 = _mm512_shuffle_f32x4(u[8 + c], u[12 + c], 0x44),
-                     hi23 = _mm512_shuffle_f32x4(u[8 + c], u[12 + c], 0xEE);
-        r[c] = _mm512_shuffle_f32x4(lo01, lo23, 0x88);
-        r[4 + c] = _mm512_shuffle_f32x4(lo01, lo23, 0xDD);
-        r[8 + c] = _mm512_shuffle_f32x4(hi01, hi23, 0x88);
-        r[12 + c] = _mm512_shuffle_f32x4(hi01, hi23, 0xDD);
-    }
-}
-#endif
-
 // packs W[o0 : o0+no, k0 : k0+kc] into dst[k·kNR + j] = W[o0+j][k0+k], zero for j ≥ no
 void pack_panel(float* dst, const float* w, int I, int o0, int no, int k0, int kc) {
 #if defined(__AVX512F__)
@@ -148,7 +112,7 @@ void pack_panel(float* dst, const float* w, int I, int o0, int no, int k0, int k
 #pragma GCC unroll 16
                 for (int j = 0; j < 16; j++)
                     r[j] = j < n ? _mm512_maskz_loadu_ps(m, src + off(j, I) + k) : _mm512_setzero_ps();
-                transpose16(r);
+                simd::transpose16(r);
                 for (int kk = 0; kk < kb; kk++) _mm512_storeu_ps(d + (k + kk) * kNR, r[kk]);
             }
         }

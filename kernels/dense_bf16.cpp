@@ -54,7 +54,7 @@ float bf16_to_float(bf16 h) {
     return f;
 }
 
-void dense_bf16_pack(bf16* wp, const float* w, int I, int O) {
+void dense_bf16_pack_ref(bf16* wp, const float* w, int I, int O) {
     const int P = (I + 1) / 2, panels = (O + kBf16NR - 1) / kBf16NR;
     for (int p = 0; p < panels; p++)
         for (int k = 0; k < P; k++)
@@ -294,6 +294,40 @@ void pack_t_fast(bf16* wp, const float* m, int R, int C) {
     }
 }
 
+// pack_ref's layout: per panel of 16 rows of W and 16 input pairs, each row's 32 values rounded
+// into 16 pair words (consecutive inputs pair up by themselves), then a 16 × 16 word transpose puts
+// pair k of the 16 rows into one vector
+void pack_fast(bf16* wp, const float* w, int I, int O) {
+    const int P = (I + 1) / 2, panels = (O + kBf16NR - 1) / kBf16NR;
+    for (int p = 0; p < panels; p++) {
+        const int o0 = p * kBf16NR, no = std::min(kBf16NR, O - o0);
+        for (int k0 = 0; k0 < P; k0 += 16) {
+            const int c0 = 2 * k0, nc = std::min(32, I - c0), nk = std::min(16, P - k0);
+            const __mmask16 lo = static_cast<__mmask16>(nc >= 16 ? 0xFFFFu : (1u << nc) - 1u);
+            const __mmask16 hi = static_cast<__mmask16>(nc >= 32  ? 0xFFFFu
+                                                        : nc > 16 ? (1u << (nc - 16)) - 1u
+                                                                  : 0u);
+            __m512 v[16];
+            for (int r = 0; r < 16; r++) {
+                if (r >= no) {
+                    v[r] = _mm512_setzero_ps();
+                    continue;
+                }
+                const float* row = w + std::size_t(o0 + r) * std::size_t(I) + std::size_t(c0);
+                const __m512bh h =
+                    _mm512_cvtne2ps_pbh(_mm512_maskz_loadu_ps(hi, row + 16), _mm512_maskz_loadu_ps(lo, row));
+                v[r] = reinterpret_cast<__m512>(h);
+            }
+            simd::transpose16(v);
+            for (int k = 0; k < nk; k++)
+                _mm512_storeu_ps(
+                    reinterpret_cast<float*>(wp + (std::size_t(p) * std::size_t(P) + std::size_t(k0 + k)) *
+                                                      2 * kBf16NR),
+                    v[k]);
+        }
+    }
+}
+
 }  // namespace
 
 bool dense_bf16_available() {
@@ -305,6 +339,13 @@ void dense_bf16_pack_t(bf16* wp, const float* m, int R, int C) {
         pack_t_fast(wp, m, R, C);
     else
         pack_t_ref(wp, m, R, C);
+}
+
+void dense_bf16_pack(bf16* wp, const float* w, int I, int O) {
+    if (cpu_has_bf16())
+        pack_fast(wp, w, I, O);
+    else
+        dense_bf16_pack_ref(wp, w, I, O);
 }
 
 const char* dense_bf16_unavailable_reason() {
@@ -343,10 +384,33 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
         dense_backward_bf16_ref(dx, dw, db, dz, dy, y, x, wpt, B, I, O, act);
         return;
     }
-    const float* g = backward_dz(dz, dy, y, B, O, act);
+    // dz = dy ⊙ act'(y) and db += Σ_r dz[r], 16 lanes at a time, in the reference's operation order
+    const float* g = dy;
+    const std::size_t n = std::size_t(B) * std::size_t(O);
+    if (act != Act::Identity || dz) {
+        const __m512 one = _mm512_set1_ps(1.0f), zero = _mm512_setzero_ps();
+        for (std::size_t k = 0; k < n; k += 16) {
+            const __mmask16 m = static_cast<__mmask16>(n - k >= 16 ? 0xFFFFu : (1u << (n - k)) - 1u);
+            const __m512 yv = _mm512_maskz_loadu_ps(m, y + k), dv = _mm512_maskz_loadu_ps(m, dy + k);
+            __m512 d = one;
+            if (act == Act::Relu || act == Act::LeakyRelu)
+                d = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(yv, zero, _CMP_GT_OQ),
+                                         act == Act::Relu ? zero : _mm512_set1_ps(kLeakySlope), one);
+            else if (act == Act::Tanh)
+                d = _mm512_sub_ps(one, _mm512_mul_ps(yv, yv));
+            _mm512_mask_storeu_ps(dz + k, m, _mm512_mul_ps(dv, d));
+        }
+        g = dz;
+    }
     if (db)
-        for (int r = 0; r < B; r++)
-            for (int o = 0; o < O; o++) db[o] += g[std::size_t(r) * std::size_t(O) + std::size_t(o)];
+        for (int o0 = 0; o0 < O; o0 += 16) {
+            const __mmask16 m = static_cast<__mmask16>(O - o0 >= 16 ? 0xFFFFu : (1u << (O - o0)) - 1u);
+            __m512 acc = _mm512_maskz_loadu_ps(m, db + o0);
+            for (int r = 0; r < B; r++)
+                acc = _mm512_add_ps(
+                    acc, _mm512_maskz_loadu_ps(m, g + std::size_t(r) * std::size_t(O) + std::size_t(o0)));
+            _mm512_mask_storeu_ps(db + o0, m, acc);
+        }
     const int PO = (O + 1) / 2, PB = (B + 1) / 2;
     bf16* a = scratch;  // dz rows as pairs along O (dx), then dzᵀ rows as pairs along B (dW)
     if (dx) {
@@ -380,6 +444,10 @@ bool dense_bf16_available() {
 
 void dense_bf16_pack_t(bf16* wp, const float* m, int R, int C) {
     pack_t_ref(wp, m, R, C);
+}
+
+void dense_bf16_pack(bf16* wp, const float* w, int I, int O) {
+    dense_bf16_pack_ref(wp, w, I, O);
 }
 
 const char* dense_bf16_unavailable_reason() {

@@ -47,8 +47,10 @@ inline std::size_t dense_bf16_packed_size(int I, int O) {
     return panels * pairs * 2 * kBf16NR;
 }
 
-// wp (dense_bf16_packed_size(I, O)) = W (O, I) rounded to bf16 in the packed layout above
+// wp (dense_bf16_packed_size(I, O)) = W (O, I) rounded to bf16 in the packed layout above, and its
+// scalar twin (the specification)
 void dense_bf16_pack(bf16* wp, const float* w, int I, int O);
+void dense_bf16_pack_ref(bf16* wp, const float* w, int I, int O);
 
 // bf16 values of the input scratch dense_forward_bf16 needs for B rows of I inputs
 inline std::size_t dense_bf16_scratch_size(int B, int I) {

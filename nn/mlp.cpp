@@ -4,10 +4,12 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include <Eigen/Dense>
 
 #include "nn/kern.h"
+#include "nn/mlp_bf16.h"
 
 namespace hsac::nn {
 
@@ -220,11 +222,14 @@ const T* forward_layers(MlpCache<T>& cache, const T* in, const T* params, const 
 template <class T>
 const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B,
                      const T* packed) {
+    if constexpr (std::is_same_v<T, float>)
+        if (cache.bf16) return mlp_forward_bf16(cache, x, params, net, B, *cache.bf16, cache.bf16_scratch);
     return forward_layers(cache, x, params, net, B, packed, 0);
 }
 
 template <class T>
 const T* mlp_forward_rest(MlpCache<T>& cache, const T* params, const Mlp& net, int B, const T* packed) {
+    if (cache.bf16) throw std::invalid_argument("mlp_forward_rest: not on a bf16 cache");
     if (net.spec.layer_norm)
         throw std::invalid_argument("mlp_forward_rest: layer 0 with layer norm is mlp_forward's to compute");
     if (packed) packed += kernels::dense_packed_size(net.dims[0], net.dims[1]);
@@ -250,6 +255,9 @@ void mlp_pack(T* packed, const T* params, const Mlp& net) {
 template <class T>
 void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, const T* params,
                   const Mlp& net, int B, int dx_begin) {
+    if constexpr (std::is_same_v<T, float>)
+        if (cache.bf16)
+            return mlp_backward_bf16(dx, grads, cache, dy, x, net, B, *cache.bf16, cache.bf16_scratch);
     const T* g = dy;
     T* gown = nullptr;  // g when it is our scratch (then dz may overwrite it in place)
     for (int l = net.layers() - 1; l >= 0; l--) {

@@ -12,9 +12,12 @@
 #include <vector>
 
 #include "kernels/dense.h"
+#include "kernels/dense_bf16.h"
 #include "nn/arena.h"
 
 namespace hsac::nn {
+
+struct MlpBf16;  // nn/mlp_bf16.h
 
 enum class Init : int {
     Orthogonal = 0,  // orthogonal W (Eigen QR of a Gaussian matrix) times a gain, zero bias
@@ -65,6 +68,11 @@ struct MlpCache {
     T* g0 = nullptr;             // ping-pong gradients between layers
     T* g1 = nullptr;
     Workspace<T> mem;
+    // bf16 products (float only, nn/mlp_bf16.h): while set, mlp_forward runs on this pack with this
+    // scratch instead of the fp32 kernels (its `packed` argument is then ignored), and mlp_backward
+    // follows the forward it backs (every dx column); the caller keeps the pack current
+    const MlpBf16* bf16 = nullptr;
+    kernels::bf16* bf16_scratch = nullptr;
 };
 
 template <class T>

@@ -150,6 +150,9 @@ void learner_config_validate(const LearnerConfig& cfg) {
     range("target_entropy_d_eps_start", cfg.target_entropy_d_eps_start);
     range("entropy_anneal_updates", double(cfg.entropy_anneal_updates));
     if (int(cfg.return_entropy) < 0 || int(cfg.return_entropy) > 2) bad("return_entropy is not a mode");
+    if (int(cfg.precision) < 0 || int(cfg.precision) > 1) bad("precision is not a mode");
+    if (cfg.precision == Precision::Bf16 && cfg.critic_layer_norm)
+        bad("precision=bf16 does not run critics with layer norm (critic_layer_norm)");
 }
 
 template <class T>
@@ -182,12 +185,40 @@ void LearnerT<T>::invalidate_packs() {
 
 template <class T>
 void LearnerT<T>::prepack(bool actor, bool critic, bool target) {
-    if (actor && !pack_ok_[0]) nn::mlp_pack(packs_[0].data(), actor_.p, policy_.net);
-    if (critic && !pack_ok_[1]) nn::critic_pack(packs_[1].data(), critic_.p, critic_net_);
-    if (target && !pack_ok_[2]) nn::critic_pack(packs_[2].data(), target_.data(), critic_net_);
+    if (bf16_) {
+        // the bf16 packs stand in for the fp32 ones (packed() is null: the forwards read the caches'
+        // bf16 packs)
+        if constexpr (kFast<T>) {
+            if (actor && !pack_ok_[0]) nn::mlp_bf16_pack(bf_actor_, actor_.p, policy_.net);
+            for (std::size_t i = 0; i < critic_net_.q.size(); i++) {
+                if (critic && !pack_ok_[1]) nn::mlp_bf16_pack(bf_critic_[i], critic_.p, critic_net_.q[i]);
+                if (target && !pack_ok_[2])
+                    nn::mlp_bf16_pack(bf_target_[i], target_.data(), critic_net_.q[i]);
+            }
+        }
+    } else {
+        if (actor && !pack_ok_[0]) nn::mlp_pack(packs_[0].data(), actor_.p, policy_.net);
+        if (critic && !pack_ok_[1]) nn::critic_pack(packs_[1].data(), critic_.p, critic_net_);
+        if (target && !pack_ok_[2]) nn::critic_pack(packs_[2].data(), target_.data(), critic_net_);
+    }
     pack_ok_[0] = pack_ok_[0] || actor;
     pack_ok_[1] = pack_ok_[1] || critic;
     pack_ok_[2] = pack_ok_[2] || target;
+}
+
+template <class T>
+void LearnerT<T>::route_bf16(Work& w, bool target) {
+    if (!bf16_) return;
+    prepack(true, !target, target);
+    w.pc.mlp.bf16 = &bf_actor_;
+    const std::vector<nn::MlpBf16>& packs = target ? bf_target_ : bf_critic_;
+    for (std::size_t i = 0; i < w.cc.mlp.size(); i++) w.cc.mlp[i].bf16 = &packs[i];
+}
+
+template <class T>
+void LearnerT<T>::route_fp32(Work& w) {
+    w.pc.mlp.bf16 = nullptr;
+    for (auto& m : w.cc.mlp) m.bf16 = nullptr;
 }
 
 template <class T>
@@ -283,6 +314,32 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
         work_create(*sh_.back(), rows, sh == 0);
     }
     shard_out_.assign(std::size_t(S), 0.0);
+    // bf16 products: the packs and every shard's scratch, once
+    if (cfg_.precision == Precision::Bf16) {
+        if constexpr (!kFast<T>) {
+            throw std::invalid_argument("learner config: precision=bf16 runs only in the float learner");
+        } else if (!kernels::dense_bf16_available()) {
+            precision_note_ = std::string("precision=bf16 cannot run: ") +
+                              kernels::dense_bf16_unavailable_reason() + "; this run uses FP32";
+        } else {
+            bf16_ = true;
+            bf_actor_ = nn::mlp_bf16_create(policy_.net);
+            for (const nn::Mlp& q : critic_net_.q) {
+                bf_critic_.push_back(nn::mlp_bf16_create(q));
+                bf_target_.push_back(nn::mlp_bf16_create(q));
+            }
+            for (int sh = 0; sh < S; sh++) {
+                Work& w = *sh_[std::size_t(sh)];
+                const int rows = sh == 0 ? B : (B + S - 1) / S;
+                std::size_t n = nn::mlp_bf16_scratch_size(policy_.net, rows);
+                for (const nn::Mlp& q : critic_net_.q)
+                    n = std::max(n, nn::mlp_bf16_scratch_size(q, rows * critic_net_.passes));
+                w.bf_scratch.assign(n, 0);
+                w.pc.mlp.bf16_scratch = w.bf_scratch.data();
+                for (auto& m : w.cc.mlp) m.bf16_scratch = w.bf_scratch.data();
+            }
+        }
+    }
     // pre-packed weights (actor, critic, target): packed once per parameter change and shared by
     // every forward and shard of an update
     packs_[0].assign(nn::mlp_packed_size(policy_.net), T(0));
@@ -514,6 +571,7 @@ double LearnerT<T>::critic_grads_multi(Work& w, const LearnerBatch<T>& batch, in
     targets(w, batch, B);
     if (cc_ > 0) to_slots(w.slots, batch.action_c, tmp_ad_.data(), B);
     zero_any(w.cg, critic_.n);
+    route_bf16(w, false);
     nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr), nullptr,
                        critic_.p, critic_net_, B, packed(1));
     double loss = 0;
@@ -539,6 +597,7 @@ double LearnerT<T>::critic_grads_multi(Work& w, const LearnerBatch<T>& batch, in
 
 template <class T>
 double LearnerT<T>::actor_grads_multi(Work& w, const LearnerBatch<T>& batch, int B, const T* eps) {
+    route_bf16(w, false);
     nn::policy_forward(w.pc, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B, packed(0));
     nn::critic_forward_actions(w.cc, batch.obs, w.pc.b, critic_.p, critic_net_, B, packed(1));
     for (int i = 0; i < D_; i++) w.alpha_di[i] = static_cast<T>(alpha_d(i));
@@ -585,6 +644,7 @@ void LearnerT<T>::to_slots(T* dst, const T* b, const std::int32_t* taken, int B)
 
 template <class T>
 void LearnerT<T>::target_values(Work& w, const T* next_obs, int B, const T* eps_next) {
+    route_bf16(w, true);
     nn::policy_forward(w.pc, next_obs, C_ > 0 ? eps_next : nullptr, actor_.p, policy_, B, packed(0));
     nn::critic_forward_actions(w.cc, next_obs, w.pc.b, target_.data(), critic_net_, B, packed(2),
                                std::span<const int>(subset_));
@@ -672,6 +732,7 @@ double LearnerT<T>::critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B
     const std::int32_t* ad = lay.D > 0 ? batch.action_d : tmp_ad_.data();
     if (cc_ > 0) to_slots(w.slots, batch.action_c, ad, B);
     zero_any(w.cg, critic_.n);
+    route_bf16(w, false);
     nn::critic_forward(w.cc, batch.obs, cc_ > 0 ? w.slots : static_cast<const T*>(nullptr),
                        critic_net_.spec.multipass ? ad : nullptr, critic_.p, critic_net_, B, packed(1));
     double loss = 0;
@@ -689,6 +750,7 @@ double LearnerT<T>::critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B
 template <class T>
 double LearnerT<T>::actor_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps) {
     if (D_ > 1) return actor_grads_multi(w, batch, B, eps);
+    route_bf16(w, false);
     const nn::ActionLayout& lay = policy_.lay;
     nn::policy_forward(w.pc, batch.obs, C_ > 0 ? eps : nullptr, actor_.p, policy_, B, packed(0));
     const T* p = lay.D > 0 ? w.pc.p : tmp_p_;
@@ -893,6 +955,7 @@ template <class T>
 void LearnerT<T>::act(std::int32_t* a_d, T* b, T* a_env, const T* obs, int B, ActMode mode, RngStream& rng) {
     const nn::ActionLayout& lay = policy_.lay;
     Work& w = *sh_[0];
+    route_fp32(w);  // acting is fp32 whatever the update's precision
     const std::size_t bc = std::size_t(B) * C_;
     // the discrete choice of every component from the policy cache: sampled with the uniforms in
     // w.v (one per row and component, drawn per component) or the argmax; ad is (B, D)

@@ -31,6 +31,7 @@
 
 #include "nn/arena.h"
 #include "nn/critic.h"
+#include "nn/mlp_bf16.h"
 #include "nn/policy.h"
 #include "rl/learner_config.h"
 #include "rl/rng.h"
@@ -145,6 +146,12 @@ public:
 
     std::uint64_t updates() const { return updates_; }
 
+    // whether the update runs bf16 products, and why not when bf16 was asked for and cannot run
+    // ("" otherwise)
+    bool bf16() const { return bf16_; }
+
+    const std::string& precision_note() const { return precision_note_; }
+
     // the name of the first piece of state holding a non-finite value ("actor params", "critic adam
     // v", "target critics", "temperatures", ... as load_state names them) with that value in *value,
     // or "" when all are finite; O(parameters), for the trainer's checks before a checkpoint
@@ -178,6 +185,7 @@ private:
         T *cg = nullptr, *ag = nullptr;
         double q_mean = 0, entropy_d = 0, entropy_c = 0;
         std::vector<double> alpha_g;
+        std::vector<kernels::bf16> bf_scratch;  // the bf16 passes' scratch (precision = bf16)
     };
 
     void block_create(Block& blk, std::size_t n);
@@ -198,10 +206,15 @@ private:
 
     // pre-packed weights: 0 actor, 1 critic, 2 target; valid until their parameters change
     const T* packed(int i) const {
-        return pack_ok_[std::size_t(i)] ? packs_[std::size_t(i)].data() : nullptr;
+        return pack_ok_[std::size_t(i)] && !bf16_ ? packs_[std::size_t(i)].data() : nullptr;
     }
 
     void prepack(bool actor, bool critic, bool target);
+    // precision = bf16: w's caches run on the actor's pack and the online (target = false) or
+    // target critics' packs, made current first (a no-op inside an update, which packs up front);
+    // route_fp32: w's caches back to fp32
+    void route_bf16(Work& w, bool target);
+    void route_fp32(Work& w);
     void invalidate_packs();
     double critic_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps_next);
     double actor_grads_on(Work& w, const LearnerBatch<T>& batch, int B, const T* eps);
@@ -251,6 +264,11 @@ private:
     std::vector<double> target_d_;  // per discrete component
     std::vector<double> target_c_;
     std::vector<int> subset_;  // the target critics of this update (draw_subset)
+    // precision = bf16: every network's bf16 packs (valid while pack_ok_ says so)
+    bool bf16_ = false;
+    std::string precision_note_;
+    nn::MlpBf16 bf_actor_;
+    std::vector<nn::MlpBf16> bf_critic_, bf_target_;
     std::uint64_t updates_ = 0;
     RngStream rng_;
 

@@ -38,6 +38,13 @@ enum class CriticActor : int {
     Mean = 1,  // the ensemble mean (REDQ's policy objective)
 };
 
+// the update's dense products: fp32, or bf16 inputs and weights with fp32 sums (kernels/dense_bf16.h;
+// fp32 master weights, Adam, losses and activations either way; acting stays fp32)
+enum class Precision : int {
+    Fp32 = 0,
+    Bf16 = 1,
+};
+
 struct LearnerConfig {
     nn::ActionSpace space;
     int obs_dim = 0;
@@ -113,6 +120,10 @@ struct LearnerConfig {
     // shortly after one sees a network that has not relearned yet (a run with an episode budget
     // cannot know which update will be its last)
     std::int64_t reset_count = 0;
+
+    // bf16 needs AVX512-BF16 (else the learner runs FP32 and says so in precision_note()) and
+    // critics without layer norm
+    Precision precision = Precision::Fp32;
 
     std::uint64_t seed = 0;
 };

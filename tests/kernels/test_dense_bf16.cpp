@@ -204,5 +204,13 @@ TEST_CASE("bf16 transposed pack: the pack of the explicit transpose, bit for bit
         hk::dense_bf16_pack_t(a.data(), m.data(), R, C);
         hk::dense_bf16_pack(b.data(), mt.data(), R, C);
         REQUIRE(a == b);
+        // the forward pack against its scalar twin, on both orientations
+        std::vector<hk::bf16> c(b.size(), 0x4321), d(hk::dense_bf16_packed_size(C, R), 0x1111),
+            e(d.size(), 0x2222);
+        hk::dense_bf16_pack_ref(c.data(), mt.data(), R, C);
+        REQUIRE(b == c);
+        hk::dense_bf16_pack(d.data(), m.data(), C, R);
+        hk::dense_bf16_pack_ref(e.data(), m.data(), C, R);
+        REQUIRE(d == e);
     }
 }

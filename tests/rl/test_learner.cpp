@@ -8,6 +8,7 @@
 
 #include <tbb/global_control.h>
 
+#include "kernels/dense_bf16.h"
 #include "rl/learner.h"
 #include "tests/support/catch.h"
 #include "tests/support/gradcheck.h"
@@ -240,8 +241,9 @@ struct Bandit {
     static float reward(int a, float x) { return a == 1 ? 1.0f - 4.0f * (x - 0.5f) * (x - 0.5f) : 0.2f; }
 };
 
-hr::LearnerConfig bandit_config(std::uint64_t seed) {
+hr::LearnerConfig bandit_config(std::uint64_t seed, hr::Precision precision = hr::Precision::Fp32) {
     hr::LearnerConfig cfg;
+    cfg.precision = precision;
     cfg.space = hn::action_space_parameterised({1, 1, 1});
     cfg.obs_dim = 2;
     cfg.actor_hidden = {32};
@@ -260,7 +262,8 @@ struct BanditRun {
     hr::Learner learner;
     std::vector<float> entropy_d;
 
-    explicit BanditRun(std::uint64_t seed, int updates) : learner(bandit_config(seed)) {
+    explicit BanditRun(std::uint64_t seed, int updates, hr::Precision precision = hr::Precision::Fp32)
+        : learner(bandit_config(seed, precision)) {
         const int B = 64, N = 4096;
         std::vector<float> obs(std::size_t(N) * 2, 0.0f), ac(std::size_t(N) * 3), rew(N);
         for (int i = 0; i < N; i++) obs[std::size_t(i) * 2] = 1.0f;
@@ -822,5 +825,86 @@ TEST_CASE("critic ensembles: finite differences, the subset's min, resume and no
         cfg = tiny_config(reps[0]);
         cfg.critic_subset = 0;
         REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("critic_subset"));
+    }
+}
+
+TEST_CASE("precision=bf16: the bandit is learned, same bits on rerun and resume, no allocation",
+          "[learner][bf16]") {
+    if (!hsac::kernels::dense_bf16_available()) {
+        // the learner falls back to FP32 and says why
+        hr::Learner L(bandit_config(1, hr::Precision::Bf16));
+        REQUIRE_FALSE(L.bf16());
+        REQUIRE_THAT(L.precision_note(), Catch::Matchers::Contains("this run uses FP32"));
+        WARN("AVX512-BF16 not available here: " << L.precision_note());
+        return;
+    }
+    SECTION("the one-step hybrid bandit, as in FP32") {
+        for (std::uint64_t seed : {1, 2}) {
+            CAPTURE(seed);
+            BanditRun run(seed, 3000, hr::Precision::Bf16);
+            REQUIRE(run.learner.bf16());
+            REQUIRE(run.learner.precision_note().empty());
+            std::int32_t a;
+            float b[3], obs[2] = {1.0f, 0.0f};
+            hsac::rl::RngStream rng(0, 0);
+            run.learner.act(&a, b, nullptr, obs, 1, hr::ActMode::Deterministic, rng);
+            CHECK(a == 1);
+            CHECK(std::fabs(b[1] - 0.5f) < 0.1f);
+        }
+    }
+    SECTION("determinism, save and load, other bits than FP32, no allocation") {
+        const std::vector<Rep> reps = representations();
+        for (int which : {4, 6, 7}) {  // multi-pass parameterised, mixed, case 6
+            const Rep& rep = reps[std::size_t(which)];
+            INFO(rep.name);
+            auto cfg = tiny_config(rep);
+            cfg.hidden_act = hsac::kernels::Act::Relu;
+            cfg.actor_hidden = {40};
+            cfg.critic_hidden = {33, 17};
+            cfg.critics = 3;
+            cfg.update_shards = 2;
+            auto f32 = cfg;
+            cfg.precision = hr::Precision::Bf16;
+            hr::Learner a(cfg), b(cfg), f(f32);
+            const auto batch = random_batch<float>(4, 3, a.layout(), 11);
+            for (int k = 0; k < 6; k++) {
+                a.update(batch.view(), 4);
+                b.update(batch.view(), 4);
+                f.update(batch.view(), 4);
+            }
+            REQUIRE(a.save_state() == b.save_state());
+            REQUIRE(std::memcmp(a.critic_params(), f.critic_params(), a.critic_size() * sizeof(float)) != 0);
+            hr::Learner c(cfg);
+            c.load_state(a.save_state());
+            std::vector<std::int32_t> ad(std::size_t(4) * std::max(a.layout().D, 1));
+            std::vector<float> bb(std::size_t(4) * std::max(a.layout().C, 1)), env(bb.size());
+            hsac::rl::RngStream rng(1, 1);
+            g_allocs = 0;
+            g_counting = true;
+            for (int k = 0; k < 4; k++) {
+                a.update(batch.view(), 4);
+                c.update(batch.view(), 4);
+            }
+            a.act(ad.data(), bb.data(), env.data(), batch.obs.data(), 4, hr::ActMode::BestOfN, rng);
+            g_counting = false;
+            if (HSAC_COUNT_ALLOCATIONS) REQUIRE(g_allocs == 0);
+            REQUIRE(a.save_state() == c.save_state());
+            // acting stays FP32: the same action as an FP32 learner holding the same parameters
+            hr::Learner fa(f32);
+            fa.load_state(a.save_state());
+            std::vector<std::int32_t> ad2(ad.size());
+            std::vector<float> bb2(bb.size());
+            a.act(ad.data(), bb.data(), nullptr, batch.obs.data(), 4, hr::ActMode::Deterministic, rng);
+            fa.act(ad2.data(), bb2.data(), nullptr, batch.obs.data(), 4, hr::ActMode::Deterministic, rng);
+            REQUIRE(ad == ad2);
+            REQUIRE(bb == bb2);
+        }
+    }
+    SECTION("config errors") {
+        auto cfg = bandit_config(1, hr::Precision::Bf16);
+        cfg.critic_layer_norm = true;
+        REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("critic_layer_norm"));
+        REQUIRE_THROWS_WITH(hr::LearnerT<double>(bandit_config(1, hr::Precision::Bf16)),
+                            Catch::Matchers::Contains("only in the float learner"));
     }
 }
