@@ -58,8 +58,9 @@ Args sweep_args(int argc, char** argv, int first, int hw) {
           "mpdqn: MP-DQN's protocol, 20,000 training episodes then 1000 deterministic evaluation "
           "episodes (--set total_episodes=20000 total_env_steps=10000000000 final_eval_episodes=1000 "
           "eval_mode=deterministic checkpoint_every=0 checkpoint_every_s=60, before yours); preset: the "
-          "preset's own budget",
-          "mpdqn"},
+          "preset's own budget. Default: mpdqn for the tasks MP-DQN was published on (platform, goal, hfo), "
+          "preset for the others",
+          "mpdqn or preset"},
          {"set", "KEY=VALUE",
           "override one config key for every seed, after the protocol's (hsac train --help-keys)", "", true},
          {"out", "DIR", "sweep directory: DIR/seed-S/ per seed, sweep.json, table.md, curve.svg (required)"},
@@ -142,7 +143,9 @@ run::SweepSpec sweep_spec(const Args& args, int hw, std::vector<std::uint64_t>& 
     run::SweepSpec spec;
     spec.env = args.str("env", "");
     spec.preset = args.str("preset", "default");
-    spec.protocol = args.str("protocol", "mpdqn");
+    // MP-DQN's protocol (specs/evaluation.md) belongs to the tasks with its published results; 20,000
+    // episodes of a lander or a walker would be millions of steps past the preset's budget
+    spec.protocol = args.str("protocol", env_info(spec.env).published.empty() ? "preset" : "mpdqn");
     if (spec.protocol != "mpdqn" && spec.protocol != "preset")
         throw UsageError("sweep --protocol: '" + clip(spec.protocol) + "' is not one of: mpdqn, preset");
     spec.seeds_spec = args.str("seeds", "0-29");

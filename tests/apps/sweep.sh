@@ -119,6 +119,12 @@ expect "\-\-out DIR is required" "$hsac" sweep --env platform
 expect "\-\-env NAME is required" "$hsac" sweep --out "$dir/new"
 [ ! -e "$dir/new" ] || fail "a refused sweep created its directory"
 [ "$(snapshot)" = "$before" ] || fail "a refused sweep touched a seed"
+# the default protocol: the preset's budget where MP-DQN has no published result (platform's default,
+# mpdqn, is the "--protocol" refusal above)
+"$hsac" sweep --env pendulum --seeds 0 --set total_env_steps=400 --set warmup_steps=200 --set learning_starts=200 \
+    --set eval_every=0 --set final_eval_episodes=2 --jobs 1 --out "$dir/pend" --quiet > /dev/null 2>&1 ||
+    fail "a pendulum sweep with the default protocol exited $?"
+grep -q '"protocol": *"preset"' "$dir/pend/sweep_config.json" || fail "pendulum's default protocol is not preset"
 help=$("$hsac" sweep --help) || fail "sweep --help exited $?"
 for opt in env seeds preset protocol set out jobs threads-per-job quiet json; do
     grep -q -- "--$opt " <<<"$help" || fail "--help does not list --$opt"
