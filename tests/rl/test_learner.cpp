@@ -304,6 +304,27 @@ struct BanditRun {
     }
 };
 
+// a learner loaded from a's state and a itself, updated side by side (and a acting best-of-N once),
+// allocate nothing and end in the same state
+void require_resume_without_allocation(hr::Learner& a, const hr::LearnerConfig& cfg,
+                                       const BatchData<float>& batch, int updates) {
+    hr::Learner c(cfg);
+    c.load_state(a.save_state());
+    std::vector<std::int32_t> ad(std::size_t(4) * std::max(a.layout().D, 1));
+    std::vector<float> bb(std::size_t(4) * std::max(a.layout().C, 1)), env(bb.size());
+    hsac::rl::RngStream rng(1, 1);
+    g_allocs = 0;
+    g_counting = true;
+    for (int k = 0; k < updates; k++) {
+        a.update(batch.view(), 4);
+        c.update(batch.view(), 4);
+    }
+    a.act(ad.data(), bb.data(), env.data(), batch.obs.data(), 4, hr::ActMode::BestOfN, rng);
+    g_counting = false;
+    if (HSAC_COUNT_ALLOCATIONS) REQUIRE(g_allocs == 0);
+    REQUIRE(a.save_state() == c.save_state());
+}
+
 }  // namespace
 
 TEST_CASE("a one-step hybrid bandit: the policy finds the right action and its parameter",
@@ -793,22 +814,7 @@ TEST_CASE("critic ensembles: finite differences, the subset's min, resume and no
             b.update(batch.view(), 4);
         }
         REQUIRE(std::memcmp(a.critic_params(), b.critic_params(), a.critic_size() * sizeof(float)) == 0);
-        hr::Learner c(cfg);
-        c.load_state(a.save_state());
-        std::vector<std::int32_t> ad(4);
-        std::vector<float> bb(std::size_t(4) * std::max(a.layout().C, 1)), env(bb.size());
-        hsac::rl::RngStream rng(1, 1);
-        g_allocs = 0;
-        g_counting = true;
-        for (int k = 0; k < 5; k++) {
-            a.update(batch.view(), 4);
-            c.update(batch.view(), 4);
-        }
-        a.act(ad.data(), bb.data(), env.data(), batch.obs.data(), 4, hr::ActMode::BestOfN, rng);
-        g_counting = false;
-        if (HSAC_COUNT_ALLOCATIONS) REQUIRE(g_allocs == 0);
-        REQUIRE(std::memcmp(a.actor_params(), c.actor_params(), a.actor_size() * sizeof(float)) == 0);
-        REQUIRE(std::memcmp(a.target_params(), c.target_params(), a.critic_size() * sizeof(float)) == 0);
+        require_resume_without_allocation(a, cfg, batch, 5);
         // another ensemble size is another parameter block: refused by shape
         auto other = cfg;
         other.critics = 4;
@@ -874,21 +880,10 @@ TEST_CASE("precision=bf16: the bandit is learned, same bits on rerun and resume,
             }
             REQUIRE(a.save_state() == b.save_state());
             REQUIRE(std::memcmp(a.critic_params(), f.critic_params(), a.critic_size() * sizeof(float)) != 0);
-            hr::Learner c(cfg);
-            c.load_state(a.save_state());
+            require_resume_without_allocation(a, cfg, batch, 4);
             std::vector<std::int32_t> ad(std::size_t(4) * std::max(a.layout().D, 1));
-            std::vector<float> bb(std::size_t(4) * std::max(a.layout().C, 1)), env(bb.size());
+            std::vector<float> bb(std::size_t(4) * std::max(a.layout().C, 1));
             hsac::rl::RngStream rng(1, 1);
-            g_allocs = 0;
-            g_counting = true;
-            for (int k = 0; k < 4; k++) {
-                a.update(batch.view(), 4);
-                c.update(batch.view(), 4);
-            }
-            a.act(ad.data(), bb.data(), env.data(), batch.obs.data(), 4, hr::ActMode::BestOfN, rng);
-            g_counting = false;
-            if (HSAC_COUNT_ALLOCATIONS) REQUIRE(g_allocs == 0);
-            REQUIRE(a.save_state() == c.save_state());
             // acting stays FP32: the same action as an FP32 learner holding the same parameters
             hr::Learner fa(f32);
             fa.load_state(a.save_state());

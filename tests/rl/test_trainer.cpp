@@ -235,6 +235,17 @@ struct Setup {
     }
 };
 
+// the checkpoint a plain Setup run writes at 300 env steps
+std::string plain_checkpoint_at_300() {
+    std::string ckpt;
+    hr::TrainerHooks keep;
+    keep.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) { ckpt = t.save_state(); };
+    Setup p(2, 600);
+    p.t.checkpoint_every = 300;
+    p.make()->run(keep, 300);
+    return ckpt;
+}
+
 }  // namespace
 
 TEST_CASE("the trainer gives the same bits at 1, 2 and 8 threads", "[trainer][determinism][threads]") {
@@ -769,13 +780,8 @@ TEST_CASE("staged returns: a run resumed mid-episode continues bit-identically",
     // a run that does not stage refuses the checkpoint, and the other way round
     auto plain = Setup(2, 600).make();
     REQUIRE_THROWS_WITH(plain->load_state(ckpt), Catch::Matchers::Contains("stages episodes"));
-    std::string plain_ckpt;
-    hr::TrainerHooks keep;
-    keep.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) { plain_ckpt = t.save_state(); };
-    Setup p = Setup(2, 600);
-    p.t.checkpoint_every = 300;
-    p.make()->run(keep, 300);
-    REQUIRE_THROWS_WITH(half.make()->load_state(plain_ckpt), Catch::Matchers::Contains("does not stage"));
+    REQUIRE_THROWS_WITH(half.make()->load_state(plain_checkpoint_at_300()),
+                        Catch::Matchers::Contains("does not stage"));
 }
 
 TEST_CASE("staged returns need the env's episode limit", "[trainer][staging]") {
@@ -846,12 +852,7 @@ TEST_CASE("prioritised replay: the same bits at 1, 2 and 8 threads, and a resume
     // a run without prioritised replay refuses the checkpoint, and the other way round
     auto plain = Setup(2, 600).make();
     REQUIRE_THROWS_WITH(plain->load_state(ckpt), Catch::Matchers::Contains("uses prioritised replay"));
-    std::string plain_ckpt;
-    hr::TrainerHooks keep;
-    keep.on_checkpoint = [&](const hr::Trainer& t, std::int64_t) { plain_ckpt = t.save_state(); };
-    Setup p = Setup(2, 600);
-    p.t.checkpoint_every = 300;
-    p.make()->run(keep, 300);
+    const std::string plain_ckpt = plain_checkpoint_at_300();
     auto victim = half.make();
     const std::string before = victim->learner().save_state();
     REQUIRE_THROWS_WITH(victim->load_state(plain_ckpt),
