@@ -165,6 +165,25 @@ void require_fd_composite(const std::function<double()>& loss, double* x, const 
     CHECK(sum > 0.0);
 }
 
+// after three warm-up updates, the full critic and actor losses of L against finite differences on
+// a fresh batch; returns the critic gradient
+std::vector<double> require_losses_fd(hr::LearnerT<double>& L) {
+    const int B = 3, C = L.layout().C;
+    const auto warm = random_batch<double>(B, 3, L.layout(), 100);
+    for (int k = 0; k < 3; k++) L.update(warm.view(), B);
+    const auto batch = random_batch<double>(B, 3, L.layout(), 200);
+    const auto eps = ht::random_vec<double>(std::size_t(B) * std::max(C, 1), 300);
+    L.critic_grads(batch.view(), B, eps.data());
+    std::vector<double> gc(L.critic_grad(), L.critic_grad() + L.critic_size());
+    auto critic_loss = [&] { return L.critic_grads(batch.view(), B, eps.data()); };
+    require_fd_composite(critic_loss, L.critic_params(), gc.data(), L.critic_size(), "critic loss");
+    L.actor_grads(batch.view(), B, eps.data());
+    std::vector<double> ga(L.actor_grad(), L.actor_grad() + L.actor_size());
+    auto actor_loss = [&] { return L.actor_grads(batch.view(), B, eps.data()); };
+    require_fd_composite(actor_loss, L.actor_params(), ga.data(), L.actor_size(), "actor loss");
+    return gc;
+}
+
 }  // namespace
 
 TEST_CASE("full critic and actor losses match finite differences for every representation", "[learner][fd]") {
@@ -663,19 +682,7 @@ TEST_CASE("critics with layer norm: the full critic and actor losses match finit
         hr::LearnerConfig cfg = tiny_config(rep);
         cfg.critic_layer_norm = true;
         hr::LearnerT<double> L(cfg);
-        const int B = 3, C = L.layout().C;
-        const auto warm = random_batch<double>(B, 3, L.layout(), 100);
-        for (int k = 0; k < 3; k++) L.update(warm.view(), B);
-        const auto batch = random_batch<double>(B, 3, L.layout(), 200);
-        const auto eps = ht::random_vec<double>(std::size_t(B) * std::max(C, 1), 300);
-        L.critic_grads(batch.view(), B, eps.data());
-        std::vector<double> gc(L.critic_grad(), L.critic_grad() + L.critic_size());
-        auto critic_loss = [&] { return L.critic_grads(batch.view(), B, eps.data()); };
-        require_fd_composite(critic_loss, L.critic_params(), gc.data(), L.critic_size(), "critic loss");
-        L.actor_grads(batch.view(), B, eps.data());
-        std::vector<double> ga(L.actor_grad(), L.actor_grad() + L.actor_size());
-        auto actor_loss = [&] { return L.actor_grads(batch.view(), B, eps.data()); };
-        require_fd_composite(actor_loss, L.actor_params(), ga.data(), L.actor_size(), "actor loss");
+        require_losses_fd(L);
     }
 }
 
@@ -716,25 +723,13 @@ TEST_CASE("critic ensembles: finite differences, the subset's min, resume and no
             cfg.critic_actor = actor;
             hr::LearnerT<double> L(cfg);
             REQUIRE(L.critic().q.size() == 4);
-            const int B = 3, C = L.layout().C;
-            const auto warm = random_batch<double>(B, 3, L.layout(), 100);
-            for (int k = 0; k < 3; k++) L.update(warm.view(), B);
-            const auto batch = random_batch<double>(B, 3, L.layout(), 200);
-            const auto eps = ht::random_vec<double>(std::size_t(B) * std::max(C, 1), 300);
-            L.critic_grads(batch.view(), B, eps.data());
-            std::vector<double> gc(L.critic_grad(), L.critic_grad() + L.critic_size());
-            auto critic_loss = [&] { return L.critic_grads(batch.view(), B, eps.data()); };
-            require_fd_composite(critic_loss, L.critic_params(), gc.data(), L.critic_size(), "critic loss");
+            const std::vector<double> gc = require_losses_fd(L);
             // every member is regressed: each one's block has gradient
             for (const hn::Mlp& q : L.critic().q) {
                 double s = 0;
                 for (std::size_t j = q.begin; j < q.end; j++) s += std::fabs(gc[j]);
                 CHECK(s > 0.0);
             }
-            L.actor_grads(batch.view(), B, eps.data());
-            std::vector<double> ga(L.actor_grad(), L.actor_grad() + L.actor_size());
-            auto actor_loss = [&] { return L.actor_grads(batch.view(), B, eps.data()); };
-            require_fd_composite(actor_loss, L.actor_params(), ga.data(), L.actor_size(), "actor loss");
         }
 
     SECTION("the target's min over a subset is at least the min over every member") {
