@@ -54,18 +54,32 @@ float bf16_to_float(bf16 h) {
     return f;
 }
 
-void dense_bf16_pack_ref(bf16* wp, const float* w, int I, int O) {
+namespace {
+
+// the scalar pack of an (O outputs, I inputs) matrix whose element (o, i) is src[o·so + i·si]:
+// W itself (so = I, si = 1) or the transpose of a row-major m (so = 1, si = m's row length)
+void pack_strided(bf16* wp, const float* src, int I, int O, std::size_t so, std::size_t si) {
     const int P = (I + 1) / 2, panels = (O + kBf16NR - 1) / kBf16NR;
     for (int p = 0; p < panels; p++)
         for (int k = 0; k < P; k++)
             for (int j = 0; j < kBf16NR; j++)
                 for (int h = 0; h < 2; h++) {
                     const int o = p * kBf16NR + j, i = 2 * k + h;
-                    const float v =
-                        o < O && i < I ? w[std::size_t(o) * std::size_t(I) + std::size_t(i)] : 0.0f;
+                    const float v = o < O && i < I ? src[std::size_t(o) * so + std::size_t(i) * si] : 0.0f;
                     wp[(std::size_t(p) * std::size_t(P) + std::size_t(k)) * 2 * kBf16NR +
                        std::size_t(2 * j + h)] = bf16_from_float(v);
                 }
+}
+
+// the pack of mᵀ (C outputs by R inputs): entry (panel p, pair k, lane j, h) = m[2k + h][p·16 + j]
+void pack_t_ref(bf16* wp, const float* m, int R, int C) {
+    pack_strided(wp, m, R, C, 1, std::size_t(C));
+}
+
+}  // namespace
+
+void dense_bf16_pack_ref(bf16* wp, const float* w, int I, int O) {
+    pack_strided(wp, w, I, O, std::size_t(I), 1);
 }
 
 void dense_forward_bf16_ref(float* y, const float* x, const bf16* wp, const float* b, int B, int I, int O,
@@ -93,21 +107,6 @@ void dense_forward_bf16_ref(float* y, const float* x, const bf16* wp, const floa
 }
 
 namespace {
-
-void pack_t_ref(bf16* wp, const float* m, int R, int C) {
-    // the pack of mᵀ (C outputs by R inputs): entry (panel p, pair k, lane j, h) = m[2k + h][p·16 + j]
-    const int P = (R + 1) / 2, panels = (C + kBf16NR - 1) / kBf16NR;
-    for (int p = 0; p < panels; p++)
-        for (int k = 0; k < P; k++)
-            for (int j = 0; j < kBf16NR; j++)
-                for (int h = 0; h < 2; h++) {
-                    const int c = p * kBf16NR + j, r = 2 * k + h;
-                    const float v =
-                        c < C && r < R ? m[std::size_t(r) * std::size_t(C) + std::size_t(c)] : 0.0f;
-                    wp[(std::size_t(p) * std::size_t(P) + std::size_t(k)) * 2 * kBf16NR +
-                       std::size_t(2 * j + h)] = bf16_from_float(v);
-                }
-}
 
 // dz = dy ⊙ act'(y) into dz (or dy itself for Identity without dz), as dense_backward
 const float* backward_dz(float* dz, const float* dy, const float* y, int B, int O, Act act) {

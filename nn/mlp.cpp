@@ -203,7 +203,13 @@ const T* forward_layers(MlpCache<T>& cache, const T* in, const T* params, const 
         const kernels::Act act = l + 1 == net.layers() ? net.spec.out_act : net.spec.act;
         const kernels::Act dense_act = ln ? kernels::Act::Identity : act;  // layer norm comes first
         const int I = net.dims[L], O = net.dims[L + 1];
-        if (packed) {
+        const MlpBf16* bf = nullptr;
+        if constexpr (std::is_same_v<T, float>) bf = cache.bf16;
+        if (bf) {
+            if constexpr (std::is_same_v<T, float>)
+                kernels::dense_forward_bf16(cache.act[L], in, bf->w.data() + bf->w_off[L], params + net.b[L],
+                                            B, I, O, dense_act, cache.bf16_scratch);
+        } else if (packed) {
             kern::dense_forward_packed(cache.act[L], in, packed, params + net.b[L], B, I, O, dense_act);
         } else {
             kern::dense_forward(cache.act[L], in, params + net.w[L], params + net.b[L], B, I, O, dense_act);
@@ -222,8 +228,6 @@ const T* forward_layers(MlpCache<T>& cache, const T* in, const T* params, const 
 template <class T>
 const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp& net, int B,
                      const T* packed) {
-    if constexpr (std::is_same_v<T, float>)
-        if (cache.bf16) return mlp_forward_bf16(cache, x, params, net, B, *cache.bf16, cache.bf16_scratch);
     return forward_layers(cache, x, params, net, B, packed, 0);
 }
 
@@ -255,9 +259,8 @@ void mlp_pack(T* packed, const T* params, const Mlp& net) {
 template <class T>
 void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, const T* params,
                   const Mlp& net, int B, int dx_begin) {
-    if constexpr (std::is_same_v<T, float>)
-        if (cache.bf16)
-            return mlp_backward_bf16(dx, grads, cache, dy, x, net, B, *cache.bf16, cache.bf16_scratch);
+    const MlpBf16* bf = nullptr;
+    if constexpr (std::is_same_v<T, float>) bf = cache.bf16;
     const T* g = dy;
     T* gown = nullptr;  // g when it is our scratch (then dz may overwrite it in place)
     for (int l = net.layers() - 1; l >= 0; l--) {
@@ -281,9 +284,17 @@ void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, 
                                 cache.rstd[L], params + net.ln_g[L], B, O, act);
             g = dpre;
         }
-        kern::dense_backward(gin, grads ? grads + net.w[L] : nullptr, grads ? grads + net.b[L] : nullptr, dz,
-                             g, cache.act[L], l > 0 ? cache.act[L - 1] : x, params + net.w[L], B, I, O,
-                             ln ? kernels::Act::Identity : act, l > 0 ? 0 : dx_begin);
+        if (bf) {
+            if constexpr (std::is_same_v<T, float>)
+                kernels::dense_backward_bf16(gin, grads ? grads + net.w[L] : nullptr,
+                                             grads ? grads + net.b[L] : nullptr, dz, g, cache.act[L],
+                                             l > 0 ? cache.act[L - 1] : x, bf->wt.data() + bf->wt_off[L], B,
+                                             I, O, ln ? kernels::Act::Identity : act, cache.bf16_scratch);
+        } else {
+            kern::dense_backward(gin, grads ? grads + net.w[L] : nullptr, grads ? grads + net.b[L] : nullptr,
+                                 dz, g, cache.act[L], l > 0 ? cache.act[L - 1] : x, params + net.w[L], B, I,
+                                 O, ln ? kernels::Act::Identity : act, l > 0 ? 0 : dx_begin);
+        }
         g = gin;
         gown = gin;
     }

@@ -42,40 +42,31 @@ std::size_t mlp_bf16_scratch_size(const Mlp& net, int max_batch) {
     return n;
 }
 
+// nn/mlp.cpp's passes with the cache routed to p for the call: while a cache carries a pack they
+// run every layer's dense product on the bf16 kernels
 const float* mlp_forward_bf16(MlpCache<float>& cache, const float* x, const float* params, const Mlp& net,
                               int B, const MlpBf16& p, kernels::bf16* scratch) {
     if (net.spec.layer_norm) throw std::invalid_argument("bf16 MLP: layer norm is not supported in bf16");
-    const float* in = x;
-    for (int l = 0; l < net.layers(); l++) {
-        const auto L = std::size_t(l);
-        const kernels::Act act = l + 1 == net.layers() ? net.spec.out_act : net.spec.act;
-        kernels::dense_forward_bf16(cache.act[L], in, p.w.data() + p.w_off[L], params + net.b[L], B,
-                                    net.dims[L], net.dims[L + 1], act, scratch);
-        in = cache.act[L];
-    }
-    return in;
+    const MlpBf16* was = cache.bf16;
+    kernels::bf16* was_scratch = cache.bf16_scratch;
+    cache.bf16 = &p;
+    cache.bf16_scratch = scratch;
+    const float* y = mlp_forward(cache, x, params, net, B);
+    cache.bf16 = was;
+    cache.bf16_scratch = was_scratch;
+    return y;
 }
 
 void mlp_backward_bf16(float* dx, float* grads, MlpCache<float>& cache, const float* dy, const float* x,
                        const Mlp& net, int B, const MlpBf16& p, kernels::bf16* scratch) {
-    const float* g = dy;
-    float* gown = nullptr;  // g when it is our scratch (then dz may overwrite it in place)
-    for (int l = net.layers() - 1; l >= 0; l--) {
-        const auto L = std::size_t(l);
-        const int I = net.dims[L], O = net.dims[L + 1];
-        const kernels::Act act = l + 1 == net.layers() ? net.spec.out_act : net.spec.act;
-        float* gin = dx;
-        if (l > 0) {
-            gin = gown == cache.g0 ? cache.g1 : cache.g0;
-            std::fill(gin, gin + std::size_t(B) * std::size_t(I), 0.0f);
-        }
-        float* dz = gown ? gown : cache.dz;  // never the caller's dy
-        kernels::dense_backward_bf16(
-            gin, grads ? grads + net.w[L] : nullptr, grads ? grads + net.b[L] : nullptr, dz, g, cache.act[L],
-            l > 0 ? cache.act[L - 1] : x, p.wt.data() + p.wt_off[L], B, I, O, act, scratch);
-        g = gin;
-        gown = gin;
-    }
+    const MlpBf16* was = cache.bf16;
+    kernels::bf16* was_scratch = cache.bf16_scratch;
+    cache.bf16 = &p;
+    cache.bf16_scratch = scratch;
+    // the weights come from p; the fp32 parameters are not read
+    mlp_backward(dx, grads, cache, dy, x, static_cast<const float*>(nullptr), net, B);
+    cache.bf16 = was;
+    cache.bf16_scratch = was_scratch;
 }
 
 }  // namespace hsac::nn

@@ -134,6 +134,7 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
         learn_.tree = std::make_unique<PriorityTree>(tcfg_.buffer);
         learn_.seq.assign(std::size_t(tcfg_.batch), 0);
         learn_.weight.assign(std::size_t(tcfg_.batch), 0.0f);
+        learn_.prio.assign(std::size_t(tcfg_.batch), 0.0);
         learn_.td.assign(std::size_t(tcfg_.batch), 0.0f);
     }
     snapshot_ = std::make_unique<PolicySnapshot>(learner_->actor_size(), learner_->actor_params(), 3);
@@ -308,13 +309,13 @@ void Trainer::sample_prioritised(const BatchView& v, std::uint64_t end) {
         const std::uint64_t seq = first + (leaf + cap - first % cap) % cap;
         if (seq >= end) throw std::logic_error("trainer: a replay priority outside the window");
         learn_.seq[std::size_t(j)] = seq;
-        const double p = tree.get(leaf);
-        pmin = j == 0 ? p : std::min(pmin, p);
+        learn_.prio[std::size_t(j)] = tree.get(leaf);
+        pmin = j == 0 ? learn_.prio[0] : std::min(pmin, learn_.prio[std::size_t(j)]);
     }
     // w_j = (n·P_j)^−β / max_k (n·P_k)^−β = (p_min / p_j)^β, in (0, 1] whatever the priorities' scale
     for (int j = 0; j < B; j++)
-        learn_.weight[std::size_t(j)] = static_cast<float>(
-            std::pow(pmin / tree.get(std::size_t(learn_.seq[std::size_t(j)] % cap)), beta));
+        learn_.weight[std::size_t(j)] =
+            static_cast<float>(std::pow(pmin / learn_.prio[std::size_t(j)], beta));
     if (!ring_->gather_at(v, learn_.seq.data(), std::size_t(B), end))
         throw std::logic_error("trainer: replay sample lapped while the writer was idle");
 }

@@ -230,6 +230,7 @@ private:
         std::unique_ptr<PriorityTree> tree;
         std::vector<std::uint64_t> seq;
         std::vector<float> weight, td;
+        std::vector<double> prio;  // the drawn rows' priorities
     };
 
     struct Counters {
