@@ -271,9 +271,16 @@ void pair_rows(std::uint32_t* out, const float* r0, const float* r1, int n) {
                               : _mm512_setzero_si512();
         _mm512_storeu_si512(out + j, _mm512_or_si512(lo, hi));
     }
-    for (; j < n; j++)
-        out[j] =
-            std::uint32_t(bf16_from_float(r0[j])) | (r1 ? std::uint32_t(bf16_from_float(r1[j])) << 16 : 0u);
+    if (j < n) {  // the last n − j < 16 words, masked
+        const __mmask16 m = static_cast<__mmask16>((1u << (n - j)) - 1u);
+        const __m512i lo = _mm512_cvtepu16_epi32(
+            reinterpret_cast<__m256i>(_mm512_cvtneps_pbh(_mm512_maskz_loadu_ps(m, r0 + j))));
+        const __m512i hi = r1 ? _mm512_slli_epi32(_mm512_cvtepu16_epi32(reinterpret_cast<__m256i>(
+                                                      _mm512_cvtneps_pbh(_mm512_maskz_loadu_ps(m, r1 + j)))),
+                                                  16)
+                              : _mm512_setzero_si512();
+        _mm512_mask_storeu_epi32(out + j, m, _mm512_or_si512(lo, hi));
+    }
 }
 
 // pack_t_ref's layout from pair words of two rows of m: panel p, pair k is m's rows 2k and 2k + 1 at
@@ -358,6 +365,12 @@ void bf16_convert(bf16* dst, const float* src, std::size_t n) {
             const __m512bh h = _mm512_cvtne2ps_pbh(_mm512_loadu_ps(src + k + 16), _mm512_loadu_ps(src + k));
             _mm512_storeu_si512(dst + k, reinterpret_cast<__m512i>(h));
         }
+    if (cpu_has_bf16())
+        for (; k < n; k += 16) {  // the tail, 16 (masked) at a time: rows of a dozen inputs are all tail
+            const __mmask16 m = static_cast<__mmask16>(n - k >= 16 ? 0xFFFFu : (1u << (n - k)) - 1u);
+            const __m256bh h = _mm512_cvtneps_pbh(_mm512_maskz_loadu_ps(m, src + k));
+            _mm256_mask_storeu_epi16(dst + k, m, reinterpret_cast<__m256i>(h));
+        }
     for (; k < n; k++) dst[k] = bf16_from_float(src[k]);
 }
 
@@ -369,11 +382,14 @@ void dense_forward_bf16(float* y, const float* x, const bf16* wp, const float* b
     }
     // the inputs as bf16 pairs, rows padded to an even length
     const int P = (I + 1) / 2;
-    for (int r = 0; r < B; r++) {
-        bf16* row = xs + std::size_t(r) * std::size_t(P) * 2;
-        bf16_convert(row, x + std::size_t(r) * std::size_t(I), std::size_t(I));
-        if (I % 2) row[I] = 0;
-    }
+    if (I % 2 == 0)  // rows need no padding: one conversion of the whole matrix
+        bf16_convert(xs, x, std::size_t(B) * std::size_t(I));
+    else
+        for (int r = 0; r < B; r++) {
+            bf16* row = xs + std::size_t(r) * std::size_t(P) * 2;
+            bf16_convert(row, x + std::size_t(r) * std::size_t(I), std::size_t(I));
+            row[I] = 0;
+        }
     gemm(y, O, reinterpret_cast<const std::uint32_t*>(xs), std::size_t(P), 1, wp, b, B, P, O, false, act);
 }
 
@@ -383,53 +399,63 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
         dense_backward_bf16_ref(dx, dw, db, dz, dy, y, x, wpt, B, I, O, act);
         return;
     }
-    // dz = dy ⊙ act'(y) and db += Σ_r dz[r], 16 lanes at a time, in the reference's operation order
-    const float* g = dy;
-    const std::size_t n = std::size_t(B) * std::size_t(O);
-    if (act != Act::Identity || dz) {
-        const __m512 one = _mm512_set1_ps(1.0f), zero = _mm512_setzero_ps();
-        for (std::size_t k = 0; k < n; k += 16) {
-            const __mmask16 m = static_cast<__mmask16>(n - k >= 16 ? 0xFFFFu : (1u << (n - k)) - 1u);
-            const __m512 yv = _mm512_maskz_loadu_ps(m, y + k), dv = _mm512_maskz_loadu_ps(m, dy + k);
-            __m512 d = one;
-            if (act == Act::Relu || act == Act::LeakyRelu)
-                d = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(yv, zero, _CMP_GT_OQ),
-                                         act == Act::Relu ? zero : _mm512_set1_ps(kLeakySlope), one);
-            else if (act == Act::Tanh)
-                d = _mm512_sub_ps(one, _mm512_mul_ps(yv, yv));
-            _mm512_mask_storeu_ps(dz + k, m, _mm512_mul_ps(dv, d));
-        }
-        g = dz;
-    }
-    if (db)
-        for (int o0 = 0; o0 < O; o0 += 16) {
-            const __mmask16 m = static_cast<__mmask16>(O - o0 >= 16 ? 0xFFFFu : (1u << (O - o0)) - 1u);
-            __m512 acc = _mm512_maskz_loadu_ps(m, db + o0);
-            for (int r = 0; r < B; r++)
-                acc = _mm512_add_ps(
-                    acc, _mm512_maskz_loadu_ps(m, g + std::size_t(r) * std::size_t(O) + std::size_t(o0)));
-            _mm512_mask_storeu_ps(db + o0, m, acc);
-        }
+    // One pass over dy, 16 outputs × a pair of rows at a time, in the reference's operation order:
+    // dz = dy ⊙ act'(y) (stored when dz is given), db += Σ_r dz[r] row by row, and dz rounded to
+    // bf16 twice: rows as pairs along O for dx (a_dx, rows padded to an even length) and pair words
+    // of rows 2k, 2k + 1 for dW (aw[k·O + o], pairs along the batch).
     const int PO = (O + 1) / 2, PB = (B + 1) / 2;
-    bf16* a = scratch;  // dz rows as pairs along O (dx), then dzᵀ rows as pairs along B (dW)
-    if (dx) {
-        for (int r = 0; r < B; r++) {
-            bf16* row = a + std::size_t(r) * std::size_t(PO) * 2;
-            bf16_convert(row, g + std::size_t(r) * std::size_t(O), std::size_t(O));
-            if (O % 2) row[O] = 0;
+    bf16* a_dx = scratch;
+    auto* aw = reinterpret_cast<std::uint32_t*>(scratch + (dx ? std::size_t(B) * std::size_t(PO) * 2 : 0));
+    const __m512 one = _mm512_set1_ps(1.0f), zero = _mm512_setzero_ps();
+    const auto dz_of = [&](std::size_t at, __mmask16 m) {
+        const __m512 dv = _mm512_maskz_loadu_ps(m, dy + at);
+        if (act == Act::Identity) return dv;
+        const __m512 yv = _mm512_maskz_loadu_ps(m, y + at);
+        __m512 d = one;
+        if (act == Act::Relu || act == Act::LeakyRelu)
+            d = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(yv, zero, _CMP_GT_OQ),
+                                     act == Act::Relu ? zero : _mm512_set1_ps(kLeakySlope), one);
+        else if (act == Act::Tanh)
+            d = _mm512_sub_ps(one, _mm512_mul_ps(yv, yv));
+        return _mm512_mul_ps(dv, d);
+    };
+    const auto to_bf16 = [](__m512 v) { return reinterpret_cast<__m256i>(_mm512_cvtneps_pbh(v)); };
+    for (int o0 = 0; o0 < O; o0 += 16) {
+        const __mmask16 m = static_cast<__mmask16>(O - o0 >= 16 ? 0xFFFFu : (1u << (O - o0)) - 1u);
+        __m512 acc = db ? _mm512_maskz_loadu_ps(m, db + o0) : zero;
+        for (int r = 0; r < B; r += 2) {
+            const bool two = r + 1 < B;
+            const std::size_t at0 = std::size_t(r) * std::size_t(O) + std::size_t(o0);
+            const std::size_t at1 = at0 + std::size_t(O);
+            const __m512 d0 = dz_of(at0, m), d1 = two ? dz_of(at1, m) : zero;
+            if (dz) {
+                _mm512_mask_storeu_ps(dz + at0, m, d0);
+                if (two) _mm512_mask_storeu_ps(dz + at1, m, d1);
+            }
+            acc = _mm512_add_ps(acc, d0);
+            if (two) acc = _mm512_add_ps(acc, d1);
+            const __m256i h0 = to_bf16(d0), h1 = to_bf16(d1);
+            if (dx) {
+                bf16* row = a_dx + std::size_t(r) * std::size_t(PO) * 2 + std::size_t(o0);
+                _mm256_mask_storeu_epi16(row, m, h0);
+                if (two) _mm256_mask_storeu_epi16(row + std::size_t(PO) * 2, m, h1);
+            }
+            if (dw)
+                _mm512_mask_storeu_epi32(aw + std::size_t(r / 2) * std::size_t(O) + std::size_t(o0), m,
+                                         _mm512_or_si512(_mm512_cvtepu16_epi32(h0),
+                                                         _mm512_slli_epi32(_mm512_cvtepu16_epi32(h1), 16)));
         }
-        gemm(dx, I, reinterpret_cast<const std::uint32_t*>(a), std::size_t(PO), 1, wpt, nullptr, B, PO, I,
+        if (db) _mm512_mask_storeu_ps(db + o0, m, acc);
+    }
+    if (dx) {
+        if (O % 2)
+            for (int r = 0; r < B; r++) a_dx[std::size_t(r) * std::size_t(PO) * 2 + std::size_t(O)] = 0;
+        gemm(dx, I, reinterpret_cast<const std::uint32_t*>(a_dx), std::size_t(PO), 1, wpt, nullptr, B, PO, I,
              true, Act::Identity);
     }
     if (dw) {
-        // A = dzᵀ (O rows, pairs along the batch) stored pair-major: aw[k·O + o] pairs dz[2k][o] with
-        // dz[2k + 1][o], two rows of dz interleaved; B = xᵀ packed (I outputs by batch pairs), two rows
-        // of x interleaved per panel
-        auto* aw = reinterpret_cast<std::uint32_t*>(a);
-        for (int k = 0; k < PB; k++)
-            pair_rows(aw + std::size_t(k) * std::size_t(O), g + std::size_t(2 * k) * std::size_t(O),
-                      2 * k + 1 < B ? g + std::size_t(2 * k + 1) * std::size_t(O) : nullptr, O);
-        bf16* xp = a + std::size_t(O) * std::size_t(PB) * 2;
+        // B = xᵀ packed (I outputs by batch pairs), two rows of x interleaved per panel
+        bf16* xp = reinterpret_cast<bf16*>(aw) + std::size_t(O) * std::size_t(PB) * 2;
         pack_t_fast(xp, x, B, I);
         gemm(dw, I, aw, 1, std::size_t(O), xp, nullptr, O, PB, I, true, Act::Identity);
     }

@@ -73,7 +73,7 @@ inline std::size_t dense_bf16_backward_scratch_size(int B, int I, int O) {
     const std::size_t pb = static_cast<std::size_t>((B + 1) / 2) * 2;
     const std::size_t dx = static_cast<std::size_t>(B) * static_cast<std::size_t>((O + 1) / 2) * 2;
     const std::size_t dw = static_cast<std::size_t>(O) * pb + dense_bf16_packed_size(B, I);
-    return dx > dw ? dx : dw;
+    return dx + dw;  // both dz roundings are made in one pass
 }
 
 // Backward of dense_forward_bf16 with the contract of kernels::dense_backward (dx, dw, db accumulate;

@@ -189,6 +189,12 @@ TEST_CASE("bf16 dense backward: dx, dW, db against the scalar definition and fp3
             hk::dense_backward_bf16(dxo.data(), nullptr, nullptr, dzo.data(), dy.data(), y.data(), x,
                                     wpt.data(), s.B, s.I, s.O, act, scratch.data());
             REQUIRE(dxo == dx);
+            // weight gradients only (the dz roundings for dW are made without the dx pass)
+            std::vector<float> dwo = dw0, dbo = db0;
+            hk::dense_backward_bf16(nullptr, dwo.data(), dbo.data(), dzo.data(), dy.data(), y.data(), x,
+                                    wpt.data(), s.B, s.I, s.O, act, scratch.data());
+            REQUIRE(dwo == dw);
+            REQUIRE(dbo == db);
         }
 }
 
