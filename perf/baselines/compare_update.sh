@@ -4,7 +4,20 @@
 # invocation with the same shapes, and the ratios hsac/PyTorch and hsac/libtorch as a markdown table.
 #
 #   perf/baselines/compare_update.sh [--batch 256] [--hidden 256,256] [--reps 5] [--updates N]
-#                                    [--skip-two-threads] [--jobs 1] [--glibc-malloc-defaults] [--json]
+#                                    [--skip-two-threads] [--skip-torch] [--jobs 1] [--glibc-malloc-defaults]
+#                                    [--json]
+#   RLTOOLS_DIR=/path/to/rl-tools perf/baselines/compare_update.sh ...   # also the RLtools peers
+#
+# OpenBLAS: this machine's environment sets OPENBLAS_CORETYPE=Haswell and OPENBLAS_L2_SIZE, which
+# pin OpenBLAS (and with it Debian's PyTorch and libtorch) to AVX2 kernels. Every process here runs
+# with both removed (env -u), so OpenBLAS picks its own kernels for this CPU; the table names the core
+# each baseline ran (openblas_get_corename). hsac does not use OpenBLAS.
+#
+# RLtools (RLTOOLS_DIR set to an RLtools source tree you obtained; nothing is downloaded): the
+# continuous SAC update of perf/baselines/rltools/sac_update.cpp (obs 9, 3 continuous actions, the
+# same hidden widths and batch, compiled per size into build-rltools/) beside `hsac bench update
+# --discrete 0 --params 3` in fp32 and bf16, one thread; and RLtools' own Pendulum SAC example beside
+# `hsac train --env pendulum --preset rltools`, wall seconds per run over seeds 0-9.
 #
 # The update (CleanRL's SAC structure, `hsac bench update --single-pass`): obs 9, K = 3 discrete
 # actions with one continuous parameter each; twin critics Q1, Q2 and their Polyak targets; a
@@ -31,7 +44,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 
-batch=256 hidden=256,256 reps=5 updates="" two=1 jobs=1 json=0 tune_malloc=1
+batch=256 hidden=256,256 reps=5 updates="" two=1 jobs=1 json=0 tune_malloc=1 torch=1
 obs=9 discrete=3 params=1,1,1
 hsac=build/bin/hsac build_dir=build-libtorch py=/usr/bin/python3
 
@@ -44,6 +57,7 @@ usage() {
   --reps N                 timed repetitions per implementation, median reported (default 5)
   --updates N              updates per repetition of the torch baselines (default: about 0.5 s each)
   --skip-two-threads       only the one-thread configuration
+  --skip-torch             no PyTorch / libtorch runs (with RLTOOLS_DIR: only the RLtools comparison)
   --jobs N                 parallel jobs when building the libtorch baseline (default 1)
   --glibc-malloc-defaults  do not set MALLOC_MMAP_THRESHOLD_ / MALLOC_TRIM_THRESHOLD_
   --json                   print one JSON object as the last line
@@ -63,6 +77,7 @@ while [ $# -gt 0 ]; do
         --updates) updates="${2:?--updates needs a value}"; shift 2 ;;
         --jobs|-j) jobs="${2:?--jobs needs a value}"; shift 2 ;;
         --skip-two-threads) two=0; shift ;;
+        --skip-torch) torch=0; shift ;;
         --glibc-malloc-defaults) tune_malloc=0; shift ;;
         --json) json=1; shift ;;
         -h|--help) usage; exit 0 ;;
@@ -78,6 +93,14 @@ done
 [ -x "$hsac" ] || die "$hsac is missing: build the release configuration first
     cmake --preset release && cmake --build --preset release"
 [ -x "$py" ] || die "$py is missing:  sudo apt-get install python3 python3-torch"
+if [ -n "${RLTOOLS_DIR:-}" ]; then
+    [ -d "$RLTOOLS_DIR/include/rl_tools" ] \
+        || die "RLTOOLS_DIR=$RLTOOLS_DIR does not look like an RLtools source tree (no include/rl_tools)"
+fi
+[ "$torch" = 1 ] || [ -n "${RLTOOLS_DIR:-}" ] || die "--skip-torch without RLTOOLS_DIR leaves nothing to run"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+if [ "$torch" = 1 ]; then
 "$py" -c 'import torch' 2>/dev/null || die "PyTorch is not importable by $py:
     sudo apt-get install python3-torch"
 command -v cmake >/dev/null || die "cmake is missing:  sudo apt-get install cmake"
@@ -107,8 +130,6 @@ print(max(10, min(400, round(40*256*(12*256+256*256+256*3)/($batch*io)))))")
 fi
 malloc_env=()
 [ "$tune_malloc" = 1 ] && malloc_env=(MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=268435456)
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
 shape=(--obs "$obs" --discrete "$discrete" --hidden "$hidden" --batch "$batch")
 
 # run NAME OPENBLAS_THREADS CMD...: the last stdout line (JSON) into $tmp/NAME.json, or the error
@@ -117,7 +138,8 @@ run() {
     local name=$1 blas=$2
     shift 2
     echo "== $name (OPENBLAS_NUM_THREADS=$blas): $*" >&2
-    if env -u OMP_NUM_THREADS "${malloc_env[@]}" OPENBLAS_NUM_THREADS="$blas" "$@" >"$tmp/$name.out" 2>"$tmp/$name.stderr"; then
+    if env -u OMP_NUM_THREADS -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "${malloc_env[@]}" OPENBLAS_NUM_THREADS="$blas" \
+        "$@" >"$tmp/$name.out" 2>"$tmp/$name.stderr"; then
         sed '$d' "$tmp/$name.out" >&2
         tail -n 1 "$tmp/$name.out" >"$tmp/$name.json"
     else
@@ -153,7 +175,8 @@ def get(name):
     if os.path.exists(p + ".json"):
         d = json.load(open(p + ".json"))
         lo, hi = d.get("updates_per_s_range", d.get("range"))
-        return {"updates_per_s": d["updates_per_s"], "min": lo, "max": hi}
+        return {"updates_per_s": d["updates_per_s"], "min": lo, "max": hi,
+                **({"openblas_core": d["openblas_core"]} if "openblas_core" in d else {})}
     err = open(p + ".err").read().strip() if os.path.exists(p + ".err") else "did not run"
     return {"error": err}
 def best(a, b):
@@ -198,7 +221,111 @@ for name, h, p, l, pall, lall in configs:
         for impl, rows in (("PyTorch", pall), ("libtorch", lall)):
             print(f"{name}, {impl}: " + "; ".join(f"{r['setting']}: {cell(r)}" for r in rows)
                   + f" — the table shows the faster ({max(rows, key=lambda r: r.get('updates_per_s', 0))['setting']})")
-if want_json == "1":
-    print(json.dumps({"batch": int(batch), "hidden": hidden, "reps": int(reps), "torch_updates": int(updates),
-                      "malloc_tuned": tuned == "1", "load_after": load, "configs": out}))
+cores = sorted({get(n).get("openblas_core", "?") for n in ("pytorch_t1", "libtorch_t1")})
+print()
+print("OpenBLAS core in the baselines (OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE removed): " + ", ".join(cores))
+json.dump({"batch": int(batch), "hidden": hidden, "reps": int(reps), "torch_updates": int(updates),
+           "malloc_tuned": tuned == "1", "load_after": load, "openblas_cores": cores, "configs": out},
+          open(os.path.join(tmp, "torch_table.json"), "w"))
 EOF
+fi
+
+# --- RLtools: the continuous SAC update and the Pendulum example -------------------------------
+if [ -n "${RLTOOLS_DIR:-}" ]; then
+    IFS=, read -r -a widths <<<"$hidden"
+    for w in "${widths[@]}"; do
+        [ "$w" = "${widths[0]}" ] || die "RLtools' networks have one width: --hidden $hidden has several"
+    done
+    rlt=perf/baselines/rltools/build_and_run.sh
+    cshape=(--obs "$obs" --discrete 0 --params 3 --hidden "$hidden" --batch "$batch" --reps "$reps" --threads 1 --json)
+    echo "load average before the RLtools runs: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+    # the RLtools binary first (its first use compiles it), then hsac around it
+    run rltools_update 1 "$rlt" "$RLTOOLS_DIR" build-rltools update "$obs" 3 "${widths[0]}" "${#widths[@]}" \
+        "$batch" --reps "$reps"
+    run hsac_cont_fp32 1 "$hsac" bench update "${cshape[@]}" --precision fp32
+    run hsac_cont_bf16 1 "$hsac" bench update "${cshape[@]}" --precision bf16
+    run rltools_update_again 1 "$rlt" "$RLTOOLS_DIR" build-rltools update "$obs" 3 "${widths[0]}" \
+        "${#widths[@]}" "$batch" --reps "$reps"
+    # Pendulum: hsac's preset, seeds 0-9, wall seconds of each whole run (its directory in $tmp)
+    for s in 0 1 2 3 4 5 6 7 8 9; do
+        t0=$(date +%s.%N)
+        env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "$hsac" train --env pendulum --preset rltools --seed "$s" \
+            --out "$tmp/pendulum-$s" --quiet --json | tail -n 1 >"$tmp/pendulum-$s.json" \
+            || die "hsac train --env pendulum --preset rltools --seed $s failed"
+        t1=$(date +%s.%N)
+        echo "$s $t0 $t1" >>"$tmp/pendulum.times"
+    done
+    run rltools_pendulum 1 "$rlt" "$RLTOOLS_DIR" build-rltools pendulum --seeds 0-9
+    echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+    "$py" - "$tmp" "$hidden" "$batch" "$reps" <<'EOF'
+import json, os, statistics, sys
+tmp, hidden, batch, reps = sys.argv[1:]
+def get(name):
+    p = os.path.join(tmp, name)
+    if os.path.exists(p + ".json"):
+        return json.load(open(p + ".json"))
+    return {"error": open(p + ".err").read().strip() if os.path.exists(p + ".err") else "did not run"}
+def cell(d):
+    if "updates_per_s" not in d:
+        return "— (" + d["error"][-60:].replace("|", "/") + ")"
+    lo, hi = d.get("updates_per_s_range", d.get("range"))
+    return "%.0f [%.0f, %.0f]" % (d["updates_per_s"], lo, hi)
+def ratio(a, b):
+    return a["updates_per_s"] / b["updates_per_s"] if "updates_per_s" in a and "updates_per_s" in b else None
+fmt = lambda x: "—" if x is None else f"{x:.2f}×"
+r, h32, h16, r2 = (get(n) for n in ("rltools_update", "hsac_cont_fp32", "hsac_cont_bf16", "rltools_update_again"))
+# the faster of RLtools' two runs is the one the ratios divide by
+rb = max((d for d in (r, r2) if "updates_per_s" in d), key=lambda d: d["updates_per_s"], default=r)
+print()
+print(f"Continuous SAC update, obs 9, 3 actions, hidden {hidden}, batch {batch}, one thread; median of {reps} "
+      f"[min, max] updates/s; RLtools backend {rb.get('backend', '?')}, OpenBLAS core {rb.get('openblas_core', '?')}")
+print()
+print("| RLtools | hsac fp32 | hsac bf16 | RLtools (again) | fp32/RLtools | bf16/RLtools | bf16/fp32 |")
+print("|---|---|---|---|---|---|---|")
+print(f"| {cell(r)} | {cell(h32)} | {cell(h16)} | {cell(r2)} | {fmt(ratio(h32, rb))} | {fmt(ratio(h16, rb))} | "
+      f"{fmt(ratio(h16, h32))} |")
+print("(ratios against the faster of the two RLtools runs)")
+walls, rets = [], []
+for line in open(os.path.join(tmp, "pendulum.times")):
+    s, t0, t1 = line.split()
+    walls.append(float(t1) - float(t0))
+    rets.append(json.load(open(os.path.join(tmp, f"pendulum-{s}.json")))["eval_return_mean"])
+rp = get("rltools_pendulum")
+pend = {"hsac_wall_s_median": statistics.median(walls), "hsac_wall_s_range": [min(walls), max(walls)],
+        "hsac_return_median": statistics.median(rets), "hsac_returns": rets, "rltools": rp}
+print()
+print("| Pendulum SAC, 10 runs | wall s, median [min, max] | final return, median |")
+print("|---|---|---|")
+print(f"| hsac train --env pendulum --preset rltools (seeds 0-9) | {pend['hsac_wall_s_median']:.2f} "
+      f"[{min(walls):.2f}, {max(walls):.2f}] | {pend['hsac_return_median']:.1f} |")
+if "wall_s_median" in rp:
+    lo, hi = rp["wall_s_range"]
+    rr = rp.get("returns")
+    print(f"| RLtools example ({rp.get('source', '?')}) | {rp['wall_s_median']:.2f} [{lo:.2f}, {hi:.2f}] | "
+          f"{'%.1f' % statistics.median(rr) if rr else '—'} |")
+    pend["rltools_over_hsac"] = rp["wall_s_median"] / pend["hsac_wall_s_median"]
+    print(f"\nhsac is {pend['rltools_over_hsac']:.2f}× faster than RLtools' example (median wall times)")
+else:
+    print(f"| RLtools example | — ({rp.get('error', '')[-60:]}) | |")
+json.dump({"update": {"rltools": r, "hsac_fp32": h32, "hsac_bf16": h16, "rltools_again": r2,
+                      "fp32_over_rltools": ratio(h32, rb), "bf16_over_rltools": ratio(h16, rb)},
+           "pendulum": pend}, open(os.path.join(tmp, "rltools_table.json"), "w"))
+EOF
+fi
+
+if [ "$json" = 1 ]; then
+    "$py" - "$tmp" <<'EOF'
+import json, os, sys
+tmp = sys.argv[1]
+out = {}
+for name, key in (("torch_table.json", None), ("rltools_table.json", "rltools")):
+    p = os.path.join(tmp, name)
+    if os.path.exists(p):
+        d = json.load(open(p))
+        if key:
+            out[key] = d
+        else:
+            out.update(d)
+print(json.dumps(out))
+EOF
+fi

@@ -4,7 +4,8 @@ SAC: twin critics with targets, a tanh-squashed Gaussian per discrete action's p
 discrete expectation and entropy, two temperatures learned in log space, Polyak averaging.
 
     apt-get install python3-torch   # Debian 12: PyTorch 1.13 (not needed by the build or the tests)
-    OPENBLAS_NUM_THREADS=1 /usr/bin/python3 perf/baselines/torch_update.py --threads 1 [--json]
+    env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OPENBLAS_NUM_THREADS=1 \
+        /usr/bin/python3 perf/baselines/torch_update.py --threads 1 [--json]
 
 Prints updates/s (median of --reps repetitions with the range) for the same shapes as our bench:
 obs 9, K = 3, parameters 1,1,1, 2×256 networks, batch 256.
@@ -18,6 +19,22 @@ import time
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
+
+
+def openblas_core():
+    """The kernel family OpenBLAS picked in this process (openblas_get_corename), or why unknown."""
+    import ctypes
+    try:
+        with open("/proc/self/maps") as f:
+            libs = {line.split()[-1] for line in f if "openblas" in line.split()[-1].lower()}
+        for path in sorted(libs):
+            lib = ctypes.CDLL(path)
+            if hasattr(lib, "openblas_get_corename"):
+                lib.openblas_get_corename.restype = ctypes.c_char_p
+                return lib.openblas_get_corename().decode()
+        return "no OpenBLAS loaded"
+    except OSError as e:
+        return f"unknown ({e})"
 
 
 def mlp(i, hidden, o):
@@ -124,10 +141,12 @@ def main():
             update()
         rates.append(a.updates / (time.perf_counter() - t0))
     med = statistics.median(rates)
+    core = openblas_core()
     print(f"pytorch {torch.__version__}: {med:.1f} updates/s [{min(rates):.1f}, {max(rates):.1f}] "
-          f"(median of {a.reps}, threads {a.threads}, batch {B}, hidden {a.hidden})")
+          f"(median of {a.reps}, threads {a.threads}, batch {B}, hidden {a.hidden}, OpenBLAS core {core})")
     if a.json:
-        print(json.dumps({"updates_per_s": med, "range": [min(rates), max(rates)], "threads": a.threads}))
+        print(json.dumps({"updates_per_s": med, "range": [min(rates), max(rates)], "threads": a.threads,
+                          "openblas_core": core}))
 
 
 if __name__ == "__main__":

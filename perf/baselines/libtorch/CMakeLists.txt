@@ -21,5 +21,5 @@ endif()
 
 add_executable(torch_update torch_update.cpp)
 # Imported targets' include directories are SYSTEM, so -Wall -Wextra apply to our file only.
-target_link_libraries(torch_update PRIVATE torch)
+target_link_libraries(torch_update PRIVATE torch ${CMAKE_DL_LIBS})
 target_compile_options(torch_update PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion)

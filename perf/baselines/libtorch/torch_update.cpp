@@ -5,7 +5,9 @@
 //     apt-get install libtorch-dev   # Debian 12: libtorch 1.13 (not needed by the build or the tests)
 //     cmake -S perf/baselines/libtorch -B build-libtorch -DCMAKE_BUILD_TYPE=Release
 //     cmake --build build-libtorch -j1
-//     OPENBLAS_NUM_THREADS=1 build-libtorch/torch_update --threads 1 [--json]
+//     env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OPENBLAS_NUM_THREADS=1 build-libtorch/torch_update
+//     --threads 1
+//         [--json]
 //
 // Debian's libtorch does its GEMMs in OpenBLAS (pthreads build), whose thread count is read from
 // OPENBLAS_NUM_THREADS when the library loads, independently of torch::set_num_threads (OpenMP, the
@@ -34,6 +36,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <dlfcn.h>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -41,6 +44,14 @@
 #include <torch/torch.h>
 
 namespace {
+
+// the kernel family the process's OpenBLAS picked (libtorch's GEMMs), looked up at run time so the
+// baseline also builds against a libtorch with another BLAS
+std::string openblas_core() {
+    using Fn = char* (*)();
+    const auto fn = reinterpret_cast<Fn>(dlsym(RTLD_DEFAULT, "openblas_get_corename"));
+    return fn ? std::string(fn()) : std::string("no OpenBLAS symbol in the process");
+}
 
 torch::nn::Sequential mlp(int64_t in, const std::vector<int64_t>& hidden, int64_t out) {
     torch::nn::Sequential net;
@@ -274,13 +285,17 @@ int main(int argc, char** argv) {
     }
     const double med = median(rates);
     const auto [lo, hi] = std::minmax_element(rates.begin(), rates.end());
+    const std::string core = openblas_core();
     std::printf(
-        "libtorch %d.%d.%d: %.1f updates/s [%.1f, %.1f] (median of %d, threads %d, batch %lld, hidden %s)\n",
+        "libtorch %d.%d.%d: %.1f updates/s [%.1f, %.1f] (median of %d, threads %d, batch %lld, hidden %s, "
+        "OpenBLAS core %s)\n",
         TORCH_VERSION_MAJOR, TORCH_VERSION_MINOR, TORCH_VERSION_PATCH, med, *lo, *hi, a.reps, a.threads,
-        static_cast<long long>(B), a.hidden.c_str());
+        static_cast<long long>(B), a.hidden.c_str(), core.c_str());
     if (a.json) {
-        std::printf("{\"updates_per_s\": %.17g, \"range\": [%.17g, %.17g], \"threads\": %d}\n", med, *lo, *hi,
-                    a.threads);
+        std::printf(
+            "{\"updates_per_s\": %.17g, \"range\": [%.17g, %.17g], \"threads\": %d, \"openblas_core\": "
+            "\"%s\"}\n",
+            med, *lo, *hi, a.threads, core.c_str());
     }
     return 0;
 }
