@@ -27,8 +27,10 @@ void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net) {
     for (int l = 0; l < net.layers(); l++) {
         const auto L = std::size_t(l);
         const int I = net.dims[L], O = net.dims[L + 1];
-        kernels::dense_bf16_pack(p.w.data() + p.w_off[L], params + net.w[L], I, O);
-        kernels::dense_bf16_pack_t(p.wt.data() + p.wt_off[L], params + net.w[L], O, I);
+        if (bf16_forward_pays(I, O))
+            kernels::dense_bf16_pack(p.w.data() + p.w_off[L], params + net.w[L], I, O);
+        if (bf16_backward_pays(I, O))
+            kernels::dense_bf16_pack_t(p.wt.data() + p.wt_off[L], params + net.w[L], O, I);
     }
 }
 
@@ -43,7 +45,7 @@ std::size_t mlp_bf16_scratch_size(const Mlp& net, int max_batch) {
 }
 
 // nn/mlp.cpp's passes with the cache routed to p for the call: while a cache carries a pack they
-// run every layer's dense product on the bf16 kernels
+// run each layer's dense product where bf16 pays on the bf16 kernels
 const float* mlp_forward_bf16(MlpCache<float>& cache, const float* x, const float* params, const Mlp& net,
                               int B, const MlpBf16& p, kernels::bf16* scratch) {
     if (net.spec.layer_norm) throw std::invalid_argument("bf16 MLP: layer norm is not supported in bf16");
@@ -58,13 +60,12 @@ const float* mlp_forward_bf16(MlpCache<float>& cache, const float* x, const floa
 }
 
 void mlp_backward_bf16(float* dx, float* grads, MlpCache<float>& cache, const float* dy, const float* x,
-                       const Mlp& net, int B, const MlpBf16& p, kernels::bf16* scratch) {
+                       const float* params, const Mlp& net, int B, const MlpBf16& p, kernels::bf16* scratch) {
     const MlpBf16* was = cache.bf16;
     kernels::bf16* was_scratch = cache.bf16_scratch;
     cache.bf16 = &p;
     cache.bf16_scratch = scratch;
-    // the weights come from p; the fp32 parameters are not read
-    mlp_backward(dx, grads, cache, dy, x, static_cast<const float*>(nullptr), net, B);
+    mlp_backward(dx, grads, cache, dy, x, params, net, B);
     cache.bf16 = was;
     cache.bf16_scratch = was_scratch;
 }

@@ -1,7 +1,8 @@
 // An MLP's forward and backward with bf16 products (kernels/dense_bf16.h), for issue 19's bf16
 // learner path: the fp32 parameters stay the master copy (Adam, losses and activations are fp32);
-// mlp_bf16_pack rounds every layer's W once per parameter change into the forward pack and the
-// backward's Wᵀ pack, and the passes round the layer inputs and upstream gradients per call.
+// mlp_bf16_pack rounds each layer's W once per parameter change into the forward pack and the
+// backward's Wᵀ pack (where bf16 pays, below), and the passes round the layer inputs and upstream
+// gradients per call.
 //
 // Same cache, same contracts as mlp_forward / mlp_backward (nn/mlp.h) for float, with two
 // differences: networks with layer norm are refused (std::invalid_argument), and the backward
@@ -22,6 +23,19 @@ struct MlpBf16 {
     std::vector<std::size_t> w_off, wt_off;  // per layer
 };
 
+// Where bf16 pays (docs/PERF.md, "bf16 dense"): a layer's forward runs on the bf16 kernels when it has
+// at least one full bf16 panel of outputs, its backward when it also has at least two panels of
+// inputs. Thinner layers (the heads of a few outputs, a first layer of a dozen inputs going backward)
+// leave most of each 32-bf16 register empty and run slower in bf16 than in fp32 at the learner's
+// sizes, so they run the fp32 kernels on the fp32 master weights, and their bf16 packs are not made.
+inline bool bf16_forward_pays(int /*I*/, int O) {
+    return O >= kernels::kBf16NR;
+}
+
+inline bool bf16_backward_pays(int I, int O) {
+    return O >= kernels::kBf16NR && I >= 2 * kernels::kBf16NR;
+}
+
 // the packs' storage for net (allocated once; std::invalid_argument for a net with layer norm)
 MlpBf16 mlp_bf16_create(const Mlp& net);
 
@@ -36,8 +50,9 @@ const float* mlp_forward_bf16(MlpCache<float>& cache, const float* x, const floa
                               int B, const MlpBf16& p, kernels::bf16* scratch);
 
 // mlp_backward of the last mlp_forward_bf16 on this cache, with bf16 products and the weights read
-// from p: grads (null: input gradients only) and dx (null: skipped; every column) accumulate
+// from p (params: the fp32 weights of the layers where bf16 does not pay): grads (null: input
+// gradients only) and dx (null: skipped; every column) accumulate
 void mlp_backward_bf16(float* dx, float* grads, MlpCache<float>& cache, const float* dy, const float* x,
-                       const Mlp& net, int B, const MlpBf16& p, kernels::bf16* scratch);
+                       const float* params, const Mlp& net, int B, const MlpBf16& p, kernels::bf16* scratch);
 
 }  // namespace hsac::nn

@@ -63,8 +63,8 @@ TEST_CASE("bf16 MLP: forward and backward within bf16 rounding of the fp32 netwo
         CHECK(ey > 0.0);  // bf16 products, not the fp32 path
         std::vector<float> g16(lay.size, 0.0f), g32(lay.size, 0.0f), dx16(x.size(), 0.0f),
             dx32(x.size(), 0.0f);
-        hn::mlp_backward_bf16(dx16.data(), g16.data(), c16, dy.data(), x.data(), net, c.B, pack,
-                              scratch.data());
+        hn::mlp_backward_bf16(dx16.data(), g16.data(), c16, dy.data(), x.data(), params.data(), net, c.B,
+                              pack, scratch.data());
         hn::mlp_backward(dx32.data(), g32.data(), c32, dy.data(), x.data(), params.data(), net, c.B);
         const double eg = rel_l2(g16.data(), g32.data(), g16.size()),
                      ex = rel_l2(dx16.data(), dx32.data(), x.size());
@@ -78,7 +78,8 @@ TEST_CASE("bf16 MLP: forward and backward within bf16 rounding of the fp32 netwo
         // input gradients only: the same dx, no weight gradients formed
         std::vector<float> dxo(x.size(), 0.0f);
         hn::mlp_forward_bf16(c16, x.data(), params.data(), net, c.B, pack, scratch.data());
-        hn::mlp_backward_bf16(dxo.data(), nullptr, c16, dy.data(), x.data(), net, c.B, pack, scratch.data());
+        hn::mlp_backward_bf16(dxo.data(), nullptr, c16, dy.data(), x.data(), params.data(), net, c.B, pack,
+                              scratch.data());
         CHECK(dxo == dx16);
     }
     hn::ParamLayout lay;
