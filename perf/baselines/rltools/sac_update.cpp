@@ -70,17 +70,21 @@ constexpr int obs = OBS, act = ACT, hidden = HIDDEN, layers = LAYERS, batch = BA
 #include <string>
 #include <vector>
 
-#include <rl_tools/nn/layers/sample_and_squash/operations_generic.h>
-#include <rl_tools/nn/operations_cpu_mux.h>
-#include <rl_tools/nn/optimizers/adam/instance/operations_generic.h>
-#include <rl_tools/nn/optimizers/adam/operations_generic.h>
-#include <rl_tools/nn_models/mlp/operations_generic.h>
-#include <rl_tools/nn_models/random_uniform/operations_generic.h>
-#include <rl_tools/nn_models/sequential/operations_generic.h>
+// RLtools' headers must come in its own order (the operations of a device before the layers that
+// dispatch on it), as in its Pendulum example: clang-format must not sort them
+// clang-format off
 #include <rl_tools/operations/cpu_mux.h>
+#include <rl_tools/nn/optimizers/adam/instance/operations_generic.h>
+#include <rl_tools/nn/operations_cpu_mux.h>
+#include <rl_tools/nn/layers/sample_and_squash/operations_generic.h>
+#include <rl_tools/rl/environments/pendulum/operations_cpu.h>
+#include <rl_tools/nn_models/mlp/operations_generic.h>
+#include <rl_tools/nn_models/sequential/operations_generic.h>
+#include <rl_tools/nn_models/random_uniform/operations_generic.h>
+#include <rl_tools/nn/optimizers/adam/operations_generic.h>
 #include <rl_tools/rl/algorithms/sac/loop/core/config.h>
 #include <rl_tools/rl/algorithms/sac/loop/core/operations_generic.h>
-#include <rl_tools/rl/environments/pendulum/operations_cpu.h>
+// clang-format on
 
 #ifdef __FAST_MATH__
 static const char* FAST_MATH = "true";
