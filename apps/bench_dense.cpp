@@ -161,15 +161,19 @@ void dense_time_baselines(DenseBench& d, std::vector<DenseRow>& rows) {
     }
 }
 
-void dense_report(const DenseBench& d, const std::vector<DenseRow>& rows, double peak, nlohmann::json& out) {
-    std::printf("dense B=%d I=%d O=%d threads=%d, median of %d (range), measured peak %.1f GFLOP/s/core\n",
-                d.B, d.I, d.O, d.T, d.reps, peak);
+// %peak of a bf16 row is of the measured bf16 peak (vdpbf16ps chains), of the others the fp32 peak
+void dense_report(const DenseBench& d, const std::vector<DenseRow>& rows, double peak, double peak_bf16,
+                  nlohmann::json& out) {
+    std::printf("dense B=%d I=%d O=%d threads=%d, median of %d (range), measured peak %.1f GFLOP/s/core", d.B,
+                d.I, d.O, d.T, d.reps, peak);
+    if (peak_bf16 > 0) std::printf(" (bf16: %.1f)", peak_bf16);
+    std::printf("\n");
     std::printf("%-15s %22s %22s %10s %8s %8s\n", "impl", "fwd GFLOP/s", "bwd GFLOP/s", "fwd us", "fwd/us",
                 "%peak");
     for (const auto& r : rows) {
         std::printf("%-15s %8.1f [%5.1f,%5.1f] %8.1f [%5.1f,%5.1f] %10.3f %7.2fx %7.1f%%\n", r.name.c_str(),
                     r.fwd, r.fwd_lo, r.fwd_hi, r.bwd, r.bwd_lo, r.bwd_hi, r.fwd_us, rows[0].fwd / r.fwd,
-                    100.0 * r.fwd / (peak * d.T));
+                    100.0 * r.fwd / ((r.name == "ours_bf16" && peak_bf16 > 0 ? peak_bf16 : peak) * d.T));
         out[r.name + "_fwd_gflops"] = r.fwd;
         out[r.name + "_bwd_gflops"] = r.bwd;
         out[r.name + "_fwd_gflops_range"] = {r.fwd_lo, r.fwd_hi};
@@ -206,7 +210,7 @@ int bench_dense(int argc, char** argv, int first) {
     const double rep_s = args.real("rep-seconds", 0.1, 1e-3, 60.0);
     // the peak is a machine constant that load can only lower: the larger of a measurement before
     // and after the timed runs
-    const double peak_before = perf::measure_peak_gflops();
+    const double peak_before = perf::measure_peak_gflops(), bf16_before = perf::measure_bf16_peak_gflops();
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(T));
     DenseBench d = dense_bench_create(B, I, O);
     d.T = T;
@@ -217,8 +221,10 @@ int bench_dense(int argc, char** argv, int first) {
     out["ours_pack_us"] = dense_time_ours(d, rows) * 1e6;
     dense_time_baselines(d, rows);
     const double peak = std::max(peak_before, perf::measure_peak_gflops());
+    const double peak_bf16 = std::max(bf16_before, perf::measure_bf16_peak_gflops());
     out["peak_gflops"] = peak;
-    dense_report(d, rows, peak, out);
+    if (peak_bf16 > 0) out["bf16_peak_gflops"] = peak_bf16;
+    dense_report(d, rows, peak, peak_bf16, out);
     if (args.flag("json")) std::printf("%s\n", out.dump().c_str());
     return 0;
 }

@@ -181,6 +181,11 @@ int bench_update(int argc, char** argv, int first) {
         "  %.2f MFLOP per update, %.1f GFLOP/s, %.1f%% of the measured %.1f GFLOP/s peak (%d core%s this "
         "process may use)\n",
         flops * 1e-6, gflops, 100 * gflops / peak, peak, cores, cores > 1 ? "s" : "");
+    // with bf16 products the ceiling is the bf16 peak (vdpbf16ps, twice the fp32 rate); the update's
+    // thin layers and elementwise work stay fp32, so the truth lies between the two percentages
+    const double peak_bf16 = L.bf16() ? cores * perf::measure_bf16_peak_gflops() : 0.0;
+    if (peak_bf16 > 0)
+        std::printf("  %.1f%% of the measured %.1f GFLOP/s bf16 peak\n", 100 * gflops / peak_bf16, peak_bf16);
     if (args.flag("json")) {
         nlohmann::json j = {{"updates_per_s", ups},
                             {"updates_per_s_range", {1.0 / st.max_s, 1.0 / st.min_s}},
@@ -194,6 +199,10 @@ int bench_update(int argc, char** argv, int first) {
                             {"cores", cores},
                             {"reps", reps},
                             {"precision", L.bf16() ? "bf16" : "fp32"}};
+        if (peak_bf16 > 0) {
+            j["bf16_peak_gflops"] = peak_bf16;
+            j["pct_of_bf16_peak"] = 100 * gflops / peak_bf16;
+        }
         std::printf("%s\n", j.dump().c_str());
     }
     return 0;
