@@ -11,6 +11,7 @@
 #include "apps/bench.h"
 #include "apps/cli.h"
 #include "nn/action_space.h"
+#include "nn/mlp_bf16.h"
 #include "perf/baselines/peak.h"
 #include "perf/baselines/timing.h"
 #include "rl/learner.h"
@@ -39,8 +40,9 @@ double mlp_flops(const nn::Mlp& net, double rows, bool fwd, bool bwd, bool first
 // input gradients at the action columns (the actor step's backward: no weight gradients, and layer
 // 0's dx only for the A action inputs). A multi-pass critic computes layer 0's observation part
 // once per state where the kernels split it exactly (nn/critic.h; the learner's weights are packed).
-// bf16: whole rows (no shared observation part) and the whole layer-0 input gradient, as the bf16
-// kernels compute them
+// bf16: whole rows (no shared observation part), and the whole layer-0 input gradient where that
+// layer's backward runs in bf16 (nn::bf16_backward_pays; a thinner layer 0 stays fp32 and computes
+// the action columns only)
 double critic_samples_flops(const nn::Critic& cr, double b, bool input_grads, bool bf16) {
     const nn::Mlp& q = cr.q[0];
     const double P = cr.passes, H = q.dims[1], A = cr.lay.critic_cont, O = cr.spec.obs;
@@ -48,7 +50,8 @@ double critic_samples_flops(const nn::Critic& cr, double b, bool input_grads, bo
     for (int l = 1; l < q.layers(); l++) rest += double(q.dims[std::size_t(l)]) * q.dims[std::size_t(l) + 1];
     const bool split = !bf16 && nn::critic_shares_observation(cr, int(b), true);
     double f = 2 * P * b * rest + (split ? 2 * b * O * H + 2 * P * b * A * H : 2 * P * b * (O + A) * H);
-    if (input_grads) f += 2 * P * b * (rest + (bf16 ? O + A : A) * H);
+    const bool whole_dx = bf16 && nn::bf16_backward_pays(int(O + A), int(H));
+    if (input_grads) f += 2 * P * b * (rest + (whole_dx ? O + A : A) * H);
     return f;
 }
 

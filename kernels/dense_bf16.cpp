@@ -13,7 +13,7 @@
 #include <cstring>
 #include <utility>
 
-#if HSAC_SIMD && defined(__AVX512BF16__) && defined(__AVX512BW__)
+#if HSAC_SIMD && defined(__AVX512BF16__) && defined(__AVX512BW__) && defined(__AVX512VL__)
 #define HSAC_BF16_KERNEL 1
 #include <immintrin.h>
 
@@ -240,7 +240,8 @@ constexpr auto tiles_for(std::integer_sequence<int, R...>) {
 const auto kTiles = tiles_for(std::make_integer_sequence<int, kMR>{});
 
 bool cpu_has_bf16() {
-    static const bool has = __builtin_cpu_supports("avx512bf16") && __builtin_cpu_supports("avx512bw");
+    static const bool has = __builtin_cpu_supports("avx512bf16") && __builtin_cpu_supports("avx512bw") &&
+                            __builtin_cpu_supports("avx512vl");
     return has;
 }
 
@@ -355,7 +356,7 @@ void dense_bf16_pack(bf16* wp, const float* w, int I, int O) {
 }
 
 const char* dense_bf16_unavailable_reason() {
-    return cpu_has_bf16() ? "" : "this CPU has no AVX512-BF16 (the build has the kernel)";
+    return cpu_has_bf16() ? "" : "this CPU lacks AVX512-BF16, -BW or -VL (the build has the kernel)";
 }
 
 void bf16_convert(bf16* dst, const float* src, std::size_t n) {
@@ -479,7 +480,7 @@ const char* dense_bf16_unavailable_reason() {
 #if !HSAC_SIMD
     return "this build has no SIMD kernels (HSAC_SIMD=OFF)";
 #else
-    return "this build was compiled without AVX512-BF16 (-march has no avx512bf16)";
+    return "this build was compiled without AVX512-BF16, -BW and -VL (-march lacks one of them)";
 #endif
 }
 

@@ -68,9 +68,11 @@ struct MlpCache {
     T* g0 = nullptr;             // ping-pong gradients between layers
     T* g1 = nullptr;
     Workspace<T> mem;
-    // bf16 products (float only, nn/mlp_bf16.h): while set, mlp_forward runs on this pack with this
-    // scratch instead of the fp32 kernels (its `packed` argument is then ignored), and mlp_backward
-    // follows the forward it backs (every dx column); the caller keeps the pack current
+    // bf16 products (float only, nn/mlp_bf16.h): while set, mlp_forward runs the layers where bf16
+    // pays (nn::bf16_forward_pays) on this pack with this scratch, and mlp_backward likewise
+    // (nn::bf16_backward_pays; such layers compute every dx column); the other layers run the fp32
+    // kernels on `params` (and `packed`, where given, as without a pack); the caller keeps the pack
+    // current
     const MlpBf16* bf16 = nullptr;
     kernels::bf16* bf16_scratch = nullptr;
 };

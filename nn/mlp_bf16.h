@@ -5,8 +5,9 @@
 // gradients per call.
 //
 // Same cache, same contracts as mlp_forward / mlp_backward (nn/mlp.h) for float, with two
-// differences: networks with layer norm are refused (std::invalid_argument), and the backward
-// computes every column of dx (no dx_begin: a caller that needs only some columns reads those).
+// differences: networks with layer norm are refused (std::invalid_argument), and a layer whose
+// backward runs in bf16 computes every column of its dx (no dx_begin: a caller that needs only some
+// columns reads those).
 #pragma once
 
 #include <cstddef>
@@ -17,14 +18,15 @@
 
 namespace hsac::nn {
 
-// every layer's weights in bf16: w (dense_bf16_pack) and wt (dense_bf16_pack_t), layer after layer
+// the layers' weights in bf16: w (dense_bf16_pack) and wt (dense_bf16_pack_t), layer after layer
+// (storage for every layer; filled where bf16 pays)
 struct MlpBf16 {
     std::vector<kernels::bf16> w, wt;
     std::vector<std::size_t> w_off, wt_off;  // per layer
 };
 
-// Where bf16 pays (docs/PERF.md, "bf16 dense"): a layer's forward runs on the bf16 kernels when it has
-// at least one full bf16 panel of outputs, its backward when it also has at least two panels of
+// Where bf16 pays (docs/PERF.md, "Where bf16 does not pay"): a layer's forward runs on the bf16 kernels when
+// it has at least one full bf16 panel of outputs, its backward when it also has at least two panels of
 // inputs. Thinner layers (the heads of a few outputs, a first layer of a dozen inputs going backward)
 // leave most of each 32-bf16 register empty and run slower in bf16 than in fp32 at the learner's
 // sizes, so they run the fp32 kernels on the fp32 master weights, and their bf16 packs are not made.

@@ -187,7 +187,7 @@ template <class T>
 void LearnerT<T>::prepack(bool actor, bool critic, bool target) {
     if (bf16_) {
         // the bf16 packs stand in for the fp32 ones (packed() is null: the forwards read the caches'
-        // bf16 packs)
+        // bf16 packs; the thin layers that stay fp32 read the fp32 weights unpacked)
         if constexpr (kFast<T>) {
             if (actor && !pack_ok_[0]) nn::mlp_bf16_pack(bf_actor_, actor_.p, policy_.net);
             for (std::size_t i = 0; i < critic_net_.q.size(); i++) {

@@ -17,7 +17,8 @@
 # continuous SAC update of perf/baselines/rltools/sac_update.cpp (obs 9, 3 continuous actions, the
 # same hidden widths and batch, compiled per size into build-rltools/) beside `hsac bench update
 # --discrete 0 --params 3` in fp32 and bf16, one thread; and RLtools' own Pendulum SAC example beside
-# `hsac train --env pendulum --preset rltools`, wall seconds per run over seeds 0-9.
+# `hsac train --env pendulum --preset rltools --set threads=1 --set update_shards=1` (one core, as the
+# example runs), wall seconds per run over seeds 0-9.
 #
 # The update (CleanRL's SAC structure, `hsac bench update --single-pass`): obs 9, K = 3 discrete
 # actions with one continuous parameter each; twin critics Q1, Q2 and their Polyak targets; a
@@ -49,7 +50,7 @@ obs=9 discrete=3 params=1,1,1
 hsac=build/bin/hsac build_dir=build-libtorch py=/usr/bin/python3
 
 usage() {
-    sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'
     cat <<'EOF'
 
   --batch N                minibatch rows (default 256)
@@ -100,6 +101,26 @@ fi
 [ "$torch" = 1 ] || [ -n "${RLTOOLS_DIR:-}" ] || die "--skip-torch without RLTOOLS_DIR leaves nothing to run"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+malloc_env=()
+[ "$tune_malloc" = 1 ] && malloc_env=(MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=268435456)
+shape=(--obs "$obs" --discrete "$discrete" --hidden "$hidden" --batch "$batch")
+
+# run NAME OPENBLAS_THREADS CMD...: the last stdout line (JSON) into $tmp/NAME.json, or the error
+# into $tmp/NAME.err; the human-readable lines go to stderr as progress
+run() {
+    local name=$1 blas=$2
+    shift 2
+    echo "== $name (OPENBLAS_NUM_THREADS=$blas): $*" >&2
+    if env -u OMP_NUM_THREADS -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "${malloc_env[@]}" OPENBLAS_NUM_THREADS="$blas" \
+        "$@" >"$tmp/$name.out" 2>"$tmp/$name.stderr"; then
+        sed '$d' "$tmp/$name.out" >&2
+        tail -n 1 "$tmp/$name.out" >"$tmp/$name.json"
+    else
+        cat "$tmp/$name.out" "$tmp/$name.stderr" >&2
+        tail -n 1 "$tmp/$name.stderr" >"$tmp/$name.err"
+    fi
+}
+
 if [ "$torch" = 1 ]; then
 "$py" -c 'import torch' 2>/dev/null || die "PyTorch is not importable by $py:
     sudo apt-get install python3-torch"
@@ -128,25 +149,6 @@ h=[int(w) for w in '$hidden'.split(',')]; c=$obs+$discrete
 io=c*h[0]+sum(a*b for a,b in zip(h,h[1:]))+h[-1]*$discrete
 print(max(10, min(400, round(40*256*(12*256+256*256+256*3)/($batch*io)))))")
 fi
-malloc_env=()
-[ "$tune_malloc" = 1 ] && malloc_env=(MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=268435456)
-shape=(--obs "$obs" --discrete "$discrete" --hidden "$hidden" --batch "$batch")
-
-# run NAME OPENBLAS_THREADS CMD...: the last stdout line (JSON) into $tmp/NAME.json, or the error
-# into $tmp/NAME.err; the human-readable lines go to stderr as progress
-run() {
-    local name=$1 blas=$2
-    shift 2
-    echo "== $name (OPENBLAS_NUM_THREADS=$blas): $*" >&2
-    if env -u OMP_NUM_THREADS -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "${malloc_env[@]}" OPENBLAS_NUM_THREADS="$blas" \
-        "$@" >"$tmp/$name.out" 2>"$tmp/$name.stderr"; then
-        sed '$d' "$tmp/$name.out" >&2
-        tail -n 1 "$tmp/$name.out" >"$tmp/$name.json"
-    else
-        cat "$tmp/$name.out" "$tmp/$name.stderr" >&2
-        tail -n 1 "$tmp/$name.stderr" >"$tmp/$name.err"
-    fi
-}
 
 hsac_run() { run "$1" "$2" "$hsac" bench update --single-pass "${shape[@]}" --params "$params" --reps "$reps" --threads "$3" --json; }
 py_run() { run "$1" "$2" "$py" perf/baselines/torch_update.py "${shape[@]}" --reps "$reps" --updates "$updates" --threads "$3" --json; }
@@ -250,7 +252,7 @@ if [ -n "${RLTOOLS_DIR:-}" ]; then
     for s in 0 1 2 3 4 5 6 7 8 9; do
         t0=$(date +%s.%N)
         env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "$hsac" train --env pendulum --preset rltools --seed "$s" \
-            --out "$tmp/pendulum-$s" --quiet --json | tail -n 1 >"$tmp/pendulum-$s.json" \
+            --set threads=1 --set update_shards=1 --out "$tmp/pendulum-$s" --quiet --json | tail -n 1 >"$tmp/pendulum-$s.json" \
             || die "hsac train --env pendulum --preset rltools --seed $s failed"
         t1=$(date +%s.%N)
         echo "$s $t0 $t1" >>"$tmp/pendulum.times"
@@ -296,7 +298,7 @@ pend = {"hsac_wall_s_median": statistics.median(walls), "hsac_wall_s_range": [mi
 print()
 print("| Pendulum SAC, 10 runs | wall s, median [min, max] | final return, median |")
 print("|---|---|---|")
-print(f"| hsac train --env pendulum --preset rltools (seeds 0-9) | {pend['hsac_wall_s_median']:.2f} "
+print(f"| hsac train --env pendulum --preset rltools, one core (seeds 0-9) | {pend['hsac_wall_s_median']:.2f} "
       f"[{min(walls):.2f}, {max(walls):.2f}] | {pend['hsac_return_median']:.1f} |")
 if "wall_s_median" in rp:
     lo, hi = rp["wall_s_range"]
@@ -304,7 +306,10 @@ if "wall_s_median" in rp:
     print(f"| RLtools example ({rp.get('source', '?')}) | {rp['wall_s_median']:.2f} [{lo:.2f}, {hi:.2f}] | "
           f"{'%.1f' % statistics.median(rr) if rr else '—'} |")
     pend["rltools_over_hsac"] = rp["wall_s_median"] / pend["hsac_wall_s_median"]
-    print(f"\nhsac is {pend['rltools_over_hsac']:.2f}× faster than RLtools' example (median wall times)")
+    x = pend["rltools_over_hsac"]
+    print(f"\nhsac is {x:.2f}× faster than RLtools' example (median wall times)" if x >= 1 else
+          f"\nhsac is {1 / x:.2f}× slower than RLtools' example (median wall times)")
+    print("(both on one core; RLtools' wall includes its evaluations every 1000 steps, hsac's its final one)")
 else:
     print(f"| RLtools example | — ({rp.get('error', '')[-60:]}) | |")
 json.dump({"update": {"rltools": r, "hsac_fp32": h32, "hsac_bf16": h16, "rltools_again": r2,

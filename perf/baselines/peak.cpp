@@ -96,6 +96,7 @@ double measure_peak_gflops(double seconds) {
 
 double measure_bf16_peak_gflops(double seconds) {
 #if defined(__AVX512BF16__)
+    if (!__builtin_cpu_supports("avx512bf16")) return 0.0;  // built for a CPU with it, run on one without
     return measure(run_once_bf16, seconds);
 #else
     (void)seconds;

@@ -7,7 +7,7 @@ namespace hsac::perf {
 double measure_peak_gflops(double seconds = 0.05);
 
 // the same for AVX512-BF16's vdpbf16ps, two bf16 multiply-adds per fp32 lane counted as four flops;
-// 0 where the build has no AVX512-BF16
+// 0 where the build or the CPU has no AVX512-BF16
 double measure_bf16_peak_gflops(double seconds = 0.05);
 
 }  // namespace hsac::perf

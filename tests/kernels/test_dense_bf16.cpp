@@ -137,7 +137,7 @@ TEST_CASE("bf16 dense backward: dx, dW, db against the scalar definition and fp3
     const Shape shapes[] = {{1, 1, 1},    {3, 5, 3},     {13, 17, 16}, {12, 64, 32},
                             {25, 33, 65}, {256, 64, 64}, {7, 100, 2}};
     for (const Shape& s : shapes)
-        for (hk::Act act : {hk::Act::Identity, hk::Act::Relu, hk::Act::Tanh}) {
+        for (hk::Act act : {hk::Act::Identity, hk::Act::Relu, hk::Act::LeakyRelu, hk::Act::Tanh}) {
             CAPTURE(s.B, s.I, s.O, int(act));
             const auto w = ht::random_vec<float>(std::size_t(s.O) * s.I, 11);
             const auto xbuf = ht::random_vec<float>(std::size_t(s.B) * s.I + 1, 12);
@@ -195,6 +195,22 @@ TEST_CASE("bf16 dense backward: dx, dW, db against the scalar definition and fp3
                                     wpt.data(), s.B, s.I, s.O, act, scratch.data());
             REQUIRE(dwo == dw);
             REQUIRE(dbo == db);
+            // dz may alias dy (the MLP's backward reuses its gradient buffer in place)
+            std::vector<float> inplace = dy, dxa = dx0, dwa = dw0, dba = db0;
+            hk::dense_backward_bf16(dxa.data(), dwa.data(), dba.data(), inplace.data(), inplace.data(),
+                                    y.data(), x, wpt.data(), s.B, s.I, s.O, act, scratch.data());
+            REQUIRE(inplace == dz);
+            REQUIRE(dxa == dx);
+            REQUIRE(dwa == dw);
+            REQUIRE(dba == db);
+            if (act == hk::Act::Identity) {  // dz may be null for Identity
+                std::vector<float> dxn = dx0, dwn = dw0, dbn = db0;
+                hk::dense_backward_bf16(dxn.data(), dwn.data(), dbn.data(), nullptr, dy.data(), y.data(), x,
+                                        wpt.data(), s.B, s.I, s.O, act, scratch.data());
+                REQUIRE(dxn == dx);
+                REQUIRE(dwn == dw);
+                REQUIRE(dbn == db);
+            }
         }
 }
 

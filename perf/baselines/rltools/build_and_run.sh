@@ -25,7 +25,9 @@
 #   run(0) and run() seeds with 0), so --seeds A-B only sets the number of runs, B-A+1 (default 10),
 #   and every run trains the same seed. Each run's wall time is taken with date +%s.%N around it; the
 #   last line is a JSON object with the median and range and, without --benchmark, the mean return
-#   of the example's final evaluation (step 10000, 100 episodes) of each run.
+#   of the example's final evaluation of each run (the example sets EVALUATION_EPISODES = 100, but
+#   RLtools' evaluation step reads NUM_EVALUATION_EPISODES, default 10: it evaluates 10 episodes every
+#   1000 steps, inside the timed wall).
 #
 # Every run is made with the machine's OpenBLAS overrides removed and one BLAS thread:
 #   env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
