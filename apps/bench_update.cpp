@@ -50,7 +50,7 @@ double critic_samples_flops(const nn::Critic& cr, double b, bool input_grads, bo
     for (int l = 1; l < q.layers(); l++) rest += double(q.dims[std::size_t(l)]) * q.dims[std::size_t(l) + 1];
     const bool split = !bf16 && nn::critic_shares_observation(cr, int(b), true);
     double f = 2 * P * b * rest + (split ? 2 * b * O * H + 2 * P * b * A * H : 2 * P * b * (O + A) * H);
-    const bool whole_dx = bf16 && nn::bf16_backward_pays(int(O + A), int(H));
+    const bool whole_dx = bf16 && nn::bf16_backward_pays(0, int(O + A), int(H));
     if (input_grads) f += 2 * P * b * (rest + (whole_dx ? O + A : A) * H);
     return f;
 }

@@ -205,7 +205,7 @@ const T* forward_layers(MlpCache<T>& cache, const T* in, const T* params, const 
         const int I = net.dims[L], O = net.dims[L + 1];
         const MlpBf16* bf = nullptr;
         if constexpr (std::is_same_v<T, float>) bf = cache.bf16;
-        if (bf && bf16_forward_pays(I, O)) {
+        if (bf && bf16_forward_pays(l, I, O)) {
             if constexpr (std::is_same_v<T, float>)
                 kernels::dense_forward_bf16(cache.act[L], in, bf->w.data() + bf->w_off[L], params + net.b[L],
                                             B, I, O, dense_act, cache.bf16_scratch);
@@ -284,7 +284,7 @@ void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, 
                                 cache.rstd[L], params + net.ln_g[L], B, O, act);
             g = dpre;
         }
-        if (bf && bf16_backward_pays(I, O)) {
+        if (bf && bf16_backward_pays(l, I, O)) {
             if constexpr (std::is_same_v<T, float>)
                 kernels::dense_backward_bf16(gin, grads ? grads + net.w[L] : nullptr,
                                              grads ? grads + net.b[L] : nullptr, dz, g, cache.act[L],

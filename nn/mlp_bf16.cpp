@@ -27,9 +27,9 @@ void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net) {
     for (int l = 0; l < net.layers(); l++) {
         const auto L = std::size_t(l);
         const int I = net.dims[L], O = net.dims[L + 1];
-        if (bf16_forward_pays(I, O))
+        if (bf16_forward_pays(l, I, O))
             kernels::dense_bf16_pack(p.w.data() + p.w_off[L], params + net.w[L], I, O);
-        if (bf16_backward_pays(I, O))
+        if (bf16_backward_pays(l, I, O))
             kernels::dense_bf16_pack_t(p.wt.data() + p.wt_off[L], params + net.w[L], O, I);
     }
 }

@@ -30,12 +30,16 @@ struct MlpBf16 {
 // inputs. Thinner layers (the heads of a few outputs, a first layer of a dozen inputs going backward)
 // leave most of each 32-bf16 register empty and run slower in bf16 than in fp32 at the learner's
 // sizes, so they run the fp32 kernels on the fp32 master weights, and their bf16 packs are not made.
-inline bool bf16_forward_pays(int /*I*/, int O) {
-    return O >= kernels::kBf16NR;
+//
+// The first layer stays fp32 in both directions: it reads the raw observation (and the actions), and
+// rounding those to bf16's 8 significant bits cost Goal about 0.017 P(goal) per seed over 19 seeds
+// (docs/PERF.md, "Learning parity"), for a layer that holds a few percent of the flops.
+inline bool bf16_forward_pays(int layer, int /*I*/, int O) {
+    return layer > 0 && O >= kernels::kBf16NR;
 }
 
-inline bool bf16_backward_pays(int I, int O) {
-    return O >= kernels::kBf16NR && I >= 2 * kernels::kBf16NR;
+inline bool bf16_backward_pays(int layer, int I, int O) {
+    return layer > 0 && O >= kernels::kBf16NR && I >= 2 * kernels::kBf16NR;
 }
 
 // the packs' storage for net (allocated once; std::invalid_argument for a net with layer norm)

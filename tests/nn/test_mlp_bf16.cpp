@@ -1,5 +1,6 @@
 // The bf16 MLP (nn/mlp_bf16.h) against the fp32 one: outputs, weight and input gradients within
-// bf16's rounding compounded over the layers, and never the fp32 bits (the bf16 path really runs).
+// bf16's rounding compounded over the layers, and never the fp32 bits where a layer runs in bf16 (the
+// bf16 path really runs); exactly the fp32 bits where every layer is routed to fp32.
 #include <cmath>
 #include <stdexcept>
 #include <vector>
@@ -36,7 +37,8 @@ TEST_CASE("bf16 MLP: forward and backward within bf16 rounding of the fp32 netwo
     const Case cases[] = {{9, {256, 256}, 4, 64, Act::Relu},
                           {17, {40, 33}, 5, 7, Act::Tanh},
                           {3, {16}, 1, 1, Act::LeakyRelu},
-                          {59, {128}, 13, 37, Act::Relu}};
+                          {59, {128}, 13, 37, Act::Relu},
+                          {59, {128, 64}, 13, 37, Act::Relu}};
     for (const Case& c : cases) {
         CAPTURE(c.in, c.out, c.B);
         hn::ParamLayout lay;
@@ -59,8 +61,17 @@ TEST_CASE("bf16 MLP: forward and backward within bf16 rounding of the fp32 netwo
         const std::size_t ny = std::size_t(c.B) * c.out;
         const double ey = rel_l2(y16, y32, ny);
         INFO("forward relative error " << ey);
+        // where no layer runs in bf16 (nn::bf16_forward_pays), the routed fp32 layers give the fp32
+        // network's bits; otherwise bf16 products really ran
+        bool any_bf16 = false;
+        for (int l = 0; l < net.layers(); l++)
+            any_bf16 =
+                any_bf16 || hn::bf16_forward_pays(l, net.dims[std::size_t(l)], net.dims[std::size_t(l) + 1]);
         CHECK(ey < 0.02);
-        CHECK(ey > 0.0);  // bf16 products, not the fp32 path
+        if (any_bf16)
+            CHECK(ey > 0.0);
+        else
+            CHECK(ey == 0.0);
         std::vector<float> g16(lay.size, 0.0f), g32(lay.size, 0.0f), dx16(x.size(), 0.0f),
             dx32(x.size(), 0.0f);
         hn::mlp_backward_bf16(dx16.data(), g16.data(), c16, dy.data(), x.data(), params.data(), net, c.B,
@@ -74,7 +85,10 @@ TEST_CASE("bf16 MLP: forward and backward within bf16 rounding of the fp32 netwo
         // index gives errors of order 1)
         CHECK(eg < 0.1);
         CHECK(ex < 0.1);
-        CHECK(eg > 0.0);
+        if (any_bf16)
+            CHECK(eg > 0.0);
+        else
+            CHECK(eg == 0.0);
         // input gradients only: the same dx, no weight gradients formed
         std::vector<float> dxo(x.size(), 0.0f);
         hn::mlp_forward_bf16(c16, x.data(), params.data(), net, c.B, pack, scratch.data());
