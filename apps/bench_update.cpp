@@ -40,15 +40,14 @@ double mlp_flops(const nn::Mlp& net, double rows, bool fwd, bool bwd, bool first
 // input gradients at the action columns (the actor step's backward: no weight gradients, and layer
 // 0's dx only for the A action inputs). A multi-pass critic computes layer 0's observation part
 // once per state where the kernels split it exactly (nn/critic.h; the learner's weights are packed).
-// bf16: whole rows (no shared observation part), and the whole layer-0 input gradient where that
-// layer's backward runs in bf16 (nn::bf16_backward_pays; a thinner layer 0 stays fp32 and computes
-// the action columns only)
+// bf16: no fp32 pre-pack (the split then follows the per-call kernels), and the whole layer-0 input
+// gradient where that layer's backward would run in bf16 (nn::bf16_backward_pays)
 double critic_samples_flops(const nn::Critic& cr, double b, bool input_grads, bool bf16) {
     const nn::Mlp& q = cr.q[0];
     const double P = cr.passes, H = q.dims[1], A = cr.lay.critic_cont, O = cr.spec.obs;
     double rest = 0;
     for (int l = 1; l < q.layers(); l++) rest += double(q.dims[std::size_t(l)]) * q.dims[std::size_t(l) + 1];
-    const bool split = !bf16 && nn::critic_shares_observation(cr, int(b), true);
+    const bool split = nn::critic_shares_observation(cr, int(b), !bf16);
     double f = 2 * P * b * rest + (split ? 2 * b * O * H + 2 * P * b * A * H : 2 * P * b * (O + A) * H);
     const bool whole_dx = bf16 && nn::bf16_backward_pays(0, int(O + A), int(H));
     if (input_grads) f += 2 * P * b * (rest + (whole_dx ? O + A : A) * H);

@@ -226,8 +226,9 @@ void critic_forward_actions(CriticCache<T>& c, const T* obs, const T* sample, co
         }
     }
     const int rows = B * P;
-    // bf16 members compute whole rows (the split is an fp32 kernel property)
-    const bool share = critic_shares_observation(cr, B, packed != nullptr) && !c.mlp[0].bf16;
+    // on a bf16 cache too: layer 0 stays fp32 there (nn::bf16_forward_pays), and the layers after it
+    // follow the cache's routing
+    const bool share = critic_shares_observation(cr, B, packed != nullptr);
     std::uint64_t seen = 0;  // kMaxCritics ≤ 64
     for (const int i : which) {
         if (i < 0 || i >= int(cr.q.size()) || (seen >> i & 1u))

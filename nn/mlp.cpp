@@ -233,7 +233,6 @@ const T* mlp_forward(MlpCache<T>& cache, const T* x, const T* params, const Mlp&
 
 template <class T>
 const T* mlp_forward_rest(MlpCache<T>& cache, const T* params, const Mlp& net, int B, const T* packed) {
-    if (cache.bf16) throw std::invalid_argument("mlp_forward_rest: not on a bf16 cache");
     if (net.spec.layer_norm)
         throw std::invalid_argument("mlp_forward_rest: layer 0 with layer norm is mlp_forward's to compute");
     if (packed) packed += kernels::dense_packed_size(net.dims[0], net.dims[1]);

@@ -44,30 +44,41 @@ std::size_t mlp_bf16_scratch_size(const Mlp& net, int max_batch) {
     return n;
 }
 
+namespace {
+
 // nn/mlp.cpp's passes with the cache routed to p for the call: while a cache carries a pack they
-// run each layer's dense product where bf16 pays on the bf16 kernels
+// run each layer's dense product where bf16 pays on the bf16 kernels; the cache's own routing is
+// restored after
+struct Routed {
+    MlpCache<float>& cache;
+    const MlpBf16* was;
+    kernels::bf16* was_scratch;
+
+    Routed(MlpCache<float>& c, const MlpBf16& p, kernels::bf16* scratch)
+        : cache(c), was(c.bf16), was_scratch(c.bf16_scratch) {
+        c.bf16 = &p;
+        c.bf16_scratch = scratch;
+    }
+
+    ~Routed() {
+        cache.bf16 = was;
+        cache.bf16_scratch = was_scratch;
+    }
+};
+
+}  // namespace
+
 const float* mlp_forward_bf16(MlpCache<float>& cache, const float* x, const float* params, const Mlp& net,
                               int B, const MlpBf16& p, kernels::bf16* scratch) {
     if (net.spec.layer_norm) throw std::invalid_argument("bf16 MLP: layer norm is not supported in bf16");
-    const MlpBf16* was = cache.bf16;
-    kernels::bf16* was_scratch = cache.bf16_scratch;
-    cache.bf16 = &p;
-    cache.bf16_scratch = scratch;
-    const float* y = mlp_forward(cache, x, params, net, B);
-    cache.bf16 = was;
-    cache.bf16_scratch = was_scratch;
-    return y;
+    const Routed routed(cache, p, scratch);
+    return mlp_forward(cache, x, params, net, B);
 }
 
 void mlp_backward_bf16(float* dx, float* grads, MlpCache<float>& cache, const float* dy, const float* x,
                        const float* params, const Mlp& net, int B, const MlpBf16& p, kernels::bf16* scratch) {
-    const MlpBf16* was = cache.bf16;
-    kernels::bf16* was_scratch = cache.bf16_scratch;
-    cache.bf16 = &p;
-    cache.bf16_scratch = scratch;
+    const Routed routed(cache, p, scratch);
     mlp_backward(dx, grads, cache, dy, x, params, net, B);
-    cache.bf16 = was;
-    cache.bf16_scratch = was_scratch;
 }
 
 }  // namespace hsac::nn

@@ -169,9 +169,9 @@ load_after=$(cut -d' ' -f1-3 /proc/loadavg)
 echo "load average after: $load_after" >&2
 
 # --- table -------------------------------------------------------------------------------------
-"$py" - "$tmp" "$batch" "$hidden" "$reps" "$updates" "$two" "$json" "$tune_malloc" "$load_after" <<'EOF'
+"$py" - "$tmp" "$batch" "$hidden" "$reps" "$updates" "$two" "$tune_malloc" "$load_after" <<'EOF'
 import json, os, sys, torch
-tmp, batch, hidden, reps, updates, two, want_json, tuned, load = sys.argv[1:]
+tmp, batch, hidden, reps, updates, two, tuned, load = sys.argv[1:]
 def get(name):
     p = os.path.join(tmp, name)
     if os.path.exists(p + ".json"):

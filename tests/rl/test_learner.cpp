@@ -344,6 +344,16 @@ void require_resume_without_allocation(hr::Learner& a, const hr::LearnerConfig& 
     REQUIRE(a.save_state() == c.save_state());
 }
 
+// the bandit's deterministic policy at state (1, 0): action 1 with parameter 0.5
+void check_bandit_learned(BanditRun& run) {
+    std::int32_t a;
+    float b[3], obs[2] = {1.0f, 0.0f};
+    hsac::rl::RngStream rng(0, 0);
+    run.learner.act(&a, b, nullptr, obs, 1, hr::ActMode::Deterministic, rng);
+    CHECK(a == 1);
+    CHECK(std::fabs(b[1] - 0.5f) < 0.1f);
+}
+
 }  // namespace
 
 TEST_CASE("a one-step hybrid bandit: the policy finds the right action and its parameter",
@@ -351,12 +361,7 @@ TEST_CASE("a one-step hybrid bandit: the policy finds the right action and its p
     for (std::uint64_t seed : {1, 2}) {
         CAPTURE(seed);
         BanditRun run(seed, 3000);
-        std::int32_t a;
-        float b[3], obs[2] = {1.0f, 0.0f};
-        hsac::rl::RngStream rng(0, 0);
-        run.learner.act(&a, b, nullptr, obs, 1, hr::ActMode::Deterministic, rng);
-        CHECK(a == 1);
-        CHECK(std::fabs(b[1] - 0.5f) < 0.1f);
+        check_bandit_learned(run);
         // the discrete temperature holds the entropy near its target (ε-greedy, ε = 0.1)
         double h = 0;
         for (std::size_t k = run.entropy_d.size() - 500; k < run.entropy_d.size(); k++) h += run.entropy_d[k];
@@ -845,12 +850,7 @@ TEST_CASE("precision=bf16: the bandit is learned, same bits on rerun and resume,
             BanditRun run(seed, 3000, hr::Precision::Bf16);
             REQUIRE(run.learner.bf16());
             REQUIRE(run.learner.precision_note().empty());
-            std::int32_t a;
-            float b[3], obs[2] = {1.0f, 0.0f};
-            hsac::rl::RngStream rng(0, 0);
-            run.learner.act(&a, b, nullptr, obs, 1, hr::ActMode::Deterministic, rng);
-            CHECK(a == 1);
-            CHECK(std::fabs(b[1] - 0.5f) < 0.1f);
+            check_bandit_learned(run);
         }
     }
     SECTION("determinism, save and load, other bits than FP32, no allocation") {
