@@ -20,6 +20,7 @@ add_library(hsac_app STATIC
     svg.cpp
     plot.cpp
     plot_trace.cpp
+    plot_compare.cpp
     cmd_plot.cpp
 )
 target_include_directories(hsac_app PUBLIC ${PROJECT_SOURCE_DIR})

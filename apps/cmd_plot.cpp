@@ -1,13 +1,15 @@
 // `hsac plot RUN_DIR [--out FILE]` (DESIGN.md §4): a run's panels as one SVG, from RUN_DIR/metrics.csv
 // (the panels of apps/plot.h) and RUN_DIR/config.json (the title: env, preset, seed). Writes
 // RUN_DIR/plot.svg unless --out names another file, and prints the path. `hsac plot TRACE.json`
-// draws a suite trace instead (hsac eval --paths ... --trace; apps/plot_trace.h), to TRACE.svg.
+// draws a suite trace instead (hsac eval --paths ... --trace; apps/plot_trace.h), to TRACE.svg, and
+// `hsac plot SWEEP_DIR [SWEEP_DIR ...]` sweeps of one env side by side (apps/plot_compare.h).
 #include <cstdio>
 #include <string>
 
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/plot.h"
+#include "apps/plot_compare.h"
 #include "apps/plot_trace.h"
 #include "run/csv.h"
 #include "run/files.h"
@@ -63,13 +65,75 @@ int plot_trace_file(const std::string& path, const Args& args) {
     return write_svg(out, plot_trace_svg(j, path));
 }
 
+// `hsac plot SWEEP_DIR [SWEEP_DIR ...]`: the comparison panel and table
+int plot_sweeps(const std::vector<std::string>& dirs, const Args& args) {
+    std::vector<std::string> labels;
+    if (args.has("labels")) {
+        const std::string all = args.str("labels", "");
+        std::size_t at = 0;
+        while (true) {
+            const std::size_t comma = all.find(',', at);
+            labels.push_back(all.substr(at, comma == std::string::npos ? std::string::npos : comma - at));
+            if (comma == std::string::npos) break;
+            at = comma + 1;
+        }
+        if (labels.size() != dirs.size())
+            throw UsageError("plot --labels: " + std::to_string(labels.size()) + " labels for " +
+                             std::to_string(dirs.size()) + " sweep directories");
+    }
+    CompareOptions opt;
+    const std::string y = args.str("y", "return");
+    if (y == "return") {
+        opt.column = "eval_return_mean";
+        opt.ylabel = "evaluation return";
+    } else if (y == "success") {
+        opt.column = "eval_goal_rate";
+        opt.ylabel = "evaluation success rate";
+    } else {
+        throw UsageError("plot --y: '" + clip(y) + "' is not one of: return, success");
+    }
+    opt.window = static_cast<int>(args.integer("smooth", 7, 1, 1001));
+    if (opt.window % 2 == 0)
+        throw UsageError("plot --smooth: the window must be odd, not " + std::to_string(opt.window));
+    opt.order = static_cast<int>(args.integer("order", 3, 0, 10));
+    opt.title = args.str("title", "");
+    std::vector<CompareSweep> sweeps;
+    for (std::size_t k = 0; k < dirs.size(); k++) {
+        sweeps.push_back(compare_sweep_read(dirs[k], labels.empty() ? "" : labels[k], opt.column));
+        if (sweeps.back().env != sweeps.front().env)
+            throw UsageError("plot: " + dirs[k] + " is a sweep of " + sweeps.back().env + ", " +
+                             dirs.front() + " of " + sweeps.front().env + "; compare sweeps of one env");
+        if (sweeps.back().seeds.empty()) throw UsageError("plot: " + dirs[k] + " has no finished seed yet");
+    }
+    const std::string table = compare_table_md(sweeps);
+    const std::string out = args.str("out", dirs.front() + "/compare.svg");
+    try {
+        run::atomic_write(out, compare_svg(sweeps, opt));
+        if (args.has("table")) run::atomic_write(args.str("table", ""), table);
+    } catch (const std::exception& e) {
+        throw UsageError(std::string("plot: ") + e.what());
+    }
+    std::printf("%s\n%s", out.c_str(), table.c_str());
+    if (args.flag("json")) std::printf("%s\n", compare_json(sweeps).dump().c_str());
+    return 0;
+}
+
 }  // namespace
 
 int cmd_plot(int argc, char** argv, int first) {
-    // the run directory comes first: `hsac plot RUN_DIR [--out FILE]`
-    std::string dir;
-    if (first < argc && argv[first][0] != '-') dir = argv[first++];
-    Args args("plot", {{"out", "FILE", "where to write the SVG", "RUN_DIR/plot.svg"}}, argc, argv, first);
+    // the directories come first: `hsac plot RUN_DIR [--out FILE]`, `hsac plot SWEEP_DIR ...`
+    std::vector<std::string> dirs;
+    while (first < argc && argv[first][0] != '-') dirs.push_back(argv[first++]);
+    Args args("plot",
+              {{"out", "FILE", "where to write the SVG", "RUN_DIR/plot.svg, SWEEP_DIR/compare.svg"},
+               {"labels", "A,B,...", "sweeps: a legend and table name per directory", "each sweep's preset"},
+               {"y", "WHAT", "sweeps: the curves' column, return or success", "return"},
+               {"smooth", "W", "sweeps: Savitzky-Golay window (odd; 1: none)", "7"},
+               {"order", "P", "sweeps: Savitzky-Golay polynomial order", "3"},
+               {"title", "TEXT", "sweeps: the panel's title", "ENV: ..."},
+               {"table", "FILE", "sweeps: also write the Markdown table to FILE", ""},
+               {"json", "", "sweeps: print the table as one JSON object on the last line", ""}},
+              argc, argv, first);
     if (args.help()) {
         std::printf(
             "%s",
@@ -85,11 +149,22 @@ int cmd_plot(int argc, char** argv, int first) {
                     "metrics.csv) is exit code 2.\n"
                     "hsac plot TRACE.json [--out FILE]: a suite trace (hsac eval --paths WHICH --trace\n"
                     "TRACE.json), one panel per path: the road, the driven line coloured by speed and the\n"
-                    "hand-brake steps marked; written to TRACE.svg unless --out names another file.")
+                    "hand-brake steps marked; written to TRACE.svg unless --out names another file.\n"
+                    "hsac plot SWEEP_DIR [SWEEP_DIR ...]: finished sweeps of one env side by side (hsac\n"
+                    "sweep writes them): each sweep's mean evaluation curve over its finished seeds with\n"
+                    "its 95% band, smoothed with Savitzky-Golay (--smooth, --order), in one panel\n"
+                    "(SWEEP_DIR/compare.svg of the first unless --out); prints the path and a Markdown\n"
+                    "table of the final returns (mean ± 95% CI, min, per seed), the success rate and\n"
+                    "each curve's average over the run.")
                 .c_str());
         return 0;
     }
-    if (dir.empty()) throw UsageError("plot: RUN_DIR is required (hsac plot RUN_DIR [--out FILE])");
+    if (dirs.empty()) throw UsageError("plot: RUN_DIR is required (hsac plot RUN_DIR [--out FILE])");
+    const bool sweeps = dirs.size() > 1 || run::path_exists(dirs.front() + "/sweep_config.json");
+    if (sweeps) return plot_sweeps(dirs, args);
+    for (const char* k : {"labels", "y", "smooth", "order", "title", "table", "json"})
+        if (args.has(k)) throw UsageError(std::string("plot --") + k + ": only for sweep directories");
+    const std::string dir = dirs.front();
     if (run::path_exists(dir) && !run::is_directory(dir)) return plot_trace_file(dir, args);
     if (!run::path_exists(dir)) throw UsageError("plot: no run directory '" + dir + "'");
     const std::string metrics = dir + "/metrics.csv";

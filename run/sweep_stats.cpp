@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 namespace hsac::run {
 
@@ -161,6 +163,78 @@ BandCurve curve_band(const std::vector<SeedCurve>& seeds) {
             ys[s] = c.y[std::size_t(it - c.x.begin()) - 1];
         }
         add(x, ys);
+    }
+    return out;
+}
+
+namespace {
+
+// the weights c (length w) with Σ_i c_i·y_i = the value at offset p (from the window's centre) of
+// the degree-d least-squares polynomial through w equally spaced points at offsets −h..h: c = V·G⁻¹·v(p)
+// with V the Vandermonde matrix of the offsets, G = VᵀV and v(p) = (1, p, …, p^d); G is solved by
+// Gaussian elimination with partial pivoting (d ≤ w − 1 keeps it regular)
+std::vector<double> sg_weights(int w, int d, double p) {
+    const int h = w / 2, n = d + 1;
+    std::vector<double> g(static_cast<std::size_t>(n * n), 0.0), rhs(static_cast<std::size_t>(n), 0.0);
+    for (int i = -h; i <= h; i++) {
+        double pa = 1;
+        for (int a = 0; a < n; a++, pa *= i) {
+            double pb = 1;
+            for (int b = 0; b < n; b++, pb *= i) g[std::size_t(a * n + b)] += pa * pb;
+        }
+    }
+    double pp = 1;
+    for (int a = 0; a < n; a++, pp *= p) rhs[std::size_t(a)] = pp;
+    // solve G·z = v(p) (G is symmetric, so c_i = Σ_a z_a·i^a)
+    for (int col = 0; col < n; col++) {
+        int piv = col;
+        for (int r = col + 1; r < n; r++)
+            if (std::fabs(g[std::size_t(r * n + col)]) > std::fabs(g[std::size_t(piv * n + col)])) piv = r;
+        for (int b = 0; b < n; b++) std::swap(g[std::size_t(col * n + b)], g[std::size_t(piv * n + b)]);
+        std::swap(rhs[std::size_t(col)], rhs[std::size_t(piv)]);
+        for (int r = col + 1; r < n; r++) {
+            const double f = g[std::size_t(r * n + col)] / g[std::size_t(col * n + col)];
+            for (int b = col; b < n; b++) g[std::size_t(r * n + b)] -= f * g[std::size_t(col * n + b)];
+            rhs[std::size_t(r)] -= f * rhs[std::size_t(col)];
+        }
+    }
+    std::vector<double> z(static_cast<std::size_t>(n));
+    for (int r = n - 1; r >= 0; r--) {
+        double v = rhs[std::size_t(r)];
+        for (int b = r + 1; b < n; b++) v -= g[std::size_t(r * n + b)] * z[std::size_t(b)];
+        z[std::size_t(r)] = v / g[std::size_t(r * n + r)];
+    }
+    std::vector<double> c(static_cast<std::size_t>(w));
+    for (int i = -h; i <= h; i++) {
+        double v = 0, pi = 1;
+        for (int a = 0; a < n; a++, pi *= i) v += z[std::size_t(a)] * pi;
+        c[std::size_t(i + h)] = v;
+    }
+    return c;
+}
+
+}  // namespace
+
+std::vector<double> savitzky_golay(const std::vector<double>& y, int window, int order) {
+    if (window < 1 || window % 2 == 0)
+        throw std::invalid_argument("Savitzky-Golay: the window must be odd and at least 1, not " +
+                                    std::to_string(window));
+    if (order < 0) throw std::invalid_argument("Savitzky-Golay: the order must be at least 0");
+    const int n = static_cast<int>(y.size());
+    int w = std::min(window, n % 2 == 1 ? n : n - 1);
+    if (w < 3) return y;
+    const int d = std::min(order, w - 1), h = w / 2;
+    std::vector<double> out(y.size());
+    auto apply = [&](const std::vector<double>& c, int start) {
+        double v = 0;
+        for (int i = 0; i < w; i++) v += c[std::size_t(i)] * y[std::size_t(start + i)];
+        return v;
+    };
+    const std::vector<double> centre = sg_weights(w, d, 0);
+    for (int k = h; k < n - h; k++) out[std::size_t(k)] = apply(centre, k - h);
+    for (int k = 0; k < h; k++) {
+        out[std::size_t(k)] = apply(sg_weights(w, d, double(k - h)), 0);
+        out[std::size_t(n - 1 - k)] = apply(sg_weights(w, d, double(h - k)), n - w);
     }
     return out;
 }

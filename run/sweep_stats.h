@@ -48,4 +48,15 @@ struct BandCurve {
 // no seeds: empty.
 BandCurve curve_band(const std::vector<SeedCurve>& seeds);
 
+// Savitzky-Golay smoothing of equally spaced samples, as scipy.signal.savgol_filter(y, window,
+// order, mode="interp"): a point with window/2 neighbours on each side takes the value at its
+// centre of the least-squares polynomial of degree `order` through those `window` points; the first
+// and last window/2 points take the values of the polynomial through the first (last) `window`
+// points. A series shorter than the window is smoothed with the largest odd window it holds, and
+// the degree is capped at that window − 1 (a series of 1 or 2 points is returned as it is).
+// window must be odd and ≥ 1, order ≥ 0 (std::invalid_argument otherwise); a polynomial of degree
+// ≤ order comes back exactly (to rounding); a non-finite sample makes the points whose fit uses it
+// NaN.
+std::vector<double> savitzky_golay(const std::vector<double>& y, int window, int order);
+
 }  // namespace hsac::run

@@ -120,6 +120,7 @@ add_executable(test_apps
     apps/test_svg.cpp
     apps/test_plot.cpp
     apps/test_plot_trace.cpp
+    apps/test_plot_compare.cpp
 )
 target_link_libraries(test_apps PRIVATE hsac_catch_main hsac_app Catch2::Catch2 hsac_tests_warnings)
 target_include_directories(test_apps PRIVATE ${PROJECT_SOURCE_DIR})

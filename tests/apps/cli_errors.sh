@@ -45,6 +45,17 @@ expect "no $dir/metrics.csv" "$hsac" plot "$dir"
 mkdir "$dir/run"
 printf 'env_steps,alpha_d\n1000,0.1,7\n' > "$dir/run/metrics.csv"
 expect "run/metrics.csv: line 2" "$hsac" plot "$dir/run"
+# sweeps side by side: of one env only, an odd window, a label per directory; a refusal writes nothing
+mkdir -p "$dir/sw_lunar" "$dir/sw_walker"
+echo '{"env": "lunar", "preset": "paper"}' > "$dir/sw_lunar/sweep_config.json"
+echo '{"seeds": [{"seed": 0, "eval_return_mean": 200}]}' > "$dir/sw_lunar/sweep.json"
+echo '{"env": "walker", "preset": "paper"}' > "$dir/sw_walker/sweep_config.json"
+echo '{"seeds": [{"seed": 0, "eval_return_mean": 100}]}' > "$dir/sw_walker/sweep.json"
+expect "compare sweeps of one env" "$hsac" plot "$dir/sw_lunar" "$dir/sw_walker" --out "$dir/cmp.svg"
+expect "the window must be odd" "$hsac" plot "$dir/sw_lunar" --smooth 6 --out "$dir/cmp.svg"
+expect "2 labels for 1 sweep directories" "$hsac" plot "$dir/sw_lunar" --labels a,b --out "$dir/cmp.svg"
+expect "only for sweep directories" "$hsac" plot "$dir/run" --smooth 5
+[ ! -e "$dir/cmp.svg" ] || { echo "FAIL: a refused comparison wrote its SVG"; fail=1; }
 # a diverging run (issue 13's settings) stops with exit 3, naming the update and the quantity
 out=$("$hsac" train --env pendulum --set lr_critic=1 --set lr_actor=1 --set reward_scale=1e9 --set gamma=1 \
     --set tau=1 --set total_env_steps=4000 --quiet --out "$dir/div" 2>&1)

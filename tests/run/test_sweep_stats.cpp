@@ -1,5 +1,6 @@
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -139,4 +140,56 @@ TEST_CASE("sweep stats: the learning-curve band uses shared evaluation points an
     // empty curves are skipped
     REQUIRE(ha::curve_band({}).x.empty());
     REQUIRE(ha::curve_band({ha::SeedCurve{}, a}).x.size() == 3);
+}
+
+TEST_CASE("sweep stats: Savitzky-Golay matches scipy's savgol_filter (mode interp), ends included",
+          "[run][sweep]") {
+    // scipy.signal.savgol_filter(y, 7, 3) and (y, 5, 2), scipy 1.10.1 (Debian 12's python3-scipy)
+    const std::vector<double> y = {1, 4, 2, 8, 5, 7, 3, 9, 6, 0, 2};
+    const double want73[] = {1.3809523809523752, 2.5476190476190532, 4.261904761904772, 5.857142857142861,
+                             5.428571428571432,  6.28571428571429,   6.380952380952385, 5.904761904761909,
+                             4.690476190476194,  2.9761904761904843, 0.9285714285714408};
+    const double want52[] = {1.0285714285714271, 3.0857142857142854, 4.571428571428569,  5.34285714285714,
+                             7.142857142857141,  4.685714285714282,  5.9999999999999964, 6.857142857142853,
+                             5.5714285714285685, 3.685714285714282,  0.2285714285714251};
+    const std::vector<double> got73 = ha::savitzky_golay(y, 7, 3), got52 = ha::savitzky_golay(y, 5, 2);
+    REQUIRE(got73.size() == y.size());
+    for (std::size_t k = 0; k < y.size(); k++) {
+        REQUIRE(std::fabs(got73[k] - want73[k]) < 1e-12);
+        REQUIRE(std::fabs(got52[k] - want52[k]) < 1e-12);
+    }
+}
+
+TEST_CASE("sweep stats: Savitzky-Golay keeps polynomials up to its order and handles short series",
+          "[run][sweep]") {
+    std::vector<double> cubic, quartic;
+    for (int k = 0; k < 20; k++) {
+        const double t = 0.5 * k - 3;
+        cubic.push_back(2 - t + 0.5 * t * t - 0.25 * t * t * t);
+        quartic.push_back(t * t * t * t);
+    }
+    const std::vector<double> c = ha::savitzky_golay(cubic, 7, 3);
+    for (std::size_t k = 0; k < cubic.size(); k++) REQUIRE(std::fabs(c[k] - cubic[k]) < 1e-9);
+    // degree 4 is smoothed (not kept) by order 3, inside and at the ends
+    const std::vector<double> q = ha::savitzky_golay(quartic, 7, 3);
+    REQUIRE(std::fabs(q[10] - quartic[10]) > 1e-3);
+    REQUIRE(std::fabs(q[0] - quartic[0]) > 1e-3);
+    // window 1 and series of one or two points: unchanged
+    REQUIRE(ha::savitzky_golay(quartic, 1, 0) == quartic);
+    REQUIRE(ha::savitzky_golay({3.0, 5.0}, 7, 3) == std::vector<double>{3.0, 5.0});
+    REQUIRE(ha::savitzky_golay({}, 7, 3).empty());
+    // four points with window 7: the largest odd window (3), order capped at 2: a parabola through
+    // three points is the points themselves
+    const std::vector<double> four = {1, 3, 2, 7};
+    const std::vector<double> s4 = ha::savitzky_golay(four, 7, 3);
+    for (std::size_t k = 0; k < 4; k++) REQUIRE(std::fabs(s4[k] - four[k]) < 1e-12);
+    // a NaN only spoils the points whose window holds it
+    std::vector<double> gap(15, 1.0);
+    gap[14] = std::nan("");
+    const std::vector<double> g = ha::savitzky_golay(gap, 5, 2);
+    REQUIRE(std::fabs(g[5] - 1.0) < 1e-12);
+    REQUIRE(std::isnan(g[14]));
+    REQUIRE(std::isnan(g[12]));
+    REQUIRE_THROWS_AS(ha::savitzky_golay(cubic, 6, 3), std::invalid_argument);
+    REQUIRE_THROWS_AS(ha::savitzky_golay(cubic, 7, -1), std::invalid_argument);
 }

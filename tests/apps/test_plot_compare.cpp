@@ -1,0 +1,101 @@
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "apps/cli.h"
+#include "apps/plot_compare.h"
+#include "run/sweep_report.h"
+#include "run/sweep_stats.h"
+#include "tests/support/catch.h"
+#include "tests/support/temp_dir.h"
+
+namespace ha = hsac::apps;
+namespace hr = hsac::run;
+
+namespace {
+
+void write(const std::string& path, const std::string& text) {
+    std::ofstream f(path);
+    f << text;
+}
+
+// a sweep directory as hsac sweep leaves it: its config, its report with the finished seeds, and
+// each seed's metrics.csv (seed 9 is still training: it has a directory but is not in sweep.json)
+std::string fake_sweep(const hsac::tests::TempDir& tmp, const std::string& name, const std::string& env,
+                       const std::vector<double>& finals, double slope) {
+    const std::string dir = tmp / name;
+    std::filesystem::create_directories(dir);
+    write(dir + "/sweep_config.json", "{\"env\": \"" + env + "\", \"preset\": \"" + name + "\"}");
+    std::string seeds;
+    for (std::size_t s = 0; s < finals.size(); s++) {
+        const std::string sd = dir + "/seed-" + std::to_string(s);
+        std::filesystem::create_directories(sd);
+        std::string csv = "env_steps,eval_return_mean,eval_goal_rate\n";
+        for (int k = 1; k <= 10; k++)
+            csv += std::to_string(k * 1000) + "," +
+                   std::to_string(k < 10 ? slope * k + double(s) : finals[s]) + ",0.5\n";
+        write(sd + "/metrics.csv", csv);
+        seeds += std::string(s ? "," : "") + "{\"seed\": " + std::to_string(s) +
+                 ", \"eval_return_mean\": " + std::to_string(finals[s]) + ", \"eval_goal_rate\": 0.5}";
+    }
+    std::filesystem::create_directories(dir + "/seed-9");
+    write(dir + "/seed-9/metrics.csv", "env_steps,eval_return_mean\n1000,1e9\n");
+    write(dir + "/sweep.json", "{\"seeds\": [" + seeds + "]}");
+    return dir;
+}
+
+}  // namespace
+
+TEST_CASE("plot compare: finished seeds only, the final returns' interval and the curve average",
+          "[apps][plot]") {
+    const hsac::tests::TempDir tmp;
+    const std::string a = fake_sweep(tmp, "paper", "lunar", {200, 210, 220}, 10);
+    const ha::CompareSweep s = ha::compare_sweep_read(a, "", "eval_return_mean");
+    REQUIRE(s.env == "lunar");
+    REQUIRE(s.label == "paper");
+    REQUIRE(s.metric_label == "P(landed)");
+    REQUIRE(s.seeds == std::vector<long long>{0, 1, 2});  // not the unfinished seed 9
+    REQUIRE(s.curves.size() == 3);
+    REQUIRE(s.curves[1].y.front() == Approx(11.0));
+    // final returns 200, 210, 220: mean 210, std 10, half-width t(0.975, 2)·10/√3
+    const hr::SampleStats r = hr::sample_stats(s.final_return);
+    const std::string md = ha::compare_table_md({s});
+    REQUIRE(md.find("| paper | 3 | 210.0 ± " + hr::fmt_fixed(r.ci95, 1) + " |") != std::string::npos);
+    REQUIRE(md.find("0: 200.0, 1: 210.0, 2: 220.0") != std::string::npos);
+    // the curve's average: mean over seeds (offsets 0, 1, 2) of 10k for k < 10, then 210
+    double want = 0;
+    for (int k = 1; k < 10; k++) want += 10.0 * k + 1;
+    want = (want + 210) / 10;
+    REQUIRE(ha::compare_curve_mean(s) == Approx(want));
+    const nlohmann::json j = ha::compare_json({s});
+    REQUIRE(j["env"] == "lunar");
+    REQUIRE(j["sweeps"][0]["n"] == 3);
+    REQUIRE(j["sweeps"][0]["final_return"]["mean"].get<double>() == Approx(210.0));
+    // the figure has the legend entry with its seed count, and it is SVG
+    const std::string svg = ha::compare_svg({s, ha::compare_sweep_read(a, "again", "eval_return_mean")}, {});
+    REQUIRE(svg.find("<svg") != std::string::npos);
+    REQUIRE(svg.find("paper (3 seeds)") != std::string::npos);
+    REQUIRE(svg.find("again (3 seeds)") != std::string::npos);
+    REQUIRE(svg.find("Savitzky-Golay window 7, order 3") != std::string::npos);
+}
+
+TEST_CASE("plot compare: a directory that is not a sweep is refused, naming it", "[apps][plot]") {
+    const hsac::tests::TempDir tmp;
+    REQUIRE_THROWS_WITH(ha::compare_sweep_read(tmp / "none", "", "eval_return_mean"),
+                        Catch::Contains("no sweep directory"));
+    std::filesystem::create_directories(tmp / "half");
+    write(tmp / "half/sweep_config.json", "{\"env\": \"lunar\"}");
+    REQUIRE_THROWS_WITH(ha::compare_sweep_read(tmp / "half", "", "eval_return_mean"),
+                        Catch::Contains("half/sweep.json"));
+    write(tmp / "half/sweep.json", "{\"seeds\": [");
+    REQUIRE_THROWS_AS(ha::compare_sweep_read(tmp / "half", "", "eval_return_mean"), ha::UsageError);
+    write(tmp / "half/sweep.json", "{\"seeds\": [{\"seed\": \"x\"}]}");
+    REQUIRE_THROWS_WITH(ha::compare_sweep_read(tmp / "half", "", "eval_return_mean"),
+                        Catch::Contains("integer seed"));
+    write(tmp / "half/sweep_config.json", "{\"env\": \"chess\"}");
+    write(tmp / "half/sweep.json", "{\"seeds\": []}");
+    REQUIRE_THROWS_WITH(ha::compare_sweep_read(tmp / "half", "", "eval_return_mean"),
+                        Catch::Contains("unknown env"));
+}
