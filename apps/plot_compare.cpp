@@ -49,7 +49,8 @@ std::string mean_ci(const run::SampleStats& s, int digits) {
 
 }  // namespace
 
-CompareSweep compare_sweep_read(const std::string& dir_in, const std::string& label, const std::string& column) {
+CompareSweep compare_sweep_read(const std::string& dir_in, const std::string& label,
+                                const std::string& column) {
     std::string dir = dir_in;
     while (dir.size() > 1 && dir.back() == '/') dir.pop_back();
     if (!run::is_directory(dir)) throw UsageError("plot: no sweep directory '" + dir + "'");
@@ -119,8 +120,9 @@ std::string compare_table_md(const std::vector<CompareSweep>& sweeps) {
     const std::string metric = sweeps.empty() || sweeps.front().metric_label.empty()
                                    ? std::string("success")
                                    : sweeps.front().metric_label;
-    std::string t = "| policy | seeds | final return, mean ± 95% CI | 95% CI | min | " + metric +
-                    " | mean evaluation return over the run | per seed |\n|---|---|---|---|---|---|---|---|\n";
+    std::string t =
+        "| policy | seeds | final return, mean ± 95% CI | 95% CI | min | " + metric +
+        " | mean evaluation return over the run | per seed |\n|---|---|---|---|---|---|---|---|\n";
     for (const CompareSweep& s : sweeps) {
         const run::SampleStats r = run::sample_stats(finite(s.final_return));
         const run::SampleStats m = run::sample_stats(finite(s.final_metric));

@@ -149,6 +149,9 @@ void learner_config_validate(const LearnerConfig& cfg) {
             " values, C x (obs + 1) = " + std::to_string(n));
     range("target_entropy_d_eps_start", cfg.target_entropy_d_eps_start);
     range("entropy_anneal_updates", double(cfg.entropy_anneal_updates));
+    range("lr_decay_start", double(cfg.lr_decay_start));
+    range("lr_decay_updates", double(cfg.lr_decay_updates));
+    range("lr_final", cfg.lr_final);
     if (int(cfg.return_entropy) < 0 || int(cfg.return_entropy) > 2) bad("return_entropy is not a mode");
     if (int(cfg.precision) < 0 || int(cfg.precision) > 1) bad("precision is not a mode");
     if (cfg.precision == Precision::Bf16 && cfg.critic_layer_norm)
@@ -816,6 +819,14 @@ double LearnerT<T>::target_eps(std::uint64_t u) const {
 }
 
 template <class T>
+float LearnerT<T>::scheduled_lr(float lr, std::uint64_t u) const {
+    if (cfg_.lr_decay_updates <= 0) return lr;
+    const double into = double(u) - double(cfg_.lr_decay_start);
+    const double frac = std::clamp(into / double(cfg_.lr_decay_updates), 0.0, 1.0);
+    return static_cast<float>(double(lr) * (1.0 - (1.0 - cfg_.lr_final) * frac));
+}
+
+template <class T>
 void LearnerT<T>::discrete_targets(std::uint64_t u) {
     const double eps = target_eps(u);
     for (int i = 0; i < D_; i++)
@@ -865,7 +876,7 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
             st.entropy_c += wt * sh_[sh]->entropy_c;
         }
         st.actor_grad_norm = clip_any(actor_.g, actor_.n, cfg_.grad_clip);
-        adam(actor_, cfg_.lr_actor);
+        adam(actor_, scheduled_lr(cfg_.lr_actor, updates_));
         pack_ok_[0] = false;
         // temperatures: Adam on log α
         alpha_t_++;
@@ -891,7 +902,7 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
         sq += n * n;
     }
     st.critic_grad_norm = std::sqrt(sq);
-    adam(critic_, cfg_.lr_critic);
+    adam(critic_, scheduled_lr(cfg_.lr_critic, updates_));
     pack_ok_[1] = false;
     if (!simultaneous && actor_turn) actor_step();
     ranges(critic_.n, [&](std::size_t b, std::size_t e) {

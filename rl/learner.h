@@ -231,6 +231,8 @@ private:
     void init_param_policy();
     // the discrete target's ε at update u, and the targets H̄_d set from it
     double target_eps(std::uint64_t u) const;
+    // lr at update u under the lr_decay schedule
+    float scheduled_lr(float lr, std::uint64_t u) const;
     void discrete_targets(std::uint64_t u);
     // w.v = V̄(next_obs) (the target network's soft value of the current actor)
     void target_values(Work& w, const T* next_obs, int B, const T* eps_next);

@@ -74,6 +74,13 @@ struct LearnerConfig {
     double target_entropy_d_eps_start = 0.5;
     std::int64_t entropy_anneal_updates = 0;
     double target_entropy_c = 1.0;  // continuous target = −target_entropy_c × mean head dims
+    // a schedule for lr_actor and lr_critic (not lr_alpha): constant until update lr_decay_start,
+    // then falling linearly to lr_final × their value over lr_decay_updates updates, and staying
+    // there (lr_decay_updates 0: constant, the same bits as before the schedule existed). A
+    // function of the update count, so a resumed run and any thread count follow it exactly.
+    std::int64_t lr_decay_start = 0;
+    std::int64_t lr_decay_updates = 0;
+    double lr_final = 0.1;
 
     // MP-DQN's initial parameter policy: when not empty (one value per continuous column, in (−1, 1)),
     // the actor's mean outputs start with zero weights and the bias atanh(value), so every

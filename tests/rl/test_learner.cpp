@@ -898,3 +898,49 @@ TEST_CASE("precision=bf16: the bandit is learned, same bits on rerun and resume,
                             Catch::Matchers::Contains("only in the float learner"));
     }
 }
+
+TEST_CASE("the learning-rate schedule: constant, then linear to lr_final, then level", "[learner]") {
+    // lr_final 0: the networks stop moving once the schedule has reached its end
+    hr::LearnerConfig c = bandit_config(4);
+    c.lr_decay_start = 2;
+    c.lr_decay_updates = 2;
+    c.lr_final = 0;
+    hr::Learner A(c);
+    auto data = random_batch<float>(8, 2, A.layout(), 42);
+    std::vector<std::vector<float>> actor, critic;
+    for (int u = 0; u < 6; u++) {
+        actor.emplace_back(A.actor_params(), A.actor_params() + A.policy().net.end);
+        critic.emplace_back(A.critic_params(), A.critic_params() + A.critic().q.back().end);
+        A.update(data.view(), 8);
+    }
+    actor.emplace_back(A.actor_params(), A.actor_params() + A.policy().net.end);
+    critic.emplace_back(A.critic_params(), A.critic_params() + A.critic().q.back().end);
+    // updates 0-2 at the full rate (u = 2 is the schedule's start), u = 3 at half, u ≥ 4 at zero
+    for (int u = 0; u < 4; u++) {
+        CHECK(actor[std::size_t(u + 1)] != actor[std::size_t(u)]);
+        CHECK(critic[std::size_t(u + 1)] != critic[std::size_t(u)]);
+    }
+    for (int u = 4; u < 6; u++) {
+        CHECK(actor[std::size_t(u + 1)] == actor[std::size_t(u)]);
+        CHECK(critic[std::size_t(u + 1)] == critic[std::size_t(u)]);
+    }
+    // before its start the schedule gives the constant rate's bits
+    hr::LearnerConfig k = bandit_config(4);
+    hr::Learner K(k), S(c);
+    for (int u = 0; u < 3; u++) {
+        K.update(data.view(), 8);
+        S.update(data.view(), 8);
+    }
+    CHECK(K.save_state() == S.save_state());
+    // and it is part of the state only through the update count: a loaded learner follows it
+    hr::Learner R(c);
+    R.load_state(S.save_state());
+    for (int u = 0; u < 3; u++) {
+        R.update(data.view(), 8);
+        S.update(data.view(), 8);
+    }
+    CHECK(R.save_state() == S.save_state());
+    hr::LearnerConfig bad = c;
+    bad.lr_final = 1.5;
+    REQUIRE_THROWS_WITH(hr::Learner(bad), Catch::Matchers::Contains("lr_final"));
+}
