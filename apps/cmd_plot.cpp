@@ -4,6 +4,7 @@
 // draws a suite trace instead (hsac eval --paths ... --trace; apps/plot_trace.h), to TRACE.svg, and
 // `hsac plot SWEEP_DIR [SWEEP_DIR ...]` sweeps of one env side by side (apps/plot_compare.h).
 #include <cstdio>
+#include <filesystem>
 #include <string>
 
 #include "apps/cli.h"
@@ -74,6 +75,8 @@ int plot_sweeps(const std::vector<std::string>& dirs, const Args& args) {
         while (true) {
             const std::size_t comma = all.find(',', at);
             labels.push_back(all.substr(at, comma == std::string::npos ? std::string::npos : comma - at));
+            if (labels.back().empty())
+                throw UsageError("plot --labels: an empty label in '" + clip(all) + "'");
             if (comma == std::string::npos) break;
             at = comma + 1;
         }
@@ -96,6 +99,9 @@ int plot_sweeps(const std::vector<std::string>& dirs, const Args& args) {
     if (opt.window % 2 == 0)
         throw UsageError("plot --smooth: the window must be odd, not " + std::to_string(opt.window));
     opt.order = static_cast<int>(args.integer("order", 3, 0, 10));
+    if (opt.window > 1 && opt.order >= opt.window)
+        throw UsageError("plot --order: " + std::to_string(opt.order) + " must be less than the window (" +
+                         std::to_string(opt.window) + ")");
     opt.title = args.str("title", "");
     std::vector<CompareSweep> sweeps;
     for (std::size_t k = 0; k < dirs.size(); k++) {
@@ -105,11 +111,22 @@ int plot_sweeps(const std::vector<std::string>& dirs, const Args& args) {
                              dirs.front() + " of " + sweeps.front().env + "; compare sweeps of one env");
         if (sweeps.back().seeds.empty()) throw UsageError("plot: " + dirs[k] + " has no finished seed yet");
     }
+    if (labels.empty()) compare_distinct_labels(sweeps);
     const std::string table = compare_table_md(sweeps);
+    const std::string svg = compare_svg(sweeps, opt);
     const std::string out = args.str("out", dirs.front() + "/compare.svg");
+    // both destinations checked before either is written: a refusal writes nothing
+    const std::string table_out = args.str("table", "");
+    for (const std::string& f : {out, table_out}) {
+        if (f.empty()) continue;
+        const std::string parent = std::filesystem::path(f).parent_path().string();
+        if (!parent.empty() && !run::is_directory(parent))
+            throw UsageError("plot: no directory '" + parent + "' for " + f);
+        if (run::is_directory(f)) throw UsageError("plot: '" + f + "' is a directory");
+    }
     try {
-        run::atomic_write(out, compare_svg(sweeps, opt));
-        if (args.has("table")) run::atomic_write(args.str("table", ""), table);
+        if (!table_out.empty()) run::atomic_write(table_out, table);
+        run::atomic_write(out, svg);
     } catch (const std::exception& e) {
         throw UsageError(std::string("plot: ") + e.what());
     }

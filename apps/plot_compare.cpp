@@ -64,6 +64,9 @@ CompareSweep compare_sweep_read(const std::string& dir_in, const std::string& la
     const envs::EnvInfo* env = envs::env_find(s.env);
     if (!env) throw UsageError("plot: " + dir + ": unknown env '" + clip(s.env) + "'");
     if (env->success_label) s.metric_label = env->success_label;
+    s.column = column;
+    if (column == "eval_goal_rate" && !env->success_label)
+        throw UsageError("plot --y success: " + s.env + " has no success rate (" + dir + ")");
     s.label = label;
     if (s.label.empty() && config.contains("preset") && config["preset"].is_string())
         s.label = config["preset"].get<std::string>();
@@ -77,9 +80,22 @@ CompareSweep compare_sweep_read(const std::string& dir_in, const std::string& la
         s.seeds.push_back(id);
         s.final_return.push_back(number_or_nan(seed, "eval_return_mean"));
         s.final_metric.push_back(number_or_nan(seed, "eval_goal_rate"));
-        s.curves.push_back(run::seed_curve_read(dir + "/seed-" + std::to_string(id), column));
+        const std::string run_dir = dir + "/seed-" + std::to_string(id);
+        s.curves.push_back(run::seed_curve_read(run_dir, column));
+        if (s.curves.back().x.empty())
+            throw UsageError("plot: " + run_dir + "/metrics.csv: no " + column +
+                             " values (missing or unreadable file, or no such column)");
     }
     return s;
+}
+
+void compare_distinct_labels(std::vector<CompareSweep>& sweeps) {
+    std::vector<bool> clash(sweeps.size(), false);
+    for (std::size_t a = 0; a < sweeps.size(); a++)
+        for (std::size_t b = a + 1; b < sweeps.size(); b++)
+            if (sweeps[a].label == sweeps[b].label) clash[a] = clash[b] = true;
+    for (std::size_t a = 0; a < sweeps.size(); a++)
+        if (clash[a]) sweeps[a].label = sweeps[a].dir;
 }
 
 std::string compare_svg(const std::vector<CompareSweep>& sweeps, const CompareOptions& opt) {
@@ -96,7 +112,11 @@ std::string compare_svg(const std::vector<CompareSweep>& sweeps, const CompareOp
         const CompareSweep& s = sweeps[k];
         const run::BandCurve b = run::curve_band(s.curves);
         SvgSeries line;
-        line.label = s.label + " (" + std::to_string(s.curves.size()) + " seeds)";
+        line.label = s.label + " (" + std::to_string(s.curves.size()) + " seeds";
+        const int n = static_cast<int>(b.x.size()), fits = n % 2 == 1 ? n : n - 1;
+        if (opt.window > 1 && fits < opt.window)
+            line.label += fits >= 3 ? ", window " + std::to_string(fits) : ", not smoothed";
+        line.label += ")";
         line.color = palette[k % (sizeof(palette) / sizeof(palette[0]))];
         line.x = b.x;
         line.y = run::savitzky_golay(b.mean, opt.window, opt.order);
@@ -120,9 +140,10 @@ std::string compare_table_md(const std::vector<CompareSweep>& sweeps) {
     const std::string metric = sweeps.empty() || sweeps.front().metric_label.empty()
                                    ? std::string("success")
                                    : sweeps.front().metric_label;
-    std::string t =
-        "| policy | seeds | final return, mean ± 95% CI | 95% CI | min | " + metric +
-        " | mean evaluation return over the run | per seed |\n|---|---|---|---|---|---|---|---|\n";
+    const bool rates = !sweeps.empty() && sweeps.front().column == "eval_goal_rate";
+    std::string t = "| policy | seeds | final return, mean ± 95% CI | 95% CI | min | " + metric +
+                    " | mean evaluation " + (rates ? metric : std::string("return")) +
+                    " over the run | per seed |\n|---|---|---|---|---|---|---|---|\n";
     for (const CompareSweep& s : sweeps) {
         const run::SampleStats r = run::sample_stats(finite(s.final_return));
         const run::SampleStats m = run::sample_stats(finite(s.final_metric));
@@ -134,7 +155,7 @@ std::string compare_table_md(const std::vector<CompareSweep>& sweeps) {
             per += (k ? ", " : "") + std::to_string(s.seeds[k]) + ": " + run::fmt_fixed(s.final_return[k], 1);
         t += "| " + s.label + " | " + std::to_string(s.seeds.size()) + " | " + mean_ci(r, 1) + " | " + ci +
              " | " + (r.n ? run::fmt_fixed(r.min, 1) : "–") + " | " + mean_ci(m, 3) + " | " +
-             run::fmt_fixed(compare_curve_mean(s), 1) + " | " + per + " |\n";
+             run::fmt_fixed(compare_curve_mean(s), rates ? 3 : 1) + " | " + per + " |\n";
     }
     return t;
 }
@@ -153,6 +174,7 @@ nlohmann::json compare_json(const std::vector<CompareSweep>& sweeps) {
         e["final_metric"] = run::stats_json(run::sample_stats(finite(s.final_metric)));
         const double cm = compare_curve_mean(s);
         e["curve_mean"] = std::isfinite(cm) ? nlohmann::json(cm) : nlohmann::json();
+        e["curve_column"] = s.column;
         j["sweeps"].push_back(e);
     }
     return j;

@@ -22,6 +22,7 @@ namespace hsac::apps {
 // one sweep as the comparison uses it
 struct CompareSweep {
     std::string dir, label, env;
+    std::string column;                // the metrics.csv column of the curves
     std::string metric_label;          // the env's success rate name, e.g. "P(landed)"; empty: none
     std::vector<long long> seeds;      // finished seeds, in sweep.json's order
     std::vector<double> final_return;  // their final evaluation return (eval_return_mean)
@@ -38,22 +39,28 @@ struct CompareOptions {
     std::string title;  // default: "ENV: ..."
 };
 
-// reads one sweep directory (label: the preset unless given)
+// reads one sweep directory (label: the preset unless given); column is eval_return_mean or
+// eval_goal_rate (the latter only for envs with a success rate). A finished seed whose metrics.csv
+// has no value of the column is refused, naming the file: a curve is never left out silently.
 CompareSweep compare_sweep_read(const std::string& dir, const std::string& label, const std::string& column);
 
-// the panel: per sweep its smoothed mean over seeds and smoothed 95% band
+// the sweeps' labels made distinct: where two share one, each of those takes its directory instead
+void compare_distinct_labels(std::vector<CompareSweep>& sweeps);
+
+// the panel: per sweep its smoothed mean over seeds and smoothed 95% band (a curve of fewer points
+// than the window is smoothed with the largest odd window it holds, and its legend entry says so)
 std::string compare_svg(const std::vector<CompareSweep>& sweeps, const CompareOptions& opt);
 
 // per sweep: the unsmoothed mean curve's average over its evaluation points (how well it did along
-// the whole run, not only at the end)
+// the whole run, not only at the end), of the sweep's column
 double compare_curve_mean(const CompareSweep& s);
 
 // the Markdown table: per sweep the seeds, the final return's mean ± 95% CI, interval, min and
 // per-seed values, the success rate, and the curve's average
 std::string compare_table_md(const std::vector<CompareSweep>& sweeps);
 
-// the same as one JSON object: {"env", "sweeps": [{"dir", "label", "n", "final_return": stats,
-// "final_metric": stats, "curve_mean"}]}
+// the same as one JSON object: {"env", "sweeps": [{"dir", "label", "n", "seeds", "final_return":
+// stats, "final_metric": stats, "curve_mean", "curve_column"}]}
 nlohmann::json compare_json(const std::vector<CompareSweep>& sweeps);
 
 }  // namespace hsac::apps

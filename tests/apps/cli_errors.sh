@@ -51,11 +51,30 @@ echo '{"env": "lunar", "preset": "paper"}' > "$dir/sw_lunar/sweep_config.json"
 echo '{"seeds": [{"seed": 0, "eval_return_mean": 200}]}' > "$dir/sw_lunar/sweep.json"
 echo '{"env": "walker", "preset": "paper"}' > "$dir/sw_walker/sweep_config.json"
 echo '{"seeds": [{"seed": 0, "eval_return_mean": 100}]}' > "$dir/sw_walker/sweep.json"
+expect "sw_lunar/seed-0/metrics.csv: no eval_return_mean values" "$hsac" plot "$dir/sw_lunar" --out "$dir/cmp.svg"
+mkdir -p "$dir/sw_lunar/seed-0" "$dir/sw_walker/seed-0"
+printf 'env_steps,eval_return_mean,eval_goal_rate\n1000,-100,0\n2000,50,0.5\n3000,200,0.9\n' > "$dir/sw_lunar/seed-0/metrics.csv"
+cp "$dir/sw_lunar/seed-0/metrics.csv" "$dir/sw_walker/seed-0/metrics.csv"
 expect "compare sweeps of one env" "$hsac" plot "$dir/sw_lunar" "$dir/sw_walker" --out "$dir/cmp.svg"
 expect "the window must be odd" "$hsac" plot "$dir/sw_lunar" --smooth 6 --out "$dir/cmp.svg"
+expect "must be less than the window" "$hsac" plot "$dir/sw_lunar" --smooth 5 --order 5 --out "$dir/cmp.svg"
 expect "2 labels for 1 sweep directories" "$hsac" plot "$dir/sw_lunar" --labels a,b --out "$dir/cmp.svg"
+expect "an empty label" "$hsac" plot "$dir/sw_lunar" "$dir/sw_lunar" --labels a, --out "$dir/cmp.svg"
+mkdir -p "$dir/sw_pendulum/seed-0"
+echo '{"env": "pendulum", "preset": "default"}' > "$dir/sw_pendulum/sweep_config.json"
+echo '{"seeds": [{"seed": 0, "eval_return_mean": -150}]}' > "$dir/sw_pendulum/sweep.json"
+cp "$dir/sw_lunar/seed-0/metrics.csv" "$dir/sw_pendulum/seed-0/metrics.csv"
+expect "pendulum has no success rate" "$hsac" plot "$dir/sw_pendulum" --y success --out "$dir/cmp.svg"
+expect "no directory '$dir/nowhere'" "$hsac" plot "$dir/sw_lunar" --table "$dir/nowhere/t.md" --out "$dir/cmp.svg"
 expect "only for sweep directories" "$hsac" plot "$dir/run" --smooth 5
 [ ! -e "$dir/cmp.svg" ] || { echo "FAIL: a refused comparison wrote its SVG"; fail=1; }
+# and one that works: the figure, the table file and the JSON line
+out=$("$hsac" plot "$dir/sw_lunar" "$dir/sw_lunar" --table "$dir/cmp.md" --out "$dir/cmp.svg" --json 2>&1)
+if [ $? -ne 0 ] || [ ! -s "$dir/cmp.svg" ] || ! grep -q "| $dir/sw_lunar | 1 | 200.0 |" "$dir/cmp.md" ||
+    ! tail -n 1 <<<"$out" | grep -q '"curve_column":"eval_return_mean"'; then
+    echo "FAIL: plot of two sweeps -> $out"
+    fail=1
+fi
 # a diverging run (issue 13's settings) stops with exit 3, naming the update and the quantity
 out=$("$hsac" train --env pendulum --set lr_critic=1 --set lr_actor=1 --set reward_scale=1e9 --set gamma=1 \
     --set tau=1 --set total_env_steps=4000 --quiet --out "$dir/div" 2>&1)

@@ -79,6 +79,24 @@ TEST_CASE("plot compare: finished seeds only, the final returns' interval and th
     REQUIRE(svg.find("paper (3 seeds)") != std::string::npos);
     REQUIRE(svg.find("again (3 seeds)") != std::string::npos);
     REQUIRE(svg.find("Savitzky-Golay window 7, order 3") != std::string::npos);
+    // two sweeps of one preset: their directories tell them apart
+    std::vector<ha::CompareSweep> two = {s, s};
+    two[1].dir = "elsewhere";
+    ha::compare_distinct_labels(two);
+    REQUIRE(two[0].label == a);
+    REQUIRE(two[1].label == "elsewhere");
+    // the success-rate curves: the table's curve column says so, with rates' digits
+    const ha::CompareSweep rates = ha::compare_sweep_read(a, "", "eval_goal_rate");
+    REQUIRE(ha::compare_table_md({rates}).find("mean evaluation P(landed) over the run") !=
+            std::string::npos);
+    REQUIRE(ha::compare_table_md({rates}).find("| 0.500 |") != std::string::npos);
+    // a curve shorter than the window: the legend says how it was smoothed
+    ha::CompareSweep shortc = s;
+    for (auto& c : shortc.curves) {
+        c.x.resize(4);
+        c.y.resize(4);
+    }
+    REQUIRE(ha::compare_svg({shortc}, {}).find("(3 seeds, window 3)") != std::string::npos);
 }
 
 TEST_CASE("plot compare: a directory that is not a sweep is refused, naming it", "[apps][plot]") {
@@ -94,6 +112,14 @@ TEST_CASE("plot compare: a directory that is not a sweep is refused, naming it",
     write(tmp / "half/sweep.json", "{\"seeds\": [{\"seed\": \"x\"}]}");
     REQUIRE_THROWS_WITH(ha::compare_sweep_read(tmp / "half", "", "eval_return_mean"),
                         Catch::Contains("integer seed"));
+    // a finished seed without its curve
+    write(tmp / "half/sweep.json", "{\"seeds\": [{\"seed\": 3}]}");
+    REQUIRE_THROWS_WITH(ha::compare_sweep_read(tmp / "half", "", "eval_return_mean"),
+                        Catch::Contains("half/seed-3/metrics.csv: no eval_return_mean values"));
+    // success rates of an env without one
+    write(tmp / "half/sweep_config.json", "{\"env\": \"pendulum\"}");
+    REQUIRE_THROWS_WITH(ha::compare_sweep_read(tmp / "half", "", "eval_goal_rate"),
+                        Catch::Contains("pendulum has no success rate"));
     write(tmp / "half/sweep_config.json", "{\"env\": \"chess\"}");
     write(tmp / "half/sweep.json", "{\"seeds\": []}");
     REQUIRE_THROWS_WITH(ha::compare_sweep_read(tmp / "half", "", "eval_return_mean"),

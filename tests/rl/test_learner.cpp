@@ -932,6 +932,16 @@ TEST_CASE("the learning-rate schedule: constant, then linear to lr_final, then l
         S.update(data.view(), 8);
     }
     CHECK(K.save_state() == S.save_state());
+    // the middle of the ramp (u = 3: half the rate) is exactly a constant learner at half the rate
+    hr::LearnerConfig half = k;
+    half.lr_actor = k.lr_actor * 0.5f;
+    half.lr_critic = k.lr_critic * 0.5f;
+    hr::Learner H(half), M(c);
+    H.load_state(S.save_state());
+    M.load_state(S.save_state());
+    H.update(data.view(), 8);
+    M.update(data.view(), 8);
+    CHECK(H.save_state() == M.save_state());
     // and it is part of the state only through the update count: a loaded learner follows it
     hr::Learner R(c);
     R.load_state(S.save_state());
