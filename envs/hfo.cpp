@@ -532,14 +532,16 @@ constexpr double kHfoRewardScale = 10.0;
 // ε ≈ 0.084, its H̄_c −0.5 is 0.3 × the mean 5/3 parameter dims)
 constexpr EnvPreset kHfoPresets[] = {
     {"default",
-     "1x128 networks, batch 32, 8 envs, 0.25 updates per env step, 3-step returns mixed with "
-     "Monte-Carlo soft returns (beta 0.2), both networks redrawn after 50,000, 100,000 and 150,000 updates; "
+     "1x128 networks, batch 32, 8 envs, 0.5 updates per env step, 3-step returns mixed with "
+     "Monte-Carlo soft returns (beta 0.2), both networks redrawn after 50,000, 100,000 and 150,000 updates, "
+     "the learning rates falling to a tenth between updates 600,000 and 1,400,000; "
      "MP-DQN's 20,000 episodes (at most 4M env steps)",
      "gamma=0.99 buffer=200000 batch=32 actor_hidden=128 critic_hidden=128 lr_actor=0.0003 lr_critic=0.0003 "
-     "lr_alpha=0.0003 tau=0.005 num_envs=8 utd=0.25 total_episodes=20000 total_env_steps=4000000 "
+     "lr_alpha=0.0003 tau=0.005 num_envs=8 utd=0.5 total_episodes=20000 total_env_steps=4000000 "
      "warmup_steps=5000 "
      "learning_starts=2000 eval_every=100000 eval_episodes=100 final_eval_episodes=1000 nstep=3 mc_beta=0.2 "
-     "return_entropy=collect target_entropy_d_eps=0.1 reset_every=50000 reset_count=3 reset_layers=2"},
+     "return_entropy=collect target_entropy_d_eps=0.1 reset_every=50000 reset_count=3 reset_layers=2 "
+     "lr_decay_start=600000 lr_decay_updates=800000 lr_final=0.1"},
     {"paper",
      "the Hybrid SAC re-implementation's HFO settings without Monte-Carlo mixing: 256-128-64 networks, "
      "batch 32, one env (rewards x10 as in every HFO preset)",
