@@ -35,12 +35,14 @@ std::string sweep_curve_svg(const run::SweepSpec& spec, const std::vector<run::S
     mean.hi = b.hi;
     p.series.push_back(mean);
     if (!b.x.empty()) {
-        // the paper's final numbers as dashed levels (the legend has room for short names)
-        const char* names[] = {"MP-DQN (paper)", "HSAC (paper)"};
-        const char* colors[] = {"#d62728", "#2ca02c"};
-        for (std::size_t k = 0; k < spec.paper.size() && k < 2; k++) {
+        // every published final number as a dashed level, named by its agent (the citation in
+        // parentheses left out: the legend has room for short names)
+        const char* colors[] = {"#d62728", "#2ca02c", "#9467bd", "#8c564b"};
+        for (std::size_t k = 0; k < spec.paper.size() && k < 4; k++) {
+            std::string name = spec.paper[k].agent;
+            if (const std::size_t cut = name.find(" ("); cut != std::string::npos) name.resize(cut);
             SvgSeries s;
-            s.label = names[k];
+            s.label = name + " (paper)";
             s.color = colors[k];
             s.dashed = true;
             s.x = {b.x.front(), b.x.back()};

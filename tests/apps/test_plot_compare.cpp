@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "apps/cli.h"
+#include "apps/curves.h"
 #include "apps/plot_compare.h"
 #include "run/sweep_report.h"
 #include "run/sweep_stats.h"
@@ -124,4 +125,21 @@ TEST_CASE("plot compare: a directory that is not a sweep is refused, naming it",
     write(tmp / "half/sweep.json", "{\"seeds\": []}");
     REQUIRE_THROWS_WITH(ha::compare_sweep_read(tmp / "half", "", "eval_return_mean"),
                         Catch::Contains("unknown env"));
+}
+
+TEST_CASE("a sweep's curve names each published level by its agent", "[apps][plot]") {
+    // HFO publishes three numbers; each dashed level carries its own agent (it once called the second,
+    // MP-DQN without MC mixing, "HSAC")
+    hr::SweepSpec spec;
+    spec.env = "hfo";
+    spec.metric_label = "P(goal)";
+    spec.paper = {{"MP-DQN with MC mixing (Bester et al. 2019)", 0.913, 0.070},
+                  {"MP-DQN without MC mixing", 0.509, 0.110},
+                  {"Hybrid SAC (paper)", 0.639, 0.141}};
+    const std::vector<hr::SeedCurve> curves = {{{1, 2, 3}, {0.1, 0.5, 0.9}}, {{1, 2, 3}, {0.2, 0.6, 0.8}}};
+    const std::string svg = ha::sweep_curve_svg(spec, curves);
+    for (const char* name :
+         {"MP-DQN with MC mixing (paper)", "MP-DQN without MC mixing (paper)", "Hybrid SAC (paper)"})
+        REQUIRE(svg.find(name) != std::string::npos);
+    REQUIRE(svg.find("HSAC (paper)") == std::string::npos);
 }
