@@ -13,6 +13,17 @@ std::string clip(const std::string& text, std::size_t max_chars) {
     return text.substr(0, max_chars) + "... (" + std::to_string(text.size()) + " characters)";
 }
 
+std::vector<std::string> split_commas(const std::string& text) {
+    std::vector<std::string> items;
+    std::size_t start = 0;
+    while (true) {
+        const auto comma = text.find(',', start);
+        items.push_back(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+        if (comma == std::string::npos) return items;
+        start = comma + 1;
+    }
+}
+
 Args::Args(std::string command, std::vector<OptionSpec> spec, int argc, char** argv, int first)
     : command_(std::move(command)), spec_(std::move(spec)) {
     for (int k = first; k < argc; k++) {
@@ -109,19 +120,12 @@ double Args::real(const std::string& name, double fallback, double lo, double hi
 }
 
 std::vector<int> Args::int_list(const std::string& name, const std::string& fallback) const {
-    const std::string text = str(name, fallback);
     std::vector<int> out;
-    std::size_t start = 0;
-    while (start <= text.size()) {
-        const auto comma = text.find(',', start);
-        const std::string item =
-            text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    for (const std::string& item : split_commas(str(name, fallback))) {
         const long long v = parse_int(item, command_ + " --" + name);
         if (v < 1 || v > 1 << 20)
             throw UsageError(command_ + " --" + name + ": '" + clip(item) + "' must be positive");
         out.push_back(static_cast<int>(v));
-        if (comma == std::string::npos) break;
-        start = comma + 1;
     }
     return out;
 }

@@ -59,6 +59,9 @@ std::string fmt_duration(double seconds);
 // text for a message: at most max_chars of it, then how long it was (a 5 MB value is not echoed)
 std::string clip(const std::string& text, std::size_t max_chars = 80);
 
+// the items of a comma-separated list, empty ones included ("" is one empty item, "a," two)
+std::vector<std::string> split_commas(const std::string& text);
+
 // strict number parsing with a message naming `what` on failure
 long long parse_int(const std::string& text, const std::string& what);
 double parse_real(const std::string& text, const std::string& what);

@@ -71,15 +71,9 @@ int plot_sweeps(const std::vector<std::string>& dirs, const Args& args) {
     std::vector<std::string> labels;
     if (args.has("labels")) {
         const std::string all = args.str("labels", "");
-        std::size_t at = 0;
-        while (true) {
-            const std::size_t comma = all.find(',', at);
-            labels.push_back(all.substr(at, comma == std::string::npos ? std::string::npos : comma - at));
-            if (labels.back().empty())
-                throw UsageError("plot --labels: an empty label in '" + clip(all) + "'");
-            if (comma == std::string::npos) break;
-            at = comma + 1;
-        }
+        labels = split_commas(all);
+        for (const std::string& l : labels)
+            if (l.empty()) throw UsageError("plot --labels: an empty label in '" + clip(all) + "'");
         if (labels.size() != dirs.size())
             throw UsageError("plot --labels: " + std::to_string(labels.size()) + " labels for " +
                              std::to_string(dirs.size()) + " sweep directories");

@@ -347,14 +347,8 @@ void check_value(const Key& k, const nlohmann::json& v, const std::string& sourc
 template <class F>
 nlohmann::json parse_list(const std::string& text, F parse) {
     nlohmann::json a = nlohmann::json::array();
-    std::size_t start = 0;
-    while (true) {
-        const auto comma = text.find(',', start);
-        a.push_back(
-            parse(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start)));
-        if (comma == std::string::npos) return a;
-        start = comma + 1;
-    }
+    for (const std::string& item : split_commas(text)) a.push_back(parse(item));
+    return a;
 }
 
 // text from --set to JSON by the key's type

@@ -62,6 +62,11 @@ void zero_any(T* x, std::size_t n) {
         kernels::vec_zero_ref(x, n);
 }
 
+// how far update u is through a linear schedule of n > 0 updates from update start: 0 before, 1 after
+double ramp(std::uint64_t u, std::int64_t start, std::int64_t n) {
+    return std::clamp((double(u) - double(start)) / double(n), 0.0, 1.0);
+}
+
 }  // namespace
 
 void critic_subset_draw(int* out, std::uint64_t seed, std::uint64_t u, int N, int M) {
@@ -812,17 +817,15 @@ void LearnerT<T>::alpha_grads_on(Work& w, int B) {
 
 template <class T>
 double LearnerT<T>::target_eps(std::uint64_t u) const {
-    const double n = double(cfg_.entropy_anneal_updates);
-    if (n <= 0) return cfg_.target_entropy_d_eps;
-    const double left = std::max(0.0, 1.0 - double(u) / n);
+    if (cfg_.entropy_anneal_updates <= 0) return cfg_.target_entropy_d_eps;
+    const double left = 1.0 - ramp(u, 0, cfg_.entropy_anneal_updates);
     return cfg_.target_entropy_d_eps + (cfg_.target_entropy_d_eps_start - cfg_.target_entropy_d_eps) * left;
 }
 
 template <class T>
 float LearnerT<T>::scheduled_lr(float lr, std::uint64_t u) const {
     if (cfg_.lr_decay_updates <= 0) return lr;
-    const double into = double(u) - double(cfg_.lr_decay_start);
-    const double frac = std::clamp(into / double(cfg_.lr_decay_updates), 0.0, 1.0);
+    const double frac = ramp(u, cfg_.lr_decay_start, cfg_.lr_decay_updates);
     return static_cast<float>(double(lr) * (1.0 - (1.0 - cfg_.lr_final) * frac));
 }
 
