@@ -3,6 +3,7 @@ add_library(hsac_app STATIC
     cli.cpp
     cmd_train.cpp
     cmd_eval.cpp
+    policy_eval.cpp
     cmd_sweep.cpp
     curves.cpp
     run_wiring.cpp

@@ -4,6 +4,7 @@
 // --checkpoint`; by default with the run's final-evaluation protocol (episodes, envs, seed), which reproduces
 // the run's summary.json. Deterministic unless --mode stochastic.
 #include <cinttypes>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <string>
@@ -13,6 +14,7 @@
 #include "apps/commands.h"
 #include "apps/env_adapter.h"
 #include "apps/plot_trace.h"
+#include "apps/policy_eval.h"
 #include "apps/run_wiring.h"
 #include "nn/policy_file.h"
 #include "rl/evaluate.h"
@@ -25,30 +27,6 @@ namespace hsac::apps {
 
 namespace {
 
-// the policy of a checkpoint as a policy file holds it; env_steps receives the checkpoint's
-nn::PolicyFile policy_of_checkpoint(const std::string& path, std::int64_t& env_steps) {
-    std::string state;
-    const RunConfig cfg = checkpoint_load(path, state);
-    auto trainer = trainer_create(cfg);
-    try {
-        trainer->load_state(state);
-    } catch (const std::exception& e) {
-        throw UsageError("checkpoint '" + path + "': " + e.what());
-    }
-    env_steps = trainer->env_steps();
-    rl::Learner& learner = trainer->learner();
-    nn::PolicyFile f;
-    f.env = cfg.env;
-    f.eval.envs = cfg.trainer.eval_envs;
-    f.eval.episodes = cfg.trainer.final_eval_episodes;
-    f.eval.seed = rl::evaluation_seed(cfg.seed, env_steps);
-    f.spec = learner.policy().spec;
-    f.params.assign(learner.actor_params(), learner.actor_params() + learner.actor_size());
-    const nlohmann::json j = config_to_json(cfg);
-    if (j.contains("env_options")) f.env_options = j["env_options"].dump();
-    return f;
-}
-
 nn::PolicyFile policy_read(const std::string& path) {
     try {
         return nn::policy_file_decode(run::read_file(path, nn::kPolicyMaxBytes),
@@ -56,39 +34,6 @@ nn::PolicyFile policy_read(const std::string& path) {
     } catch (const std::runtime_error& e) {
         throw UsageError(e.what());
     }
-}
-
-// the env a policy file names, refused when its observation or actions differ from the env's
-const envs::EnvInfo& policy_env(const nn::PolicyFile& f) {
-    const envs::EnvInfo& env = env_info(f.env);
-    const nn::ActionSpace want = env_action_space(env, 0);
-    bool same = f.spec.obs == env.spec->obs_dim && f.spec.space.discrete == want.discrete &&
-                f.spec.space.continuous.size() == want.continuous.size();
-    for (std::size_t j = 0; same && j < want.continuous.size(); j++) {
-        const nn::ContinuousComponent &a = f.spec.space.continuous[j], &b = want.continuous[j];
-        same = a.dims == b.dims && a.mode == b.mode && a.discrete == b.discrete && a.action == b.action;
-    }
-    if (!same)
-        throw UsageError("policy file: its observation or action space is not that of env '" + f.env + "' (" +
-                         nn::action_space_describe(f.spec.space) + ")");
-    return env;
-}
-
-// the env settings the policy was trained with (its file's env_options, checked against the env's
-// row; the defaults when it has none)
-std::vector<double> policy_env_options(const nn::PolicyFile& f) {
-    RunConfig c;
-    c.env = f.env;
-    c.env_options = env_option_defaults(f.env);
-    if (f.env_options.empty()) return c.env_options;
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(f.env_options);
-    } catch (const std::exception& e) {
-        throw UsageError(std::string("policy file: field 'env_options' is not JSON: ") + e.what());
-    }
-    config_apply_json(c, nlohmann::json{{"env_options", j}}, "policy file");
-    return c.env_options;
 }
 
 rl::EvalResult evaluate_policy_file(const nn::PolicyFile& f, int episodes, std::uint64_t seed,
@@ -100,43 +45,10 @@ rl::EvalResult evaluate_policy_file(const nn::PolicyFile& f, int episodes, std::
     return rl::evaluate_policy(pol, f.params.data(), *batch, episodes, seed, mode);
 }
 
-// the policy of a file as an env suite's actor: deterministic actions (argmax, mean), pre-packed
-// weights, so each row acts as it would alone
-struct SuiteActor {
-    const nn::Policy* pol;
-    const float* params;
-    std::vector<float> packed;
-    nn::PolicyCache<float> cache;
-    int rows = 0;
-
-    static void act(void* ctx, int n, const float* obs, std::int32_t* ad, float* ac) {
-        auto& a = *static_cast<SuiteActor*>(ctx);
-        if (n > a.rows) {
-            a.cache = nn::policy_cache_create<float>(*a.pol, n);
-            a.rows = n;
-        }
-        nn::policy_act(ad, nullptr, a.cache, obs, nullptr, nullptr, a.params, *a.pol, n, a.packed.data());
-        const int C = a.pol->lay.C;
-        if (C > 0) std::copy(a.cache.b, a.cache.b + std::size_t(n) * std::size_t(C), ac);
-        if (a.pol->lay.D == 0) std::fill(ad, ad + n, 0);
-    }
-};
-
 // `hsac eval --paths WHICH`: the env's own held-out suite, one line per item and the summary
 int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json, const std::string& trace,
                const std::string& source) {
-    const envs::EnvInfo& env = policy_env(f);
-    if (!env.suite) throw UsageError("eval --paths: env '" + f.env + "' has no held-out evaluation suite");
-    nn::ParamLayout layout;
-    const nn::Policy pol = nn::policy_layout(layout, f.spec);
-    SuiteActor a{&pol, f.params.data(), std::vector<float>(nn::mlp_packed_size(pol.net)), {}, 0};
-    nn::mlp_pack(a.packed.data(), f.params.data(), pol.net);
-    envs::EnvSuiteReport rep;
-    try {
-        rep = env.suite->run(which, envs::EnvActor{&a, &SuiteActor::act}, policy_env_options(f));
-    } catch (const std::invalid_argument& e) {
-        throw UsageError(std::string("eval --paths: ") + e.what());
-    }
+    const envs::EnvSuiteReport rep = suite_run(f, which, "eval --paths");
     if (!trace.empty()) {
         if (rep.traces.empty())
             throw UsageError("eval --trace: env '" + f.env + "'s suite records no traces");
@@ -155,11 +67,15 @@ int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json, con
         std::printf("\n");
     }
     std::printf("%s paths %s:", f.env.c_str(), which.c_str());
-    for (const auto& [k, v] : rep.summary) std::printf(" %s %.4g", k.c_str(), v);
+    for (const auto& [k, v] : rep.summary)
+        if (std::isnan(v))
+            std::printf(" %s n/a", k.c_str());
+        else
+            std::printf(" %s %.4g", k.c_str(), v);
     std::printf("\n");
     if (!json) return 0;
-    nlohmann::json j = {{"env", f.env}, {"paths", which}};
-    for (const auto& [k, v] : rep.summary) j[k] = v;
+    nlohmann::json j = {{"env", f.env}};
+    j.update(suite_summary_json(rep, which));
     nlohmann::json items = nlohmann::json::array();
     for (std::size_t i = 0; i < rep.rows.size(); i++) {
         nlohmann::json row = {{"path", rep.item_names[i]}};

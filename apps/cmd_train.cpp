@@ -16,6 +16,7 @@
 #include "apps/commands.h"
 #include "apps/curves.h"
 #include "apps/env_adapter.h"
+#include "apps/policy_eval.h"
 #include "apps/run_wiring.h"
 #include "apps/train_config.h"
 #include "rl/trainer.h"
@@ -263,6 +264,15 @@ void print_result(const RunConfig& cfg, const std::string& dir, const rl::TrainM
         if (success) std::printf(", %s %.4f", success, m.eval.success_rate);
         std::printf("\n");
     }
+    if (summary.contains("suite")) {
+        std::printf("held-out suite (%s):", summary["suite"]["paths"].get<std::string>().c_str());
+        for (const auto& [k, v] : summary["suite"].items())
+            if (v.is_number())
+                std::printf(" %s %.4g", k.c_str(), v.get<double>());
+            else if (v.is_null())
+                std::printf(" %s n/a", k.c_str());
+        std::printf("\n");
+    }
     std::printf("run directory: %s (config.json, metrics.csv, curve.svg, checkpoints/, summary.json)\n",
                 dir.c_str());
 }
@@ -437,6 +447,14 @@ int cmd_train(int argc, char** argv, int first) {
     }
     nlohmann::json summary = run::summary_json(run_info(cfg), m);
     summary["warnings"] = s.warnings;
+    // a finished run's policy on the env's held-out suite (drive: the test paths), which its own
+    // evaluation episodes never reach
+    const envs::EnvInfo& info = env_info(cfg.env);
+    if (trainer->finished() && info.suite && info.suite->train_which) {
+        const std::string which = info.suite->train_which;
+        summary["suite"] = suite_summary_json(
+            suite_run(policy_of_trainer(cfg, *trainer), which, "train: the held-out suite"), which);
+    }
     // the final training state, timers aside: a resumed run and an uninterrupted one agree on it
     char hash[24];
     std::snprintf(hash, sizeof hash, "%016" PRIx64, trainer->state_hash());

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iterator>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -677,6 +678,9 @@ void trace_course(EnvSuiteTrace& t, const DriveState& s) {
 
 }  // namespace
 
+// a summary value with nothing to measure (no path finished, no hairpin reached): NaN, JSON null
+constexpr double kUndefined = std::numeric_limits<double>::quiet_NaN();
+
 EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor,
                                std::span<const double> options) {
     const std::vector<std::uint64_t> seeds = suite_seeds(which);
@@ -753,7 +757,7 @@ EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor,
         straights_hb += t.straight_hb;
         if (track) {
             rep.summary.push_back({"test_track_finished", fin ? 1.0 : 0.0});
-            rep.summary.push_back({"test_track_time_s", fin ? secs : 0.0});
+            rep.summary.push_back({"test_track_time_s", fin ? secs : kUndefined});
             continue;
         }
         generated++;
@@ -763,12 +767,14 @@ EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor,
         }
     }
     if (generated > 0) {
-        rep.summary.insert(rep.summary.begin(), {"mean_completion_time_s", done > 0 ? time_sum / done : 0.0});
+        rep.summary.insert(rep.summary.begin(),
+                           {"mean_completion_time_s", done > 0 ? time_sum / done : kUndefined});
         rep.summary.insert(rep.summary.begin(), {"completion_rate", double(done) / generated});
     }
-    rep.summary.push_back({"hairpin_hand_brake_rate", hairpins > 0 ? double(hairpins_hb) / hairpins : -1.0});
     rep.summary.push_back(
-        {"straight_hand_brake_rate", straights > 0 ? double(straights_hb) / straights : -1.0});
+        {"hairpin_hand_brake_rate", hairpins > 0 ? double(hairpins_hb) / hairpins : kUndefined});
+    rep.summary.push_back(
+        {"straight_hand_brake_rate", straights > 0 ? double(straights_hb) / straights : kUndefined});
     rep.summary.push_back({"hairpins", double(hairpins)});
     return rep;
 }
@@ -798,8 +804,8 @@ constexpr EnvOption kDriveOptions[] = {
      1, 1}};
 
 constexpr EnvSuite kDriveSuite = {
-    "test (the 20 held-out paths and the test track), track, or A-B (generated paths A..B)",
-    &drive_run_suite};
+    "test (the 20 held-out paths and the test track), track, or A-B (generated paths A..B)", &drive_run_suite,
+    "test"};
 
 }  // namespace
 

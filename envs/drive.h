@@ -219,8 +219,9 @@ const char* drive_outcome_name(DriveOutcome o);
 // step from 25 m before the hairpin to its end), straight_steps and straight_hb_steps (steps on
 // a straight: |κ| < 1/500 from 10 m behind to 50 m ahead). Summary: completion_rate and
 // mean_completion_time_s over the generated paths, test_track_finished and test_track_time_s when
-// the track is in, hairpin_hand_brake_rate and straight_hand_brake_rate over all paths (−1 when no
-// hairpin or straight was reached). Throws std::invalid_argument naming a bad selector.
+// the track is in, hairpin_hand_brake_rate and straight_hand_brake_rate over all paths, and hairpins
+// (reached); a value with nothing to measure (no path finished, the track not finished, no hairpin
+// or straight reached) is NaN, null in JSON. Throws std::invalid_argument naming a bad selector.
 EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor,
                                std::span<const double> options = {});
 

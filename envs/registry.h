@@ -81,6 +81,9 @@ struct EnvSuite {
     // one episode per item of `which`, each under the suite's own protocol, with the env's option
     // values (EnvInfo::options order); throws std::invalid_argument naming a selector it does not know
     EnvSuiteReport (*run)(std::string_view which, const EnvActor& actor, std::span<const double> options);
+    // the selector `hsac train` runs on a finished run's final policy (summary.json's "suite", the
+    // sweep's held-out table), or null for none
+    const char* train_which;
 };
 
 // a setting of an env that a run's configuration changes (`--set env.NAME=VALUE`): a number in

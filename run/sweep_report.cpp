@@ -57,6 +57,59 @@ void table_seeds(std::ostringstream& os, const SweepSpec& spec, const std::vecto
     }
 }
 
+// the numeric keys of the finished seeds' held-out suite summaries ("suite" in summary.json), in the
+// first such seed's order, and the selector they ran
+std::vector<std::string> suite_keys(const std::vector<SweepSeed>& seeds, std::string& which) {
+    std::vector<std::string> keys;
+    for (const auto& s : seeds) {
+        if (s.status != SeedStatus::Done || !s.summary.contains("suite") || !s.summary["suite"].is_object())
+            continue;
+        which = s.summary["suite"].value("paths", std::string());
+        for (const auto& [k, v] : s.summary["suite"].items())
+            if (v.is_number()) keys.push_back(k);
+        break;
+    }
+    return keys;
+}
+
+double suite_value(const SweepSeed& s, const std::string& key) {
+    if (!s.summary.contains("suite") || !s.summary["suite"].is_object()) return std::nan("");
+    const Json& v = s.summary["suite"].value(key, Json());
+    return v.is_number() ? v.get<double>() : std::nan("");
+}
+
+std::vector<double> suite_values(const std::vector<SweepSeed>& seeds, const std::string& key) {
+    std::vector<double> v;
+    for (const auto& s : seeds)
+        if (s.status == SeedStatus::Done && std::isfinite(suite_value(s, key)))
+            v.push_back(suite_value(s, key));
+    return v;
+}
+
+void table_suite(std::ostringstream& os, const std::vector<SweepSeed>& seeds) {
+    std::string which;
+    const std::vector<std::string> keys = suite_keys(seeds, which);
+    if (keys.empty()) return;
+    os << "\n## Held-out suite (`" << which
+       << "`, each seed's final policy; `hsac eval --paths`)\n\n| seed |";
+    for (const auto& k : keys) os << " " << k << " |";
+    os << "\n|---|";
+    for (std::size_t i = 0; i < keys.size(); i++) os << "---|";
+    os << "\n";
+    for (const auto& s : seeds) {
+        if (s.status != SeedStatus::Done) continue;
+        os << "| " << s.seed << " |";
+        for (const auto& k : keys) os << " " << fmt_fixed(suite_value(s, k)) << " |";
+        os << "\n";
+    }
+    os << "| mean ± 95% CI |";
+    for (const auto& k : keys) {
+        const SampleStats st = sample_stats(suite_values(seeds, k));
+        os << " " << fmt_fixed(st.mean) << " ± " << fmt_fixed(st.ci95) << " |";
+    }
+    os << "\n";
+}
+
 }  // namespace
 
 std::string fmt_fixed(double v, int digits) {
@@ -109,7 +162,7 @@ Json sweep_json(const SweepSpec& spec, const std::vector<SweepSeed>& seeds, doub
         if (s.status != SeedStatus::Done) continue;
         Json r = {{"seed", s.seed}, {"metric", s.summary[spec.metric]}};
         for (const char* k : {"eval_return_mean", "eval_goal_rate", "eval_episodes", "env_steps", "episodes",
-                              "updates", "wall_s"})
+                              "updates", "wall_s", "suite"})
             if (s.summary.contains(k)) r[k] = s.summary[k];
         rows.push_back(r);
     }
@@ -121,14 +174,17 @@ Json sweep_json(const SweepSpec& spec, const std::vector<SweepSeed>& seeds, doub
     cfg_json["jobs"] = spec.jobs;
     cfg_json["threads_per_job"] = spec.threads;
     const SampleStats ms = sample_stats(sweep_values(seeds, spec.metric)), ws = sample_stats(walls);
-    return {{"config", cfg_json},
-            {"metric", spec.metric},
-            {"seeds", rows},
-            {"failed", failed},
-            {"stats", {{spec.metric, stats_json(ms)}, {"wall_s", stats_json(ws)}}},
-            {"seed_wall_s_sum", wall_sum},
-            {"sweep_wall_s", wall_s},
-            {"paper", paper_rows}};
+    Json stats = {{spec.metric, stats_json(ms)}, {"wall_s", stats_json(ws)}};
+    std::string which;
+    const std::vector<std::string> keys = suite_keys(seeds, which);
+    if (!keys.empty()) {
+        Json suite = {{"paths", which}};
+        for (const auto& k : keys) suite[k] = stats_json(sample_stats(suite_values(seeds, k)));
+        stats["suite"] = suite;
+    }
+    return {{"config", cfg_json},     {"metric", spec.metric}, {"seeds", rows},
+            {"failed", failed},       {"stats", stats},        {"seed_wall_s_sum", wall_sum},
+            {"sweep_wall_s", wall_s}, {"paper", paper_rows}};
 }
 
 std::string sweep_budget_text(const rl::TrainerConfig& t) {
@@ -148,6 +204,7 @@ std::string sweep_table_md(const SweepSpec& spec, const std::vector<SweepSeed>& 
     std::ostringstream os;
     table_head(os, spec, seeds, ms);
     table_seeds(os, spec, seeds);
+    table_suite(os, seeds);
     const std::string failed = failed_list(seeds);
     if (!failed.empty()) os << "\nFailed seeds (see `seed-S/train.log`): " << failed << ".\n";
     os << "\nWall time per seed: mean " << fmt_fixed(ws.mean, 1) << " s, median " << fmt_fixed(ws.median, 1)

@@ -154,6 +154,10 @@ set_tests_properties(apps/run_dirs PROPERTIES TIMEOUT 600 LABELS e2e)
 add_test(NAME apps/registry_env COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/registry_env.sh $<TARGET_FILE:hsac>)
 add_test(NAME apps/policy_export COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/policy_export.sh $<TARGET_FILE:hsac>)
 set_tests_properties(apps/registry_env apps/policy_export PROPERTIES LABELS e2e)
+# a finished run's held-out suite (drive's test paths) in summary.json, as hsac eval --paths gives it,
+# and in the sweep's table
+add_test(NAME apps/drive_suite COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/drive_suite.sh $<TARGET_FILE:hsac>)
+set_tests_properties(apps/drive_suite PROPERTIES LABELS e2e)
 # 20 SIGKILLs at random moments, resumed each time: the run directory equals an uninterrupted run's.
 # A process timing test: too slow under the sanitizers (the asan preset skips the nosan label)
 add_test(NAME apps/kill_anywhere COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/kill_anywhere.sh $<TARGET_FILE:hsac> 20 1)

@@ -288,6 +288,10 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
     CHECK(t.rows[0][3] == double(int(DriveOutcome::OffRoad)));
     CHECK(t.rows[0][8] > 50);  // steps on the 200 m straight
     CHECK(summary_of(t, "test_track_finished") == 0);
+    // the first hairpin reached without the hand brake; nothing to measure is NaN, not a number that
+    // could be averaged: the track's time when it is not finished
+    CHECK(summary_of(t, "hairpin_hand_brake_rate") == 0);
+    CHECK(std::isnan(summary_of(t, "test_track_time_s")));
     CHECK(summary_of(t, "straight_hand_brake_rate") == 0);
     // the hand brake held all along: every straight step is a hand-brake step, and the car crawls
     const EnvSuiteReport b = drive_run_suite("0-2", EnvActor{&braked, &ConstantActor::act});
@@ -295,6 +299,7 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
     CHECK(b.item_names[2] == "2");
     CHECK(summary_of(b, "straight_hand_brake_rate") == 1);
     CHECK(summary_of(b, "completion_rate") == 0);
+    CHECK(std::isnan(summary_of(b, "mean_completion_time_s")));
     for (const auto& row : b.rows) CHECK(row[5] == row[4]);  // hb_steps == steps
     // the traces: the start and one point per step, flagged where the hand brake was on, on a
     // course that is the path's centre line from its start to its end

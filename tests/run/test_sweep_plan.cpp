@@ -267,3 +267,42 @@ TEST_CASE("sweep report: the table, the JSON and the curves of finished seeds", 
     CHECK(ha::sweep_curves(spec, seeds).size() == 2);
     CHECK(ha::fmt_fixed(std::nan("")) == "–");
 }
+
+TEST_CASE("sweep report: the seeds' held-out suite summaries make their own table and statistics",
+          "[run][sweep]") {
+    const hsac::tests::TempDir tmp;
+    const ha::SweepSpec spec = spec_in(tmp.path());
+    std::vector<ha::SweepSeed> seeds(4);
+    for (int k = 0; k < 4; k++) {
+        seeds[std::size_t(k)].seed = std::uint64_t(k);
+        seeds[std::size_t(k)].status = ha::SeedStatus::Done;
+        seeds[std::size_t(k)].summary = complete_summary(0.5);
+    }
+    seeds[0].summary["suite"] = {
+        {"paths", "test"}, {"completion_rate", 0.9}, {"mean_completion_time_s", 70.0}};
+    seeds[1].summary["suite"] = {
+        {"paths", "test"}, {"completion_rate", 1.0}, {"mean_completion_time_s", 72.0}};
+    // a seed trained before the suite existed, and one whose suite lacks a key: left out of that key
+    seeds[3].summary["suite"] = {{"paths", "test"}, {"completion_rate", 0.8}};
+    const Json j = ha::sweep_json(spec, seeds, 1.0);
+    const Json& st = j["stats"]["suite"];
+    CHECK(st["paths"] == "test");
+    CHECK(st["completion_rate"]["n"] == 3);
+    CHECK(st["completion_rate"]["mean"].get<double>() == Approx(0.9));
+    CHECK(st["mean_completion_time_s"]["n"] == 2);
+    CHECK(st["mean_completion_time_s"]["mean"].get<double>() == Approx(71.0));
+    CHECK(j["seeds"][0]["suite"]["completion_rate"] == 0.9);
+    CHECK_FALSE(j["seeds"][2].contains("suite"));
+    const std::string md = ha::sweep_table_md(spec, seeds, 1.0);
+    CHECK_THAT(md, Catch::Contains("## Held-out suite (`test`"));
+    CHECK_THAT(md, Catch::Contains("| seed | completion_rate | mean_completion_time_s |"));
+    CHECK_THAT(md, Catch::Contains("| 0 | 0.9000 | 70.0000 |"));
+    CHECK_THAT(md, Catch::Contains("| 2 | – | – |"));
+    CHECK_THAT(md, Catch::Contains("| 3 | 0.8000 | – |"));
+    // mean 0.9 over three seeds, t_{0.975,2} 4.303 x std 0.1 / sqrt 3
+    CHECK_THAT(md, Catch::Contains("| mean ± 95% CI | 0.9000 ± 0.2484 | 71.0000 ± 12.7062 |"));
+    // none of the seeds ran a suite: no section, no statistics
+    for (auto& s : seeds) s.summary.erase("suite");
+    CHECK_THAT(ha::sweep_table_md(spec, seeds, 1.0), !Catch::Contains("Held-out suite"));
+    CHECK_FALSE(ha::sweep_json(spec, seeds, 1.0)["stats"].contains("suite"));
+}

@@ -1,0 +1,119 @@
+#include "apps/policy_eval.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "apps/cli.h"
+#include "apps/env_adapter.h"
+#include "apps/run_wiring.h"
+#include "nn/mlp.h"
+#include "nn/policy.h"
+#include "rl/evaluate.h"
+
+namespace hsac::apps {
+
+namespace {
+
+// the policy of a file as an env suite's actor: deterministic actions (argmax, mean), pre-packed
+// weights, so each row acts as it would alone
+struct SuiteActor {
+    const nn::Policy* pol;
+    const float* params;
+    std::vector<float> packed;
+    nn::PolicyCache<float> cache;
+    int rows = 0;
+
+    static void act(void* ctx, int n, const float* obs, std::int32_t* ad, float* ac) {
+        auto& a = *static_cast<SuiteActor*>(ctx);
+        if (n > a.rows) {
+            a.cache = nn::policy_cache_create<float>(*a.pol, n);
+            a.rows = n;
+        }
+        nn::policy_act(ad, nullptr, a.cache, obs, nullptr, nullptr, a.params, *a.pol, n, a.packed.data());
+        const int C = a.pol->lay.C;
+        if (C > 0) std::copy(a.cache.b, a.cache.b + std::size_t(n) * std::size_t(C), ac);
+        if (a.pol->lay.D == 0) std::fill(ad, ad + n, 0);
+    }
+};
+
+}  // namespace
+
+nn::PolicyFile policy_of_trainer(const RunConfig& cfg, rl::Trainer& trainer) {
+    rl::Learner& learner = trainer.learner();
+    nn::PolicyFile f;
+    f.env = cfg.env;
+    f.eval.envs = cfg.trainer.eval_envs;
+    f.eval.episodes = cfg.trainer.final_eval_episodes;
+    f.eval.seed = rl::evaluation_seed(cfg.seed, trainer.env_steps());
+    f.spec = learner.policy().spec;
+    f.params.assign(learner.actor_params(), learner.actor_params() + learner.actor_size());
+    const nlohmann::json j = config_to_json(cfg);
+    if (j.contains("env_options")) f.env_options = j["env_options"].dump();
+    return f;
+}
+
+nn::PolicyFile policy_of_checkpoint(const std::string& path, std::int64_t& env_steps) {
+    std::string state;
+    const RunConfig cfg = checkpoint_load(path, state);
+    auto trainer = trainer_create(cfg);
+    try {
+        trainer->load_state(state);
+    } catch (const std::exception& e) {
+        throw UsageError("checkpoint '" + path + "': " + e.what());
+    }
+    env_steps = trainer->env_steps();
+    return policy_of_trainer(cfg, *trainer);
+}
+
+const envs::EnvInfo& policy_env(const nn::PolicyFile& f) {
+    const envs::EnvInfo& env = env_info(f.env);
+    const nn::ActionSpace want = env_action_space(env, 0);
+    bool same = f.spec.obs == env.spec->obs_dim && f.spec.space.discrete == want.discrete &&
+                f.spec.space.continuous.size() == want.continuous.size();
+    for (std::size_t j = 0; same && j < want.continuous.size(); j++) {
+        const nn::ContinuousComponent &a = f.spec.space.continuous[j], &b = want.continuous[j];
+        same = a.dims == b.dims && a.mode == b.mode && a.discrete == b.discrete && a.action == b.action;
+    }
+    if (!same)
+        throw UsageError("policy file: its observation or action space is not that of env '" + f.env + "' (" +
+                         nn::action_space_describe(f.spec.space) + ")");
+    return env;
+}
+
+std::vector<double> policy_env_options(const nn::PolicyFile& f) {
+    RunConfig c;
+    c.env = f.env;
+    c.env_options = env_option_defaults(f.env);
+    if (f.env_options.empty()) return c.env_options;
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(f.env_options);
+    } catch (const std::exception& e) {
+        throw UsageError(std::string("policy file: field 'env_options' is not JSON: ") + e.what());
+    }
+    config_apply_json(c, nlohmann::json{{"env_options", j}}, "policy file");
+    return c.env_options;
+}
+
+envs::EnvSuiteReport suite_run(const nn::PolicyFile& f, const std::string& which, const std::string& what) {
+    const envs::EnvInfo& env = policy_env(f);
+    if (!env.suite) throw UsageError(what + ": env '" + f.env + "' has no held-out evaluation suite");
+    nn::ParamLayout layout;
+    const nn::Policy pol = nn::policy_layout(layout, f.spec);
+    SuiteActor a{&pol, f.params.data(), std::vector<float>(nn::mlp_packed_size(pol.net)), {}, 0};
+    nn::mlp_pack(a.packed.data(), f.params.data(), pol.net);
+    try {
+        return env.suite->run(which, envs::EnvActor{&a, &SuiteActor::act}, policy_env_options(f));
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(what + ": " + e.what());
+    }
+}
+
+nlohmann::json suite_summary_json(const envs::EnvSuiteReport& rep, const std::string& which) {
+    nlohmann::json j = {{"paths", which}};
+    for (const auto& [k, v] : rep.summary) j[k] = std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+    return j;
+}
+
+}  // namespace hsac::apps
