@@ -790,13 +790,18 @@ HSAC_ENV_BATCH_INSTANTIATE(DriveTask, StreamRng)
 
 namespace {
 
-// a first setting sized for the 15 minutes a seed (about 500k updates of 2x128 networks at
-// batch 128 on one core); not yet measured against the completion targets (docs/RESULTS.md)
+// sized for the 15 minutes a seed on the 2 cores (1.5M updates of 2x128 networks at batch 128,
+// about 1,650 a second with threads=2); chosen on generated paths 100-139, not the test paths: 3-step
+// returns and the learning rates falling to a tenth over the last 1M updates took seed 0 from 20 % of
+// them to 78 % (docs/RESULTS.md, "Driving with a hand brake")
 constexpr EnvPreset kDrivePresets[] = {
-    {"default", "2x128 networks, 8 envs, 500,000 env steps, gamma 0.99 (20 Hz: a 5 s horizon)",
+    {"default",
+     "2x128 networks, 8 envs, 1,500,000 env steps, gamma 0.99 (20 Hz: a 5 s horizon), 3-step returns, "
+     "the learning rates falling to a tenth between updates 500,000 and 1,500,000",
      "gamma=0.99 buffer=500000 batch=128 actor_hidden=128,128 critic_hidden=128,128 lr_actor=0.0003 "
-     "lr_critic=0.0003 lr_alpha=0.0003 tau=0.005 num_envs=8 total_env_steps=500000 warmup_steps=5000 "
-     "learning_starts=5000 eval_every=25000 eval_episodes=16 final_eval_episodes=64"},
+     "lr_critic=0.0003 lr_alpha=0.0003 tau=0.005 num_envs=8 total_env_steps=1500000 warmup_steps=5000 "
+     "learning_starts=5000 eval_every=25000 eval_episodes=16 final_eval_episodes=64 nstep=3 "
+     "lr_decay_start=500000 lr_decay_updates=1000000 lr_final=0.1"},
 };
 
 constexpr EnvOption kDriveOptions[] = {
