@@ -452,8 +452,15 @@ int cmd_train(int argc, char** argv, int first) {
     const envs::EnvInfo& info = env_info(cfg.env);
     if (trainer->finished() && info.suite && info.suite->train_which) {
         const std::string which = info.suite->train_which;
-        summary["suite"] = suite_summary_json(
-            suite_run(policy_of_trainer(cfg, *trainer), which, "train: the held-out suite"), which);
+        try {
+            summary["suite"] = suite_summary_json(
+                suite_run(policy_of_trainer(cfg, *trainer), which, "the held-out suite"), which);
+        } catch (const std::exception& e) {
+            // the run itself is whole: its summary is written, with the reason the suite is missing
+            s.warnings.push_back(std::string("no held-out suite: ") + e.what());
+            summary["warnings"] = s.warnings;
+            std::fprintf(stderr, "hsac train: warning: %s\n", s.warnings.back().c_str());
+        }
     }
     // the final training state, timers aside: a resumed run and an uninterrupted one agree on it
     char hash[24];

@@ -112,7 +112,8 @@ envs::EnvSuiteReport suite_run(const nn::PolicyFile& f, const std::string& which
 
 nlohmann::json suite_summary_json(const envs::EnvSuiteReport& rep, const std::string& which) {
     nlohmann::json j = {{"paths", which}};
-    for (const auto& [k, v] : rep.summary) j[k] = std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+    for (const auto& [k, v] : rep.summary)
+        j[k] = std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
     return j;
 }
 

@@ -10,6 +10,7 @@
 #include "envs/registry.h"
 #include "nn/policy_file.h"
 #include "rl/trainer.h"
+
 #include <nlohmann/json.hpp>
 
 namespace hsac::apps {

@@ -1,5 +1,6 @@
 #include "run/sweep_report.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -57,17 +58,18 @@ void table_seeds(std::ostringstream& os, const SweepSpec& spec, const std::vecto
     }
 }
 
-// the numeric keys of the finished seeds' held-out suite summaries ("suite" in summary.json), in the
-// first such seed's order, and the selector they ran
+// the keys of the finished seeds' held-out suite summaries ("suite" in summary.json) that hold a
+// number or null (nothing to measure), over every seed in first-seen order (a summary object's own
+// order is alphabetical), and the selector they ran
 std::vector<std::string> suite_keys(const std::vector<SweepSeed>& seeds, std::string& which) {
     std::vector<std::string> keys;
     for (const auto& s : seeds) {
         if (s.status != SeedStatus::Done || !s.summary.contains("suite") || !s.summary["suite"].is_object())
             continue;
-        which = s.summary["suite"].value("paths", std::string());
+        if (which.empty()) which = s.summary["suite"].value("paths", std::string());
         for (const auto& [k, v] : s.summary["suite"].items())
-            if (v.is_number()) keys.push_back(k);
-        break;
+            if ((v.is_number() || v.is_null()) && std::find(keys.begin(), keys.end(), k) == keys.end())
+                keys.push_back(k);
     }
     return keys;
 }

@@ -39,5 +39,6 @@ PY
     fail "sweep exited $?: $(tail -3 "$dir/sweep.out")"
 grep -q '^## Held-out suite (`test`' "$dir/sw/table.md" || fail "the sweep table has no held-out section"
 grep -q '^| mean ± 95% CI | ' "$dir/sw/table.md" || fail "the sweep table's held-out section has no mean row"
-grep -q '"completion_rate"' "$dir/sw/sweep.json" || fail "sweep.json has no suite statistics"
+python3 -c 'import json, sys; assert json.load(open(sys.argv[1]))["stats"]["suite"]["completion_rate"]["n"] == 2' \
+    "$dir/sw/sweep.json" || fail "sweep.json has no suite statistics over the two seeds"
 echo "drive suite: $(cat "$dir/suite.txt")"

@@ -284,6 +284,9 @@ TEST_CASE("sweep report: the seeds' held-out suite summaries make their own tabl
         {"paths", "test"}, {"completion_rate", 1.0}, {"mean_completion_time_s", 72.0}};
     // a seed trained before the suite existed, and one whose suite lacks a key: left out of that key
     seeds[3].summary["suite"] = {{"paths", "test"}, {"completion_rate", 0.8}};
+    // a value with nothing to measure (null) in the first seed is a column all the same
+    seeds[0].summary["suite"]["test_track_time_s"] = nullptr;
+    seeds[1].summary["suite"]["test_track_time_s"] = 80.0;
     const Json j = ha::sweep_json(spec, seeds, 1.0);
     const Json& st = j["stats"]["suite"];
     CHECK(st["paths"] == "test");
@@ -291,16 +294,20 @@ TEST_CASE("sweep report: the seeds' held-out suite summaries make their own tabl
     CHECK(st["completion_rate"]["mean"].get<double>() == Approx(0.9));
     CHECK(st["mean_completion_time_s"]["n"] == 2);
     CHECK(st["mean_completion_time_s"]["mean"].get<double>() == Approx(71.0));
+    CHECK(st["test_track_time_s"]["n"] == 1);
+    CHECK(st["test_track_time_s"]["mean"] == 80.0);
     CHECK(j["seeds"][0]["suite"]["completion_rate"] == 0.9);
     CHECK_FALSE(j["seeds"][2].contains("suite"));
     const std::string md = ha::sweep_table_md(spec, seeds, 1.0);
     CHECK_THAT(md, Catch::Contains("## Held-out suite (`test`"));
-    CHECK_THAT(md, Catch::Contains("| seed | completion_rate | mean_completion_time_s |"));
-    CHECK_THAT(md, Catch::Contains("| 0 | 0.9000 | 70.0000 |"));
-    CHECK_THAT(md, Catch::Contains("| 2 | – | – |"));
-    CHECK_THAT(md, Catch::Contains("| 3 | 0.8000 | – |"));
+    CHECK_THAT(md,
+               Catch::Contains("| seed | completion_rate | mean_completion_time_s | test_track_time_s |"));
+    CHECK_THAT(md, Catch::Contains("| 0 | 0.9000 | 70.0000 | – |"));
+    CHECK_THAT(md, Catch::Contains("| 1 | 1.0000 | 72.0000 | 80.0000 |"));
+    CHECK_THAT(md, Catch::Contains("| 2 | – | – | – |"));
+    CHECK_THAT(md, Catch::Contains("| 3 | 0.8000 | – | – |"));
     // mean 0.9 over three seeds, t_{0.975,2} 4.303 x std 0.1 / sqrt 3
-    CHECK_THAT(md, Catch::Contains("| mean ± 95% CI | 0.9000 ± 0.2484 | 71.0000 ± 12.7062 |"));
+    CHECK_THAT(md, Catch::Contains("| mean ± 95% CI | 0.9000 ± 0.2484 | 71.0000 ± 12.7062 | 80.0000 ± – |"));
     // none of the seeds ran a suite: no section, no statistics
     for (auto& s : seeds) s.summary.erase("suite");
     CHECK_THAT(ha::sweep_table_md(spec, seeds, 1.0), !Catch::Contains("Held-out suite"));
