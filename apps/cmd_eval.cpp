@@ -4,7 +4,6 @@
 // --checkpoint`; by default with the run's final-evaluation protocol (episodes, envs, seed), which reproduces
 // the run's summary.json. Deterministic unless --mode stochastic.
 #include <cinttypes>
-#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <string>
@@ -66,13 +65,7 @@ int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json, con
         for (double v : rep.rows[i]) std::printf(" %12.4g", v);
         std::printf("\n");
     }
-    std::printf("%s paths %s:", f.env.c_str(), which.c_str());
-    for (const auto& [k, v] : rep.summary)
-        if (std::isnan(v))
-            std::printf(" %s n/a", k.c_str());
-        else
-            std::printf(" %s %.4g", k.c_str(), v);
-    std::printf("\n");
+    std::printf("%s paths %s:%s\n", f.env.c_str(), which.c_str(), suite_summary_text(rep).c_str());
     if (!json) return 0;
     nlohmann::json j = {{"env", f.env}};
     j.update(suite_summary_json(rep, which));

@@ -251,7 +251,7 @@ std::vector<std::string> budget_warnings(const RunConfig& cfg, std::int64_t done
 }
 
 void print_result(const RunConfig& cfg, const std::string& dir, const rl::TrainMetrics& m,
-                  const nlohmann::json& summary) {
+                  const nlohmann::json& summary, const std::string& suite_line) {
     const char* success = env_info(cfg.env).success_label;
     std::printf("%s: %" PRId64 " env steps, %" PRId64 " updates, %" PRId64
                 " episodes in %.1f s (%.0f steps/s, %.0f updates/s)\n",
@@ -264,15 +264,7 @@ void print_result(const RunConfig& cfg, const std::string& dir, const rl::TrainM
         if (success) std::printf(", %s %.4f", success, m.eval.success_rate);
         std::printf("\n");
     }
-    if (summary.contains("suite")) {
-        std::printf("held-out suite (%s):", summary["suite"]["paths"].get<std::string>().c_str());
-        for (const auto& [k, v] : summary["suite"].items())
-            if (v.is_number())
-                std::printf(" %s %.4g", k.c_str(), v.get<double>());
-            else if (v.is_null())
-                std::printf(" %s n/a", k.c_str());
-        std::printf("\n");
-    }
+    if (!suite_line.empty()) std::printf("%s\n", suite_line.c_str());
     std::printf("run directory: %s (config.json, metrics.csv, curve.svg, checkpoints/, summary.json)\n",
                 dir.c_str());
 }
@@ -446,28 +438,30 @@ int cmd_train(int argc, char** argv, int first) {
         std::fprintf(stderr, "hsac train: warning: %s\n", s.warnings.back().c_str());
     }
     nlohmann::json summary = run::summary_json(run_info(cfg), m);
-    summary["warnings"] = s.warnings;
     // a finished run's policy on the env's held-out suite (drive: the test paths), which its own
     // evaluation episodes never reach
+    std::string suite_line;
     const envs::EnvInfo& info = env_info(cfg.env);
     if (trainer->finished() && info.suite && info.suite->train_which) {
         const std::string which = info.suite->train_which;
         try {
-            summary["suite"] = suite_summary_json(
-                suite_run(policy_of_trainer(cfg, *trainer), which, "the held-out suite"), which);
+            const envs::EnvSuiteReport rep =
+                suite_run(policy_of_trainer(cfg, *trainer), which, "the held-out suite");
+            summary["suite"] = suite_summary_json(rep, which);
+            suite_line = "held-out suite (" + which + "):" + suite_summary_text(rep);
         } catch (const std::exception& e) {
             // the run itself is whole: its summary is written, with the reason the suite is missing
             s.warnings.push_back(std::string("no held-out suite: ") + e.what());
-            summary["warnings"] = s.warnings;
             std::fprintf(stderr, "hsac train: warning: %s\n", s.warnings.back().c_str());
         }
     }
+    summary["warnings"] = s.warnings;
     // the final training state, timers aside: a resumed run and an uninterrupted one agree on it
     char hash[24];
     std::snprintf(hash, sizeof hash, "%016" PRIx64, trainer->state_hash());
     summary["state_hash"] = hash;
     run::atomic_write(s.dir + "/summary.json", summary.dump(2) + "\n");
-    print_result(cfg, s.dir, m, summary);
+    print_result(cfg, s.dir, m, summary, suite_line);
     if (args.flag("json")) std::printf("%s\n", summary.dump().c_str());
     return 0;
 }

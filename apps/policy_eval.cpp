@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "apps/cli.h"
@@ -115,6 +116,19 @@ nlohmann::json suite_summary_json(const envs::EnvSuiteReport& rep, const std::st
     for (const auto& [k, v] : rep.summary)
         j[k] = std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
     return j;
+}
+
+std::string suite_summary_text(const envs::EnvSuiteReport& rep) {
+    std::string text;
+    char b[64];
+    for (const auto& [k, v] : rep.summary) {
+        if (std::isnan(v))
+            std::snprintf(b, sizeof b, "n/a");
+        else
+            std::snprintf(b, sizeof b, "%.4g", v);
+        text += " " + k + " " + b;
+    }
+    return text;
 }
 
 }  // namespace hsac::apps

@@ -36,4 +36,7 @@ envs::EnvSuiteReport suite_run(const nn::PolicyFile& f, const std::string& which
 // nothing to measure (NaN)
 nlohmann::json suite_summary_json(const envs::EnvSuiteReport& rep, const std::string& which);
 
+// the suite's summary as text, in the report's order: " key value" each (%.4g; "n/a" for NaN)
+std::string suite_summary_text(const envs::EnvSuiteReport& rep);
+
 }  // namespace hsac::apps

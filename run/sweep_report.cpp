@@ -82,9 +82,10 @@ double suite_value(const SweepSeed& s, const std::string& key) {
 
 std::vector<double> suite_values(const std::vector<SweepSeed>& seeds, const std::string& key) {
     std::vector<double> v;
-    for (const auto& s : seeds)
-        if (s.status == SeedStatus::Done && std::isfinite(suite_value(s, key)))
-            v.push_back(suite_value(s, key));
+    for (const auto& s : seeds) {
+        const double x = s.status == SeedStatus::Done ? suite_value(s, key) : std::nan("");
+        if (std::isfinite(x)) v.push_back(x);
+    }
     return v;
 }
 
