@@ -470,6 +470,7 @@ DriveStepResult drive_step(DriveState& s, double accel, double steer, int hand_b
         reward += kTerminalPenalty;
     } else if (stalled) {
         o = DriveOutcome::Stalled;
+        reward += s.stall_reward;
     } else if (s.steps >= (s.mode == DriveMode::Evaluate ? kDriveEvalSteps : kDriveTrainSteps)) {
         o = DriveOutcome::TimeLimit;
     }
@@ -522,9 +523,10 @@ bool drive_state_valid(const DriveState& s) {
     return car_ok && hist_ok && s.index >= 0 && s.index < p.n && within(s.s, 0, p.length()) &&
            within(s.e_y, -1e4, 1e4) && within(s.e_psi, -kPi, kPi) && within(s.prev_a, -1, 1) &&
            within(s.prev_steer, -1, 1) && s.prev_hb <= 1 && s.rear_sliding <= 1 && s.no_hand_brake <= 1 &&
-           std::uint8_t(s.mode) <= 1 && std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) &&
-           s.steps >= 0 && s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps &&
-           s.hb_steps >= 0 && s.hb_steps <= s.steps;
+           within(s.stall_reward, -100, 0) && std::uint8_t(s.mode) <= 1 &&
+           std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) && s.steps >= 0 &&
+           s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps && s.hb_steps >= 0 &&
+           s.hb_steps <= s.steps;
 }
 
 // ---- the scripted controller ----
@@ -693,6 +695,7 @@ EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor,
         st[i].mode = DriveMode::Evaluate;
         st[i].eval_seed = seeds[i];
         st[i].no_hand_brake = 0;
+        st[i].stall_reward = 0;
         if (!options.empty()) DriveTask::set_options(st[i], options);
         drive_reset(st[i], unused);
         marks[i] = path_marks(st[i].path);
@@ -806,7 +809,12 @@ constexpr EnvPreset kDrivePresets[] = {
 
 constexpr EnvOption kDriveOptions[] = {
     {"hand_brake", "1: the agent's hand brake acts; 0: it never does (the ablation of specs/drive.md §5)", 0,
-     1, 1}};
+     1, 1},
+    {"stall_penalty",
+     "reward when the stall rule ends an episode (specs/drive.md §4.2: 0, no penalty; -10 prices a stall "
+     "like "
+     "leaving the road)",
+     -100, 0, 0}};
 
 constexpr EnvSuite kDriveSuite = {
     "test (the 20 held-out paths and the test track), track, or A-B (generated paths A..B)", &drive_run_suite,

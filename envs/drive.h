@@ -151,6 +151,7 @@ struct DriveState {
     double s;   // progress (m)
     double e_y, e_psi;
     double prev_a, prev_steer;
+    double stall_reward;  // added when the stall rule ends an episode (option stall_penalty; spec: 0)
     std::uint8_t prev_hb, rear_sliding;
     std::uint8_t no_hand_brake;  // the ablation: the hand brake is never applied
     DriveMode mode;
@@ -252,6 +253,7 @@ struct DriveTask {
         drive_train_pool_build();
         s.mode = DriveMode::Train;
         s.no_hand_brake = 0;
+        s.stall_reward = 0;
     }
 
     template <class Rng>
@@ -259,10 +261,12 @@ struct DriveTask {
         drive_reset(s, rng);
     }
 
-    // kDriveOptions: hand_brake (1: the agent's hand brake acts; 0: never, the ablation)
+    // kDriveOptions: hand_brake (1: the agent's hand brake acts; 0: never, the ablation),
+    // stall_penalty (the reward of an episode's stall, ≤ 0)
     static void set_options(State& s, std::span<const double> v) {
-        if (v.size() != 1) throw std::invalid_argument("drive takes 1 option value");
+        if (v.size() != 2) throw std::invalid_argument("drive takes 2 option values");
         s.no_hand_brake = v[0] == 0 ? 1 : 0;
+        s.stall_reward = v[1];
     }
 
     template <class Rng>

@@ -246,6 +246,21 @@ TEST_CASE("drive: training episodes start on the road and end by the task's rule
     while (res.outcome == DriveOutcome::Running);
     CHECK(res.outcome == DriveOutcome::Stalled);
     CHECK(s->steps == 80);
+    CHECK(res.reward == 0);  // the spec's stall: no penalty
+    // with the stall_penalty option the stall's step carries it, and only that step
+    drive_reset(*s, r);
+    s->stall_reward = -10;
+    double before = 0;
+    do {
+        res = drive_step(*s, 0, 0, 0);
+        if (res.outcome == DriveOutcome::Running) before += std::fabs(res.reward);
+    } while (res.outcome == DriveOutcome::Running);
+    CHECK(res.outcome == DriveOutcome::Stalled);
+    CHECK(before == 0);
+    CHECK(res.reward == -10);
+    s->stall_reward = 1;  // a reward for stalling is out of the option's range: an invalid state
+    CHECK_FALSE(drive_state_valid(*s));
+    s->stall_reward = 0;
     // the ablation's car never applies the hand brake
     drive_start(*s, 0, 20);
     s->no_hand_brake = 1;
@@ -322,12 +337,12 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
         CHECK(b.outcomes[i] == drive_outcome_name(DriveOutcome(int(b.rows[i][3]))));
     }
     // the ablation (env option hand_brake = 0): the same actor never gets its hand brake
-    const double off[] = {0.0};
+    const double off[] = {0.0, 0.0};
     const EnvSuiteReport nb = drive_run_suite("0-2", EnvActor{&braked, &ConstantActor::act}, off);
     for (const auto& row : nb.rows) CHECK(row[5] == 0);
     CHECK(summary_of(nb, "straight_hand_brake_rate") == 0);
     for (const auto& tr : nb.traces) CHECK(std::count(tr.flag.begin(), tr.flag.end(), 1) == 0);
-    const double bad_count[] = {0.0, 1.0};
+    const double bad_count[] = {0.0, 1.0, 0.0};
     CHECK_THROWS_AS(drive_run_suite("0", EnvActor{&braked, &ConstantActor::act}, bad_count),
                     std::invalid_argument);
     // the selectors
@@ -339,19 +354,19 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
         CHECK_THROWS_AS(drive_run_suite(bad, EnvActor{&grip, &ConstantActor::act}), std::invalid_argument);
 }
 
-TEST_CASE("drive: the hand_brake option reaches every env of a batch and survives its checkpoint",
-          "[envs][drive]") {
+TEST_CASE("drive: the options reach every env of a batch and survive its checkpoint", "[envs][drive]") {
     const EnvInfo& info = env_get("drive");
     REQUIRE(env_option_index(info, "hand_brake") == 0);
+    REQUIRE(env_option_index(info, "stall_penalty") == 1);
     CHECK(env_option_index(info, "x") == -1);
-    CHECK(env_option_names(info) == "hand_brake");
+    CHECK(env_option_names(info) == "hand_brake, stall_penalty");
     CHECK(env_option_names(env_get("platform")) == "none");
     const int n = 3;
     auto on = info.create(n, 7), off = info.create(n, 7), grip = info.create(n, 7);
-    const double zero[] = {0.0};
+    const double zero[] = {0.0, 0.0};
     off->set_options(zero);
-    const double two[] = {0.0, 1.0};
-    CHECK_THROWS_AS(off->set_options(two), std::invalid_argument);
+    const double one_value[] = {0.0};
+    CHECK_THROWS_AS(off->set_options(one_value), std::invalid_argument);
     const double one[] = {1.0};
     CHECK_THROWS_AS(env_get("platform").create(1, 0)->set_options(one), std::invalid_argument);
     const int obs = info.spec->obs_dim;
