@@ -10,6 +10,7 @@
 
 #include "apps/bench.h"
 #include "apps/cli.h"
+#include "apps/train_config.h"
 #include "nn/action_space.h"
 #include "nn/mlp_bf16.h"
 #include "perf/baselines/peak.h"
@@ -99,7 +100,12 @@ rl::LearnerConfig update_learner_config(int obs, int K, const std::vector<int>& 
 int bench_update(int argc, char** argv, int first) {
     Args args(
         "bench update",
-        {{"obs", "N", "observation size", "9"},
+        {{"env", "E",
+          "the learner of env E's preset instead (its observation, action space, networks, "
+          "batch, critic and precision; --batch, --threads, --shards and --precision still apply)",
+          ""},
+         {"preset", "P", "with --env: the preset", "default"},
+         {"obs", "N", "observation size", "9"},
          {"discrete", "K", "discrete actions (0: continuous only)", "3"},
          {"params", "LIST", "parameter dims per discrete action, e.g. 1,1,1 (K = 0: one entry)", "1,1,1"},
          {"hidden", "LIST", "hidden widths of actor and critics", "256,256"},
@@ -125,27 +131,46 @@ int bench_update(int argc, char** argv, int first) {
     const int K = static_cast<int>(args.integer("discrete", 3, 0, 64));
     const std::vector<int> params = args.int_list("params", "1,1,1");
     const std::vector<int> hidden = args.int_list("hidden", "256,256");
-    const int B = static_cast<int>(args.integer("batch", 256, 1, 8192));
+    const int B_flag = static_cast<int>(args.integer("batch", 256, 1, 8192));
     const int T = static_cast<int>(args.integer("threads", 1, 1, 256));
     const int flows = static_cast<int>(args.integer("flows", 0, 0, 16));
     const int shards = args.has("shards") ? static_cast<int>(args.integer("shards", T, 1, 64)) : T;
     const int reps = static_cast<int>(args.integer("reps", 5, 1, 1000));
     const double rep_s = args.real("rep-seconds", 0.5, 1e-3, 60.0);
-    if (K == 0 && params.size() != 1)
-        throw UsageError("bench update --params: " + std::to_string(params.size()) +
-                         " entries; with --discrete 0 it takes one (the continuous action's dims)");
-    if (K > 0 && int(params.size()) != K)
-        throw UsageError("bench update --params: " + std::to_string(params.size()) + " entries for " +
-                         std::to_string(K) + " discrete actions");
 
-    rl::LearnerConfig cfg = update_learner_config(obs, K, params, hidden, flows);
+    rl::LearnerConfig cfg;
+    int B = B_flag;
+    std::string what;  // the shape's name in the first line
+    if (args.has("env")) {
+        for (const char* own : {"obs", "discrete", "params", "hidden", "single-pass", "flows"})
+            if (args.has(own))
+                throw UsageError(std::string("bench update --") + own +
+                                 ": not with --env (the preset sets it; --set keys are for hsac train)");
+        RunConfig rc = preset_config(args.str("env", ""), args.str("preset", "default"));
+        config_finalise(rc);
+        cfg = rc.learner;
+        if (!args.has("batch")) B = rc.trainer.batch;
+        what = rc.env + " preset " + rc.preset + ", ";
+    } else {
+        if (args.has("preset")) throw UsageError("bench update --preset: only with --env");
+        if (K == 0 && params.size() != 1)
+            throw UsageError("bench update --params: " + std::to_string(params.size()) +
+                             " entries; with --discrete 0 it takes one (the continuous action's dims)");
+        if (K > 0 && int(params.size()) != K)
+            throw UsageError("bench update --params: " + std::to_string(params.size()) + " entries for " +
+                             std::to_string(K) + " discrete actions");
+        cfg = update_learner_config(obs, K, params, hidden, flows);
+        cfg.multipass = !args.flag("single-pass");
+    }
     cfg.max_batch = B;
-    cfg.multipass = !args.flag("single-pass");
     cfg.update_shards = shards;
-    const std::string precision = args.str("precision", "fp32");
-    if (precision != "fp32" && precision != "bf16")
-        throw UsageError("bench update --precision: '" + precision.substr(0, 40) + "' is not fp32 or bf16");
-    cfg.precision = precision == "bf16" ? rl::Precision::Bf16 : rl::Precision::Fp32;
+    if (args.has("precision") || !args.has("env")) {
+        const std::string precision = args.str("precision", "fp32");
+        if (precision != "fp32" && precision != "bf16")
+            throw UsageError("bench update --precision: '" + precision.substr(0, 40) +
+                             "' is not fp32 or bf16");
+        cfg.precision = precision == "bf16" ? rl::Precision::Bf16 : rl::Precision::Fp32;
+    }
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(T));
     rl::Learner L(cfg);
     if (!L.precision_note().empty()) std::fprintf(stderr, "bench update: %s\n", L.precision_note().c_str());
@@ -154,7 +179,7 @@ int bench_update(int argc, char** argv, int first) {
     std::mt19937 rng(3);
     std::uniform_real_distribution<float> u(-1.0f, 1.0f);
     const std::size_t nb = static_cast<std::size_t>(B);
-    std::vector<float> s(nb * obs), s2(s.size()), ac(nb * C), r(nb);
+    std::vector<float> s(nb * std::size_t(cfg.obs_dim)), s2(s.size()), ac(nb * C), r(nb);
     std::vector<std::int32_t> ad(nb);
     std::vector<std::uint8_t> term(nb);
     for (auto* v : {&s, &s2, &ac, &r})
@@ -172,8 +197,13 @@ int bench_update(int argc, char** argv, int first) {
     const double peak = cores * std::max(peak_before, perf::measure_peak_gflops());
     const double flops = learner_update_flops(L, B);
     const double ups = 1.0 / st.median_s, gflops = flops / st.median_s * 1e-9;
-    std::printf("update: %s, hidden", nn::action_space_describe(cfg.space).c_str());
-    for (int h : hidden) std::printf(" %d", h);
+    std::printf("update: %s%s, hidden", what.c_str(), nn::action_space_describe(cfg.space).c_str());
+    for (int h : cfg.actor_hidden) std::printf(" %d", h);
+    if (cfg.critic_hidden != cfg.actor_hidden) {
+        std::printf(" (critics");
+        for (int h : cfg.critic_hidden) std::printf(" %d", h);
+        std::printf(")");
+    }
     std::printf(", batch %d, %s critic, %d thread%s, %s\n", B,
                 L.critic().spec.multipass ? "multi-pass" : "single-pass", T, T > 1 ? "s" : "",
                 L.bf16() ? "bf16 products" : "fp32");

@@ -136,6 +136,14 @@ cols=$("$hsac" train --help | grep -E '^  --' | awk '{ match($0, /^  --[^ ]+( [A
 "$hsac" train --env pendulum --preset rltools --help-keys | grep -c "defaults of pendulum, preset rltools" > /dev/null ||
     { echo "FAIL: --help-keys does not name its env and preset"; fail=1; }
 expect "with --discrete 0 it takes one" "$hsac" bench update --discrete 0 --params 1,2
+expect "bench update --hidden: not with --env" "$hsac" bench update --env drive --hidden 64
+expect "bench update --preset: only with --env" "$hsac" bench update --preset default
+expect "unknown preset" "$hsac" bench update --env drive --preset fastest
+# an env's preset learner: its observation (59), action space and networks, in the first line
+out=$("$hsac" bench update --env drive --reps 1 --rep-seconds 0.01 --json 2>&1) ||
+    { echo "FAIL: bench update --env drive: $out"; fail=1; }
+grep -q "drive preset default, discrete {2}; continuous {1, 1}, hidden 128 128, batch 128" <<<"$out" ||
+    { echo "FAIL: bench update --env drive did not run the preset's learner: $out"; fail=1; }
 # (6) --resume takes no flag that cannot change, and no --set of a key that would change results
 "$hsac" train --env platform --quiet --set total_env_steps=200 --set warmup_steps=100 \
     --set final_eval_episodes=2 --out "$dir/done" > /dev/null 2>&1 || { echo "FAIL: a tiny run failed"; fail=1; }
