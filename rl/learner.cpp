@@ -193,22 +193,40 @@ void LearnerT<T>::invalidate_packs() {
 
 template <class T>
 void LearnerT<T>::prepack(bool actor, bool critic, bool target) {
-    if (bf16_) {
-        // the bf16 packs stand in for the fp32 ones (packed() is null: the forwards read the caches'
-        // bf16 packs; the thin layers that stay fp32 read the fp32 weights unpacked)
-        if constexpr (kFast<T>) {
-            if (actor && !pack_ok_[0]) nn::mlp_bf16_pack(bf_actor_, actor_.p, policy_.net);
-            for (std::size_t i = 0; i < critic_net_.q.size(); i++) {
-                if (critic && !pack_ok_[1]) nn::mlp_bf16_pack(bf_critic_[i], critic_.p, critic_net_.q[i]);
-                if (target && !pack_ok_[2])
-                    nn::mlp_bf16_pack(bf_target_[i], target_.data(), critic_net_.q[i]);
+    // one job per network to pack: the actor, then every member of the online and the target critics
+    const bool want[3] = {actor && !pack_ok_[0], critic && !pack_ok_[1], target && !pack_ok_[2]};
+    const int members = static_cast<int>(critic_net_.q.size());
+    const int jobs = 1 + 2 * members;
+    auto job = [&](int j) {
+        const int which = j == 0 ? 0 : 1 + (j - 1) / members, i = j == 0 ? 0 : (j - 1) % members;
+        if (!want[which]) return;
+        if (bf16_) {
+            // the bf16 packs stand in for the fp32 ones (packed() is null: the forwards read the caches'
+            // bf16 packs; the thin layers that stay fp32 read the fp32 weights unpacked)
+            if constexpr (kFast<T>) {
+                if (which == 0) nn::mlp_bf16_pack(bf_actor_, actor_.p, policy_.net);
+                if (which == 1)
+                    nn::mlp_bf16_pack(bf_critic_[std::size_t(i)], critic_.p, critic_net_.q[std::size_t(i)]);
+                if (which == 2)
+                    nn::mlp_bf16_pack(bf_target_[std::size_t(i)], target_.data(),
+                                      critic_net_.q[std::size_t(i)]);
             }
+        } else if (which == 0) {
+            nn::mlp_pack(packs_[0].data(), actor_.p, policy_.net);
+        } else {
+            const T* src = which == 1 ? critic_.p : target_.data();
+            nn::mlp_pack(
+                packs_[std::size_t(which)].data() + std::size_t(i) * nn::mlp_packed_size(critic_net_.q[0]),
+                src, critic_net_.q[std::size_t(i)]);
         }
-    } else {
-        if (actor && !pack_ok_[0]) nn::mlp_pack(packs_[0].data(), actor_.p, policy_.net);
-        if (critic && !pack_ok_[1]) nn::critic_pack(packs_[1].data(), critic_.p, critic_net_);
-        if (target && !pack_ok_[2]) nn::critic_pack(packs_[2].data(), target_.data(), critic_net_);
-    }
+    };
+    // a sharded update packs on every thread: the pack overwrites weights the other threads' caches
+    // hold, and one thread alone waits on each of those lines in turn (with two update shards the
+    // packs took 15 µs alone and 85 µs beside the other shard's thread, 2×128 networks)
+    if (sh_.size() > 1 && (want[0] || want[1] || want[2]))
+        tbb::parallel_for(0, jobs, 1, job);
+    else
+        for (int j = 0; j < jobs; j++) job(j);
     pack_ok_[0] = pack_ok_[0] || actor;
     pack_ok_[1] = pack_ok_[1] || critic;
     pack_ok_[2] = pack_ok_[2] || target;
@@ -422,8 +440,11 @@ void LearnerT<T>::alpha_grads(int B) {
 template <class T>
 template <class F>
 void LearnerT<T>::ranges(std::size_t n, F&& f) const {
-    // below ~64k floats a pass takes a few µs: a parallel region would cost more than it saves
-    if (sh_.size() == 1 || n < (std::size_t(1) << 16)) {
+    // below ~8k floats a pass takes a few µs: a parallel region would cost more than it saves. Above
+    // it, split even passes a core alone would finish quickly: the shards' threads hold the weights and
+    // gradients in their caches, so a pass on one thread waits on the other cores' lines (Adam, Polyak
+    // and the gradient blend of two 2×128 critics: 3× slower serial beside a second shard than alone)
+    if (sh_.size() == 1 || n < (std::size_t(1) << 13)) {
         f(std::size_t(0), n);
         return;
     }
