@@ -283,7 +283,8 @@ void batch_load(EnvBatch<Task, Rng>& b, std::string_view bytes) {
     nb.rng = rng;
     nb.episode_step = steps;
     if constexpr (kPlainState<Task>) {
-        detail::bytes_get(bytes, pos, nb.state.data(), un * sizeof(typename Task::State), "the env states");
+        detail::bytes_get(bytes, pos, nb.state.data(), un * sizeof(typename Task::State),
+                          "the env states (a checkpoint of a build whose env state has another size?)");
         for (int i = 0; i < n; i++)
             if (!Task::valid(nb.state[std::size_t(i)]))
                 throw std::runtime_error("env state: env " + std::to_string(i) +
