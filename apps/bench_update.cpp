@@ -110,7 +110,9 @@ int bench_update(int argc, char** argv, int first) {
          {"params", "LIST", "parameter dims per discrete action, e.g. 1,1,1 (K = 0: one entry)", "1,1,1"},
          {"hidden", "LIST", "hidden widths of actor and critics", "256,256"},
          {"batch", "B", "minibatch rows", "256"},
-         {"threads", "T", "threads; T > 1 splits the batch into T shards run in parallel (update_shards)",
+         {"threads", "T",
+          "threads; T > 1 splits the batch into T shards run in parallel (update_shards; with --env: the "
+          "preset's)",
           "1"},
          {"shards", "S", "row shards of the update (default: T)", "T"},
          {"flows", "N", "radial flows per parameter head", "0"},
@@ -132,9 +134,10 @@ int bench_update(int argc, char** argv, int first) {
     const std::vector<int> params = args.int_list("params", "1,1,1");
     const std::vector<int> hidden = args.int_list("hidden", "256,256");
     const int B_flag = static_cast<int>(args.integer("batch", 256, 1, 8192));
-    const int T = static_cast<int>(args.integer("threads", 1, 1, 256));
+    int T = static_cast<int>(args.integer("threads", 1, 1, 256));
     const int flows = static_cast<int>(args.integer("flows", 0, 0, 16));
-    const int shards = args.has("shards") ? static_cast<int>(args.integer("shards", T, 1, 64)) : T;
+    int shards = args.has("shards") ? static_cast<int>(args.integer("shards", T, 1, 64)) : T;
+    bool per = false;  // the preset's prioritised replay: the update's row weights and |δ| output
     const int reps = static_cast<int>(args.integer("reps", 5, 1, 1000));
     const double rep_s = args.real("rep-seconds", 0.5, 1e-3, 60.0);
 
@@ -150,6 +153,11 @@ int bench_update(int argc, char** argv, int first) {
         config_finalise(rc);
         cfg = rc.learner;
         if (!args.has("batch")) B = rc.trainer.batch;
+        // the preset's update shards, each on a thread, as its trainer runs them (the trainer's other
+        // threads step the envs)
+        if (!args.has("shards")) shards = args.has("threads") ? T : rc.learner.update_shards;
+        if (!args.has("threads")) T = shards;
+        per = rc.trainer.per_alpha > 0;
         what = rc.env + " preset " + rc.preset + ", ";
     } else {
         if (args.has("preset")) throw UsageError("bench update --preset: only with --env");
@@ -174,21 +182,27 @@ int bench_update(int argc, char** argv, int first) {
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(T));
     rl::Learner L(cfg);
     if (!L.precision_note().empty()) std::fprintf(stderr, "bench update: %s\n", L.precision_note().c_str());
-    const int C = std::max(L.layout().C, 1), Kc = L.layout().Kc;
+    const nn::ActionLayout& lay = L.layout();
+    const int C = std::max(lay.C, 1), D = std::max(lay.D, 1);
 
     std::mt19937 rng(3);
     std::uniform_real_distribution<float> u(-1.0f, 1.0f);
     const std::size_t nb = static_cast<std::size_t>(B);
     std::vector<float> s(nb * std::size_t(cfg.obs_dim)), s2(s.size()), ac(nb * C), r(nb);
-    std::vector<std::int32_t> ad(nb);
+    std::vector<std::int32_t> ad(nb * std::size_t(D));  // (B, D): every discrete component's choice
     std::vector<std::uint8_t> term(nb);
+    std::vector<float> weight(per ? nb : 0, 1.0f), td(weight.size());
     for (auto* v : {&s, &s2, &ac, &r})
         for (auto& e : *v) e = u(rng);
     for (int b = 0; b < B; b++) {
-        ad[std::size_t(b)] = b % Kc;
+        for (int d = 0; d < lay.D; d++) ad[std::size_t(b * D + d)] = b % lay.K[std::size_t(d)];
         term[std::size_t(b)] = b % 17 == 0;
     }
-    const rl::LearnerBatch<float> batch{s.data(), s2.data(), ad.data(), ac.data(), r.data(), term.data()};
+    rl::LearnerBatch<float> batch{s.data(), s2.data(), ad.data(), ac.data(), r.data(), term.data()};
+    if (per) {
+        batch.weight = weight.data();
+        batch.td = td.data();
+    }
     auto update = [&] { L.update(batch, B); };
     const double peak_before = perf::measure_peak_gflops();
     const perf::TimingStats st = perf::time_calls(update, reps, rep_s);

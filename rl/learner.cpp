@@ -227,9 +227,10 @@ void LearnerT<T>::prepack(bool actor, bool critic, bool target) {
         tbb::parallel_for(0, jobs, 1, job);
     else
         for (int j = 0; j < jobs; j++) job(j);
-    pack_ok_[0] = pack_ok_[0] || actor;
-    pack_ok_[1] = pack_ok_[1] || critic;
-    pack_ok_[2] = pack_ok_[2] || target;
+    // stores only what changed: route_bf16 calls this from inside concurrent shard bodies, where
+    // every pack is already valid and nothing may be written
+    for (int k = 0; k < 3; k++)
+        if (want[k]) pack_ok_[std::size_t(k)] = true;
 }
 
 template <class T>

@@ -400,3 +400,48 @@ TEST_CASE("drive: the options reach every env of a batch and survive its checkpo
     back->step_range(0, n, a, {b2.data(), fo.data(), r.data(), term.data(), trunc.data(), nullptr, nullptr});
     CHECK(b1 == b2);
 }
+
+TEST_CASE("drive: stall_penalty reaches every env of a batch and survives its checkpoint", "[envs][drive]") {
+    const EnvInfo& info = env_get("drive");
+    const int n = 8;
+    auto plain = info.create(n, 11), priced = info.create(n, 11);
+    const double opts[] = {1.0, -10.0};
+    priced->set_options(opts);
+    const int obs = info.spec->obs_dim;
+    std::vector<float> o(std::size_t(n * obs)), fo(o.size()), r0(n), r1(n), r2(n);
+    std::vector<std::uint8_t> t0(n), t1(n), t2(n), tr(n);
+    plain->reset_range(0, n, o.data());
+    priced->reset_range(0, n, o.data());
+    // the foot brake held, no steering: cars that stop on the road stall 80 steps later, the others
+    // leave it; the two batches stay in step (same streams), so their rewards differ only at stalls
+    std::vector<std::int32_t> hb(n, 0);
+    std::vector<float> params(std::size_t(n * 2), 0.0f);
+    for (int i = 0; i < n; i++) params[std::size_t(i * 2)] = -1.0f;
+    const BatchActions a{hb.data(), params.data()};
+    std::unique_ptr<AnyBatch> back;
+    int stalls = 0, ends = 0;
+    for (int t = 0; t < 400; t++) {
+        if (t == 20) {  // a checkpoint of the priced batch keeps its price
+            back = info.create(n, 11);
+            back->load(priced->save());
+        }
+        plain->step_range(0, n, a, {o.data(), fo.data(), r0.data(), t0.data(), tr.data(), nullptr, nullptr});
+        priced->step_range(0, n, a, {o.data(), fo.data(), r1.data(), t1.data(), tr.data(), nullptr, nullptr});
+        if (back) {
+            back->step_range(0, n, a,
+                             {o.data(), fo.data(), r2.data(), t2.data(), tr.data(), nullptr, nullptr});
+            CHECK(r2 == r1);
+        }
+        CHECK(t0 == t1);
+        for (int i = 0; i < n; i++) {
+            ends += t1[std::size_t(i)];
+            if (r1[std::size_t(i)] == r0[std::size_t(i)]) continue;
+            CHECK(r1[std::size_t(i)] - r0[std::size_t(i)] == Approx(-10).margin(1e-3));
+            CHECK(t1[std::size_t(i)] == 1);
+            stalls++;
+        }
+    }
+    INFO(stalls << " stalls of " << ends << " episode ends");
+    CHECK(stalls > 0);
+    CHECK(stalls < ends);  // leaving the road costs the same in both
+}
