@@ -53,6 +53,65 @@ std::size_t PriorityTree::find(double u) const {
     return std::min(k - base_, capacity_ - 1);
 }
 
+void PriorityTree::find_many(const double* u, std::size_t* out, std::size_t n) const {
+    // out holds each walk's node, then its leaf; uu its point, in blocks that stay in L1
+    constexpr std::size_t kBlock = 64;
+    double uu[kBlock];
+    for (std::size_t j0 = 0; j0 < n; j0 += kBlock) {
+        const std::size_t m = std::min(kBlock, n - j0);
+        std::size_t* k = out + j0;
+        for (std::size_t j = 0; j < m; j++) {
+            uu[j] = std::clamp(u[j0 + j], 0.0, std::nextafter(node_[1], 0.0));
+            k[j] = 1;
+        }
+        for (std::size_t level = base_; level > 1; level /= 2) {
+            for (std::size_t j = 0; j < m; j++) {
+                const std::size_t c = k[j];
+                const double left = node_[2 * c];
+                if (uu[j] < left || node_[2 * c + 1] <= 0) {
+                    k[j] = 2 * c;
+                    uu[j] = std::min(uu[j], std::nextafter(left, 0.0));
+                } else {
+                    uu[j] -= left;
+                    k[j] = 2 * c + 1;
+                    uu[j] = std::clamp(uu[j], 0.0, std::nextafter(node_[k[j]], 0.0));
+                }
+                // the pair of children the next level reads
+                if (level > 2) __builtin_prefetch(&node_[2 * k[j]]);
+            }
+        }
+        for (std::size_t j = 0; j < m; j++) k[j] = std::min(k[j] - base_, capacity_ - 1);
+    }
+}
+
+void PriorityTree::set_many(const std::size_t* leaf, const double* p, std::size_t n) {
+    for (std::size_t j = 0; j < n; j++) {
+        if (leaf[j] >= capacity_)
+            throw std::invalid_argument("priority tree: leaf " + std::to_string(leaf[j]) + " out of range");
+        if (!(p[j] >= 0) || !std::isfinite(p[j]))
+            throw std::invalid_argument("priority tree: priority " + std::to_string(p[j]) +
+                                        " is not finite and >= 0");
+    }
+    constexpr std::size_t kBlock = 64;
+    std::size_t k[kBlock];
+    for (std::size_t j0 = 0; j0 < n; j0 += kBlock) {
+        const std::size_t m = std::min(kBlock, n - j0);
+        for (std::size_t j = 0; j < m; j++) {
+            k[j] = base_ + leaf[j0 + j];
+            node_[k[j]] = p[j0 + j];
+            max_ = std::max(max_, p[j0 + j]);
+        }
+        // every leaf is at the same depth, so level by level each sum is formed from final children
+        for (std::size_t level = base_; level > 1; level /= 2) {
+            for (std::size_t j = 0; j < m; j++) __builtin_prefetch(&node_[k[j] / 2]);
+            for (std::size_t j = 0; j < m; j++) {
+                k[j] /= 2;
+                node_[k[j]] = node_[2 * k[j]] + node_[2 * k[j] + 1];
+            }
+        }
+    }
+}
+
 std::string PriorityTree::save() const {
     nn::BlobWriter w(kTreeMagic, kTreeVersion);
     w.put<std::uint64_t>(capacity_);

@@ -22,6 +22,13 @@
 // Costs: set and find are O(log capacity) (17 levels for 10⁵ rows); the tree takes 16·L bytes (2 MiB
 // for the default 10⁵-row replay). Not thread-safe: the trainer touches it only in its serial
 // commit (insert) and learn (sample, update) steps, which never run at once.
+//
+// Batches. A tree of 5·10⁵ leaves is 8 MiB: below its top levels every step of a walk is a cache
+// miss, and one walk's misses are serial (each node is found from the last). A minibatch's 128 finds
+// and 128 sets one after another cost about 160 µs per update on the drive preset, a quarter of the
+// update. find_many and set_many take the walks level by level across the batch, so the batch's
+// misses at one level overlap, and give the bits of the one-by-one calls: each walk is the same
+// arithmetic, and after a batch of sets every touched sum is (left + right) of its final children.
 #pragma once
 
 #include <cstddef>
@@ -53,6 +60,13 @@ public:
     // the leaf whose cumulative range [Σ_{j<i} p_j, Σ_{j≤i} p_j) holds u, for u in [0, total());
     // a u outside is clamped into it. Requires total() > 0.
     std::size_t find(double u) const;
+
+    // out[j] = find(u[j]) for j < n, interleaved (above)
+    void find_many(const double* u, std::size_t* out, std::size_t n) const;
+
+    // set(leaf[j], p[j]) for j = 0, 1, …, n − 1 in turn (a leaf named twice keeps its later p), with
+    // the sums rebuilt level by level; checks every pair first, so a bad one changes nothing
+    void set_many(const std::size_t* leaf, const double* p, std::size_t n);
 
     // leaves and max as one versioned blob with a checksum (nn/blob.h), and back: load throws
     // std::runtime_error naming the problem (damage, another capacity, a negative or non-finite

@@ -135,6 +135,8 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
         learn_.seq.assign(std::size_t(tcfg_.batch), 0);
         learn_.weight.assign(std::size_t(tcfg_.batch), 0.0f);
         learn_.prio.assign(std::size_t(tcfg_.batch), 0.0);
+        learn_.point.assign(std::size_t(tcfg_.batch), 0.0);
+        learn_.leaf.assign(std::size_t(tcfg_.batch), 0);
         learn_.td.assign(std::size_t(tcfg_.batch), 0.0f);
     }
     snapshot_ = std::make_unique<PolicySnapshot>(learner_->actor_size(), learner_->actor_params(), 3);
@@ -302,9 +304,12 @@ void Trainer::sample_prioritised(const BatchView& v, std::uint64_t end) {
     const double total = tree.total(), seg = total / B;
     const double beta = per_beta(tcfg_.per_beta, tcfg_.per_beta_updates, count_.updates);
     double pmin = 0;
+    // one point per segment of [0, total): stratified, as Schaul et al. sample
+    for (int j = 0; j < B; j++)
+        learn_.point[std::size_t(j)] = (double(j) + learn_.rng.uniform_double()) * seg;
+    tree.find_many(learn_.point.data(), learn_.leaf.data(), std::size_t(B));
     for (int j = 0; j < B; j++) {
-        // one point per segment of [0, total): stratified, as Schaul et al. sample
-        const std::size_t leaf = tree.find((double(j) + learn_.rng.uniform_double()) * seg);
+        const std::size_t leaf = learn_.leaf[std::size_t(j)];
         // the window's transition in that leaf: the one ≡ leaf (mod capacity) in [first, end)
         const std::uint64_t seq = first + (leaf + cap - first % cap) % cap;
         if (seq >= end) throw std::logic_error("trainer: a replay priority outside the window");
@@ -330,12 +335,15 @@ void Trainer::prioritise_new(std::uint64_t from, std::uint64_t to) {
 void Trainer::prioritise_batch() {
     // in batch order: a row drawn twice keeps its later |δ|
     PriorityTree& tree = *learn_.tree;
+    double max = tree.max();  // as it will be when row j is set, one by one
     for (std::size_t j = 0; j < learn_.seq.size(); j++) {
         const double d = double(learn_.td[j]);
         // a diverged update is caught by the commit's checks; its priorities must not poison the tree
-        const double p = std::isfinite(d) ? std::pow(d + tcfg_.per_eps, tcfg_.per_alpha) : tree.max();
-        tree.set(std::size_t(learn_.seq[j] % tcfg_.buffer), p);
+        learn_.point[j] = std::isfinite(d) ? std::pow(d + tcfg_.per_eps, tcfg_.per_alpha) : max;
+        max = std::max(max, learn_.point[j]);
+        learn_.leaf[j] = std::size_t(learn_.seq[j] % tcfg_.buffer);
     }
+    tree.set_many(learn_.leaf.data(), learn_.point.data(), learn_.seq.size());
 }
 
 TrainMetrics Trainer::metrics(double now) const {

@@ -230,7 +230,9 @@ private:
         std::unique_ptr<PriorityTree> tree;
         std::vector<std::uint64_t> seq;
         std::vector<float> weight, td;
-        std::vector<double> prio;  // the drawn rows' priorities
+        std::vector<double> prio;       // the drawn rows' priorities
+        std::vector<double> point;      // the stratified draws, then the new priorities
+        std::vector<std::size_t> leaf;  // their leaves (PriorityTree::find_many / set_many)
     };
 
     struct Counters {

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <numeric>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "rl/learner.h"
@@ -261,4 +262,44 @@ TEST_CASE("the learner's weighted critic step: finite differences and the rows' 
     bool differs = false;
     for (std::size_t k = 0; k < L.critic_size(); k++) differs |= L.critic_grad()[k] != g[k];
     REQUIRE(differs);
+}
+
+TEST_CASE("priority tree: find_many and set_many give the one-by-one calls' bits", "[rl][per]") {
+    for (std::size_t cap : {std::size_t(1), std::size_t(3), std::size_t(100), std::size_t(70000)}) {
+        CAPTURE(cap);
+        hr::PriorityTree a(cap), b(cap);
+        hr::RngStream rng(11, 2);
+        // batches of sets with repeated leaves (the later value wins), of every length around the
+        // 64-wide blocks
+        for (std::size_t n : {std::size_t(1), std::size_t(63), std::size_t(64), std::size_t(130)}) {
+            std::vector<std::size_t> leaf(n);
+            std::vector<double> p(n);
+            for (std::size_t j = 0; j < n; j++) {
+                leaf[j] = j % 7 == 3 && j > 0 ? leaf[j - 1] : std::size_t(rng.uniform_double() * double(cap));
+                p[j] = j % 5 == 2 ? 0.0 : double(rng.uniform_float()) * 4.0;
+                a.set(leaf[j], p[j]);
+            }
+            b.set_many(leaf.data(), p.data(), n);
+            REQUIRE(a.save() == b.save());  // every leaf, the sums through them (a.total()) and max
+            REQUIRE(a.total() == b.total());
+        }
+        if (a.total() <= 0) continue;
+        std::vector<double> u(200);
+        for (std::size_t j = 0; j < u.size(); j++)
+            u[j] = (double(j) - 3.0 + rng.uniform_double()) * a.total() / 190;
+        std::vector<std::size_t> got(u.size());
+        a.find_many(u.data(), got.data(), u.size());
+        for (std::size_t j = 0; j < u.size(); j++) REQUIRE(got[j] == a.find(u[j]));
+    }
+    // a bad pair anywhere in the batch changes nothing
+    hr::PriorityTree t(10);
+    t.set(4, 2.0);
+    const std::string before = t.save();
+    const std::size_t leaf[] = {1, 2, 11};
+    const double p[] = {1.0, 1.0, 1.0};
+    CHECK_THROWS_AS(t.set_many(leaf, p, 3), std::invalid_argument);
+    const std::size_t leaf2[] = {1, 2};
+    const double nan[] = {1.0, std::nan("")};
+    CHECK_THROWS_AS(t.set_many(leaf2, nan, 2), std::invalid_argument);
+    CHECK(t.save() == before);
 }
