@@ -793,8 +793,9 @@ HSAC_ENV_BATCH_INSTANTIATE(DriveTask, StreamRng)
 
 namespace {
 
-// sized for the 15 minutes a seed on the 2 cores (1.5M updates of 2x128 networks at batch 128:
-// about 1,950 a second with threads=2 and two update shards, 13 min); chosen on generated paths
+// sized for the 15 minutes a seed on the 2 cores (1.5M updates of 2x128 networks at batch 128),
+// which it does not yet meet: with threads=2 and two update shards a whole run alone goes at about
+// 1,480 updates a second once the replay is full, 17 min (docs/PERF.md, "Trainer"); chosen on generated paths
 // 100-199, not the test paths (docs/RESULTS.md, "Driving with a hand brake"): 3-step returns and the
 // learning rates falling to a tenth over the last 1M updates took seed 0 from 20 % of paths 100-139 to
 // 78 %, and prioritised replay took seed 4 from 33 % of paths 100-199 to 79 % (seed 0: 77 % to 81 %)
