@@ -142,8 +142,12 @@ expect "unknown preset" "$hsac" bench update --env drive --preset fastest
 # an env's preset learner: its observation (59), action space and networks, in the first line
 out=$("$hsac" bench update --env drive --reps 1 --rep-seconds 0.01 --json 2>&1) ||
     { echo "FAIL: bench update --env drive: $out"; fail=1; }
-grep -q "drive preset default, discrete {2}; continuous {1, 1}, hidden 128 128, batch 128, single-pass critic, 2 threads" <<<"$out" ||
-    { echo "FAIL: bench update --env drive did not run the preset's learner (its two update shards): $out"; fail=1; }
+grep -q "drive preset default, discrete {2}; continuous {1, 1}, hidden 128 128, batch 128, single-pass critic, 1 thread" <<<"$out" ||
+    { echo "FAIL: bench update --env drive did not run the preset's learner (its one update shard): $out"; fail=1; }
+out=$("$hsac" bench update --env pendulum --preset rltools --reps 1 --rep-seconds 0.01 2>&1) ||
+    { echo "FAIL: bench update --env pendulum --preset rltools: $out"; fail=1; }
+grep -q "pendulum preset rltools, .* 2 threads" <<<"$out" ||
+    { echo "FAIL: bench update --env pendulum --preset rltools did not take its two update shards: $out"; fail=1; }
 # two discrete components: every row carries a valid choice of each (the address sanitizer's preset
 # catches a buffer sized for one)
 out=$("$hsac" bench update --env combo --reps 1 --rep-seconds 0.01 --threads 1 2>&1) ||
