@@ -133,7 +133,7 @@ int bench_update(int argc, char** argv, int first) {
     const int K = static_cast<int>(args.integer("discrete", 3, 0, 64));
     const std::vector<int> params = args.int_list("params", "1,1,1");
     const std::vector<int> hidden = args.int_list("hidden", "256,256");
-    const int B_flag = static_cast<int>(args.integer("batch", 256, 1, 8192));
+    int B = static_cast<int>(args.integer("batch", 256, 1, 8192));
     int T = static_cast<int>(args.integer("threads", 1, 1, 256));
     const int flows = static_cast<int>(args.integer("flows", 0, 0, 16));
     int shards = args.has("shards") ? static_cast<int>(args.integer("shards", T, 1, 64)) : T;
@@ -142,7 +142,6 @@ int bench_update(int argc, char** argv, int first) {
     const double rep_s = args.real("rep-seconds", 0.5, 1e-3, 60.0);
 
     rl::LearnerConfig cfg;
-    int B = B_flag;
     std::string what;  // the shape's name in the first line
     if (args.has("env")) {
         for (const char* own : {"obs", "discrete", "params", "hidden", "single-pass", "flows"})

@@ -23,6 +23,7 @@ constexpr double kVRef = 40.0, kStepS = 0.05;  // the reward's reference speed a
 constexpr double kTerminalPenalty = -10, kFinishBonus = 10;
 constexpr int kSpinSteps = 20, kStallSteps = 80;
 constexpr double kStallMetres = 2.0;
+constexpr double kStallPenaltyMin = -100;           // the stall_penalty option's range: [kStallPenaltyMin, 0]
 constexpr int kWindowBack = 20, kWindowAhead = 60;  // §3.2's [s − 10 m, s + 30 m] in samples
 constexpr int kMaxAttempts = 64;                    // path draws before the last one is kept
 constexpr double kMinGap = 2 * kDriveHalfWidth + 0.5;
@@ -523,7 +524,7 @@ bool drive_state_valid(const DriveState& s) {
     return car_ok && hist_ok && s.index >= 0 && s.index < p.n && within(s.s, 0, p.length()) &&
            within(s.e_y, -1e4, 1e4) && within(s.e_psi, -kPi, kPi) && within(s.prev_a, -1, 1) &&
            within(s.prev_steer, -1, 1) && s.prev_hb <= 1 && s.rear_sliding <= 1 && s.no_hand_brake <= 1 &&
-           within(s.stall_reward, -100, 0) && std::uint8_t(s.mode) <= 1 &&
+           within(s.stall_reward, kStallPenaltyMin, 0) && std::uint8_t(s.mode) <= 1 &&
            std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) && s.steps >= 0 &&
            s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps && s.hb_steps >= 0 &&
            s.hb_steps <= s.steps;
@@ -814,9 +815,8 @@ constexpr EnvOption kDriveOptions[] = {
      1, 1},
     {"stall_penalty",
      "reward when the stall rule ends an episode (specs/drive.md §4.2: 0, no penalty; -10 prices a stall "
-     "like "
-     "leaving the road)",
-     -100, 0, 0}};
+     "like leaving the road)",
+     kStallPenaltyMin, 0, 0}};
 
 constexpr EnvSuite kDriveSuite = {
     "test (the 20 held-out paths and the test track), track, or A-B (generated paths A..B)", &drive_run_suite,

@@ -24,37 +24,18 @@ PriorityTree::PriorityTree(std::size_t capacity) : capacity_(capacity) {
 }
 
 void PriorityTree::set(std::size_t i, double p) {
-    if (i >= capacity_)
-        throw std::invalid_argument("priority tree: leaf " + std::to_string(i) + " out of range");
-    if (!(p >= 0) || !std::isfinite(p))
-        throw std::invalid_argument("priority tree: priority " + std::to_string(p) +
-                                    " is not finite and >= 0");
-    std::size_t k = base_ + i;
-    node_[k] = p;
-    for (k /= 2; k >= 1; k /= 2) node_[k] = node_[2 * k] + node_[2 * k + 1];
-    max_ = std::max(max_, p);
+    set_many(&i, &p, 1);
 }
 
 std::size_t PriorityTree::find(double u) const {
-    // keep u in [0, sum) of the node: a leaf of positive priority at the end
-    u = std::clamp(u, 0.0, std::nextafter(node_[1], 0.0));
-    std::size_t k = 1;
-    while (k < base_) {
-        const double left = node_[2 * k];
-        if (u < left || node_[2 * k + 1] <= 0) {
-            k = 2 * k;
-            u = std::min(u, std::nextafter(left, 0.0));
-        } else {
-            u -= left;
-            k = 2 * k + 1;
-            u = std::clamp(u, 0.0, std::nextafter(node_[k], 0.0));
-        }
-    }
-    return std::min(k - base_, capacity_ - 1);
+    std::size_t leaf = 0;
+    find_many(&u, &leaf, 1);
+    return leaf;
 }
 
 void PriorityTree::find_many(const double* u, std::size_t* out, std::size_t n) const {
-    // out holds each walk's node, then its leaf; uu its point, in blocks that stay in L1
+    // out holds each walk's node, then its leaf; uu its point, kept in [0, sum) of the node so that
+    // the walk ends on a leaf of positive priority; in blocks that stay in L1
     constexpr std::size_t kBlock = 64;
     double uu[kBlock];
     for (std::size_t j0 = 0; j0 < n; j0 += kBlock) {

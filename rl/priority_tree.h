@@ -24,11 +24,11 @@
 // commit (insert) and learn (sample, update) steps, which never run at once.
 //
 // Batches. A tree of 5·10⁵ leaves is 8 MiB: below its top levels every step of a walk is a cache
-// miss, and one walk's misses are serial (each node is found from the last). A minibatch's 128 finds
-// and 128 sets one after another cost about 160 µs per update on the drive preset, a quarter of the
-// update. find_many and set_many take the walks level by level across the batch, so the batch's
-// misses at one level overlap, and give the bits of the one-by-one calls: each walk is the same
-// arithmetic, and after a batch of sets every touched sum is (left + right) of its final children.
+// miss, and one walk's misses are serial (each node is found from the last). find_many and set_many
+// take a minibatch's walks level by level, so the batch's misses at one level overlap (128 finds and
+// 128 sets on 5·10⁵ leaves: 32 µs one by one, 23 µs batched), and give the bits of the one-by-one
+// calls: each walk is the same arithmetic, and after a batch of sets every touched sum is
+// (left + right) of its final children. find and set are batches of one.
 #pragma once
 
 #include <cstddef>
