@@ -350,7 +350,7 @@ void bwd_dw_tile(float* dw, int I, const float* dz, int O, const float* x, int B
 
 // dx[r0 : r0+RB][i0 : i0+IV·kW) += Σ_o dz[b][o] · W[o][i]
 template <int RB, int IV>
-void bwd_dx_tile(float* dx, int I, const float* dz, int O, const float* w, int nl) {
+void bwd_dx_tile(float* dx, int I, const float* dz, int O, const float* w, int nl, bool assign) {
     fbatch acc[RB][IV];
 #pragma GCC unroll 16
     for (int r = 0; r < RB; r++)
@@ -374,13 +374,13 @@ void bwd_dx_tile(float* dx, int I, const float* dz, int O, const float* w, int n
 #pragma GCC unroll 16
         for (int v = 0; v < IV; v++) {
             const int n = v + 1 < IV ? kW : nl;
-            store_n(d + v * kW, load_n(d + v * kW, n) + acc[r][v], n);
+            store_n(d + v * kW, (assign ? fbatch(0.0f) : load_n(d + v * kW, n)) + acc[r][v], n);
         }
     }
 }
 
 using DwTile = void (*)(float*, int, const float*, int, const float*, int, int);
-using DxTile = void (*)(float*, int, const float*, int, const float*, int);
+using DxTile = void (*)(float*, int, const float*, int, const float*, int, bool);
 
 template <int R, int... V>
 constexpr auto make_dw_row(std::integer_sequence<int, V...>) {
@@ -493,7 +493,8 @@ void dense_forward_packed(float* y, const float* x, const float* wp, const float
 }
 
 void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                    const float* x, const float* w, int B, int I, int O, Act act, int dx_begin) {
+                    const float* x, const float* w, int B, int I, int O, Act act, int dx_begin,
+                    bool dx_assign) {
     // dz = dy ⊙ act'(y)
     const float* g = dy;
     if (act != Act::Identity || dz) {
@@ -533,7 +534,7 @@ void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy,
             const int nv = (ni + kW - 1) / kW, nl = ni - (nv - 1) * kW;
             for (int r0 = 0; r0 < B; r0 += kTileR) {
                 const int nr = std::min(kTileR, B - r0);
-                kDxTiles[nr - 1][nv - 1](dx + off(r0, I) + i0, I, g + off(r0, O), O, w + i0, nl);
+                kDxTiles[nr - 1][nv - 1](dx + off(r0, I) + i0, I, g + off(r0, O), O, w + i0, nl, dx_assign);
             }
         }
     }
@@ -566,8 +567,9 @@ void dense_forward_packed_prefix(float* y, const float* x, const float* wp, int 
 }
 
 void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                    const float* x, const float* w, int B, int I, int O, Act act, int dx_begin) {
-    dense_backward_ref(dx, dw, db, dz, dy, y, x, w, B, I, O, act, dx_begin);
+                    const float* x, const float* w, int B, int I, int O, Act act, int dx_begin,
+                    bool dx_assign) {
+    dense_backward_ref(dx, dw, db, dz, dy, y, x, w, B, I, O, act, dx_begin, dx_assign);
 }
 
 void dense_pack(float* wp, const float* w, int I, int O) {

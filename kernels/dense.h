@@ -54,8 +54,11 @@ void dense_forward_packed_prefix(float* y, const float* x, const float* wp, int 
 // may be null when act is Identity (dz = dy is used directly).
 // dx_begin: only dx's columns [dx_begin, I) are computed, the others left as they are (a critic
 // needs the gradient at its action inputs, not at the observation that comes first).
+// dx_assign: those columns are set to dz · W instead (the bits of adding it to zeros), so a caller
+// whose dx is fresh scratch need not zero it first (an MLP's inner layers).
 void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                    const float* x, const float* w, int B, int I, int O, Act act, int dx_begin = 0);
+                    const float* x, const float* w, int B, int I, int O, Act act, int dx_begin = 0,
+                    bool dx_assign = false);
 
 // Pre-packed weights, for a W that is read by several forwards before it changes (one pack per
 // optimiser step instead of one per call, and the acting path): panels of kDensePackNR outputs,
@@ -101,7 +104,7 @@ void dense_forward_packed_ref(T* y, const T* x, const T* wp, const T* b, int B, 
 
 template <class T>
 void dense_backward_ref(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, const T* x, const T* w, int B,
-                        int I, int O, Act act, int dx_begin = 0);
+                        int I, int O, Act act, int dx_begin = 0, bool dx_assign = false);
 
 // act applied to one value, and act'(z) expressed through y = act(z) (shared with nn/ and tests)
 template <class T>

@@ -108,23 +108,29 @@ void dense_forward_bf16_ref(float* y, const float* x, const bf16* wp, const floa
 
 namespace {
 
-// dz = dy ⊙ act'(y) into dz (or dy itself for Identity without dz), as dense_backward
-const float* backward_dz(float* dz, const float* dy, const float* y, int B, int O, Act act) {
-    if (act == Act::Identity && !dz) return dy;
-    const std::size_t n = std::size_t(B) * std::size_t(O);
-    for (std::size_t k = 0; k < n; k++) dz[k] = dy[k] * act_grad_from_output<float>(y[k], act);
-    return dz;
-}
+// dz = dy ⊙ act'(y) of element k: stored into dz when given (then read back: dz may alias dy)
+struct BackwardDz {
+    const float *dy, *y;
+    Act act;
+
+    float operator()(std::size_t k) const {
+        return act == Act::Identity ? dy[k] : dy[k] * act_grad_from_output<float>(y[k], act);
+    }
+};
 
 }  // namespace
 
 void dense_backward_bf16_ref(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                             const float* x, const bf16* wpt, int B, int I, int O, Act act) {
-    const float* g = backward_dz(dz, dy, y, B, O, act);
+                             const float* x, const bf16* wpt, int B, int I, int O, Act act, bool dx_assign) {
+    const std::size_t n = std::size_t(B) * std::size_t(O);
+    const BackwardDz dz_of{dy, y, act};
+    if (dz)
+        for (std::size_t k = 0; k < n; k++) dz[k] = dz_of(k);
+    const auto g_at = [&](std::size_t k) { return dz ? dz[k] : dz_of(k); };
     const auto bf = [](float v) { return bf16_to_float(bf16_from_float(v)); };
     if (db)
         for (int r = 0; r < B; r++)
-            for (int o = 0; o < O; o++) db[o] += g[std::size_t(r) * std::size_t(O) + std::size_t(o)];
+            for (int o = 0; o < O; o++) db[o] += g_at(std::size_t(r) * std::size_t(O) + std::size_t(o));
     // dx[r][i] += Σ over pairs of outputs (2m, 2m + 1), the odd product first: Wᵀ's pack holds W[o][i]
     const int PO = (O + 1) / 2;
     for (int r = 0; dx && r < B; r++)
@@ -134,13 +140,14 @@ void dense_backward_bf16_ref(float* dx, float* dw, float* db, float* dz, const f
             for (int k = 0; k < PO; k++) {
                 const bf16* wk =
                     wpt + (std::size_t(p) * std::size_t(PO) + std::size_t(k)) * 2 * kBf16NR + 2 * j;
-                const float g0 = bf(g[std::size_t(r) * std::size_t(O) + std::size_t(2 * k)]);
+                const float g0 = bf(g_at(std::size_t(r) * std::size_t(O) + std::size_t(2 * k)));
                 const float g1 =
-                    2 * k + 1 < O ? bf(g[std::size_t(r) * std::size_t(O) + std::size_t(2 * k + 1)]) : 0.0f;
+                    2 * k + 1 < O ? bf(g_at(std::size_t(r) * std::size_t(O) + std::size_t(2 * k + 1))) : 0.0f;
                 acc += g1 * bf16_to_float(wk[1]);
                 acc += g0 * bf16_to_float(wk[0]);
             }
-            dx[std::size_t(r) * std::size_t(I) + std::size_t(i)] += acc;
+            float& d = dx[std::size_t(r) * std::size_t(I) + std::size_t(i)];
+            d = (dx_assign ? 0.0f : d) + acc;
         }
     // dW[o][i] += Σ over pairs of batch rows (2m, 2m + 1), the odd product first
     const int PB = (B + 1) / 2;
@@ -148,10 +155,11 @@ void dense_backward_bf16_ref(float* dx, float* dw, float* db, float* dz, const f
         for (int i = 0; i < I; i++) {
             float acc = 0.0f;
             for (int k = 0; k < PB; k++) {
-                const float g0 = bf(g[std::size_t(2 * k) * std::size_t(O) + std::size_t(o)]);
+                const float g0 = bf(g_at(std::size_t(2 * k) * std::size_t(O) + std::size_t(o)));
                 const float x0 = bf(x[std::size_t(2 * k) * std::size_t(I) + std::size_t(i)]);
                 const bool odd = 2 * k + 1 < B;
-                const float g1 = odd ? bf(g[std::size_t(2 * k + 1) * std::size_t(O) + std::size_t(o)]) : 0.0f;
+                const float g1 =
+                    odd ? bf(g_at(std::size_t(2 * k + 1) * std::size_t(O) + std::size_t(o))) : 0.0f;
                 const float x1 = odd ? bf(x[std::size_t(2 * k + 1) * std::size_t(I) + std::size_t(i)]) : 0.0f;
                 acc += g1 * x1;
                 acc += g0 * x0;
@@ -395,9 +403,10 @@ void dense_forward_bf16(float* y, const float* x, const bf16* wp, const float* b
 }
 
 void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                         const float* x, const bf16* wpt, int B, int I, int O, Act act, bf16* scratch) {
+                         const float* x, const bf16* wpt, int B, int I, int O, Act act, bf16* scratch,
+                         bool dx_assign) {
     if (!cpu_has_bf16()) {
-        dense_backward_bf16_ref(dx, dw, db, dz, dy, y, x, wpt, B, I, O, act);
+        dense_backward_bf16_ref(dx, dw, db, dz, dy, y, x, wpt, B, I, O, act, dx_assign);
         return;
     }
     // One pass over dy, 16 outputs × a pair of rows at a time, in the reference's operation order:
@@ -451,8 +460,9 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
     if (dx) {
         if (O % 2)
             for (int r = 0; r < B; r++) a_dx[std::size_t(r) * std::size_t(PO) * 2 + std::size_t(O)] = 0;
+        // accumulate = false stores the product plus a zero bias: the bits of adding it to zeros
         gemm(dx, I, reinterpret_cast<const std::uint32_t*>(a_dx), std::size_t(PO), 1, wpt, nullptr, B, PO, I,
-             true, Act::Identity);
+             !dx_assign, Act::Identity);
     }
     if (dw) {
         // B = xᵀ packed (I outputs by batch pairs), two rows of x interleaved per panel
@@ -494,8 +504,9 @@ void dense_forward_bf16(float* y, const float* x, const bf16* wp, const float* b
 }
 
 void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                         const float* x, const bf16* wpt, int B, int I, int O, Act act, bf16*) {
-    dense_backward_bf16_ref(dx, dw, db, dz, dy, y, x, wpt, B, I, O, act);
+                         const float* x, const bf16* wpt, int B, int I, int O, Act act, bf16*,
+                         bool dx_assign) {
+    dense_backward_bf16_ref(dx, dw, db, dz, dy, y, x, wpt, B, I, O, act, dx_assign);
 }
 
 #endif

@@ -76,17 +76,20 @@ inline std::size_t dense_bf16_backward_scratch_size(int B, int I, int O) {
     return dx + dw;  // both dz roundings are made in one pass
 }
 
-// Backward of dense_forward_bf16 with the contract of kernels::dense_backward (dx, dw, db accumulate;
-// each may be null; dz scratch receives dy ⊙ act'(y), may alias dy, may be null for Identity) and the
+// Backward of dense_forward_bf16 with the contract of kernels::dense_backward (dx, dw, db accumulate,
+// dx is set instead with dx_assign; each may be null; dz scratch receives dy ⊙ act'(y), may alias dy,
+// and may be null whatever the activation: the products read only dz's bf16 roundings) and the
 // products in bf16: dx += bf16(dz) · bf16(W) from wpt = dense_bf16_pack_t(W, O, I) (pairs along O),
 // dW += bf16(dz)ᵀ · bf16(x) (pairs along the batch, x rounded per call), db in fp32. scratch holds
 // dense_bf16_backward_scratch_size(B, I, O) values.
 void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                         const float* x, const bf16* wpt, int B, int I, int O, Act act, bf16* scratch);
+                         const float* x, const bf16* wpt, int B, int I, int O, Act act, bf16* scratch,
+                         bool dx_assign = false);
 
 // its scalar definition (pairs in order, the odd product first within a pair)
 void dense_backward_bf16_ref(float* dx, float* dw, float* db, float* dz, const float* dy, const float* y,
-                             const float* x, const bf16* wpt, int B, int I, int O, Act act);
+                             const float* x, const bf16* wpt, int B, int I, int O, Act act,
+                             bool dx_assign = false);
 
 // the scalar definition: y = act(b + Σ_k bf16(x_k)·bf16(w_k)) summed in fp32 over pairs k = (2m, 2m+1)
 // in order, the odd product first within a pair (as vdpbf16ps); wp packed as above

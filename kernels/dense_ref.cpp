@@ -53,7 +53,10 @@ void dense_forward_ref(T* y, const T* x, const T* w, const T* b, int B, int I, i
 
 template <class T>
 void dense_backward_ref(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, const T* x, const T* w, int B,
-                        int I, int O, Act act, int dx_begin) {
+                        int I, int O, Act act, int dx_begin, bool dx_assign) {
+    if (dx && dx_assign)
+        for (int r = 0; r < B; r++)
+            for (int i = dx_begin; i < I; i++) dx[static_cast<std::ptrdiff_t>(r) * I + i] = T(0);
     // dz = dy ⊙ act'(y), written to scratch unless the activation is the identity
     const T* g = dy;
     if (act != Act::Identity || dz) {
@@ -162,8 +165,8 @@ template void dense_forward_packed_ref<float>(float*, const float*, const float*
 template void dense_forward_packed_ref<double>(double*, const double*, const double*, const double*, int, int,
                                                int, Act);
 template void dense_backward_ref<float>(float*, float*, float*, float*, const float*, const float*,
-                                        const float*, const float*, int, int, int, Act, int);
+                                        const float*, const float*, int, int, int, Act, int, bool);
 template void dense_backward_ref<double>(double*, double*, double*, double*, const double*, const double*,
-                                         const double*, const double*, int, int, int, Act, int);
+                                         const double*, const double*, int, int, int, Act, int, bool);
 
 }  // namespace hsac::kernels

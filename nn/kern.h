@@ -60,11 +60,11 @@ void dense_pack(T* wp, const T* w, int I, int O) {
 
 template <class T>
 void dense_backward(T* dx, T* dw, T* db, T* dz, const T* dy, const T* y, const T* x, const T* w, int B, int I,
-                    int O, Act act, int dx_begin = 0) {
+                    int O, Act act, int dx_begin = 0, bool dx_assign = false) {
     if constexpr (kFast<T>)
-        kernels::dense_backward(dx, dw, db, dz, dy, y, x, w, B, I, O, act, dx_begin);
+        kernels::dense_backward(dx, dw, db, dz, dy, y, x, w, B, I, O, act, dx_begin, dx_assign);
     else
-        kernels::dense_backward_ref(dx, dw, db, dz, dy, y, x, w, B, I, O, act, dx_begin);
+        kernels::dense_backward_ref(dx, dw, db, dz, dy, y, x, w, B, I, O, act, dx_begin, dx_assign);
 }
 
 template <class T>

@@ -266,12 +266,10 @@ void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, 
         const auto L = std::size_t(l);
         const int I = net.dims[L], O = net.dims[L + 1];
         const kernels::Act act = l + 1 == net.layers() ? net.spec.out_act : net.spec.act;
-        // the layer below receives its gradient in the free ping-pong buffer (zeroed: backward adds)
+        // the layer below receives its gradient in the free ping-pong buffer, set rather than added
+        // to (dx_assign: no zeroing pass); the caller's dx accumulates
         T* gin = dx;
-        if (l > 0) {
-            gin = gown == cache.g0 ? cache.g1 : cache.g0;
-            for (std::size_t k = 0; k < std::size_t(B) * I; k++) gin[k] = T(0);
-        }
+        if (l > 0) gin = gown == cache.g0 ? cache.g1 : cache.g0;
         // dz never overwrites the caller's dy
         T* dz = gown ? gown : cache.dz;
         const bool ln = net.spec.layer_norm && l + 1 < net.layers();
@@ -285,14 +283,15 @@ void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, 
         }
         if (bf && bf16_backward_pays(l, I, O)) {
             if constexpr (std::is_same_v<T, float>)
-                kernels::dense_backward_bf16(gin, grads ? grads + net.w[L] : nullptr,
-                                             grads ? grads + net.b[L] : nullptr, dz, g, cache.act[L],
-                                             l > 0 ? cache.act[L - 1] : x, bf->wt.data() + bf->wt_off[L], B,
-                                             I, O, ln ? kernels::Act::Identity : act, cache.bf16_scratch);
+                // no fp32 dz: the bf16 products read only its roundings
+                kernels::dense_backward_bf16(
+                    gin, grads ? grads + net.w[L] : nullptr, grads ? grads + net.b[L] : nullptr, nullptr, g,
+                    cache.act[L], l > 0 ? cache.act[L - 1] : x, bf->wt.data() + bf->wt_off[L], B, I, O,
+                    ln ? kernels::Act::Identity : act, cache.bf16_scratch, l > 0);
         } else {
             kern::dense_backward(gin, grads ? grads + net.w[L] : nullptr, grads ? grads + net.b[L] : nullptr,
                                  dz, g, cache.act[L], l > 0 ? cache.act[L - 1] : x, params + net.w[L], B, I,
-                                 O, ln ? kernels::Act::Identity : act, l > 0 ? 0 : dx_begin);
+                                 O, ln ? kernels::Act::Identity : act, l > 0 ? 0 : dx_begin, l > 0);
         }
         g = gin;
         gown = gin;

@@ -211,6 +211,35 @@ TEST_CASE("dense backward with no weight gradient gives the same input gradient"
     }
 }
 
+TEST_CASE("dense backward with dx_assign over garbage: the bits of accumulating into zeros",
+          "[dense][simd]") {
+    // full and partial tiles and vectors, with dx_begin; the SIMD kernel and both references
+    for (auto [B, I, O, from] :
+         {std::array<int, 4>{5, 9, 17, 0}, {13, 70, 33, 17}, {32, 130, 40, 64}, {1, 3, 1, 0}}) {
+        CAPTURE(B, I, O, from);
+        const auto x = ht::random_vec<float>(std::size_t(B * I), 1),
+                   w = ht::random_vec<float>(std::size_t(O * I), 2),
+                   dy = ht::random_vec<float>(std::size_t(B * O), 3),
+                   junk = ht::random_vec<float>(std::size_t(B * I), 4);
+        std::vector<float> y(std::size_t(B * O)), dz(y.size());
+        hk::dense_forward(y.data(), x.data(), w.data(), nullptr, B, I, O, Act::Relu);
+        std::vector<float> acc(junk), set(junk), accr(junk), setr(junk);
+        for (int r = 0; r < B; r++)
+            for (int i = from; i < I; i++) acc[std::size_t(r) * I + i] = accr[std::size_t(r) * I + i] = 0.0f;
+        hk::dense_backward(acc.data(), nullptr, nullptr, dz.data(), dy.data(), y.data(), x.data(), w.data(),
+                           B, I, O, Act::Relu, from);
+        hk::dense_backward(set.data(), nullptr, nullptr, dz.data(), dy.data(), y.data(), x.data(), w.data(),
+                           B, I, O, Act::Relu, from, true);
+        hk::dense_backward_ref(accr.data(), static_cast<float*>(nullptr), static_cast<float*>(nullptr),
+                               dz.data(), dy.data(), y.data(), x.data(), w.data(), B, I, O, Act::Relu, from);
+        hk::dense_backward_ref(setr.data(), static_cast<float*>(nullptr), static_cast<float*>(nullptr),
+                               dz.data(), dy.data(), y.data(), x.data(), w.data(), B, I, O, Act::Relu, from,
+                               true);
+        REQUIRE(ht::same_bits(set, acc));  // columns before dx_begin keep the junk in both
+        REQUIRE(ht::same_bits(setr, accr));
+    }
+}
+
 TEST_CASE("dense backward from column dx_begin: those columns as in the full pass, the rest untouched",
           "[dense][simd]") {
     // dx_begin at 0, mid-vector, on a vector edge and past a 64-float panel; unaligned rows

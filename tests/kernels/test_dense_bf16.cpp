@@ -203,13 +203,32 @@ TEST_CASE("bf16 dense backward: dx, dW, db against the scalar definition and fp3
             REQUIRE(dxa == dx);
             REQUIRE(dwa == dw);
             REQUIRE(dba == db);
-            if (act == hk::Act::Identity) {  // dz may be null for Identity
-                std::vector<float> dxn = dx0, dwn = dw0, dbn = db0;
+            {  // dz may be null whatever the activation: the same gradients, kernel and reference
+                std::vector<float> dxn = dx0, dwn = dw0, dbn = db0, dxnr = dx0, dwnr = dw0, dbnr = db0;
                 hk::dense_backward_bf16(dxn.data(), dwn.data(), dbn.data(), nullptr, dy.data(), y.data(), x,
                                         wpt.data(), s.B, s.I, s.O, act, scratch.data());
+                hk::dense_backward_bf16_ref(dxnr.data(), dwnr.data(), dbnr.data(), nullptr, dy.data(),
+                                            y.data(), x, wpt.data(), s.B, s.I, s.O, act);
                 REQUIRE(dxn == dx);
                 REQUIRE(dwn == dw);
                 REQUIRE(dbn == db);
+                REQUIRE(dxnr == dxr);
+                REQUIRE(dwnr == dwr);
+                REQUIRE(dbnr == dbr);
+            }
+            {  // dx_assign: over garbage, the bits of accumulating into zeros (kernel and reference)
+                std::vector<float> zero(dx0.size(), 0.0f), acc = zero, accr = zero;
+                std::vector<float> set = dx0, setr = dx0;  // non-zero: must be overwritten
+                hk::dense_backward_bf16(acc.data(), nullptr, nullptr, nullptr, dy.data(), y.data(), x,
+                                        wpt.data(), s.B, s.I, s.O, act, scratch.data());
+                hk::dense_backward_bf16(set.data(), nullptr, nullptr, nullptr, dy.data(), y.data(), x,
+                                        wpt.data(), s.B, s.I, s.O, act, scratch.data(), true);
+                hk::dense_backward_bf16_ref(accr.data(), nullptr, nullptr, nullptr, dy.data(), y.data(), x,
+                                            wpt.data(), s.B, s.I, s.O, act);
+                hk::dense_backward_bf16_ref(setr.data(), nullptr, nullptr, nullptr, dy.data(), y.data(), x,
+                                            wpt.data(), s.B, s.I, s.O, act, true);
+                REQUIRE(ht::same_bits(set, acc));
+                REQUIRE(ht::same_bits(setr, accr));
             }
         }
 }

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 #include <functional>
 #include <random>
 #include <vector>
@@ -16,6 +17,12 @@ namespace hsac::test {
 template <class T>
 std::array<const T*, 2> twins(const T* a, const T* b) {
     return {a, b};
+}
+
+// whether a and b hold the same bits (== treats −0 and +0 as equal)
+template <class T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+    return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 
 // uniform values in [lo, hi), deterministic for a seed
