@@ -63,16 +63,18 @@ HSAC_ENV_BATCH_INSTANTIATE(PendulumTask, StreamRng)
 namespace {
 
 // "rltools" mirrors RLtools' SAC example: 10,000 steps, 100 random warm-up steps, one update per
-// step, 2x64 networks, batch 100; its tiny updates use two row shards (both cores on each update)
+// step, 2x64 networks, batch 100, on one core as the example runs. Its updates are too small for two
+// row shards to pay (1.29 s a run against 1.25 s on one), and its 64-wide layers run in bf16 (0.96 s;
+// the same median return over seeds 0-9, docs/PERF.md), or in FP32 where the CPU lacks AVX512-BF16.
 constexpr EnvPreset kPendulumPresets[] = {
     {"default", "2x64 networks, 20,000 env steps",
      "gamma=0.99 grad_clip=0 multipass=false actor_hidden=64,64 critic_hidden=64,64 lr_actor=0.001 "
      "lr_critic=0.001 lr_alpha=0.001 init_alpha_c=1 num_envs=1 total_env_steps=20000 warmup_steps=100 "
      "learning_starts=100 batch=100 buffer=20000 eval_every=1000 eval_episodes=10 final_eval_episodes=10 "
      "eval_envs=10"},
-    {"rltools", "RLtools' SAC example: 10,000 env steps, 2x64 networks, batch 100, two update shards",
+    {"rltools", "RLtools' SAC example: 10,000 env steps, 2x64 networks, batch 100, one core, bf16 products",
      "gamma=0.99 grad_clip=0 multipass=false actor_hidden=64,64 critic_hidden=64,64 lr_actor=0.001 "
-     "lr_critic=0.001 lr_alpha=0.001 init_alpha_c=1 num_envs=1 total_env_steps=10000 update_shards=2 "
+     "lr_critic=0.001 lr_alpha=0.001 init_alpha_c=1 num_envs=1 total_env_steps=10000 threads=1 precision=bf16 "
      "warmup_steps=100 learning_starts=100 batch=100 buffer=20000 eval_every=0 eval_episodes=10 "
      "final_eval_episodes=10 eval_envs=10"},
 };

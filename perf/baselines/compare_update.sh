@@ -17,8 +17,8 @@
 # continuous SAC update of perf/baselines/rltools/sac_update.cpp (obs 9, 3 continuous actions, the
 # same hidden widths and batch, compiled per size into build-rltools/) beside `hsac bench update
 # --discrete 0 --params 3` in fp32 and bf16, one thread; and RLtools' own Pendulum SAC example beside
-# `hsac train --env pendulum --preset rltools --set threads=1 --set update_shards=1` (one core, as the
-# example runs), wall seconds per run over seeds 0-9.
+# `hsac train --env pendulum --preset rltools` (one core, as the example runs; bf16 products where
+# the CPU has AVX512-BF16), wall seconds per run over seeds 0-9.
 #
 # The update (CleanRL's SAC structure, `hsac bench update --single-pass`): obs 9, K = 3 discrete
 # actions with one continuous parameter each; twin critics Q1, Q2 and their Polyak targets; a
@@ -252,7 +252,7 @@ if [ -n "${RLTOOLS_DIR:-}" ]; then
     for s in 0 1 2 3 4 5 6 7 8 9; do
         t0=$(date +%s.%N)
         env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "$hsac" train --env pendulum --preset rltools --seed "$s" \
-            --set threads=1 --set update_shards=1 --out "$tmp/pendulum-$s" --quiet --json | tail -n 1 >"$tmp/pendulum-$s.json" \
+            --out "$tmp/pendulum-$s" --quiet --json | tail -n 1 >"$tmp/pendulum-$s.json" \
             || die "hsac train --env pendulum --preset rltools --seed $s failed"
         t1=$(date +%s.%N)
         echo "$s $t0 $t1" >>"$tmp/pendulum.times"

@@ -146,8 +146,14 @@ grep -q "drive preset default, discrete {2}; continuous {1, 1}, hidden 128 128, 
     { echo "FAIL: bench update --env drive did not run the preset's learner (its one update shard): $out"; fail=1; }
 out=$("$hsac" bench update --env pendulum --preset rltools --reps 1 --rep-seconds 0.01 2>&1) ||
     { echo "FAIL: bench update --env pendulum --preset rltools: $out"; fail=1; }
-grep -q "pendulum preset rltools, .* 2 threads" <<<"$out" ||
-    { echo "FAIL: bench update --env pendulum --preset rltools did not take its two update shards: $out"; fail=1; }
+# (bf16, or FP32 with the learner's note where the CPU lacks AVX512-BF16)
+grep -q "pendulum preset rltools, .* 1 thread, bf16 products" <<<"$out" ||
+    grep -q "precision=bf16 cannot run: .*this run uses FP32" <<<"$out" ||
+    { echo "FAIL: bench update --env pendulum --preset rltools did not take its one core and bf16: $out"; fail=1; }
+out=$("$hsac" bench update --env pendulum --preset rltools --shards 2 --threads 2 --precision fp32 --reps 1 \
+    --rep-seconds 0.01 2>&1) || { echo "FAIL: bench update --env pendulum --shards 2: $out"; fail=1; }
+grep -q "pendulum preset rltools, .* 2 threads, fp32" <<<"$out" ||
+    { echo "FAIL: bench update --env pendulum: --shards, --threads or --precision lost to the preset: $out"; fail=1; }
 # two discrete components: every row carries a valid choice of each (the address sanitizer's preset
 # catches a buffer sized for one)
 out=$("$hsac" bench update --env combo --reps 1 --rep-seconds 0.01 --threads 1 2>&1) ||
