@@ -178,6 +178,11 @@ int bench_update(int argc, char** argv, int first) {
                              "' is not fp32 or bf16");
         cfg.precision = precision == "bf16" ? rl::Precision::Bf16 : rl::Precision::Fp32;
     }
+    try {  // e.g. --threads past the 64 update shards: a usage error (exit 2), not a crash
+        rl::learner_config_validate(cfg);
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(std::string("bench update: ") + e.what());
+    }
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(T));
     rl::Learner L(cfg);
     if (!L.precision_note().empty()) std::fprintf(stderr, "bench update: %s\n", L.precision_note().c_str());

@@ -74,7 +74,8 @@ constexpr EnvPreset kPendulumPresets[] = {
      "eval_envs=10"},
     {"rltools", "RLtools' SAC example: 10,000 env steps, 2x64 networks, batch 100, one core, bf16 products",
      "gamma=0.99 grad_clip=0 multipass=false actor_hidden=64,64 critic_hidden=64,64 lr_actor=0.001 "
-     "lr_critic=0.001 lr_alpha=0.001 init_alpha_c=1 num_envs=1 total_env_steps=10000 threads=1 precision=bf16 "
+     "lr_critic=0.001 lr_alpha=0.001 init_alpha_c=1 num_envs=1 total_env_steps=10000 threads=1 "
+     "precision=bf16 "
      "warmup_steps=100 learning_starts=100 batch=100 buffer=20000 eval_every=0 eval_episodes=10 "
      "final_eval_episodes=10 eval_envs=10"},
 };

@@ -146,10 +146,15 @@ grep -q "drive preset default, discrete {2}; continuous {1, 1}, hidden 128 128, 
     { echo "FAIL: bench update --env drive did not run the preset's learner (its one update shard): $out"; fail=1; }
 out=$("$hsac" bench update --env pendulum --preset rltools --reps 1 --rep-seconds 0.01 2>&1) ||
     { echo "FAIL: bench update --env pendulum --preset rltools: $out"; fail=1; }
-# (bf16, or FP32 with the learner's note where the CPU lacks AVX512-BF16)
-grep -q "pendulum preset rltools, .* 1 thread, bf16 products" <<<"$out" ||
-    grep -q "precision=bf16 cannot run: .*this run uses FP32" <<<"$out" ||
-    { echo "FAIL: bench update --env pendulum --preset rltools did not take its one core and bf16: $out"; fail=1; }
+# its one update shard, and bf16 (or FP32 with the learner's note where the CPU lacks AVX512-BF16)
+grep -q "pendulum preset rltools, .* 1 thread, " <<<"$out" &&
+    { grep -q "1 thread, bf16 products" <<<"$out" || grep -q "precision=bf16 cannot run: .*uses FP32" <<<"$out"; } ||
+    { echo "FAIL: bench update --env pendulum --preset rltools did not take its one shard and bf16: $out"; fail=1; }
+# the trainer's one core (bench update has no trainer threads)
+keys=$("$hsac" train --env pendulum --preset rltools --help-keys)
+grep -qE "^  threads .*\[default: 1\]$" <<<"$keys" && grep -qE "^  precision .*\[default: bf16\]$" <<<"$keys" ||
+    { echo "FAIL: the rltools preset lost threads=1 or precision=bf16"; fail=1; }
+expect "'update_shards' = 65 is outside \[1, 64\]" "$hsac" bench update --threads 65 --reps 1 --rep-seconds 0.01
 out=$("$hsac" bench update --env pendulum --preset rltools --shards 2 --threads 2 --precision fp32 --reps 1 \
     --rep-seconds 0.01 2>&1) || { echo "FAIL: bench update --env pendulum --shards 2: $out"; fail=1; }
 grep -q "pendulum preset rltools, .* 2 threads, fp32" <<<"$out" ||

@@ -1,5 +1,6 @@
 // Prioritised replay's pieces: the sum tree, the ring's gather of chosen rows, and the critic loss
 // with importance weights and its |δ| output.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <numeric>
@@ -264,10 +265,50 @@ TEST_CASE("the learner's weighted critic step: finite differences and the rows' 
     REQUIRE(differs);
 }
 
+namespace {
+
+// the tree of rl/priority_tree.h's design note, one walk at a time: 2·L nodes (L the capacity rounded
+// up to a power of two), node k's children 2k and 2k + 1, leaf i at L + i; set rewrites a leaf and
+// the sums above it, find walks from the root keeping the point inside [0, sum) of its node
+struct RefTree {
+    std::size_t cap, L = 1;
+    std::vector<double> node;
+
+    explicit RefTree(std::size_t c) : cap(c) {
+        while (L < cap) L *= 2;
+        node.assign(2 * L, 0.0);
+    }
+
+    void set(std::size_t i, double p) {
+        std::size_t k = L + i;
+        node[k] = p;
+        for (k /= 2; k >= 1; k /= 2) node[k] = node[2 * k] + node[2 * k + 1];
+    }
+
+    std::size_t find(double u) const {
+        u = std::clamp(u, 0.0, std::nextafter(node[1], 0.0));
+        std::size_t k = 1;
+        while (k < L) {
+            const double left = node[2 * k];
+            if (u < left || node[2 * k + 1] <= 0) {
+                k = 2 * k;
+                u = std::min(u, std::nextafter(left, 0.0));
+            } else {
+                k = 2 * k + 1;
+                u = std::clamp(u - left, 0.0, std::nextafter(node[k], 0.0));
+            }
+        }
+        return std::min(k - L, cap - 1);
+    }
+};
+
+}  // namespace
+
 TEST_CASE("priority tree: find_many and set_many give the one-by-one calls' bits", "[rl][per]") {
     for (std::size_t cap : {std::size_t(1), std::size_t(3), std::size_t(100), std::size_t(70000)}) {
         CAPTURE(cap);
         hr::PriorityTree a(cap), b(cap);
+        RefTree ref(cap);  // the walks one at a time, outside the class (set and find are batches of one)
         hr::RngStream rng(11, 2);
         // batches of sets with repeated leaves (the later value wins), of every length around the
         // 64-wide blocks
@@ -278,10 +319,13 @@ TEST_CASE("priority tree: find_many and set_many give the one-by-one calls' bits
                 leaf[j] = j % 7 == 3 && j > 0 ? leaf[j - 1] : std::size_t(rng.uniform_double() * double(cap));
                 p[j] = j % 5 == 2 ? 0.0 : double(rng.uniform_float()) * 4.0;
                 a.set(leaf[j], p[j]);
+                ref.set(leaf[j], p[j]);
             }
             b.set_many(leaf.data(), p.data(), n);
             REQUIRE(a.save() == b.save());  // every leaf, the sums through them (a.total()) and max
             REQUIRE(a.total() == b.total());
+            REQUIRE(ht::same_bits(std::vector<double>{b.total()}, std::vector<double>{ref.node[1]}));
+            for (std::size_t i = 0; i < cap; i += 1 + cap / 50) REQUIRE(b.get(i) == ref.node[ref.L + i]);
         }
         if (a.total() <= 0) continue;
         std::vector<double> u(200);
@@ -289,7 +333,11 @@ TEST_CASE("priority tree: find_many and set_many give the one-by-one calls' bits
             u[j] = (double(j) - 3.0 + rng.uniform_double()) * a.total() / 190;
         std::vector<std::size_t> got(u.size());
         a.find_many(u.data(), got.data(), u.size());
-        for (std::size_t j = 0; j < u.size(); j++) REQUIRE(got[j] == a.find(u[j]));
+        // every inner sum a walk reads: the reference's walks over its own sums land on the same leaves
+        for (std::size_t j = 0; j < u.size(); j++) {
+            REQUIRE(got[j] == a.find(u[j]));
+            REQUIRE(got[j] == ref.find(u[j]));
+        }
     }
     // a bad pair anywhere in the batch changes nothing
     hr::PriorityTree t(10);
