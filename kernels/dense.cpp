@@ -64,6 +64,30 @@ inline fbatch act_vec(fbatch v, Act act) {
     return v;
 }
 
+// act_vec on every accumulator of a tile, the switch taken once
+template <int MR, int V>
+inline void act_tile(fbatch (&acc)[MR][V], Act act) {
+    const auto each = [&](auto f) {
+#pragma GCC unroll 16
+        for (int r = 0; r < MR; r++)
+#pragma GCC unroll 16
+            for (int v = 0; v < V; v++) acc[r][v] = f(acc[r][v]);
+    };
+    switch (act) {
+        case Act::Identity:
+            return;
+        case Act::Relu:
+            each([](fbatch x) { return act_vec(x, Act::Relu); });
+            return;
+        case Act::LeakyRelu:
+            each([](fbatch x) { return act_vec(x, Act::LeakyRelu); });
+            return;
+        case Act::Tanh:
+            each([](fbatch x) { return act_vec(x, Act::Tanh); });
+            return;
+    }
+}
+
 inline fbatch act_grad_vec(fbatch y, Act act) {
     switch (act) {
         case Act::Identity:
@@ -160,23 +184,33 @@ void fwd_packed_tile(float* y, int O, const float* x, int I, const float* panel,
             for (int v = 0; v < V; v++) acc[r][v] = simd::fma(xv, wv[v], acc[r][v]);
         }
     }
+    // the epilogue with its choices made once per tile, not per vector (at a short k loop, as a
+    // first layer of a dozen inputs has, the per-vector branches cost as much as the loop): the same
+    // operations on every output as before, so the same bits
+    int n[V];
 #pragma GCC unroll 16
-    for (int r = 0; r < MR; r++) {
-        float* yr = y + off(r, O);
+    for (int v = 0; v < V; v++) n[v] = lanes(no, v);
+    if (!first) {
 #pragma GCC unroll 16
-        for (int v = 0; v < V; v++) {
-            const int n = lanes(no, v);
-            if (n == 0) continue;
-            fbatch sum = acc[r][v];
-            if (first) {
-                if (bias) sum += load_n(bias + v * kW, n);
-            } else {
-                sum += load_n(yr + v * kW, n);
-            }
-            if (last) sum = act_vec(sum, act);
-            store_n(yr + v * kW, sum, n);
-        }
+        for (int r = 0; r < MR; r++)
+#pragma GCC unroll 16
+            for (int v = 0; v < V; v++)
+                if (n[v] > 0) acc[r][v] += load_n(y + off(r, O) + v * kW, n[v]);
+    } else if (bias) {
+        fbatch bv[V];
+#pragma GCC unroll 16
+        for (int v = 0; v < V; v++) bv[v] = n[v] > 0 ? load_n(bias + v * kW, n[v]) : fbatch(0.0f);
+#pragma GCC unroll 16
+        for (int r = 0; r < MR; r++)
+#pragma GCC unroll 16
+            for (int v = 0; v < V; v++) acc[r][v] += bv[v];
     }
+    if (last) act_tile<MR, V>(acc, act);
+#pragma GCC unroll 16
+    for (int r = 0; r < MR; r++)
+#pragma GCC unroll 16
+        for (int v = 0; v < V; v++)
+            if (n[v] > 0) store_n(y + off(r, O) + v * kW, acc[r][v], n[v]);
 }
 
 using FwdTile = void (*)(float*, int, const float*, int, const float*, std::ptrdiff_t, int, const float*, int,
