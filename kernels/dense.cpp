@@ -443,6 +443,69 @@ constexpr auto kDxTiles = make_dx_table(std::make_integer_sequence<int, kTileR>{
 
 constexpr int kPanel = kTileV * kW;  // floats of I per backward tile
 
+#if defined(__AVX512F__)
+// dW for a thin input (I ≤ kThinI: a first layer of a dozen inputs). The tiles above run along I,
+// so at I = 12 a tile is 6 chains of one part-empty vector, with 7 loads per 6 FMAs. Here vectors run
+// along the outputs (dz's rows) instead: NV vectors of 16 outputs × NI inputs, 2 + NI loads per
+// NV·NI FMAs per row. Each output's chain is the same FMAs in the same row order from zero, added to
+// dW at the end, so the bits are the tiles'; a 16 × 16 transpose puts the columns into dW's rows.
+constexpr int kThinI = 16;   // inputs up to which dW takes this path
+constexpr int kThinNI = 12;  // inputs per thin tile: NV·NI ≤ 24 accumulators
+
+template <int NI, int NV>
+void bwd_dw_thin_tile(float* dw, int I, const float* dz, int O, const float* x, int B, int no) {
+    __m512 acc[NI][NV];
+#pragma GCC unroll 16
+    for (int i = 0; i < NI; i++)
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++) acc[i][v] = _mm512_setzero_ps();
+    __mmask16 m[NV];
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; v++) {
+        const int n = lanes(no, v);
+        m[v] = static_cast<__mmask16>(n >= 16 ? 0xFFFFu : (1u << n) - 1u);
+    }
+    for (int r = 0; r < B; r++) {
+        const float* gr = dz + off(r, O);
+        const float* xr = x + off(r, I);
+        __m512 g[NV];
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++) g[v] = _mm512_maskz_loadu_ps(m[v], gr + v * kW);
+#pragma GCC unroll 16
+        for (int i = 0; i < NI; i++) {
+            const __m512 xb = _mm512_set1_ps(xr[i]);
+#pragma GCC unroll 4
+            for (int v = 0; v < NV; v++) acc[i][v] = _mm512_fmadd_ps(g[v], xb, acc[i][v]);
+        }
+    }
+    const __mmask16 mi = static_cast<__mmask16>((1u << NI) - 1u);
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; v++) {
+        __m512 t[16];
+#pragma GCC unroll 16
+        for (int i = 0; i < 16; i++) t[i] = i < NI ? acc[i][v] : _mm512_setzero_ps();
+        simd::transpose16(t);  // t[j]: output v·16 + j, its NI inputs in lanes 0 … NI − 1
+        const int n = lanes(no, v);
+        for (int j = 0; j < n; j++) {
+            float* d = dw + off(v * kW + j, I);
+            _mm512_mask_storeu_ps(d, mi, _mm512_add_ps(_mm512_maskz_loadu_ps(mi, d), t[j]));
+        }
+    }
+}
+
+using DwThinTile = void (*)(float*, int, const float*, int, const float*, int, int);
+
+template <int NV, int... N>
+constexpr auto make_dw_thin_row(std::integer_sequence<int, N...>) {
+    return std::array<DwThinTile, sizeof...(N)>{&bwd_dw_thin_tile<N + 1, NV>...};
+}
+
+// [nv − 1][ni − 1]: nv vectors of outputs (1 or 2), ni inputs
+constexpr std::array<std::array<DwThinTile, kThinNI>, 2> kDwThinTiles = {
+    make_dw_thin_row<1>(std::make_integer_sequence<int, kThinNI>{}),
+    make_dw_thin_row<2>(std::make_integer_sequence<int, kThinNI>{})};
+#endif
+
 }  // namespace
 
 void dense_forward(float* y, const float* x, const float* w, const float* b, int B, int I, int O, Act act,
@@ -553,7 +616,19 @@ void dense_backward(float* dx, float* dw, float* db, float* dz, const float* dy,
         }
     }
     // dW += dzᵀ · x, tiles of kTileR outputs × kPanel inputs (skipped for an input-gradient-only pass)
-    for (int i0 = 0; dw && i0 < I; i0 += kPanel) {
+    bool dw_thin = false;
+#if defined(__AVX512F__)
+    if constexpr (kW == 16) dw_thin = dw && I <= kThinI;
+    if (dw_thin)  // thin inputs: tiles of 32 outputs × up to kThinNI inputs
+        for (int i0 = 0; i0 < I; i0 += kThinNI) {
+            const int ni = std::min(kThinNI, I - i0);
+            for (int o0 = 0; o0 < O; o0 += 2 * kW) {
+                const int no = std::min(2 * kW, O - o0);
+                kDwThinTiles[no > kW ? 1 : 0][ni - 1](dw + off(o0, I) + i0, I, g + o0, O, x + i0, B, no);
+            }
+        }
+#endif
+    for (int i0 = 0; dw && !dw_thin && i0 < I; i0 += kPanel) {
         const int ni = std::min(kPanel, I - i0);
         const int nv = (ni + kW - 1) / kW, nl = ni - (nv - 1) * kW;
         for (int o0 = 0; o0 < O; o0 += kTileR) {
