@@ -172,6 +172,32 @@ TEST_CASE("dense SIMD kernels agree with the double reference on awkward shapes"
     compare_simd_to_ref(256, 1000, 8, Act::Relu, true, true, 1);
 }
 
+TEST_CASE("dense backward: a dW column has the same bits at any input width (thin and wide tiles)",
+          "[dense][simd]") {
+    // inputs of up to 16 take the thin tiles (vectors along the outputs), wider ones the tiles along
+    // the inputs; each output's chain is the same FMAs in the same row order in both
+    for (auto [B, O] : {std::array<int, 2>{37, 19}, {6, 40}, {256, 256}, {1, 1}}) {
+        for (auto [narrow, wide] : {std::array<int, 2>{12, 20}, {16, 70}, {3, 33}, {13, 17}}) {
+            CAPTURE(B, O, narrow, wide);
+            const auto xw = ht::random_vec<float>(std::size_t(B) * wide, 31),
+                       dy = ht::random_vec<float>(std::size_t(B) * O, 32);
+            std::vector<float> xn(std::size_t(B) * narrow);
+            for (int r = 0; r < B; r++)
+                for (int i = 0; i < narrow; i++)
+                    xn[std::size_t(r) * narrow + i] = xw[std::size_t(r) * wide + i];
+            std::vector<float> y(dy.size(), 0.5f), dwn(std::size_t(O) * narrow, 0.0f),
+                dww(std::size_t(O) * wide, 0.0f);
+            hk::dense_backward(nullptr, dwn.data(), nullptr, nullptr, dy.data(), y.data(), xn.data(), nullptr,
+                               B, narrow, O, Act::Identity);
+            hk::dense_backward(nullptr, dww.data(), nullptr, nullptr, dy.data(), y.data(), xw.data(), nullptr,
+                               B, wide, O, Act::Identity);
+            for (int o = 0; o < O; o++)
+                for (int i = 0; i < narrow; i++)
+                    REQUIRE(dwn[std::size_t(o) * narrow + i] == dww[std::size_t(o) * wide + i]);
+        }
+    }
+}
+
 TEST_CASE("dense identity backward without scratch uses dy directly", "[dense]") {
     const int B = 5, I = 9, O = 17;
     auto x = ht::random_vec<float>(B * I, 1), w = ht::random_vec<float>(O * I, 2),
