@@ -311,11 +311,31 @@ void fwd_dot_tile(float* y, int O, const float* x, const float* w, int ldw, cons
             for (int r = 0; r < RB; r++) acc[r][o] = simd::fma(xv[r], wv, acc[r][o]);
         }
     }
+    // the RB·OB horizontal sums, 16 at a time where AVX-512 has them (hsum16: the same bits) and a
+    // tile has enough of them to fill it (an acting row of 3 heads is faster one by one)
+    float sum[RB * OB];
+#if defined(__AVX512F__)
+    if constexpr (kW == 16 && RB * OB >= 12) {
+        for (int g = 0; g < RB * OB; g += 16) {
+            __m512 v[16];
+#pragma GCC unroll 16
+            for (int m = 0; m < 16; m++)
+                v[m] = g + m < RB * OB ? __m512(acc[(g + m) / OB][(g + m) % OB]) : _mm512_setzero_ps();
+            const int n = std::min(16, RB * OB - g);
+            _mm512_mask_storeu_ps(sum + g, static_cast<__mmask16>((1u << n) - 1u), simd::hsum16(v));
+        }
+    } else
+#endif
+    {
+#pragma GCC unroll 16
+        for (int r = 0; r < RB; r++)
+#pragma GCC unroll 16
+            for (int o = 0; o < OB; o++) sum[r * OB + o] = simd::hsum(acc[r][o]);
+    }
 #pragma GCC unroll 16
     for (int r = 0; r < RB; r++)
 #pragma GCC unroll 16
-        for (int o = 0; o < OB; o++)
-            y[off(r, O) + o] = act_apply(simd::hsum(acc[r][o]) + (b ? b[o] : 0.0f), act);
+        for (int o = 0; o < OB; o++) y[off(r, O) + o] = act_apply(sum[r * OB + o] + (b ? b[o] : 0.0f), act);
 }
 
 using DotTile = void (*)(float*, int, const float*, const float*, int, const float*, int, Act);

@@ -112,6 +112,29 @@ inline void transpose16(__m512 r[16]) {
         r[12 + c] = _mm512_shuffle_f32x4(hi01, hi23, 0xDD);
     }
 }
+
+// lane m = hsum(v[m]) for 16 vectors at once, with hsum's additions (xsimd's hadd: halves of 8, then
+// of 4, then pairs, then the two pair sums), so the same bits: 15 vector additions instead of 16
+// reductions. Each level adds the two halves of two inputs' pieces in one vector; after the fourth,
+// lane 4k + j holds the sum of the input fed as k + 4j, so the inputs go in that order.
+inline __m512 hsum16(const __m512 v[16]) {
+    __m512 a[8], b[4], c[2];
+#pragma GCC unroll 8
+    for (int m = 0; m < 8; m++) {  // a: the 8 + 8 halves (lanes 0-7 of input 2m, 8-15 of 2m + 1)
+        // fed input u = 2m + h is v[4k + j] for u = k + 4j
+        const __m512 p = v[4 * ((2 * m) % 4) + (2 * m) / 4], q = v[4 * ((2 * m + 1) % 4) + (2 * m + 1) / 4];
+        a[m] = _mm512_add_ps(_mm512_shuffle_f32x4(p, q, 0xEE), _mm512_shuffle_f32x4(p, q, 0x44));
+    }
+#pragma GCC unroll 4
+    for (int n = 0; n < 4; n++)  // b: 4 + 4, one 128-bit lane per input
+        b[n] = _mm512_add_ps(_mm512_shuffle_f32x4(a[2 * n], a[2 * n + 1], 0x88),
+                             _mm512_shuffle_f32x4(a[2 * n], a[2 * n + 1], 0xDD));
+#pragma GCC unroll 2
+    for (int q = 0; q < 2; q++)  // c: adjacent pairs
+        c[q] = _mm512_add_ps(_mm512_shuffle_ps(b[2 * q], b[2 * q + 1], 0x88),
+                             _mm512_shuffle_ps(b[2 * q], b[2 * q + 1], 0xDD));
+    return _mm512_add_ps(_mm512_shuffle_ps(c[0], c[1], 0x88), _mm512_shuffle_ps(c[0], c[1], 0xDD));
+}
 #endif
 
 }  // namespace hsac::kernels::simd

@@ -25,6 +25,8 @@ add_executable(test_kernels
 )
 target_link_libraries(test_kernels PRIVATE hsac_catch_main hsac::kernels Catch2::Catch2 Eigen3::Eigen hsac_tests_warnings)
 target_include_directories(test_kernels PRIVATE ${PROJECT_SOURCE_DIR})
+# tests of the SIMD kernels' exact arithmetic (their bits, not only their accuracy) run where it is built
+target_compile_definitions(test_kernels PRIVATE HSAC_SIMD=$<BOOL:${HSAC_SIMD}>)
 catch_discover_tests(test_kernels TEST_PREFIX "kernels/")
 
 add_executable(test_nn

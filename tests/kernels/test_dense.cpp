@@ -1,6 +1,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <vector>
 
 #include "kernels/dense.h"
@@ -171,6 +173,45 @@ TEST_CASE("dense SIMD kernels agree with the double reference on awkward shapes"
     compare_simd_to_ref(256, 256, 3, Act::Identity, true, true, 1);
     compare_simd_to_ref(256, 1000, 8, Act::Relu, true, true, 1);
 }
+
+#if HSAC_SIMD && defined(__AVX512F__)  // the AVX-512 kernels' arithmetic (the reference is another order)
+TEST_CASE("dense thin-head forward: per-lane FMA chains, then hsum's reduction tree, bit for bit",
+          "[dense][simd]") {
+    // the dot path of heads with O <= kDensePackThinO, modelled in scalar code: lane l of 16 runs
+    // one FMA chain over inputs l, l + 16, ... (a padded tail lane adds 0 * 0), then xsimd's hadd
+    // tree: a_j = v_j + v_(j+8), b_j = a_j + a_(j+4), (b_0 + b_1) + (b_2 + b_3); then bias and act
+    for (auto [B, I, O] : {std::array<int, 3>{1, 128, 3}, {4, 37, 8}, {128, 256, 3}, {7, 16, 1}, {9, 5, 6}}) {
+        for (Act act : {Act::Identity, Act::Relu}) {
+            CAPTURE(B, I, O, int(act));
+            const auto x = ht::random_vec<float>(std::size_t(B) * I, 41),
+                       w = ht::random_vec<float>(std::size_t(O) * I, 42),
+                       b = ht::random_vec<float>(std::size_t(O), 43);
+            std::vector<float> y(std::size_t(B) * O), wp(hk::dense_packed_size(I, O));
+            hk::dense_pack(wp.data(), w.data(), I, O);
+            hk::dense_forward_packed(y.data(), x.data(), wp.data(), b.data(), B, I, O, act);
+            for (int r = 0; r < B; r++)
+                for (int o = 0; o < O; o++) {
+                    float v[16];
+                    for (int l = 0; l < 16; l++) {
+                        float acc = 0.0f;
+                        for (int i0 = 0; i0 < I; i0 += 16) {
+                            const int i = i0 + l;
+                            acc = i < I ? std::fma(x[std::size_t(r) * I + i], w[std::size_t(o) * I + i], acc)
+                                        : std::fma(0.0f, 0.0f, acc);
+                        }
+                        v[l] = acc;
+                    }
+                    float a[8], c[4];
+                    for (int j = 0; j < 8; j++) a[j] = v[j + 8] + v[j];
+                    for (int j = 0; j < 4; j++) c[j] = a[j] + a[j + 4];
+                    const float sum = (c[0] + c[1]) + (c[2] + c[3]);
+                    const float want = hk::act_apply(sum + b[std::size_t(o)], act);
+                    REQUIRE(y[std::size_t(r) * O + o] == want);
+                }
+        }
+    }
+}
+#endif
 
 TEST_CASE("dense backward: a dW column has the same bits at any input width (thin and wide tiles)",
           "[dense][simd]") {
