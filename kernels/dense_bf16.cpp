@@ -217,20 +217,55 @@ void tile(float* y, const std::uint32_t* xw, std::size_t sr, std::size_t sk, con
             for (int v = 0; v < NV; v++) acc[r][v] = _mm512_dpbf16_ps(acc[r][v], xr, wv[v]);
         }
     }
+    // the epilogue's choices made once per tile (at a short pair loop, a 64-wide layer's 32 pairs,
+    // per-row branches weigh): the same operations on every output, so the same bits
+    __mmask16 m[NV];
 #pragma GCC unroll 4
     for (int v = 0; v < NV; v++) {
-        const int o0 = (p0 + v) * kBf16NR, n = std::min(kBf16NR, O - o0);
-        const __mmask16 m = static_cast<__mmask16>(n >= 16 ? 0xFFFFu : (1u << n) - 1u);
-        const __m512 bias = b ? _mm512_maskz_loadu_ps(m, b + o0) : _mm512_setzero_ps();
-#pragma GCC unroll 16
-        for (int r = 0; r < MR; r++) {
-            float* dst = y + std::size_t(r0 + r) * std::size_t(ldy) + std::size_t(o0);
-            if (accumulate)
-                _mm512_mask_storeu_ps(dst, m, _mm512_add_ps(_mm512_maskz_loadu_ps(m, dst), acc[r][v]));
-            else
-                _mm512_mask_storeu_ps(dst, m, act_zmm(_mm512_add_ps(acc[r][v], bias), act));
-        }
+        const int n = std::min(kBf16NR, O - (p0 + v) * kBf16NR);
+        m[v] = static_cast<__mmask16>(n >= 16 ? 0xFFFFu : (1u << n) - 1u);
     }
+    const auto dst = [&](int r, int v) {
+        return y + std::size_t(r0 + r) * std::size_t(ldy) + std::size_t((p0 + v) * kBf16NR);
+    };
+    if (accumulate) {
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++)
+#pragma GCC unroll 16
+            for (int r = 0; r < MR; r++)
+                _mm512_mask_storeu_ps(dst(r, v), m[v],
+                                      _mm512_add_ps(_mm512_maskz_loadu_ps(m[v], dst(r, v)), acc[r][v]));
+        return;
+    }
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; v++) {
+        const __m512 bias = b ? _mm512_maskz_loadu_ps(m[v], b + (p0 + v) * kBf16NR) : _mm512_setzero_ps();
+#pragma GCC unroll 16
+        for (int r = 0; r < MR; r++) acc[r][v] = _mm512_add_ps(acc[r][v], bias);
+    }
+    const auto each = [&](auto f) {
+#pragma GCC unroll 16
+        for (int r = 0; r < MR; r++)
+#pragma GCC unroll 4
+            for (int v = 0; v < NV; v++) acc[r][v] = f(acc[r][v]);
+    };
+    switch (act) {
+        case Act::Identity:
+            break;
+        case Act::Relu:
+            each([](__m512 x) { return act_zmm(x, Act::Relu); });
+            break;
+        case Act::LeakyRelu:
+            each([](__m512 x) { return act_zmm(x, Act::LeakyRelu); });
+            break;
+        case Act::Tanh:
+            each([](__m512 x) { return act_zmm(x, Act::Tanh); });
+            break;
+    }
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; v++)
+#pragma GCC unroll 16
+        for (int r = 0; r < MR; r++) _mm512_mask_storeu_ps(dst(r, v), m[v], acc[r][v]);
 }
 
 using TileFn = void (*)(float*, const std::uint32_t*, std::size_t, std::size_t, const bf16*, const float*,
