@@ -293,37 +293,49 @@ bool cpu_has_bf16() {
 void gemm(float* y, int ldy, const std::uint32_t* aw, std::size_t sr, std::size_t sk, const bf16* bp,
           const float* b, int M, int P, int N, bool accumulate, Act act) {
     const int panels = (N + kBf16NR - 1) / kBf16NR;
+    // full kMR-row tiles, but a short remainder (256 = 21·12 + 4) is merged with the last full tile
+    // and split in two halves: two 8-row tiles (16 chains each) instead of a 4-row one (8 chains, too
+    // few to hide vdpbf16ps's latency). Each output is one chain over k whatever its tile, so the
+    // bits do not change.
+    const int rem = M % kMR, split = rem > 0 && rem < kMR / 2 + 2 && M > kMR ? kMR + rem : 0;
     for (int p0 = 0; p0 < panels; p0 += kNV) {
         const int nv = std::min(kNV, panels - p0);
-        for (int r0 = 0; r0 < M; r0 += kMR) {
-            const int mr = std::min(kMR, M - r0);
+        const auto run = [&](int r0, int mr) {
             kTiles[std::size_t(mr - 1)].fn[nv - 1](y, aw, sr, sk, bp, b, r0, p0, P, N, ldy, accumulate, act);
+        };
+        int r0 = 0;
+        for (; r0 + kMR <= M - split; r0 += kMR) run(r0, kMR);
+        if (split > 0) {
+            run(r0, split / 2);
+            run(r0 + split / 2, split - split / 2);
+        } else if (r0 < M) {
+            run(r0, M - r0);
         }
     }
 }
 
+// both rows rounded (vcvtne2ps2bf16: a's 16 bf16 in the low half, b's in the high half), and the
+// 16 pair words a[j] | b[j] << 16 of them (one vpermw)
+struct Bf16Pair {
+    __m512i halves, words;
+};
+
+inline Bf16Pair bf16_pair(__m512 a, __m512 b) {
+    // word j takes halves' elements j (a[j]) and 16 + j (b[j])
+    const __m512i interleave = _mm512_set_epi16(31, 15, 30, 14, 29, 13, 28, 12, 27, 11, 26, 10, 25, 9, 24, 8,
+                                                23, 7, 22, 6, 21, 5, 20, 4, 19, 3, 18, 2, 17, 1, 16, 0);
+    const __m512i h = reinterpret_cast<__m512i>(_mm512_cvtne2ps_pbh(b, a));
+    return {h, _mm512_permutexvar_epi16(interleave, h)};
+}
+
 // out[j] = bf16(r0[j]) | bf16(r1[j]) << 16 for j < n (r1 null: zeros), the pair word of two rows'
-// elements j; the same rounding as bf16_from_float (vcvtneps2bf16)
+// elements j; the same rounding as bf16_from_float
 void pair_rows(std::uint32_t* out, const float* r0, const float* r1, int n) {
-    int j = 0;
-    for (; j + 16 <= n; j += 16) {
-        const __m512i lo =
-            _mm512_cvtepu16_epi32(reinterpret_cast<__m256i>(_mm512_cvtneps_pbh(_mm512_loadu_ps(r0 + j))));
-        const __m512i hi = r1 ? _mm512_slli_epi32(_mm512_cvtepu16_epi32(reinterpret_cast<__m256i>(
-                                                      _mm512_cvtneps_pbh(_mm512_loadu_ps(r1 + j)))),
-                                                  16)
-                              : _mm512_setzero_si512();
-        _mm512_storeu_si512(out + j, _mm512_or_si512(lo, hi));
-    }
-    if (j < n) {  // the last n − j < 16 words, masked
-        const __mmask16 m = static_cast<__mmask16>((1u << (n - j)) - 1u);
-        const __m512i lo = _mm512_cvtepu16_epi32(
-            reinterpret_cast<__m256i>(_mm512_cvtneps_pbh(_mm512_maskz_loadu_ps(m, r0 + j))));
-        const __m512i hi = r1 ? _mm512_slli_epi32(_mm512_cvtepu16_epi32(reinterpret_cast<__m256i>(
-                                                      _mm512_cvtneps_pbh(_mm512_maskz_loadu_ps(m, r1 + j)))),
-                                                  16)
-                              : _mm512_setzero_si512();
-        _mm512_mask_storeu_epi32(out + j, m, _mm512_or_si512(lo, hi));
+    for (int j = 0; j < n; j += 16) {  // the last n − j < 16 words masked
+        const __mmask16 m = static_cast<__mmask16>(n - j >= 16 ? 0xFFFFu : (1u << (n - j)) - 1u);
+        const __m512 a = _mm512_maskz_loadu_ps(m, r0 + j);
+        const __m512 b = r1 ? _mm512_maskz_loadu_ps(m, r1 + j) : _mm512_setzero_ps();
+        _mm512_mask_storeu_epi32(out + j, m, bf16_pair(a, b).words);
     }
 }
 
@@ -464,7 +476,6 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
             d = _mm512_sub_ps(one, _mm512_mul_ps(yv, yv));
         return _mm512_mul_ps(dv, d);
     };
-    const auto to_bf16 = [](__m512 v) { return reinterpret_cast<__m256i>(_mm512_cvtneps_pbh(v)); };
     for (int o0 = 0; o0 < O; o0 += 16) {
         const __mmask16 m = static_cast<__mmask16>(O - o0 >= 16 ? 0xFFFFu : (1u << (O - o0)) - 1u);
         __m512 acc = db ? _mm512_maskz_loadu_ps(m, db + o0) : zero;
@@ -479,7 +490,9 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
             }
             acc = _mm512_add_ps(acc, d0);
             if (two) acc = _mm512_add_ps(acc, d1);
-            const __m256i h0 = to_bf16(d0), h1 = to_bf16(d1);
+            const Bf16Pair both = bf16_pair(d0, d1);
+            const __m256i h0 = _mm512_castsi512_si256(both.halves),
+                          h1 = _mm512_extracti64x4_epi64(both.halves, 1);
             if (dx) {
                 bf16* row = a_dx + std::size_t(r) * std::size_t(PO) * 2 + std::size_t(o0);
                 _mm256_mask_storeu_epi16(row, m, h0);
@@ -487,8 +500,7 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
             }
             if (dw)
                 _mm512_mask_storeu_epi32(aw + std::size_t(r / 2) * std::size_t(O) + std::size_t(o0), m,
-                                         _mm512_or_si512(_mm512_cvtepu16_epi32(h0),
-                                                         _mm512_slli_epi32(_mm512_cvtepu16_epi32(h1), 16)));
+                                         both.words);
         }
         if (db) _mm512_mask_storeu_ps(db + o0, m, acc);
     }
