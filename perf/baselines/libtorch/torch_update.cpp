@@ -5,8 +5,8 @@
 //     apt-get install libtorch-dev   # Debian 12: libtorch 1.13 (not needed by the build or the tests)
 //     cmake -S perf/baselines/libtorch -B build-libtorch -DCMAKE_BUILD_TYPE=Release
 //     cmake --build build-libtorch -j1
-//     env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OPENBLAS_NUM_THREADS=1 \
-//         build-libtorch/torch_update --threads 1 [--json]
+//     env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OPENBLAS_NUM_THREADS=1 build-libtorch/torch_update
+//         --threads 1 [--json]   # (one command; a trailing backslash here would continue the comment)
 //
 // Debian's libtorch does its GEMMs in OpenBLAS (pthreads build), whose thread count is read from
 // OPENBLAS_NUM_THREADS when the library loads, independently of torch::set_num_threads (OpenMP, the
