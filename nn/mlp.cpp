@@ -282,6 +282,8 @@ void mlp_backward(T* dx, T* grads, MlpCache<T>& cache, const T* dy, const T* x, 
             g = dpre;
         }
         if (bf && bf16_backward_pays(l, I, O)) {
+            if (!bf->wt_packed)
+                throw std::logic_error("bf16 MLP backward: its pack was made forward-only (no Wᵀ)");
             if constexpr (std::is_same_v<T, float>)
                 // no fp32 dz: the bf16 products read only its roundings
                 kernels::dense_backward_bf16(

@@ -21,7 +21,7 @@ MlpBf16 mlp_bf16_create(const Mlp& net) {
     return p;
 }
 
-void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net) {
+void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net, bool backward) {
     if (p.w_off.size() != std::size_t(net.layers()))
         throw std::invalid_argument("bf16 MLP: the pack was made for another network");
     for (int l = 0; l < net.layers(); l++) {
@@ -29,9 +29,10 @@ void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net) {
         const int I = net.dims[L], O = net.dims[L + 1];
         if (bf16_forward_pays(l, I, O))
             kernels::dense_bf16_pack(p.w.data() + p.w_off[L], params + net.w[L], I, O);
-        if (bf16_backward_pays(l, I, O))
+        if (backward && bf16_backward_pays(l, I, O))
             kernels::dense_bf16_pack_t(p.wt.data() + p.wt_off[L], params + net.w[L], O, I);
     }
+    p.wt_packed = backward;
 }
 
 std::size_t mlp_bf16_scratch_size(const Mlp& net, int max_batch) {

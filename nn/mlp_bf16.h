@@ -23,6 +23,7 @@ namespace hsac::nn {
 struct MlpBf16 {
     std::vector<kernels::bf16> w, wt;
     std::vector<std::size_t> w_off, wt_off;  // per layer
+    bool wt_packed = false;                  // wt filled by the last mlp_bf16_pack (backward passes need it)
 };
 
 // Where bf16 pays (docs/PERF.md, "Where bf16 does not pay"): a layer's forward runs on the bf16 kernels when
@@ -45,8 +46,9 @@ inline bool bf16_backward_pays(int layer, int I, int O) {
 // the packs' storage for net (allocated once; std::invalid_argument for a net with layer norm)
 MlpBf16 mlp_bf16_create(const Mlp& net);
 
-// p = net's weights in params, rounded to bf16
-void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net);
+// p = net's weights in params, rounded to bf16; backward = false skips the Wᵀ packs, for a network
+// that is only ever run forward (a target critic), and mlp_backward_bf16 then refuses p
+void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net, bool backward = true);
 
 // bf16 scratch values the passes need for up to max_batch rows
 std::size_t mlp_bf16_scratch_size(const Mlp& net, int max_batch);

@@ -209,7 +209,7 @@ void LearnerT<T>::prepack(bool actor, bool critic, bool target) {
                     nn::mlp_bf16_pack(bf_critic_[std::size_t(i)], critic_.p, critic_net_.q[std::size_t(i)]);
                 if (which == 2)
                     nn::mlp_bf16_pack(bf_target_[std::size_t(i)], target_.data(),
-                                      critic_net_.q[std::size_t(i)]);
+                                      critic_net_.q[std::size_t(i)], false);  // forward only: no Wᵀ
             }
         } else if (which == 0) {
             nn::mlp_pack(packs_[0].data(), actor_.p, policy_.net);

@@ -95,6 +95,22 @@ TEST_CASE("bf16 MLP: forward and backward within bf16 rounding of the fp32 netwo
         hn::mlp_backward_bf16(dxo.data(), nullptr, c16, dy.data(), x.data(), params.data(), net, c.B, pack,
                               scratch.data());
         CHECK(dxo == dx16);
+        // a forward-only pack (a target critic's): the same forward bits; a backward through it is
+        // refused where a layer's backward runs in bf16 (it would read Wᵀ never packed)
+        auto fwd_only = hn::mlp_bf16_create(net);
+        hn::mlp_bf16_pack(fwd_only, params.data(), net, false);
+        auto cf = hn::mlp_cache_create<float>(net, c.B);
+        const float* yf =
+            hn::mlp_forward_bf16(cf, x.data(), params.data(), net, c.B, fwd_only, scratch.data());
+        CHECK(std::vector<float>(yf, yf + ny) == std::vector<float>(y16, y16 + ny));
+        bool any_bf16_backward = false;
+        for (int l = 0; l < net.layers(); l++)
+            any_bf16_backward = any_bf16_backward || hn::bf16_backward_pays(l, net.dims[std::size_t(l)],
+                                                                            net.dims[std::size_t(l) + 1]);
+        if (any_bf16_backward)
+            CHECK_THROWS_WITH(hn::mlp_backward_bf16(dxo.data(), nullptr, cf, dy.data(), x.data(),
+                                                    params.data(), net, c.B, fwd_only, scratch.data()),
+                              Catch::Matchers::Contains("forward-only"));
     }
     hn::ParamLayout lay;
     hn::MlpSpec spec;
