@@ -355,8 +355,16 @@ constexpr std::array<std::array<DotTile, kDotMaxO>, kDotMaxB> kDotTiles = {
 void forward_dot(float* y, const float* x, const float* w, int ldw, const float* b, int B, int I, int O,
                  Act act) {
     // two rows per tile when the head is thin keeps 2·OB ≤ 16 accumulators plus loads in registers;
-    // four rows when OB ≤ 4
+    // four rows when OB ≤ 4. Two outputs (a pair of heads) take 8 rows at a time where the batch has
+    // them: 16 sums per tile, which hsum16 reduces together (each row's arithmetic is the same in
+    // every tile, so its bits do not depend on B). One output stays at 4 rows: 12 or 16 rows of it
+    // measured slower (load-bound, one FMA per row load).
     for (int r0 = 0; r0 < B;) {
+        if (O == 2 && B - r0 >= 8) {
+            fwd_dot_tile<8, 2>(y + off(r0, O), O, x + off(r0, I), w, ldw, b, I, act);
+            r0 += 8;
+            continue;
+        }
         for (int o0 = 0; o0 < O; o0 += kDotMaxO) {
             const int ob = std::min(kDotMaxO, O - o0);
             const int rb = std::min(B - r0, ob <= 4 ? 4 : 2);
