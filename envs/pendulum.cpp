@@ -64,8 +64,9 @@ namespace {
 
 // "rltools" mirrors RLtools' SAC example: 10,000 steps, 100 random warm-up steps, one update per
 // step, 2x64 networks, batch 100, on one core as the example runs. Its updates are too small for two
-// row shards to pay (1.29 s a run against 1.25 s on one), and its 64-wide layers run in bf16 (0.96 s;
-// the same median return over seeds 0-9, docs/PERF.md), or in FP32 where the CPU lacks AVX512-BF16.
+// row shards to pay (1.29 s a run against 1.25 s on one), and its 64-wide layers run in bf16 (0.88 s
+// at 634fa86, the same median return over seeds 0-9; docs/PERF.md), or in FP32 where the CPU lacks
+// AVX512-BF16.
 constexpr EnvPreset kPendulumPresets[] = {
     {"default", "2x64 networks, 20,000 env steps",
      "gamma=0.99 grad_clip=0 multipass=false actor_hidden=64,64 critic_hidden=64,64 lr_actor=0.001 "
