@@ -360,7 +360,7 @@ void forward_dot(float* y, const float* x, const float* w, int ldw, const float*
     // every tile, so its bits do not depend on B). One output stays at 4 rows: 12 or 16 rows of it
     // measured slower (load-bound, one FMA per row load).
     for (int r0 = 0; r0 < B;) {
-        if (O == 2 && B - r0 >= 8) {
+        if (kW == 16 && O == 2 && B - r0 >= 8) {  // (AVX2's 16 registers would spill)
             fwd_dot_tile<8, 2>(y + off(r0, O), O, x + off(r0, I), w, ldw, b, I, act);
             r0 += 8;
             continue;

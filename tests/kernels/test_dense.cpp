@@ -1,8 +1,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstring>
-#include <limits>
 #include <vector>
 
 #include "kernels/dense.h"
@@ -180,7 +178,13 @@ TEST_CASE("dense thin-head forward: per-lane FMA chains, then hsum's reduction t
     // the dot path of heads with O <= kDensePackThinO, modelled in scalar code: lane l of 16 runs
     // one FMA chain over inputs l, l + 16, ... (a padded tail lane adds 0 * 0), then xsimd's hadd
     // tree: a_j = v_j + v_(j+8), b_j = a_j + a_(j+4), (b_0 + b_1) + (b_2 + b_3); then bias and act
-    for (auto [B, I, O] : {std::array<int, 3>{1, 128, 3}, {4, 37, 8}, {128, 256, 3}, {7, 16, 1}, {9, 5, 6}}) {
+    for (auto [B, I, O] : {std::array<int, 3>{1, 128, 3},
+                           {4, 37, 8},
+                           {128, 256, 3},
+                           {7, 16, 1},
+                           {9, 5, 6},
+                           {16, 64, 2},
+                           {9, 37, 2}}) {
         for (Act act : {Act::Identity, Act::Relu}) {
             CAPTURE(B, I, O, int(act));
             const auto x = ht::random_vec<float>(std::size_t(B) * I, 41),
@@ -442,8 +446,8 @@ TEST_CASE("dense packed forward is batch invariant: a row's output is the same b
         int I, O;
     };
 
-    for (Shape s :
-         {Shape{9, 256}, Shape{256, 256}, Shape{300, 77}, Shape{17, 5}, Shape{64, 9}, Shape{5, 130}}) {
+    for (Shape s : {Shape{9, 256}, Shape{256, 256}, Shape{300, 77}, Shape{17, 5}, Shape{64, 9}, Shape{5, 130},
+                    Shape{64, 2}, Shape{37, 2}}) {
         for (Act act : {Act::Relu, Act::Tanh}) {
             const int I = s.I, O = s.O, Bmax = 40;
             CAPTURE(I, O, static_cast<int>(act));

@@ -1,6 +1,7 @@
 // bf16 dense forward (kernels/dense_bf16.h): the conversion's rounding, the vector conversion and the
 // AVX512-BF16 tile against the scalar definition on awkward shapes and unaligned rows, and the error
 // against the fp32 forward within bf16's precision.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -231,6 +232,28 @@ TEST_CASE("bf16 dense backward: dx, dW, db against the scalar definition and fp3
                 REQUIRE(ht::same_bits(setr, accr));
             }
         }
+}
+
+TEST_CASE("bf16 dense forward is batch invariant: a row's output is the same bits at any B",
+          "[kernels][bf16][simd]") {
+    // the gemm's row tiles (12 rows, a short remainder merged into two half tiles) must not change a
+    // row's result: batches whose remainders are 1 .. 11, and 256 (= 20·12 + 8 + 8)
+    const int I = 70, O = 40;
+    const auto x = ht::random_vec<float>(std::size_t(256) * I, 51),
+               w = ht::random_vec<float>(std::size_t(O) * I, 52),
+               b = ht::random_vec<float>(std::size_t(O), 53);
+    std::vector<hk::bf16> wp(hk::dense_bf16_packed_size(I, O)), xs(hk::dense_bf16_scratch_size(256, I));
+    hk::dense_bf16_pack(wp.data(), w.data(), I, O);
+    std::vector<float> alone(std::size_t(256) * O);
+    for (int r = 0; r < 256; r++)
+        hk::dense_forward_bf16(alone.data() + std::size_t(r) * O, x.data() + std::size_t(r) * I, wp.data(),
+                               b.data(), 1, I, O, hk::Act::Relu, xs.data());
+    for (int B : {2, 7, 13, 14, 16, 19, 20, 23, 24, 25, 31, 256}) {
+        CAPTURE(B);
+        std::vector<float> y(std::size_t(B) * O);
+        hk::dense_forward_bf16(y.data(), x.data(), wp.data(), b.data(), B, I, O, hk::Act::Relu, xs.data());
+        REQUIRE(std::equal(y.begin(), y.end(), alone.begin()));
+    }
 }
 
 TEST_CASE("bf16 transposed pack: the pack of the explicit transpose, bit for bit", "[kernels][bf16][simd]") {
