@@ -5,7 +5,7 @@
 
 namespace hsac::nn {
 
-MlpBf16 mlp_bf16_create(const Mlp& net) {
+MlpBf16 mlp_bf16_create(const Mlp& net, bool forward_only) {
     if (net.spec.layer_norm) throw std::invalid_argument("bf16 MLP: layer norm is not supported in bf16");
     MlpBf16 p;
     std::size_t nw = 0, nt = 0;
@@ -17,13 +17,16 @@ MlpBf16 mlp_bf16_create(const Mlp& net) {
         nt += kernels::dense_bf16_packed_size(O, I);
     }
     p.w.assign(nw, 0);
-    p.wt.assign(nt, 0);
+    p.wt.assign(forward_only ? 0 : nt, 0);
+    p.forward_only = forward_only;
     return p;
 }
 
 void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net, bool backward) {
     if (p.w_off.size() != std::size_t(net.layers()))
         throw std::invalid_argument("bf16 MLP: the pack was made for another network");
+    if (backward && p.forward_only)
+        throw std::invalid_argument("bf16 MLP: a forward-only pack has no storage for Wᵀ");
     for (int l = 0; l < net.layers(); l++) {
         const auto L = std::size_t(l);
         const int I = net.dims[L], O = net.dims[L + 1];

@@ -24,6 +24,7 @@ struct MlpBf16 {
     std::vector<kernels::bf16> w, wt;
     std::vector<std::size_t> w_off, wt_off;  // per layer
     bool wt_packed = false;                  // wt filled by the last mlp_bf16_pack (backward passes need it)
+    bool forward_only = false;               // made without wt's storage (mlp_bf16_create)
 };
 
 // Where bf16 pays (docs/PERF.md, "Where bf16 does not pay"): a layer's forward runs on the bf16 kernels when
@@ -43,11 +44,13 @@ inline bool bf16_backward_pays(int layer, int I, int O) {
     return layer > 0 && O >= kernels::kBf16NR && I >= 2 * kernels::kBf16NR;
 }
 
-// the packs' storage for net (allocated once; std::invalid_argument for a net with layer norm)
-MlpBf16 mlp_bf16_create(const Mlp& net);
+// the packs' storage for net (allocated once; std::invalid_argument for a net with layer norm);
+// forward_only leaves out the Wᵀ packs' storage, for a network that is only run forward
+MlpBf16 mlp_bf16_create(const Mlp& net, bool forward_only = false);
 
 // p = net's weights in params, rounded to bf16; backward = false skips the Wᵀ packs, for a network
-// that is only ever run forward (a target critic), and mlp_backward_bf16 then refuses p
+// that is only ever run forward (a target critic), and mlp_backward_bf16 then refuses p; a
+// forward-only p takes only backward = false (std::invalid_argument otherwise)
 void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net, bool backward = true);
 
 // bf16 scratch values the passes need for up to max_batch rows

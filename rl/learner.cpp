@@ -353,7 +353,7 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
             bf_actor_ = nn::mlp_bf16_create(policy_.net);
             for (const nn::Mlp& q : critic_net_.q) {
                 bf_critic_.push_back(nn::mlp_bf16_create(q));
-                bf_target_.push_back(nn::mlp_bf16_create(q));
+                bf_target_.push_back(nn::mlp_bf16_create(q, true));  // run forward only
             }
             for (int sh = 0; sh < S; sh++) {
                 Work& w = *sh_[std::size_t(sh)];

@@ -97,7 +97,9 @@ TEST_CASE("bf16 MLP: forward and backward within bf16 rounding of the fp32 netwo
         CHECK(dxo == dx16);
         // a forward-only pack (a target critic's): the same forward bits; a backward through it is
         // refused where a layer's backward runs in bf16 (it would read Wᵀ never packed)
-        auto fwd_only = hn::mlp_bf16_create(net);
+        auto fwd_only = hn::mlp_bf16_create(net, true);
+        CHECK_THROWS_WITH(hn::mlp_bf16_pack(fwd_only, params.data(), net),
+                          Catch::Matchers::Contains("forward-only"));
         hn::mlp_bf16_pack(fwd_only, params.data(), net, false);
         auto cf = hn::mlp_cache_create<float>(net, c.B);
         const float* yf =
