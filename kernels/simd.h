@@ -118,11 +118,11 @@ inline void transpose16(__m512 r[16]) {
 // reductions. Each level adds the two halves of two inputs' pieces in one vector; after the fourth,
 // lane 4k + j holds the sum of the input fed as k + 4j, so the inputs go in that order.
 inline __m512 hsum16(const __m512 v[16]) {
+    const auto fed = [&](int u) { return v[4 * (u % 4) + u / 4]; };  // fed input u = k + 4j is v[4k + j]
     __m512 a[8], b[4], c[2];
 #pragma GCC unroll 8
-    for (int m = 0; m < 8; m++) {  // a: the 8 + 8 halves (lanes 0-7 of input 2m, 8-15 of 2m + 1)
-        // fed input u = 2m + h is v[4k + j] for u = k + 4j
-        const __m512 p = v[4 * ((2 * m) % 4) + (2 * m) / 4], q = v[4 * ((2 * m + 1) % 4) + (2 * m + 1) / 4];
+    for (int m = 0; m < 8; m++) {  // a: the 8 + 8 halves (lanes 0-7 of fed input 2m, 8-15 of 2m + 1)
+        const __m512 p = fed(2 * m), q = fed(2 * m + 1);
         a[m] = _mm512_add_ps(_mm512_shuffle_f32x4(p, q, 0xEE), _mm512_shuffle_f32x4(p, q, 0x44));
     }
 #pragma GCC unroll 4
