@@ -328,30 +328,29 @@ inline Bf16Pair bf16_pair(__m512 a, __m512 b) {
     return {h, _mm512_permutexvar_epi16(interleave, h)};
 }
 
-// out[j] = bf16(r0[j]) | bf16(r1[j]) << 16 for j < n (r1 null: zeros), the pair word of two rows'
-// elements j; the same rounding as bf16_from_float
-void pair_rows(std::uint32_t* out, const float* r0, const float* r1, int n) {
-    for (int j = 0; j < n; j += 16) {  // the last n − j < 16 words masked
-        const __mmask16 m = static_cast<__mmask16>(n - j >= 16 ? 0xFFFFu : (1u << (n - j)) - 1u);
-        const __m512 a = _mm512_maskz_loadu_ps(m, r0 + j);
-        const __m512 b = r1 ? _mm512_maskz_loadu_ps(m, r1 + j) : _mm512_setzero_ps();
-        _mm512_mask_storeu_epi32(out + j, m, bf16_pair(a, b).words);
-    }
-}
-
 // pack_t_ref's layout from pair words of two rows of m: panel p, pair k is m's rows 2k and 2k + 1 at
-// columns p·16 … p·16 + 15, interleaved (no transposition: the pairs run down m's rows)
+// columns p·16 … p·16 + 15, interleaved (no transposition: the pairs run down m's rows). Blocks of
+// kPackRows pairs: each block's rows are read in order and each panel gets a contiguous run of the
+// block's pairs (one panel at a time over all k would read m down its columns, a line per pair, and
+// all k per panel in turn would write a line per 1–2 KB)
+constexpr int kPackRows = 8;
+
 void pack_t_fast(bf16* wp, const float* m, int R, int C) {
     const int P = (R + 1) / 2, panels = (C + kBf16NR - 1) / kBf16NR;
     auto* out = reinterpret_cast<std::uint32_t*>(wp);
-    for (int p = 0; p < panels; p++) {
-        const int c0 = p * kBf16NR, n = std::min(kBf16NR, C - c0);
-        for (int k = 0; k < P; k++) {
-            std::uint32_t* dst = out + (std::size_t(p) * std::size_t(P) + std::size_t(k)) * kBf16NR;
-            pair_rows(dst, m + std::size_t(2 * k) * std::size_t(C) + std::size_t(c0),
-                      2 * k + 1 < R ? m + std::size_t(2 * k + 1) * std::size_t(C) + std::size_t(c0) : nullptr,
-                      n);
-            for (int j = n; j < kBf16NR; j++) dst[j] = 0;
+    for (int k0 = 0; k0 < P; k0 += kPackRows) {
+        const int k1 = std::min(P, k0 + kPackRows);
+        for (int p = 0; p < panels; p++) {
+            const int c0 = p * kBf16NR, n = std::min(kBf16NR, C - c0);
+            const __mmask16 mk = static_cast<__mmask16>(n >= 16 ? 0xFFFFu : (1u << n) - 1u);
+            for (int k = k0; k < k1; k++) {
+                const float* r0 = m + std::size_t(2 * k) * std::size_t(C) + std::size_t(c0);
+                const __m512 a = _mm512_maskz_loadu_ps(mk, r0);
+                const __m512 b = 2 * k + 1 < R ? _mm512_maskz_loadu_ps(mk, r0 + C) : _mm512_setzero_ps();
+                // lanes past n are zeros of both rows: zero words, as the layout wants
+                _mm512_storeu_si512(out + (std::size_t(p) * std::size_t(P) + std::size_t(k)) * kBf16NR,
+                                    bf16_pair(a, b).words);
+            }
         }
     }
 }
@@ -476,11 +475,12 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
             d = _mm512_sub_ps(one, _mm512_mul_ps(yv, yv));
         return _mm512_mul_ps(dv, d);
     };
-    for (int o0 = 0; o0 < O; o0 += 16) {
-        const __mmask16 m = static_cast<__mmask16>(O - o0 >= 16 ? 0xFFFFu : (1u << (O - o0)) - 1u);
-        __m512 acc = db ? _mm512_maskz_loadu_ps(m, db + o0) : zero;
-        for (int r = 0; r < B; r += 2) {
-            const bool two = r + 1 < B;
+    // rows outer, so that dy, y and the roundings are read and written in order (16 outputs at a
+    // time down the batch touch a line per row 4·O bytes apart); db is still added to row by row
+    for (int r = 0; r < B; r += 2) {
+        const bool two = r + 1 < B;
+        for (int o0 = 0; o0 < O; o0 += 16) {
+            const __mmask16 m = static_cast<__mmask16>(O - o0 >= 16 ? 0xFFFFu : (1u << (O - o0)) - 1u);
             const std::size_t at0 = std::size_t(r) * std::size_t(O) + std::size_t(o0);
             const std::size_t at1 = at0 + std::size_t(O);
             const __m512 d0 = dz_of(at0, m), d1 = two ? dz_of(at1, m) : zero;
@@ -488,8 +488,11 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
                 _mm512_mask_storeu_ps(dz + at0, m, d0);
                 if (two) _mm512_mask_storeu_ps(dz + at1, m, d1);
             }
-            acc = _mm512_add_ps(acc, d0);
-            if (two) acc = _mm512_add_ps(acc, d1);
+            if (db) {
+                __m512 acc = _mm512_add_ps(_mm512_maskz_loadu_ps(m, db + o0), d0);
+                if (two) acc = _mm512_add_ps(acc, d1);
+                _mm512_mask_storeu_ps(db + o0, m, acc);
+            }
             const Bf16Pair both = bf16_pair(d0, d1);
             const __m256i h0 = _mm512_castsi512_si256(both.halves),
                           h1 = _mm512_extracti64x4_epi64(both.halves, 1);
@@ -502,7 +505,6 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
                 _mm512_mask_storeu_epi32(aw + std::size_t(r / 2) * std::size_t(O) + std::size_t(o0), m,
                                          both.words);
         }
-        if (db) _mm512_mask_storeu_ps(db + o0, m, acc);
     }
     if (dx) {
         if (O % 2)
