@@ -794,20 +794,23 @@ HSAC_ENV_BATCH_INSTANTIATE(DriveTask, StreamRng)
 
 namespace {
 
-// sized for the issue's 15 minutes a seed on the 2 cores (1.5M updates of 2x128 networks at batch 128),
-// which a whole run does not yet meet (docs/PERF.md, "Trainer"); chosen on generated paths 100-139,
-// not the test paths: 3-step returns and the learning rates falling to a tenth over the last 1M updates
-// took seed 0 from 20 % of them to 78 % (docs/RESULTS.md, "Driving with a hand brake"). Prioritised
-// replay with two update shards was the default for one sweep (df812df) and lost on 4 of its 5 seeds'
-// test paths, so this is the first default again.
+// sized for the issue's 15 minutes a seed on the 2 cores (1.5M updates of 2x128 networks at batch 128);
+// chosen on generated paths 100-139, not the test paths: 3-step returns and the learning rates falling
+// to a tenth over the last 1M updates took seed 0 from 20 % of them to 78 % (docs/RESULTS.md, "Driving
+// with a hand brake"). Prioritised replay with two update shards was the default for one sweep
+// (df812df) and lost on 4 of its 5 seeds' test paths. The updates run in bf16 with two row shards
+// (both cores when the run has two threads): alone on the machine a seed took 542-722 s against about
+// 17 min in fp32, and the 5 seeds finished 77 % of the test paths against the fp32 default's 69 %
+// (docs/RESULTS.md). Without AVX512-BF16 the learner runs fp32 and says so.
 constexpr EnvPreset kDrivePresets[] = {
     {"default",
      "2x128 networks, 8 envs, 1,500,000 env steps, gamma 0.99 (20 Hz: a 5 s horizon), 3-step returns, "
-     "the learning rates falling to a tenth between updates 500,000 and 1,500,000",
+     "the learning rates falling to a tenth between updates 500,000 and 1,500,000, bf16 products, two "
+     "threads with two update shards",
      "gamma=0.99 buffer=500000 batch=128 actor_hidden=128,128 critic_hidden=128,128 lr_actor=0.0003 "
      "lr_critic=0.0003 lr_alpha=0.0003 tau=0.005 num_envs=8 total_env_steps=1500000 warmup_steps=5000 "
      "learning_starts=5000 eval_every=25000 eval_episodes=16 final_eval_episodes=64 nstep=3 "
-     "lr_decay_start=500000 lr_decay_updates=1000000 lr_final=0.1"},
+     "lr_decay_start=500000 lr_decay_updates=1000000 lr_final=0.1 precision=bf16 threads=2 update_shards=2"},
 };
 
 constexpr EnvOption kDriveOptions[] = {
