@@ -142,8 +142,10 @@ expect "unknown preset" "$hsac" bench update --env drive --preset fastest
 # an env's preset learner: its observation (59), action space and networks, in the first line
 out=$("$hsac" bench update --env drive --reps 1 --rep-seconds 0.01 --json 2>&1) ||
     { echo "FAIL: bench update --env drive: $out"; fail=1; }
-grep -q "drive preset default, discrete {2}; continuous {1, 1}, hidden 128 128, batch 128, single-pass critic, 1 thread" <<<"$out" ||
-    { echo "FAIL: bench update --env drive did not run the preset's learner (its one update shard): $out"; fail=1; }
+# (its two threads and bf16, or FP32 with the learner's note where the CPU lacks AVX512-BF16)
+grep -q "drive preset default, discrete {2}; continuous {1, 1}, hidden 128 128, batch 128, single-pass critic, 2 threads" <<<"$out" &&
+    { grep -q "2 threads, bf16 products" <<<"$out" || grep -q "precision=bf16 cannot run: .*uses FP32" <<<"$out"; } ||
+    { echo "FAIL: bench update --env drive did not run the preset's learner (two threads, bf16): $out"; fail=1; }
 out=$("$hsac" bench update --env pendulum --preset rltools --reps 1 --rep-seconds 0.01 2>&1) ||
     { echo "FAIL: bench update --env pendulum --preset rltools: $out"; fail=1; }
 # its one update shard, and bf16 (or FP32 with the learner's note where the CPU lacks AVX512-BF16)
