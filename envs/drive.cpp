@@ -799,9 +799,10 @@ namespace {
 // to a tenth over the last 1M updates took seed 0 from 20 % of them to 78 % (docs/RESULTS.md, "Driving
 // with a hand brake"). Prioritised replay with two update shards was the default for one sweep
 // (df812df) and lost on 4 of its 5 seeds' test paths. The updates run in bf16 with two row shards
-// (both cores when the run has two threads): alone on the machine a seed took 542-722 s against about
-// 17 min in fp32, and the 5 seeds finished 77 % of the test paths against the fp32 default's 69 %
-// (docs/RESULTS.md). Without AVX512-BF16 the learner runs fp32 and says so.
+// (both cores when the run has two threads): alone on the machine a seed took 542-722 s, against an
+// estimated 15-18 min in fp32 with one shard, and the 5 seeds finished 77 % of the test paths against
+// the fp32 default's 69 %, no difference shown (docs/RESULTS.md). Without AVX512-BF16 the learner
+// runs fp32 and says so.
 constexpr EnvPreset kDrivePresets[] = {
     {"default",
      "2x128 networks, 8 envs, 1,500,000 env steps, gamma 0.99 (20 Hz: a 5 s horizon), 3-step returns, "

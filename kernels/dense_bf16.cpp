@@ -175,6 +175,11 @@ namespace {
 constexpr int kNV = 2;   // panels per tile: 32 outputs
 constexpr int kMR = 12;  // rows per tile: 24 accumulators
 
+// the first n lanes of a 16-lane register (n ≤ 0: none, n ≥ 16: all)
+inline __mmask16 first_lanes(int n) {
+    return static_cast<__mmask16>(n >= 16 ? 0xFFFFu : n > 0 ? (1u << n) - 1u : 0u);
+}
+
 inline __m512 act_zmm(__m512 v, Act act) {
     switch (act) {
         case Act::Identity:
@@ -223,7 +228,7 @@ void tile(float* y, const std::uint32_t* xw, std::size_t sr, std::size_t sk, con
 #pragma GCC unroll 4
     for (int v = 0; v < NV; v++) {
         const int n = std::min(kBf16NR, O - (p0 + v) * kBf16NR);
-        m[v] = static_cast<__mmask16>(n >= 16 ? 0xFFFFu : (1u << n) - 1u);
+        m[v] = first_lanes(n);
     }
     const auto dst = [&](int r, int v) {
         return y + std::size_t(r0 + r) * std::size_t(ldy) + std::size_t((p0 + v) * kBf16NR);
@@ -342,7 +347,7 @@ void pack_t_fast(bf16* wp, const float* m, int R, int C) {
         const int k1 = std::min(P, k0 + kPackRows);
         for (int p = 0; p < panels; p++) {
             const int c0 = p * kBf16NR, n = std::min(kBf16NR, C - c0);
-            const __mmask16 mk = static_cast<__mmask16>(n >= 16 ? 0xFFFFu : (1u << n) - 1u);
+            const __mmask16 mk = first_lanes(n);
             for (int k = k0; k < k1; k++) {
                 const float* r0 = m + std::size_t(2 * k) * std::size_t(C) + std::size_t(c0);
                 const __m512 a = _mm512_maskz_loadu_ps(mk, r0);
@@ -364,10 +369,7 @@ void pack_fast(bf16* wp, const float* w, int I, int O) {
         const int o0 = p * kBf16NR, no = std::min(kBf16NR, O - o0);
         for (int k0 = 0; k0 < P; k0 += 16) {
             const int c0 = 2 * k0, nc = std::min(32, I - c0), nk = std::min(16, P - k0);
-            const __mmask16 lo = static_cast<__mmask16>(nc >= 16 ? 0xFFFFu : (1u << nc) - 1u);
-            const __mmask16 hi = static_cast<__mmask16>(nc >= 32  ? 0xFFFFu
-                                                        : nc > 16 ? (1u << (nc - 16)) - 1u
-                                                                  : 0u);
+            const __mmask16 lo = first_lanes(nc), hi = first_lanes(nc - 16);
             __m512 v[16];
             for (int r = 0; r < 16; r++) {
                 if (r >= no) {
@@ -422,7 +424,7 @@ void bf16_convert(bf16* dst, const float* src, std::size_t n) {
         }
     if (cpu_has_bf16())
         for (; k < n; k += 16) {  // the tail, 16 (masked) at a time: rows of a dozen inputs are all tail
-            const __mmask16 m = static_cast<__mmask16>(n - k >= 16 ? 0xFFFFu : (1u << (n - k)) - 1u);
+            const __mmask16 m = first_lanes(static_cast<int>(n - k));
             const __m256bh h = _mm512_cvtneps_pbh(_mm512_maskz_loadu_ps(m, src + k));
             _mm256_mask_storeu_epi16(dst + k, m, reinterpret_cast<__m256i>(h));
         }
@@ -480,7 +482,7 @@ void dense_backward_bf16(float* dx, float* dw, float* db, float* dz, const float
     for (int r = 0; r < B; r += 2) {
         const bool two = r + 1 < B;
         for (int o0 = 0; o0 < O; o0 += 16) {
-            const __mmask16 m = static_cast<__mmask16>(O - o0 >= 16 ? 0xFFFFu : (1u << (O - o0)) - 1u);
+            const __mmask16 m = first_lanes(O - o0);
             const std::size_t at0 = std::size_t(r) * std::size_t(O) + std::size_t(o0);
             const std::size_t at1 = at0 + std::size_t(O);
             const __m512 d0 = dz_of(at0, m), d1 = two ? dz_of(at1, m) : zero;

@@ -18,14 +18,13 @@ MlpBf16 mlp_bf16_create(const Mlp& net, bool forward_only) {
     }
     p.w.assign(nw, 0);
     p.wt.assign(forward_only ? 0 : nt, 0);
-    p.forward_only = forward_only;
     return p;
 }
 
 void mlp_bf16_pack(MlpBf16& p, const float* params, const Mlp& net, bool backward) {
     if (p.w_off.size() != std::size_t(net.layers()))
         throw std::invalid_argument("bf16 MLP: the pack was made for another network");
-    if (backward && p.forward_only)
+    if (backward && p.wt.empty())  // made forward-only
         throw std::invalid_argument("bf16 MLP: a forward-only pack has no storage for Wᵀ");
     for (int l = 0; l < net.layers(); l++) {
         const auto L = std::size_t(l);

@@ -24,7 +24,6 @@ struct MlpBf16 {
     std::vector<kernels::bf16> w, wt;
     std::vector<std::size_t> w_off, wt_off;  // per layer
     bool wt_packed = false;                  // wt filled by the last mlp_bf16_pack (backward passes need it)
-    bool forward_only = false;               // made without wt's storage (mlp_bf16_create)
 };
 
 // Where bf16 pays (docs/PERF.md, "Where bf16 does not pay"): a layer's forward runs on the bf16 kernels when
@@ -45,7 +44,8 @@ inline bool bf16_backward_pays(int layer, int I, int O) {
 }
 
 // the packs' storage for net (allocated once; std::invalid_argument for a net with layer norm);
-// forward_only leaves out the Wᵀ packs' storage, for a network that is only run forward
+// forward_only leaves out the Wᵀ packs' storage (wt stays empty), for a network that is only run
+// forward
 MlpBf16 mlp_bf16_create(const Mlp& net, bool forward_only = false);
 
 // p = net's weights in params, rounded to bf16; backward = false skips the Wᵀ packs, for a network
