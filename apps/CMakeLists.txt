@@ -4,6 +4,7 @@ add_library(hsac_app STATIC
     cmd_train.cpp
     cmd_eval.cpp
     policy_eval.cpp
+    run_select.cpp
     cmd_sweep.cpp
     curves.cpp
     run_wiring.cpp

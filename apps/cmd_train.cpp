@@ -17,6 +17,7 @@
 #include "apps/curves.h"
 #include "apps/env_adapter.h"
 #include "apps/policy_eval.h"
+#include "apps/run_select.h"
 #include "apps/run_wiring.h"
 #include "apps/train_config.h"
 #include "rl/trainer.h"
@@ -94,14 +95,16 @@ int train_help(const Args& args) {
         std::printf("config keys (--set KEY=VALUE or a --config JSON object); defaults of %s, preset %s:\n%s",
                     defaults.env.c_str(), defaults.preset.c_str(), config_keys_help(defaults).c_str());
     } else {
-        std::printf(
-            "%s", args.usage("Trains a Hybrid SAC agent. Writes DIR/config.json, metrics.csv, curve.svg,\n"
-                             "checkpoints/ and summary.json; --resume DIR continues a run bit-identically.\n"
-                             "A configuration is built in this order, each step over the one before: the\n"
-                             "preset < the --config file < the flags (--env, --preset, --seed) < --set.\n\n"
-                             "environments:\n" +
-                             env_help_lines())
-                      .c_str());
+        std::printf("%s",
+                    args.usage("Trains a Hybrid SAC agent. Writes DIR/config.json, metrics.csv, curve.svg,\n"
+                               "checkpoints/ and summary.json (with select_paths also select.csv, selected/\n"
+                               "and selected.bin: the policy chosen on validation paths); --resume DIR\n"
+                               "continues a run bit-identically.\n"
+                               "A configuration is built in this order, each step over the one before: the\n"
+                               "preset < the --config file < the flags (--env, --preset, --seed) < --set.\n\n"
+                               "environments:\n" +
+                               env_help_lines())
+                        .c_str());
     }
     return 0;
 }
@@ -213,7 +216,7 @@ void setup_fresh(TrainSetup& s, const Args& args) {
 }
 
 // the progress line: redrawn in place on a terminal, one plain line per evaluation on a pipe or file
-void print_progress(const RunConfig& cfg, const rl::TrainMetrics& m, bool in_place) {
+void print_progress(const RunConfig& cfg, const rl::TrainMetrics& m, bool in_place, const Selector& sel) {
     const char* success = env_info(cfg.env).success_label;
     const double w = std::max(m.wall_s, 1e-9), sps = double(m.env_steps) / w;
     std::string ev = "-";
@@ -224,6 +227,12 @@ void print_progress(const RunConfig& cfg, const rl::TrainMetrics& m, bool in_pla
         else
             std::snprintf(b, sizeof b, "return %.3f", m.eval.return_mean);
         ev = b;
+    }
+    if (sel.has_best()) {
+        char b[96];
+        std::snprintf(b, sizeof b, "  select %.3f (best %.3f at %" PRId64 ")", sel.last_value(),
+                      sel.best_value(), sel.best_steps());
+        ev += b;
     }
     std::fprintf(stderr,
                  "%s[%s] %" PRId64 "/%" PRId64 " steps  %" PRId64
@@ -404,16 +413,20 @@ int cmd_train(int argc, char** argv, int first) {
     run::MetricsWriter metrics(s.dir + "/metrics.csv", mspec);
     if (!s.resume_state.empty()) metrics.resume(trainer->env_steps());
     Checkpointer ckpt{cfg, s.dir, *trainer};
+    Selector select{cfg, s.dir};
+    if (!s.resume_state.empty()) select.resume(trainer->env_steps());
     rl::TrainerHooks hooks;
     hooks.on_eval = [&](const rl::TrainMetrics& m) {
         metrics.append(m);
         run::atomic_write(s.dir + "/curve.svg", run_curve_svg(metrics.table(), cfg.env, cfg.seed));
-        if (!quiet && !tty) print_progress(cfg, m, false);
+        // the learner is between ticks here: the policy is whole
+        select.evaluate(*trainer, m.env_steps);
+        if (!quiet && !tty) print_progress(cfg, m, false, select);
     };
     hooks.on_checkpoint = [&](const rl::Trainer&, std::int64_t steps) { ckpt.write(steps); };
     hooks.on_progress = [&](const rl::TrainMetrics& m) {
         ckpt.maybe_timed(m);
-        if (!quiet && tty) print_progress(cfg, m, true);
+        if (!quiet && tty) print_progress(cfg, m, true, select);
     };
     rl::TrainMetrics m;
     try {
@@ -445,10 +458,26 @@ int cmd_train(int argc, char** argv, int first) {
     if (trainer->finished() && info.suite && info.suite->train_which) {
         const std::string which = info.suite->train_which;
         try {
+            const nn::PolicyFile last = policy_of_trainer(cfg, *trainer);
             const envs::EnvSuiteReport rep =
-                suite_run(policy_of_trainer(cfg, *trainer), which, "the held-out suite");
+                suite_run(select.has_best() ? select.best() : last, which, "the held-out suite");
             summary["suite"] = suite_summary_json(rep, which);
             suite_line = "held-out suite (" + which + "):" + suite_summary_text(rep);
+            if (select.has_best()) {
+                // the selected policy is the run's; the final weights' numbers beside it
+                const envs::EnvSuiteReport fin = suite_run(last, which, "the held-out suite");
+                summary["suite_final"] = suite_summary_json(fin, which);
+                summary["selected"] = {{"paths", select.which()},
+                                       {"env_steps", select.best_steps()},
+                                       {info.suite->select_key, select.best_value()},
+                                       {"select_s", select.seconds()}};
+                char b[160];
+                std::snprintf(
+                    b, sizeof b, "selected the policy of env step %" PRId64 " (%s %.4g on paths %s; ",
+                    select.best_steps(), info.suite->select_key, select.best_value(), select.which().c_str());
+                suite_line = std::string(b) + s.dir + "/selected.bin)\n" + suite_line +
+                             "\nthe final weights (" + which + "):" + suite_summary_text(fin);
+            }
         } catch (const std::exception& e) {
             // the run itself is whole: its summary is written, with the reason the suite is missing
             s.warnings.push_back(std::string("no held-out suite: ") + e.what());

@@ -273,6 +273,16 @@ const std::vector<Key>& keys() {
                 "env steps between checkpoints (0: none by steps; checkpoint_every_s, --stop-at and the end "
                 "still write one)",
                 [](L& c) { return &c.trainer.checkpoint_every; }),
+        int_key("select_paths",
+                "model selection: validation items (the env suite's generated paths) each evaluation "
+                "drives; the best policy is the run's (DIR/selected.bin; 0: off, the final weights)",
+                [](L& c) { return &c.select_paths; }),
+        int_key("select_first",
+                "model selection: the first validation item (drive: a path seed past the "
+                "training pool)",
+                [](L& c) { return &c.select_first; }),
+        int_key("select_from", "model selection: env steps before which evaluations select nothing",
+                [](L& c) { return &c.select_from; }),
         real_key("checkpoint_every_s",
                  "wall-time seconds between checkpoints (0: off; results do not depend on it)",
                  [](L& c) { return &c.checkpoint_every_s; }),
@@ -493,6 +503,35 @@ nlohmann::json config_to_json(const RunConfig& cfg) {
     return j;
 }
 
+namespace {
+
+// the validation set must be one the env's suite can select on, clear of what training draws from
+// and of the held-out items, and some evaluation must come after select_from (the final one does)
+void select_validate(const RunConfig& cfg, const envs::EnvInfo& env) {
+    if (cfg.select_paths < 0 || cfg.select_paths > kSelectMaxPaths)
+        throw UsageError("key 'select_paths' = " + std::to_string(cfg.select_paths) + " must be in [0, " +
+                         std::to_string(kSelectMaxPaths) + "]");
+    if (cfg.select_from < 0)
+        throw UsageError("key 'select_from' = " + std::to_string(cfg.select_from) + " must be >= 0");
+    if (cfg.select_paths == 0) return;
+    if (!env.suite || !env.suite->select_key)
+        throw UsageError("key 'select_paths': env '" + cfg.env +
+                         "' has no validation items to select a policy on (only drive has)");
+    const auto lo = env.suite->select_lo, hi = env.suite->select_hi;
+    if (cfg.select_first < 0 || std::uint64_t(cfg.select_first) < lo ||
+        std::uint64_t(cfg.select_first) + std::uint64_t(cfg.select_paths) > hi)
+        throw UsageError("keys 'select_first' = " + std::to_string(cfg.select_first) +
+                         ", 'select_paths' = " + std::to_string(cfg.select_paths) + ": env '" + cfg.env +
+                         "' validation items must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                         "), clear of the training pool and the held-out items");
+    if (cfg.select_from > cfg.trainer.total_env_steps)
+        throw UsageError("key 'select_from' = " + std::to_string(cfg.select_from) +
+                         " is past total_env_steps = " + std::to_string(cfg.trainer.total_env_steps) +
+                         ": no evaluation would select a policy");
+}
+
+}  // namespace
+
 void config_finalise(RunConfig& cfg) {
     const envs::EnvInfo& env = env_info(cfg.env);
     cfg.learner.space = env_action_space(env, cfg.flows);
@@ -507,6 +546,7 @@ void config_finalise(RunConfig& cfg) {
     if (!(cfg.checkpoint_every_s >= 0))
         throw UsageError("key 'checkpoint_every_s' = " +
                          rl::config_number_text(cfg.checkpoint_every_s, false) + " must be >= 0");
+    select_validate(cfg, env);
     cfg.learner.max_batch = cfg.trainer.batch;
     try {
         rl::learner_config_validate(cfg.learner);

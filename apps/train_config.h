@@ -24,6 +24,13 @@ struct RunConfig {
     // wall-time seconds between checkpoints (0: off), besides the trainer's checkpoint_every;
     // checkpoints only read the state, so this changes no result
     double checkpoint_every_s = 60;
+    // model selection (apps/run_select.h): at every evaluation from env step select_from on, the
+    // policy drives the env suite's validation set of select_paths generated items from select_first
+    // (drive: paths select_first .. select_first + select_paths − 1), and the best so far is the
+    // run's policy (DIR/selected.bin, summary.json's "suite"); 0 paths: off, the final weights are
+    std::int64_t select_paths = 0;
+    std::int64_t select_first = 1000000;
+    std::int64_t select_from = 0;
     rl::LearnerConfig learner;
     rl::TrainerConfig trainer;
     // the env's option values, in its registry row's order (envs::EnvOption; `--set env.NAME=V`, the
@@ -55,6 +62,9 @@ void config_finalise(RunConfig& cfg);
 
 // "key  type  help  [range]  [default: value]" lines for --help, the defaults those of `defaults`
 std::string config_keys_help(const RunConfig& defaults);
+
+// the most validation items model selection may drive at each evaluation (select_paths)
+inline constexpr std::int64_t kSelectMaxPaths = 10000;
 
 // the most bytes a --config file may have
 inline constexpr std::size_t kConfigMaxBytes = std::size_t(1) << 20;

@@ -822,9 +822,14 @@ constexpr EnvOption kDriveOptions[] = {
      "like leaving the road)",
      kStallPenaltyMin, 0, 0}};
 
+// validation sets for model selection lie past the training pool and below the test stream (2^31 + i)
 constexpr EnvSuite kDriveSuite = {
-    "test (the 20 held-out paths and the test track), track, or A-B (generated paths A..B)", &drive_run_suite,
-    "test"};
+    "test (the 20 held-out paths and the test track), track, or A-B (generated paths A..B)",
+    &drive_run_suite,
+    "test",
+    "completion_rate",
+    std::uint64_t(kDriveTrainPaths),
+    kDriveTestSeed0};
 
 }  // namespace
 

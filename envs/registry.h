@@ -84,6 +84,12 @@ struct EnvSuite {
     // the selector `hsac train` runs on a finished run's final policy (summary.json's "suite", the
     // sweep's held-out table), or null for none
     const char* train_which;
+    // model selection (`hsac train --set select_paths=N`): the summary value a validation set of
+    // generated items maximises (drive: "completion_rate"), or null when the suite offers none; a
+    // validation set "A-B" must lie in [select_lo, select_hi), clear of the items training draws
+    // from and of the held-out ones
+    const char* select_key = nullptr;
+    std::uint64_t select_lo = 0, select_hi = 0;
 };
 
 // a setting of an env that a run's configuration changes (`--set env.NAME=VALUE`): a number in

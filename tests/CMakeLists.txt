@@ -160,6 +160,10 @@ set_tests_properties(apps/registry_env apps/policy_export PROPERTIES LABELS e2e)
 # and in the sweep's table
 add_test(NAME apps/drive_suite COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/drive_suite.sh $<TARGET_FILE:hsac>)
 set_tests_properties(apps/drive_suite PROPERTIES LABELS e2e)
+# model selection on validation paths (select_paths): select.csv, selected.bin, the summary's suite
+# of the selected policy, resume to the same files, a replaced policy file refused
+add_test(NAME apps/drive_select COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/drive_select.sh $<TARGET_FILE:hsac>)
+set_tests_properties(apps/drive_select PROPERTIES LABELS e2e)
 # 20 SIGKILLs at random moments, resumed each time: the run directory equals an uninterrupted run's.
 # A process timing test: too slow under the sanitizers (the asan preset skips the nosan label)
 add_test(NAME apps/kill_anywhere COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/kill_anywhere.sh $<TARGET_FILE:hsac> 20 1)
