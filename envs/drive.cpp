@@ -20,10 +20,11 @@ namespace {
 constexpr double kPi = 3.141592653589793;
 constexpr double kDeg = kPi / 180;
 constexpr double kVRef = 40.0, kStepS = 0.05;  // the reward's reference speed and the agent step
-constexpr double kTerminalPenalty = -10, kFinishBonus = 10;
+constexpr double kFinishBonus = 10;
 constexpr int kSpinSteps = 20, kStallSteps = 80;
 constexpr double kStallMetres = 2.0;
 constexpr double kStallPenaltyMin = -100;           // the stall_penalty option's range: [kStallPenaltyMin, 0]
+constexpr double kCrashPenaltyMin = -1000;          // the crash_penalty option's range: [kCrashPenaltyMin, 0]
 constexpr int kWindowBack = 20, kWindowAhead = 60;  // §3.2's [s − 10 m, s + 30 m] in samples
 constexpr int kMaxAttempts = 64;                    // path draws before the last one is kept
 constexpr double kMinGap = 2 * kDriveHalfWidth + 0.5;
@@ -465,10 +466,10 @@ DriveStepResult drive_step(DriveState& s, double accel, double steer, int hand_b
         reward += kFinishBonus;
     } else if (std::fabs(s.e_y) > kDriveHalfWidth) {
         o = DriveOutcome::OffRoad;
-        reward += kTerminalPenalty;
+        reward += s.crash_reward;
     } else if (s.wrong_way >= kSpinSteps) {
         o = DriveOutcome::Spun;
-        reward += kTerminalPenalty;
+        reward += s.crash_reward;
     } else if (stalled) {
         o = DriveOutcome::Stalled;
         reward += s.stall_reward;
@@ -524,10 +525,10 @@ bool drive_state_valid(const DriveState& s) {
     return car_ok && hist_ok && s.index >= 0 && s.index < p.n && within(s.s, 0, p.length()) &&
            within(s.e_y, -1e4, 1e4) && within(s.e_psi, -kPi, kPi) && within(s.prev_a, -1, 1) &&
            within(s.prev_steer, -1, 1) && s.prev_hb <= 1 && s.rear_sliding <= 1 && s.no_hand_brake <= 1 &&
-           within(s.stall_reward, kStallPenaltyMin, 0) && std::uint8_t(s.mode) <= 1 &&
-           std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) && s.steps >= 0 &&
-           s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps && s.hb_steps >= 0 &&
-           s.hb_steps <= s.steps;
+           within(s.stall_reward, kStallPenaltyMin, 0) && within(s.crash_reward, kCrashPenaltyMin, 0) &&
+           std::uint8_t(s.mode) <= 1 && std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) &&
+           s.steps >= 0 && s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps &&
+           s.hb_steps >= 0 && s.hb_steps <= s.steps;
 }
 
 // ---- the scripted controller ----
@@ -697,6 +698,7 @@ EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor,
         st[i].eval_seed = seeds[i];
         st[i].no_hand_brake = 0;
         st[i].stall_reward = 0;
+        st[i].crash_reward = kDriveCrashPenalty;
         if (!options.empty()) DriveTask::set_options(st[i], options);
         drive_reset(st[i], unused);
         marks[i] = path_marks(st[i].path);
@@ -820,7 +822,11 @@ constexpr EnvOption kDriveOptions[] = {
     {"stall_penalty",
      "reward when the stall rule ends an episode (specs/drive.md §4.2: 0, no penalty; -10 prices a stall "
      "like leaving the road)",
-     kStallPenaltyMin, 0, 0}};
+     kStallPenaltyMin, 0, 0},
+    {"crash_penalty",
+     "reward when leaving the road or spinning ends an episode (specs/drive.md §4.2: -10; lower prices a "
+     "crash against the time a faster corner saves)",
+     kCrashPenaltyMin, 0, kDriveCrashPenalty}};
 
 // validation sets for model selection lie past the training pool and below the test stream (2^31 + i)
 constexpr EnvSuite kDriveSuite = {

@@ -141,6 +141,9 @@ inline constexpr int kDriveLookahead = 15;
 inline constexpr double kDriveLookaheadM[kDriveLookahead] = {5,  10,  15,  20,  30,  40,  50, 65,
                                                              80, 100, 125, 150, 175, 200, 250};
 
+// §4.2's reward when leaving the road or spinning ends an episode (the crash_penalty option's default)
+inline constexpr double kDriveCrashPenalty = -10;
+
 // how an episode ended
 enum class DriveOutcome : std::uint8_t { Running = 0, Finished, OffRoad, Spun, Stalled, TimeLimit };
 
@@ -152,6 +155,8 @@ struct DriveState {
     double e_y, e_psi;
     double prev_a, prev_steer;
     double stall_reward;  // added when the stall rule ends an episode (option stall_penalty; spec: 0)
+    // added when leaving the road or spinning ends an episode (option crash_penalty; spec: −10)
+    double crash_reward = -10;
     std::uint8_t prev_hb, rear_sliding;
     std::uint8_t no_hand_brake;  // the ablation: the hand brake is never applied
     DriveMode mode;
@@ -254,6 +259,7 @@ struct DriveTask {
         s.mode = DriveMode::Train;
         s.no_hand_brake = 0;
         s.stall_reward = 0;
+        s.crash_reward = kDriveCrashPenalty;
     }
 
     template <class Rng>
@@ -262,11 +268,13 @@ struct DriveTask {
     }
 
     // kDriveOptions: hand_brake (1: the agent's hand brake acts; 0: never, the ablation),
-    // stall_penalty (the reward of an episode's stall, ≤ 0)
+    // stall_penalty (the reward of an episode's stall, ≤ 0), crash_penalty (that of leaving the road
+    // or spinning, ≤ 0)
     static void set_options(State& s, std::span<const double> v) {
-        if (v.size() != 2) throw std::invalid_argument("drive takes 2 option values");
+        if (v.size() != 3) throw std::invalid_argument("drive takes 3 option values");
         s.no_hand_brake = v[0] == 0 ? 1 : 0;
         s.stall_reward = v[1];
+        s.crash_reward = v[2];
     }
 
     template <class Rng>

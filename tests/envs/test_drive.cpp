@@ -261,6 +261,33 @@ TEST_CASE("drive: training episodes start on the road and end by the task's rule
     s->stall_reward = 1;  // a reward for stalling is out of the option's range: an invalid state
     CHECK_FALSE(drive_state_valid(*s));
     s->stall_reward = 0;
+    // with the crash_penalty option leaving the road carries it instead of −10, and only that step
+    {
+        StreamRng ra = stream_rng(9, 2), rb = stream_rng(9, 2);
+        auto a = std::make_unique<DriveState>(), b = std::make_unique<DriveState>();
+        CHECK(a->crash_reward == kDriveCrashPenalty);
+        a->mode = b->mode = DriveMode::Train;
+        b->crash_reward = -100;
+        bool crashed = false;
+        for (int ep = 0; ep < 5 && !crashed; ep++) {
+            drive_reset(*a, ra);
+            drive_reset(*b, rb);
+            DriveStepResult x{}, y{};
+            do {
+                x = drive_step(*a, 1, 0, 0);
+                y = drive_step(*b, 1, 0, 0);
+                REQUIRE(x.outcome == y.outcome);
+                if (x.outcome == DriveOutcome::Running) CHECK(x.reward == y.reward);
+            } while (x.outcome == DriveOutcome::Running);
+            if (x.outcome != DriveOutcome::OffRoad) continue;
+            crashed = true;
+            CHECK(y.reward - x.reward == Approx(-90).margin(1e-9));
+        }
+        CHECK(crashed);
+        REQUIRE(drive_state_valid(*b));
+        b->crash_reward = 1;  // a reward for crashing is out of the option's range
+        CHECK_FALSE(drive_state_valid(*b));
+    }
     // the ablation's car never applies the hand brake
     drive_start(*s, 0, 20);
     s->no_hand_brake = 1;
@@ -337,12 +364,12 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
         CHECK(b.outcomes[i] == drive_outcome_name(DriveOutcome(int(b.rows[i][3]))));
     }
     // the ablation (env option hand_brake = 0): the same actor never gets its hand brake
-    const double off[] = {0.0, 0.0};
+    const double off[] = {0.0, 0.0, -10.0};
     const EnvSuiteReport nb = drive_run_suite("0-2", EnvActor{&braked, &ConstantActor::act}, off);
     for (const auto& row : nb.rows) CHECK(row[5] == 0);
     CHECK(summary_of(nb, "straight_hand_brake_rate") == 0);
     for (const auto& tr : nb.traces) CHECK(std::count(tr.flag.begin(), tr.flag.end(), 1) == 0);
-    const double bad_count[] = {0.0, 1.0, 0.0};
+    const double bad_count[] = {0.0, 1.0, -10.0, 0.0};
     CHECK_THROWS_AS(drive_run_suite("0", EnvActor{&braked, &ConstantActor::act}, bad_count),
                     std::invalid_argument);
     // the selectors
@@ -359,11 +386,12 @@ TEST_CASE("drive: the options reach every env of a batch and survive its checkpo
     REQUIRE(env_option_index(info, "hand_brake") == 0);
     REQUIRE(env_option_index(info, "stall_penalty") == 1);
     CHECK(env_option_index(info, "x") == -1);
-    CHECK(env_option_names(info) == "hand_brake, stall_penalty");
+    REQUIRE(env_option_index(info, "crash_penalty") == 2);
+    CHECK(env_option_names(info) == "hand_brake, stall_penalty, crash_penalty");
     CHECK(env_option_names(env_get("platform")) == "none");
     const int n = 3;
     auto on = info.create(n, 7), off = info.create(n, 7), grip = info.create(n, 7);
-    const double zero[] = {0.0, 0.0};
+    const double zero[] = {0.0, 0.0, -10.0};
     off->set_options(zero);
     const double one_value[] = {0.0};
     CHECK_THROWS_AS(off->set_options(one_value), std::invalid_argument);
@@ -405,7 +433,7 @@ TEST_CASE("drive: stall_penalty reaches every env of a batch and survives its ch
     const EnvInfo& info = env_get("drive");
     const int n = 8;
     auto plain = info.create(n, 11), priced = info.create(n, 11);
-    const double opts[] = {1.0, -10.0};
+    const double opts[] = {1.0, -10.0, -10.0};
     priced->set_options(opts);
     const int obs = info.spec->obs_dim;
     std::vector<float> o(std::size_t(n * obs)), fo(o.size()), r0(n), r1(n), r2(n);
