@@ -29,6 +29,7 @@ public:
     Selector(const RunConfig& cfg, const std::string& dir);
 
     bool on() const { return cfg_.select_paths > 0; }
+
     // the validation selector, "A-B"
     const std::string& which() const { return which_; }
 
@@ -42,10 +43,15 @@ public:
     bool evaluate(rl::Trainer& trainer, std::int64_t env_steps);
 
     bool has_best() const { return best_steps_ >= 0; }
+
     std::int64_t best_steps() const { return best_steps_; }
+
     double best_value() const { return best_value_; }
+
     double last_value() const { return last_value_; }
+
     const nn::PolicyFile& best() const { return best_; }
+
     double seconds() const { return seconds_; }  // wall time spent driving the validation set
 
     // the numbered policy file of a row's env steps

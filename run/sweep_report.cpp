@@ -61,40 +61,51 @@ void table_seeds(std::ostringstream& os, const SweepSpec& spec, const std::vecto
 // the keys of the finished seeds' held-out suite summaries ("suite" in summary.json) that hold a
 // number or null (nothing to measure), over every seed in first-seen order (a summary object's own
 // order is alphabetical), and the selector they ran
-std::vector<std::string> suite_keys(const std::vector<SweepSeed>& seeds, std::string& which) {
+std::vector<std::string> suite_keys(const std::vector<SweepSeed>& seeds, std::string& which,
+                                    const char* field = "suite") {
     std::vector<std::string> keys;
     for (const auto& s : seeds) {
-        if (s.status != SeedStatus::Done || !s.summary.contains("suite") || !s.summary["suite"].is_object())
+        if (s.status != SeedStatus::Done || !s.summary.contains(field) || !s.summary[field].is_object())
             continue;
-        if (which.empty()) which = s.summary["suite"].value("paths", std::string());
-        for (const auto& [k, v] : s.summary["suite"].items())
+        if (which.empty()) which = s.summary[field].value("paths", std::string());
+        for (const auto& [k, v] : s.summary[field].items())
             if ((v.is_number() || v.is_null()) && std::find(keys.begin(), keys.end(), k) == keys.end())
                 keys.push_back(k);
     }
     return keys;
 }
 
-double suite_value(const SweepSeed& s, const std::string& key) {
-    if (!s.summary.contains("suite") || !s.summary["suite"].is_object()) return std::nan("");
-    const Json& v = s.summary["suite"].value(key, Json());
+double suite_value(const SweepSeed& s, const std::string& key, const char* field = "suite") {
+    if (!s.summary.contains(field) || !s.summary[field].is_object()) return std::nan("");
+    const Json& v = s.summary[field].value(key, Json());
     return v.is_number() ? v.get<double>() : std::nan("");
 }
 
-std::vector<double> suite_values(const std::vector<SweepSeed>& seeds, const std::string& key) {
+std::vector<double> suite_values(const std::vector<SweepSeed>& seeds, const std::string& key,
+                                 const char* field = "suite") {
     std::vector<double> v;
     for (const auto& s : seeds) {
-        const double x = s.status == SeedStatus::Done ? suite_value(s, key) : std::nan("");
+        const double x = s.status == SeedStatus::Done ? suite_value(s, key, field) : std::nan("");
         if (std::isfinite(x)) v.push_back(x);
     }
     return v;
 }
 
-void table_suite(std::ostringstream& os, const std::vector<SweepSeed>& seeds) {
+// field "suite": the run's policy (the selected one under select_paths, else the final weights);
+// "suite_final": the final weights beside a selected policy
+void table_suite(std::ostringstream& os, const std::vector<SweepSeed>& seeds, const char* field) {
     std::string which;
-    const std::vector<std::string> keys = suite_keys(seeds, which);
+    const std::vector<std::string> keys = suite_keys(seeds, which, field);
     if (keys.empty()) return;
-    os << "\n## Held-out suite (`" << which
-       << "`, each seed's final policy; `hsac eval --paths`)\n\n| seed |";
+    const bool selected = std::any_of(seeds.begin(), seeds.end(), [](const SweepSeed& s) {
+        return s.status == SeedStatus::Done && s.summary.contains("selected");
+    });
+    const std::string final_field = "suite_final";
+    os << "\n## Held-out suite (`" << which << "`, "
+       << (field == final_field ? "each seed's final weights, beside the selected policy above"
+           : selected           ? "each seed's policy selected on validation paths (select_paths)"
+                                : "each seed's final policy")
+       << "; `hsac eval --paths`)\n\n| seed |";
     for (const auto& k : keys) os << " " << k << " |";
     os << "\n|---|";
     for (std::size_t i = 0; i < keys.size(); i++) os << "---|";
@@ -102,14 +113,20 @@ void table_suite(std::ostringstream& os, const std::vector<SweepSeed>& seeds) {
     for (const auto& s : seeds) {
         if (s.status != SeedStatus::Done) continue;
         os << "| " << s.seed << " |";
-        for (const auto& k : keys) os << " " << fmt_fixed(suite_value(s, k)) << " |";
+        for (const auto& k : keys) os << " " << fmt_fixed(suite_value(s, k, field)) << " |";
         os << "\n";
     }
     os << "| mean ± 95% CI |";
     for (const auto& k : keys) {
-        const SampleStats st = sample_stats(suite_values(seeds, k));
+        const SampleStats st = sample_stats(suite_values(seeds, k, field));
         os << " " << fmt_fixed(st.mean) << " ± " << fmt_fixed(st.ci95) << " |";
     }
+    os << "\n";
+    if (!selected || field == final_field) return;
+    os << "\nSelected at env step:";
+    for (const auto& s : seeds)
+        if (s.status == SeedStatus::Done && s.summary.contains("selected"))
+            os << " seed " << s.seed << " " << s.summary["selected"].value("env_steps", 0LL) << ";";
     os << "\n";
 }
 
@@ -165,7 +182,7 @@ Json sweep_json(const SweepSpec& spec, const std::vector<SweepSeed>& seeds, doub
         if (s.status != SeedStatus::Done) continue;
         Json r = {{"seed", s.seed}, {"metric", s.summary[spec.metric]}};
         for (const char* k : {"eval_return_mean", "eval_goal_rate", "eval_episodes", "env_steps", "episodes",
-                              "updates", "wall_s", "suite"})
+                              "updates", "wall_s", "suite", "suite_final", "selected"})
             if (s.summary.contains(k)) r[k] = s.summary[k];
         rows.push_back(r);
     }
@@ -178,12 +195,13 @@ Json sweep_json(const SweepSpec& spec, const std::vector<SweepSeed>& seeds, doub
     cfg_json["threads_per_job"] = spec.threads;
     const SampleStats ms = sample_stats(sweep_values(seeds, spec.metric)), ws = sample_stats(walls);
     Json stats = {{spec.metric, stats_json(ms)}, {"wall_s", stats_json(ws)}};
-    std::string which;
-    const std::vector<std::string> keys = suite_keys(seeds, which);
-    if (!keys.empty()) {
+    for (const char* field : {"suite", "suite_final"}) {
+        std::string which;
+        const std::vector<std::string> keys = suite_keys(seeds, which, field);
+        if (keys.empty()) continue;
         Json suite = {{"paths", which}};
-        for (const auto& k : keys) suite[k] = stats_json(sample_stats(suite_values(seeds, k)));
-        stats["suite"] = suite;
+        for (const auto& k : keys) suite[k] = stats_json(sample_stats(suite_values(seeds, k, field)));
+        stats[field] = suite;
     }
     return {{"config", cfg_json},     {"metric", spec.metric}, {"seeds", rows},
             {"failed", failed},       {"stats", stats},        {"seed_wall_s_sum", wall_sum},
@@ -207,7 +225,8 @@ std::string sweep_table_md(const SweepSpec& spec, const std::vector<SweepSeed>& 
     std::ostringstream os;
     table_head(os, spec, seeds, ms);
     table_seeds(os, spec, seeds);
-    table_suite(os, seeds);
+    table_suite(os, seeds, "suite");
+    table_suite(os, seeds, "suite_final");
     const std::string failed = failed_list(seeds);
     if (!failed.empty()) os << "\nFailed seeds (see `seed-S/train.log`): " << failed << ".\n";
     os << "\nWall time per seed: mean " << fmt_fixed(ws.mean, 1) << " s, median " << fmt_fixed(ws.median, 1)

@@ -98,4 +98,13 @@ rc=$?
 grep -q "selected/600.bin'.*hash" "$dir/c.out" || fail "the message does not name the file: $(cat "$dir/c.out")"
 cmp -s "$dir/c.csv" "$dir/c/select.csv" || fail "the refused resume rewrote select.csv"
 cmp -s "$dir/c.json" "$dir/c/summary.json" || fail "the refused resume rewrote summary.json"
+# a sweep tabulates the selected policies' suite and the final weights' beside it
+"$hsac" sweep --env drive --seeds 0-1 --protocol preset "${tiny[@]}" --jobs 2 --out "$dir/sw" --quiet > "$dir/sw.out" 2>&1 ||
+    fail "sweep exited $?: $(tail -3 "$dir/sw.out")"
+grep -q "policy selected on validation paths" "$dir/sw/table.md" || fail "the sweep table has no selected section"
+grep -q "each seed's final weights, beside the selected policy" "$dir/sw/table.md" ||
+    fail "the sweep table has no final-weights section"
+grep -q "^Selected at env step: seed 0 [0-9]*; seed 1 [0-9]*;" "$dir/sw/table.md" || fail "no selected steps line"
+python3 -c 'import json, sys; s = json.load(open(sys.argv[1]))["stats"]; assert s["suite"]["completion_rate"]["n"] == 2 and s["suite_final"]["completion_rate"]["n"] == 2' \
+    "$dir/sw/sweep.json" || fail "sweep.json lacks the suite or suite_final statistics"
 echo "drive select: $(tail -n +2 "$dir/a/select.csv" | cut -d, -f1,2 | tr '\n' ' ')"
