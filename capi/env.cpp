@@ -18,6 +18,7 @@ struct hsac_env {
     const hsac::envs::EnvInfo* info = nullptr;
     std::unique_ptr<hsac::envs::AnyBatch> batch;
     std::vector<float> final_obs;  // for callers that pass no final_obs
+    std::vector<double> options;   // the env's option values (EnvInfo::options order)
 };
 
 namespace {
@@ -41,6 +42,7 @@ hsac_env* env_new(const char* name, int n, uint64_t seed, hsac_error* err) {
         env->info = info;
         env->batch = info->create(n, seed);
         env->final_obs.assign(std::size_t(n) * std::size_t(info->spec->obs_dim), 0.0f);
+        for (const hsac::envs::EnvOption& o : info->options) env->options.push_back(o.def);
         set_error(err, HSAC_OK, "");
         return env.release();
     } catch (const std::bad_alloc&) {
@@ -87,6 +89,41 @@ hsac_status hsac_env_info_get(const hsac_env* env, hsac_env_info* info) {
     info->num_columns = s.action.num_params > 0 ? s.action.num_params : 1;
     info->max_episode_steps = s.max_episode_steps;
     return HSAC_OK;
+}
+
+hsac_status hsac_env_set_option(hsac_env* env, const char* name, double value, hsac_error* err) {
+    if (!env || !name) {
+        set_error(err, HSAC_ERR_ARGUMENT, "hsac_env_set_option: env or name is NULL");
+        return HSAC_ERR_ARGUMENT;
+    }
+    try {
+        const int k = hsac::envs::env_option_index(*env->info, name);
+        if (k < 0) {
+            set_error(err, HSAC_ERR_ARGUMENT,
+                      std::string("hsac_env_set_option: env '") + env->info->name + "' has no option '" +
+                          name + "' (known: " + hsac::envs::env_option_names(*env->info) + ")");
+            return HSAC_ERR_ARGUMENT;
+        }
+        const hsac::envs::EnvOption& o = env->info->options[std::size_t(k)];
+        if (!(value >= o.lo && value <= o.hi)) {
+            char b[160];
+            std::snprintf(b, sizeof b, "hsac_env_set_option: %s = %g is outside [%g, %g]", name, value, o.lo,
+                          o.hi);
+            set_error(err, HSAC_ERR_ARGUMENT, b);
+            return HSAC_ERR_ARGUMENT;
+        }
+        std::vector<double> next = env->options;
+        next[std::size_t(k)] = value;
+        env->batch->set_options(next);
+        env->options = std::move(next);
+        set_error(err, HSAC_OK, "");
+        return HSAC_OK;
+    } catch (const std::bad_alloc&) {
+        set_error(err, HSAC_ERR_MEMORY, "hsac_env_set_option: out of memory");
+    } catch (const std::exception& e) {
+        set_error(err, HSAC_ERR_ARGUMENT, std::string("hsac_env_set_option: ") + e.what());
+    }
+    return HSAC_ERR_ARGUMENT;
 }
 
 hsac_status hsac_env_reset(hsac_env* env, float* obs) {

@@ -500,7 +500,14 @@ void drive_observe(float* obs, const DriveState& s) {
     o[13] = std::cos(s.e_psi);
     const double cp = std::cos(c.psi), sp = std::sin(c.psi);
     for (int k = 0; k < kDriveLookahead; k++) {
-        const PathPoint q = path_at(s.path, s.s + kDriveLookaheadM[k]);
+        const double at = s.s + kDriveLookaheadM[k], past = at - s.path.length();
+        PathPoint q = path_at(s.path, at);
+        if (s.straight_past_end && past > 0) {
+            // the finish is a line, not a wall: the road goes on straight beyond it
+            q.x += past * std::cos(q.heading);
+            q.y += past * std::sin(q.heading);
+            q.curvature = 0;
+        }
         const double dx = q.x - c.x, dy = q.y - c.y;
         o[14 + 3 * k] = (cp * dx + sp * dy) / 100;
         o[15 + 3 * k] = (-sp * dx + cp * dy) / 100;
@@ -525,10 +532,11 @@ bool drive_state_valid(const DriveState& s) {
     return car_ok && hist_ok && s.index >= 0 && s.index < p.n && within(s.s, 0, p.length()) &&
            within(s.e_y, -1e4, 1e4) && within(s.e_psi, -kPi, kPi) && within(s.prev_a, -1, 1) &&
            within(s.prev_steer, -1, 1) && s.prev_hb <= 1 && s.rear_sliding <= 1 && s.no_hand_brake <= 1 &&
-           within(s.stall_reward, kStallPenaltyMin, 0) && within(s.crash_reward, kCrashPenaltyMin, 0) &&
-           std::uint8_t(s.mode) <= 1 && std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) &&
-           s.steps >= 0 && s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps &&
-           s.hb_steps >= 0 && s.hb_steps <= s.steps;
+           s.straight_past_end <= 1 && within(s.stall_reward, kStallPenaltyMin, 0) &&
+           within(s.crash_reward, kCrashPenaltyMin, 0) && std::uint8_t(s.mode) <= 1 &&
+           std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) && s.steps >= 0 &&
+           s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps && s.hb_steps >= 0 &&
+           s.hb_steps <= s.steps;
 }
 
 // ---- the scripted controller ----
@@ -699,6 +707,7 @@ EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor,
         st[i].no_hand_brake = 0;
         st[i].stall_reward = 0;
         st[i].crash_reward = kDriveCrashPenalty;
+        st[i].straight_past_end = 0;
         if (!options.empty()) DriveTask::set_options(st[i], options);
         drive_reset(st[i], unused);
         marks[i] = path_marks(st[i].path);
@@ -826,7 +835,11 @@ constexpr EnvOption kDriveOptions[] = {
     {"crash_penalty",
      "reward when leaving the road or spinning ends an episode (specs/drive.md §4.2: -10; lower prices a "
      "crash against the time a faster corner saves)",
-     kCrashPenaltyMin, 0, kDriveCrashPenalty}};
+     kCrashPenaltyMin, 0, kDriveCrashPenalty},
+    {"lookahead_past_end",
+     "look-ahead points past the path's end: 0 repeat its last point (specs/drive.md §4.1), 1 continue it "
+     "straight (the finish is a line, not a wall)",
+     0, 1, 0}};
 
 // validation sets for model selection lie past the training pool and below the test stream (2^31 + i)
 constexpr EnvSuite kDriveSuite = {

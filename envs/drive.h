@@ -159,6 +159,9 @@ struct DriveState {
     double crash_reward = -10;
     std::uint8_t prev_hb, rear_sliding;
     std::uint8_t no_hand_brake;  // the ablation: the hand brake is never applied
+    // look-ahead points past the path's end continue it straight along its last heading (option
+    // lookahead_past_end = 1); 0 repeats its last point (spec §4.1)
+    std::uint8_t straight_past_end = 0;
     DriveMode mode;
     DriveOutcome outcome;
     std::int32_t steps;       // steps this episode
@@ -260,6 +263,7 @@ struct DriveTask {
         s.no_hand_brake = 0;
         s.stall_reward = 0;
         s.crash_reward = kDriveCrashPenalty;
+        s.straight_past_end = 0;
     }
 
     template <class Rng>
@@ -269,12 +273,13 @@ struct DriveTask {
 
     // kDriveOptions: hand_brake (1: the agent's hand brake acts; 0: never, the ablation),
     // stall_penalty (the reward of an episode's stall, ≤ 0), crash_penalty (that of leaving the road
-    // or spinning, ≤ 0)
+    // or spinning, ≤ 0), lookahead_past_end (0: the last point repeated, 1: the path continued straight)
     static void set_options(State& s, std::span<const double> v) {
-        if (v.size() != 3) throw std::invalid_argument("drive takes 3 option values");
+        if (v.size() != 4) throw std::invalid_argument("drive takes 4 option values");
         s.no_hand_brake = v[0] == 0 ? 1 : 0;
         s.stall_reward = v[1];
         s.crash_reward = v[2];
+        s.straight_past_end = v[3] != 0 ? 1 : 0;
     }
 
     template <class Rng>

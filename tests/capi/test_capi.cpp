@@ -514,5 +514,46 @@ TEST_CASE("capi: the env API steps the registry's envs", "[capi][env]") {
     std::vector<float> nan_ac(ac);
     nan_ac[4] = std::nanf("");
     REQUIRE(hsac_env_step(env, ad, nan_ac.data(), &out) == HSAC_ERR_ARGUMENT);
+    REQUIRE(hsac_env_set_option(env, "hand_brake", 0, &err) == HSAC_ERR_ARGUMENT);  // Platform has none
+    REQUIRE(std::string(err.message).find("known: none") != std::string::npos);
     hsac_env_free(env);
+}
+
+TEST_CASE("capi: env options reach every env, as hsac train's env.NAME does", "[capi][env]") {
+    hsac_error err{};
+    hsac_env* plain = hsac_env_new("drive", 2, 3, &err);
+    hsac_env* past = hsac_env_new("drive", 2, 3, &err);
+    REQUIRE((plain && past));
+    REQUIRE(hsac_env_set_option(past, "lookahead_past_end", 1, &err) == HSAC_OK);
+    REQUIRE(hsac_env_set_option(past, "lookahead_past_end", 2, &err) == HSAC_ERR_ARGUMENT);
+    REQUIRE(std::string(err.message).find("outside [0, 1]") != std::string::npos);
+    REQUIRE(hsac_env_set_option(past, "nope", 1, &err) == HSAC_ERR_ARGUMENT);
+    REQUIRE(std::string(err.message).find("known: hand_brake, stall_penalty") != std::string::npos);
+    REQUIRE(hsac_env_set_option(past, nullptr, 1, &err) == HSAC_ERR_ARGUMENT);
+    // the option changes the look-ahead points past a path's end and nothing else: same rewards, same
+    // ends, the same car part of the observation
+    hsac_env_info info{};
+    REQUIRE(hsac_env_info_get(past, &info) == HSAC_OK);
+    const int od = info.obs_size;
+    std::vector<float> a(std::size_t(2 * od)), b(a.size()), ra(2), rb(2);
+    std::vector<std::uint8_t> ta(2), tb(2), tra(2), trb(2), sa(2), sb(2);
+    REQUIRE(hsac_env_reset(plain, a.data()) == HSAC_OK);
+    REQUIRE(hsac_env_reset(past, b.data()) == HSAC_OK);
+    const std::int32_t hb[2] = {0, 0};
+    const float act[4] = {0.3f, 0.0f, 0.3f, 0.0f};
+    bool differed = false;
+    for (int step = 0; step < 1200; step++) {
+        const hsac_env_step_out oa{a.data(), nullptr, ra.data(), ta.data(), tra.data(), sa.data()};
+        const hsac_env_step_out ob{b.data(), nullptr, rb.data(), tb.data(), trb.data(), sb.data()};
+        REQUIRE(hsac_env_step(plain, hb, act, &oa) == HSAC_OK);
+        REQUIRE(hsac_env_step(past, hb, act, &ob) == HSAC_OK);
+        REQUIRE((ra == rb && ta == tb && tra == trb));
+        for (int e = 0; e < 2; e++)
+            for (int k = 0; k < 14; k++) REQUIRE(a[std::size_t(e * od + k)] == b[std::size_t(e * od + k)]);
+        differed = differed || a != b;
+    }
+    // a gentle throttle without steering, from random training starts: some reach the last 250 m
+    CHECK(differed);
+    hsac_env_free(plain);
+    hsac_env_free(past);
 }

@@ -288,6 +288,25 @@ TEST_CASE("drive: training episodes start on the road and end by the task's rule
         b->crash_reward = 1;  // a reward for crashing is out of the option's range
         CHECK_FALSE(drive_state_valid(*b));
     }
+    // near the finish the look-ahead points repeat the path's last point (spec §4.1), or with the
+    // lookahead_past_end option continue it straight; nothing else of the observation changes
+    {
+        s->mode = DriveMode::Evaluate;
+        s->eval_seed = 4;
+        drive_reset(*s, r);
+        drive_start(*s, s->path.length() - 10, 20);  // on the final 40 m straight
+        float spec_obs[kDriveObsDim], past_obs[kDriveObsDim];
+        drive_observe(spec_obs, *s);
+        s->straight_past_end = 1;
+        drive_observe(past_obs, *s);
+        s->straight_past_end = 0;
+        const int far = 14 + 3 * (kDriveLookahead - 1);  // the 250 m point: x / 100, y / 100, curvature
+        CHECK(spec_obs[far] == Approx(0.10).margin(1e-3));
+        CHECK(past_obs[far] == Approx(2.50).margin(1e-3));
+        CHECK(past_obs[far + 1] == Approx(0).margin(1e-3));
+        CHECK(past_obs[far + 2] == 0);
+        for (int i = 0; i < 14 + 3 * 1; i++) CHECK(spec_obs[i] == past_obs[i]);  // the car and the 5 m point
+    }
     // the ablation's car never applies the hand brake
     drive_start(*s, 0, 20);
     s->no_hand_brake = 1;
@@ -364,12 +383,12 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
         CHECK(b.outcomes[i] == drive_outcome_name(DriveOutcome(int(b.rows[i][3]))));
     }
     // the ablation (env option hand_brake = 0): the same actor never gets its hand brake
-    const double off[] = {0.0, 0.0, -10.0};
+    const double off[] = {0.0, 0.0, -10.0, 0.0};
     const EnvSuiteReport nb = drive_run_suite("0-2", EnvActor{&braked, &ConstantActor::act}, off);
     for (const auto& row : nb.rows) CHECK(row[5] == 0);
     CHECK(summary_of(nb, "straight_hand_brake_rate") == 0);
     for (const auto& tr : nb.traces) CHECK(std::count(tr.flag.begin(), tr.flag.end(), 1) == 0);
-    const double bad_count[] = {0.0, 1.0, -10.0, 0.0};
+    const double bad_count[] = {0.0, 1.0, -10.0, 0.0, 0.0};
     CHECK_THROWS_AS(drive_run_suite("0", EnvActor{&braked, &ConstantActor::act}, bad_count),
                     std::invalid_argument);
     // the selectors
@@ -387,11 +406,12 @@ TEST_CASE("drive: the options reach every env of a batch and survive its checkpo
     REQUIRE(env_option_index(info, "stall_penalty") == 1);
     CHECK(env_option_index(info, "x") == -1);
     REQUIRE(env_option_index(info, "crash_penalty") == 2);
-    CHECK(env_option_names(info) == "hand_brake, stall_penalty, crash_penalty");
+    REQUIRE(env_option_index(info, "lookahead_past_end") == 3);
+    CHECK(env_option_names(info) == "hand_brake, stall_penalty, crash_penalty, lookahead_past_end");
     CHECK(env_option_names(env_get("platform")) == "none");
     const int n = 3;
     auto on = info.create(n, 7), off = info.create(n, 7), grip = info.create(n, 7);
-    const double zero[] = {0.0, 0.0, -10.0};
+    const double zero[] = {0.0, 0.0, -10.0, 0.0};
     off->set_options(zero);
     const double one_value[] = {0.0};
     CHECK_THROWS_AS(off->set_options(one_value), std::invalid_argument);
@@ -433,7 +453,7 @@ TEST_CASE("drive: stall_penalty reaches every env of a batch and survives its ch
     const EnvInfo& info = env_get("drive");
     const int n = 8;
     auto plain = info.create(n, 11), priced = info.create(n, 11);
-    const double opts[] = {1.0, -10.0, -10.0};
+    const double opts[] = {1.0, -10.0, -10.0, 0.0};
     priced->set_options(opts);
     const int obs = info.spec->obs_dim;
     std::vector<float> o(std::size_t(n * obs)), fo(o.size()), r0(n), r1(n), r2(n);
