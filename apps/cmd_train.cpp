@@ -478,6 +478,12 @@ int cmd_train(int argc, char** argv, int first) {
                 suite_line = std::string(b) + s.dir + "/selected.bin)\n" + suite_line +
                              "\nthe final weights (" + which + "):" + suite_summary_text(fin);
             }
+            if (select.on() && !select.has_best())
+                s.warnings.push_back(
+                    "model selection: the run ended before select_from = " + std::to_string(cfg.select_from) +
+                    " env steps; its policy is the final weights");
+            if (select.on() && !select.has_best())
+                std::fprintf(stderr, "hsac train: warning: %s\n", s.warnings.back().c_str());
         } catch (const std::exception& e) {
             // the run itself is whole: its summary is written, with the reason the suite is missing
             s.warnings.push_back(std::string("no held-out suite: ") + e.what());

@@ -67,13 +67,14 @@ void Selector::resume(std::int64_t up_to) {
     best_steps_ = -1;
     const std::string path = dir_ + "/select.csv";
     if (!on() || !run::path_exists(path)) return;
-    std::vector<double> steps, values, best;
+    std::vector<double> steps, values, best, secs;
     int policy_col = -1;
     try {
         table_ = run::csv_read(path);
         steps = table_.numbers("env_steps");
         values = table_.numbers(key_);
         best = table_.numbers("best");
+        secs = table_.numbers("seconds");
         policy_col = table_.column("policy");
         if (policy_col < 0) throw std::runtime_error(path + ": no column 'policy'");
     } catch (const std::runtime_error& e) {
@@ -86,6 +87,7 @@ void Selector::resume(std::int64_t up_to) {
         if (!(steps[r] <= double(up_to))) continue;
         kept.push_back(table_.rows[r]);
         last_value_ = values[r];
+        seconds_ += secs[r];
         if (best[r] == 1 && at_least(values[r], best_value_, has_best())) {
             best_steps_ = std::int64_t(steps[r]);
             best_value_ = values[r];
@@ -93,10 +95,17 @@ void Selector::resume(std::int64_t up_to) {
         }
     }
     table_.rows = std::move(kept);
-    if (!has_best()) return;
+    const std::string current = dir_ + "/selected.bin";
+    if (!has_best()) {
+        // a best of a row after the checkpoint is driven again, or not at all
+        if (run::path_exists(current) && std::remove(current.c_str()) != 0)
+            throw std::runtime_error("cannot remove '" + current + "'");
+        return;
+    }
     const std::string file = policy_path(best_steps_);
+    std::string bytes;
     try {
-        const std::string bytes = run::read_file(file, nn::kPolicyMaxBytes);
+        bytes = run::read_file(file, nn::kPolicyMaxBytes);
         if (hex64(nn::fnv1a64(bytes)) != want_hash)
             throw std::runtime_error("its hash is not the one select.csv records for env step " +
                                      std::to_string(best_steps_));
@@ -104,6 +113,8 @@ void Selector::resume(std::int64_t up_to) {
     } catch (const std::runtime_error& e) {
         throw run::InputError("cannot resume model selection: '" + file + "': " + e.what());
     }
+    // selected.bin may name a best of a row after the checkpoint: the kept best again
+    if (!run::atomic_link(file, current)) run::atomic_write(current, bytes);
 }
 
 bool Selector::evaluate(rl::Trainer& trainer, std::int64_t env_steps) {
@@ -119,7 +130,7 @@ bool Selector::evaluate(rl::Trainer& trainer, std::int64_t env_steps) {
     if (table_.header.empty()) {
         table_.header = {"env_steps"};
         for (const auto& [k, x] : rep.summary) table_.header.push_back(k);
-        table_.header.insert(table_.header.end(), {"policy", "best"});
+        table_.header.insert(table_.header.end(), {"policy", "best", "seconds"});
     }
     std::vector<std::string> row(table_.header.size());
     row[0] = std::to_string(env_steps);
@@ -139,10 +150,12 @@ bool Selector::evaluate(rl::Trainer& trainer, std::int64_t env_steps) {
         best_steps_ = env_steps;
         best_value_ = v;
     }
+    const double took = now_s() - t0;
+    row[std::size_t(table_.column("seconds"))] = cell(took);
     table_.rows.push_back(std::move(row));
     run::atomic_write(dir_ + "/select.csv", table_text(table_));
     last_value_ = v;
-    seconds_ += now_s() - t0;
+    seconds_ += took;
     return true;
 }
 

@@ -5,13 +5,15 @@
 // (EnvSuite::select_key; drive: completion_rate; a tie goes to the later) is the run's policy.
 //
 //   DIR/select.csv               one row per selecting evaluation: env_steps, the suite's summary
-//                                values, policy (fnv1a64 of the policy file's bytes), best (0/1)
+//                                values, policy (fnv1a64 of the policy file's bytes), best (0/1),
+//                                seconds (its wall time)
 //   DIR/selected/<env_steps>.bin the policy file of every row that was the best when it was driven
 //   DIR/selected.bin             the best so far (a second name of its numbered file)
 //
 // A run resumed from a checkpoint at step K keeps the rows up to K and rewrites the rest, as
-// metrics.csv does; the best of the kept rows is read back from its numbered file and checked
-// against its row's hash, so a resumed run selects the policy an uninterrupted one selects.
+// metrics.csv does; the best of the kept rows is read back from its numbered file, checked against
+// its row's hash and named selected.bin again, so a resumed run selects the policy an uninterrupted
+// one selects (the bytes too, unless final_eval_episodes changed on resume: the file records it).
 #pragma once
 
 #include <cstdint>
@@ -52,7 +54,7 @@ public:
 
     const nn::PolicyFile& best() const { return best_; }
 
-    double seconds() const { return seconds_; }  // wall time spent driving the validation set
+    double seconds() const { return seconds_; }  // wall time spent driving the validation set, all rows
 
     // the numbered policy file of a row's env steps
     std::string policy_path(std::int64_t env_steps) const;

@@ -120,8 +120,16 @@ hsac_status hsac_env_set_option(hsac_env* env, const char* name, double value, h
         return HSAC_OK;
     } catch (const std::bad_alloc&) {
         set_error(err, HSAC_ERR_MEMORY, "hsac_env_set_option: out of memory");
+        return HSAC_ERR_MEMORY;
     } catch (const std::exception& e) {
-        set_error(err, HSAC_ERR_ARGUMENT, std::string("hsac_env_set_option: ") + e.what());
+        // the message's own string may fail to allocate: then the plain one
+        try {
+            set_error(err, HSAC_ERR_ARGUMENT, std::string("hsac_env_set_option: ") + e.what());
+        } catch (...) {
+            set_error(err, HSAC_ERR_ARGUMENT, "hsac_env_set_option: refused");
+        }
+    } catch (...) {
+        set_error(err, HSAC_ERR_ARGUMENT, "hsac_env_set_option: refused");
     }
     return HSAC_ERR_ARGUMENT;
 }

@@ -301,6 +301,11 @@ hsac_status hsac_policy_info_get(const hsac_policy* p, hsac_policy_info* info) {
     return HSAC_OK;
 }
 
+const char* hsac_policy_env_options(const hsac_policy* p) {
+    if (!p) return nullptr;
+    return p->file.env_options.empty() ? "{}" : p->file.env_options.c_str();
+}
+
 hsac_workspace* hsac_workspace_new(const hsac_policy* p, int max_batch, hsac_error* err) {
     return guarded(err, static_cast<hsac_workspace*>(nullptr),
                    [&]() { return workspace_new(p, max_batch, err); });

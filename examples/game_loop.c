@@ -1,5 +1,6 @@
-/* A toy game loop: a trained hsac policy (hsac export) drives an hsac env through the C API, one agent
- * per call as a game would, and reports the return over whole episodes. With the policy's own
+/* A toy game loop: a trained hsac policy (hsac export) drives an hsac env, with the env settings the
+ * policy was trained with, through the C API, one agent per call as a game would, and reports the
+ * return over whole episodes. With the policy's own
  * evaluation protocol (the defaults) it reproduces `hsac eval --policy FILE` exactly: the same envs
  * (env i seeded from (seed, i)), the same episodes per env, the same actions bit for bit.
  *
@@ -44,6 +45,18 @@ int main(int argc, char** argv) {
     if (!env) {
         fprintf(stderr, "game_loop: %s\n", err.message);
         return 2;
+    }
+    /* the env settings the policy was trained with (drive's hand_brake, ...): a flat JSON object */
+    for (const char* o = hsac_policy_env_options(pol); (o = strchr(o, '"')) != NULL;) {
+        char name[64];
+        double value;
+        int used = 0;
+        if (sscanf(o, "\"%63[^\"]\":%lf%n", name, &value, &used) != 2) break;
+        if (hsac_env_set_option(env, name, value, &err) != HSAC_OK) {
+            fprintf(stderr, "game_loop: %s\n", err.message);
+            return 2;
+        }
+        o += used;
     }
     hsac_env_info ei;
     hsac_env_info_get(env, &ei);

@@ -110,6 +110,12 @@ HSAC_API void hsac_policy_free(hsac_policy* policy); /* NULL is ignored */
 
 HSAC_API hsac_status hsac_policy_info_get(const hsac_policy* policy, hsac_policy_info* info);
 
+/* the env options the policy was trained with (hsac train's env.NAME), as the policy file keeps them:
+ * a flat JSON object of numbers, {"hand_brake":1.0,...}, "{}" when the file has none (the env's
+ * defaults); hsac_env_set_option (hsac/env.h) applies each; NULL for a NULL policy. Valid while the
+ * policy is loaded */
+HSAC_API const char* hsac_policy_env_options(const hsac_policy* policy);
+
 /* scratch for acting on up to max_batch rows at once; one per thread (a workspace is not shared) */
 HSAC_API hsac_workspace* hsac_workspace_new(const hsac_policy* policy, int max_batch, hsac_error* err);
 HSAC_API void hsac_workspace_free(hsac_workspace* ws); /* NULL is ignored */

@@ -45,7 +45,7 @@ import csv, hashlib, json, sys, os
 d = sys.argv[1]
 rows = list(csv.DictReader(open(d + "/select.csv")))
 assert [int(r["env_steps"]) for r in rows] == [600, 900, 1200], rows
-assert all(r["policy"] and r["best"] in ("0", "1") for r in rows), rows
+assert all(r["policy"] and r["best"] in ("0", "1") and float(r["seconds"]) > 0 for r in rows), rows
 top = max(float(r["completion_rate"]) for r in rows)
 want = max(int(r["env_steps"]) for r in rows if float(r["completion_rate"]) == top)
 s = json.load(open(d + "/summary.json"))
@@ -81,10 +81,26 @@ PY
 [ "$(tail -n +2 "$dir/b/select.csv" | cut -d, -f1 | tr '\n' ' ')" = "600 " ] ||
     fail "the stopped run's rows: $(cat "$dir/b/select.csv")"
 cp -r "$dir/b" "$dir/c"
-tail -1 "$dir/b/select.csv" | sed 's/^600,/1050,/' >> "$dir/b/select.csv"
+# as if a best of step 1050 had been written after the checkpoint: its row, its file, selected.bin
+grep '^1200,' "$dir/a/select.csv" | sed 's/^1200,/1050,/' >> "$dir/b/select.csv"
+cp "$dir/a/selected/1200.bin" "$dir/b/selected/1050.bin"
+cp --remove-destination "$dir/a/selected/1200.bin" "$dir/b/selected.bin"  # a new file, as atomic_link makes
+"$hsac" train --resume "$dir/b" --quiet --stop-at 800 > "$dir/b1.out" 2>&1 ||
+    fail "train --resume --stop-at exited $?: $(tail -3 "$dir/b1.out")"
+cmp -s "$dir/b/selected.bin" "$dir/b/selected/600.bin" ||
+    fail "after the resume selected.bin is not the best kept row's policy (600)"
 "$hsac" train --resume "$dir/b" --quiet > "$dir/b2.out" 2>&1 || fail "train --resume exited $?: $(tail -3 "$dir/b2.out")"
-cmp -s "$dir/a/select.csv" "$dir/b/select.csv" || fail "the resumed select.csv differs: $(diff "$dir/a/select.csv" "$dir/b/select.csv")"
+same_rows() {  # select.csv of two runs, but for the seconds each row took
+    python3 - "$1" "$2" <<'PY'
+import csv, sys
+a, b = ([{k: v for k, v in r.items() if k != "seconds"} for r in csv.DictReader(open(p))] for p in sys.argv[1:])
+assert a == b, (a, b)
+PY
+}
+same_rows "$dir/a/select.csv" "$dir/b/select.csv" || fail "the resumed select.csv differs"
 cmp -s "$dir/a/selected.bin" "$dir/b/selected.bin" || fail "the resumed run selected another policy"
+python3 -c 'import json,sys; a,b=(json.load(open(p))["selected"]["select_s"] for p in sys.argv[1:]); assert b > 0.5 * a, (a, b)' \
+    "$dir/a/summary.json" "$dir/b/summary.json" || fail "the resumed run's select_s lost its first segment"
 python3 -c 'import json,sys; a,b=(json.load(open(p))["suite"] for p in sys.argv[1:]); assert a==b,(a,b)' \
     "$dir/a/summary.json" "$dir/b/summary.json" || fail "the resumed run's suite differs"
 

@@ -46,4 +46,13 @@ out=$("$dir/example/game_loop" "$dir/p.hsac") || fail "game_loop exited $?"
 compare "$dir/eval.out" "$out" || fail "the CMake-built game loop's return differs"
 out=$(LD_LIBRARY_PATH=$libdir "$dir/game_loop_pc" "$dir/p.hsac" 77 5) || fail "game_loop_pc exited $?"
 compare "$dir/eval2.out" "$out" || fail "the pkg-config-built game loop's return differs"
+# a drive policy trained with env options: the game loop sets them from the policy (hsac_env_set_option
+# with hsac_policy_env_options), or the crash price makes its return differ from hsac eval's
+"$hsac" train --env drive --set total_env_steps=1200 --set warmup_steps=600 --set learning_starts=600 \
+    --set eval_every=0 --set final_eval_episodes=8 --set env.crash_penalty=-20 --set env.lookahead_past_end=1 \
+    --quiet --out "$dir/drive" > "$dir/drive.out" 2>&1 || fail "train drive: $(tail -3 "$dir/drive.out")"
+"$hsac" export --checkpoint "$dir/drive/checkpoints/latest.bin" --out "$dir/d.hsac" > /dev/null || fail "export drive"
+"$hsac" eval --policy "$dir/d.hsac" --episodes 8 --seed 3 --json > "$dir/eval3.out" || fail "eval drive"
+out=$(LD_LIBRARY_PATH=$libdir "$dir/game_loop_pc" "$dir/d.hsac" 8 3) || fail "game_loop_pc on drive exited $?"
+compare "$dir/eval3.out" "$out" || fail "the game loop's drive return differs (env options not applied?)"
 echo "install_consume: ok"

@@ -179,6 +179,13 @@ TEST_CASE("capi: info describes the policy file", "[capi]") {
     REQUIRE(info.eval_episodes == f.eval.episodes);
     REQUIRE(hsac_policy_info_get(nullptr, &info) == HSAC_ERR_ARGUMENT);
     REQUIRE(std::string(hsac_version()) == "0.1.0");
+    // the env options it was trained with, as the file keeps them ("{}": none, the env's defaults)
+    REQUIRE(std::string(hsac_policy_env_options(pol.p)) == "{}");
+    REQUIRE(hsac_policy_env_options(nullptr) == nullptr);
+    hn::PolicyFile g = f;
+    g.env_options = R"({"crash_penalty":-10.0,"hand_brake":0.0})";
+    Loaded with(hn::policy_file_encode(g));
+    REQUIRE(std::string(hsac_policy_env_options(with.p)) == g.env_options);
 }
 
 TEST_CASE("capi: deterministic acts are nn::policy_act's bits, alone or batched", "[capi]") {
