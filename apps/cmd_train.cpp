@@ -420,7 +420,7 @@ int cmd_train(int argc, char** argv, int first) {
         metrics.append(m);
         run::atomic_write(s.dir + "/curve.svg", run_curve_svg(metrics.table(), cfg.env, cfg.seed));
         // the learner is between ticks here: the policy is whole
-        select.evaluate(*trainer, m.env_steps);
+        select.evaluate(*trainer, m.env_steps, trainer->finished());
         if (!quiet && !tty) print_progress(cfg, m, false, select);
     };
     hooks.on_checkpoint = [&](const rl::Trainer&, std::int64_t steps) { ckpt.write(steps); };
@@ -478,12 +478,6 @@ int cmd_train(int argc, char** argv, int first) {
                 suite_line = std::string(b) + s.dir + "/selected.bin)\n" + suite_line +
                              "\nthe final weights (" + which + "):" + suite_summary_text(fin);
             }
-            if (select.on() && !select.has_best())
-                s.warnings.push_back(
-                    "model selection: the run ended before select_from = " + std::to_string(cfg.select_from) +
-                    " env steps; its policy is the final weights");
-            if (select.on() && !select.has_best())
-                std::fprintf(stderr, "hsac train: warning: %s\n", s.warnings.back().c_str());
         } catch (const std::exception& e) {
             // the run itself is whole: its summary is written, with the reason the suite is missing
             s.warnings.push_back(std::string("no held-out suite: ") + e.what());

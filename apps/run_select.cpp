@@ -117,8 +117,8 @@ void Selector::resume(std::int64_t up_to) {
     if (!run::atomic_link(file, current)) run::atomic_write(current, bytes);
 }
 
-bool Selector::evaluate(rl::Trainer& trainer, std::int64_t env_steps) {
-    if (!on() || env_steps < cfg_.select_from) return false;
+bool Selector::evaluate(rl::Trainer& trainer, std::int64_t env_steps, bool final) {
+    if (!on() || (env_steps < cfg_.select_from && !final)) return false;
     const double t0 = now_s();
     nn::PolicyFile f = policy_of_trainer(cfg_, trainer);
     const envs::EnvSuiteReport rep = suite_run(f, which_, "model selection (select_paths)");

@@ -1,5 +1,5 @@
 // Model selection for `hsac train` (config keys select_paths, select_first, select_from): at every
-// evaluation from env step select_from on (the final one included), the current policy drives a
+// evaluation from env step select_from on, and always at the final one, the current policy drives a
 // validation set of the env suite's generated items (drive: paths A..B past the training pool, never
 // the held-out test paths), deterministically, and the policy with the best suite value
 // (EnvSuite::select_key; drive: completion_rate; a tie goes to the later) is the run's policy.
@@ -40,9 +40,9 @@ public:
     void resume(std::int64_t up_to);
 
     // at an evaluation (the trainer between ticks): drives the validation set when env_steps has
-    // reached select_from, appends the row, keeps the policy when it is the best so far; returns
-    // whether it drove
-    bool evaluate(rl::Trainer& trainer, std::int64_t env_steps);
+    // reached select_from or it is the final one, appends the row, keeps the policy when it is the
+    // best so far; returns whether it drove
+    bool evaluate(rl::Trainer& trainer, std::int64_t env_steps, bool final);
 
     bool has_best() const { return best_steps_ >= 0; }
 

@@ -281,8 +281,10 @@ const std::vector<Key>& keys() {
                 "model selection: the first validation item (drive: a path seed past the "
                 "training pool)",
                 [](L& c) { return &c.select_first; }),
-        int_key("select_from", "model selection: env steps before which evaluations select nothing",
-                [](L& c) { return &c.select_from; }),
+        int_key(
+            "select_from",
+            "model selection: env steps before which evaluations select nothing (the final one always does)",
+            [](L& c) { return &c.select_from; }),
         real_key("checkpoint_every_s",
                  "wall-time seconds between checkpoints (0: off; results do not depend on it)",
                  [](L& c) { return &c.checkpoint_every_s; }),
@@ -506,7 +508,7 @@ nlohmann::json config_to_json(const RunConfig& cfg) {
 namespace {
 
 // the validation set must be one the env's suite can select on, clear of what training draws from
-// and of the held-out items, and some evaluation must come after select_from (the final one does)
+// and of the held-out items (the final evaluation always selects, so any select_from will do)
 void select_validate(const RunConfig& cfg, const envs::EnvInfo& env) {
     if (cfg.select_paths < 0 || cfg.select_paths > kSelectMaxPaths)
         throw UsageError("key 'select_paths' = " + std::to_string(cfg.select_paths) + " must be in [0, " +
@@ -524,10 +526,6 @@ void select_validate(const RunConfig& cfg, const envs::EnvInfo& env) {
                          ", 'select_paths' = " + std::to_string(cfg.select_paths) + ": env '" + cfg.env +
                          "' validation items must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) +
                          "), clear of the training pool and the held-out items");
-    if (cfg.select_from > cfg.trainer.total_env_steps)
-        throw UsageError("key 'select_from' = " + std::to_string(cfg.select_from) +
-                         " is past total_env_steps = " + std::to_string(cfg.trainer.total_env_steps) +
-                         ": no evaluation would select a policy");
 }
 
 }  // namespace

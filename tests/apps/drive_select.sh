@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Model selection (select_paths): refused settings (exit 2, nothing written); a run's select.csv
-# rows from select_from on, the selected policy the latest of the best rows, its file's hash that of
+# rows from select_from on (the final one's alone when select_from is past the budget), the selected policy the latest of the best rows, its file's hash that of
 # the row, summary.json's suite that of the selected policy (as `hsac eval --policy selected.bin
 # --paths test` gives it) beside the final weights'; a run stopped, with a row written after its
 # checkpoint, resumed to the same files as the uninterrupted run; a resumed run whose best policy
@@ -32,8 +32,6 @@ refused "paths in the training pool" "clear of the training pool" --env drive --
 refused "paths reaching the test stream" "clear of the training pool" --env drive --set select_paths=3 \
     --set select_first=2147483646
 refused "too many paths" "must be in \[0, 10000\]" --env drive --set select_paths=10001
-refused "select_from past the budget" "past total_env_steps" --env drive --set select_paths=3 \
-    --set total_env_steps=1000 --set select_from=2000
 
 "$hsac" train --env drive "${tiny[@]}" --quiet --out "$dir/a" > "$dir/a.out" 2>&1 ||
     fail "train exited $?: $(tail -3 "$dir/a.out")"
@@ -114,6 +112,13 @@ rc=$?
 grep -q "selected/600.bin'.*hash" "$dir/c.out" || fail "the message does not name the file: $(cat "$dir/c.out")"
 cmp -s "$dir/c.csv" "$dir/c/select.csv" || fail "the refused resume rewrote select.csv"
 cmp -s "$dir/c.json" "$dir/c/summary.json" || fail "the refused resume rewrote summary.json"
+# select_from past the budget: the final evaluation selects, the final weights
+"$hsac" train --env drive "${tiny[@]}" --set select_from=5000 --quiet --out "$dir/late" > "$dir/late.out" 2>&1 ||
+    fail "train with select_from past the budget exited $?: $(tail -3 "$dir/late.out")"
+[ "$(tail -n +2 "$dir/late/select.csv" | cut -d, -f1 | tr '\n' ' ')" = "1200 " ] ||
+    fail "select_from past the budget: rows $(cat "$dir/late/select.csv")"
+cmp -s "$dir/late/selected.bin" "$dir/late/selected/1200.bin" || fail "select_from past the budget: not the final weights"
+
 # a sweep tabulates the selected policies' suite and the final weights' beside it
 "$hsac" sweep --env drive --seeds 0-1 --protocol preset "${tiny[@]}" --jobs 2 --out "$dir/sw" --quiet > "$dir/sw.out" 2>&1 ||
     fail "sweep exited $?: $(tail -3 "$dir/sw.out")"
