@@ -813,16 +813,21 @@ namespace {
 // (both cores when the run has two threads): alone on the machine a seed took 542-722 s, against an
 // estimated 15-18 min in fp32 with one shard, and the 5 seeds finished 77 % of the test paths against
 // the fp32 default's 69 %, no difference shown (docs/RESULTS.md). Without AVX512-BF16 the learner
-// runs fp32 and says so.
+// runs fp32 and says so. Since the ninth session the run's policy is the one that finished the most
+// of 100 validation paths (1,000,000 .. 1,000,099) at an evaluation from 500,000 steps on, and the
+// look-ahead points continue the path straight past its end (lookahead_past_end): the spec's
+// repeated last point had the agent pull the hand brake on the finish straight (docs/RESULTS.md).
 constexpr EnvPreset kDrivePresets[] = {
     {"default",
      "2x128 networks, 8 envs, 1,500,000 env steps, gamma 0.99 (20 Hz: a 5 s horizon), 3-step returns, "
      "the learning rates falling to a tenth between updates 500,000 and 1,500,000, bf16 products, two "
-     "threads with two update shards",
+     "threads with two update shards, the policy selected on 100 validation paths from 500,000 steps, "
+     "the look-ahead continued straight past a path's end",
      "gamma=0.99 buffer=500000 batch=128 actor_hidden=128,128 critic_hidden=128,128 lr_actor=0.0003 "
      "lr_critic=0.0003 lr_alpha=0.0003 tau=0.005 num_envs=8 total_env_steps=1500000 warmup_steps=5000 "
      "learning_starts=5000 eval_every=25000 eval_episodes=16 final_eval_episodes=64 nstep=3 "
-     "lr_decay_start=500000 lr_decay_updates=1000000 lr_final=0.1 precision=bf16 threads=2 update_shards=2"},
+     "lr_decay_start=500000 lr_decay_updates=1000000 lr_final=0.1 precision=bf16 threads=2 update_shards=2 "
+     "select_paths=100 select_first=1000000 select_from=500000 env.lookahead_past_end=1"},
 };
 
 constexpr EnvOption kDriveOptions[] = {
