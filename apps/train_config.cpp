@@ -478,6 +478,9 @@ void config_apply_json(RunConfig& cfg, const nlohmann::json& j, const std::strin
             if (!it.value().is_object())
                 throw UsageError(source +
                                  ": key 'env_options' must be an object of option names and numbers");
+            // the object gives every option a run had: one it lacks did not exist yet, so it takes
+            // the registry's default, not the preset's (a run's config.json reproduces it)
+            cfg.env_options = env_option_defaults(cfg.env);
             for (auto o = it.value().begin(); o != it.value().end(); ++o) {
                 if (!o.value().is_number())
                     throw UsageError(source + ": env_options." + clip(o.key()) + " must be a number");
