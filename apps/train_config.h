@@ -24,10 +24,11 @@ struct RunConfig {
     // wall-time seconds between checkpoints (0: off), besides the trainer's checkpoint_every;
     // checkpoints only read the state, so this changes no result
     double checkpoint_every_s = 60;
-    // model selection (apps/run_select.h): at every evaluation from env step select_from on, the
-    // policy drives the env suite's validation set of select_paths generated items from select_first
-    // (drive: paths select_first .. select_first + select_paths − 1), and the best so far is the
-    // run's policy (DIR/selected.bin, summary.json's "suite"); 0 paths: off, the final weights are
+    // model selection (apps/run_select.h): at every evaluation from env step select_from on, and at
+    // the final one, the policy drives the env suite's validation set of select_paths generated
+    // items from select_first (drive: paths select_first .. select_first + select_paths − 1), and the
+    // best so far is the run's policy (DIR/selected.bin, summary.json's "suite"); 0 paths: off, the
+    // run's policy is its final weights
     std::int64_t select_paths = 0;
     std::int64_t select_first = 1000000;
     std::int64_t select_from = 0;
