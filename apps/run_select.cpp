@@ -11,6 +11,7 @@
 #include "nn/blob.h"
 #include "run/files.h"
 #include "run/input_error.h"
+#include "run/metrics.h"
 
 namespace hsac::apps {
 
@@ -32,17 +33,6 @@ std::string cell(double v) {
     char b[40];
     std::snprintf(b, sizeof b, "%.17g", v);
     return b;
-}
-
-std::string table_text(const run::CsvTable& t) {
-    std::string s;
-    for (std::size_t c = 0; c < t.header.size(); c++) s += (c ? "," : "") + t.header[c];
-    s += "\n";
-    for (const auto& row : t.rows) {
-        for (std::size_t c = 0; c < row.size(); c++) s += (c ? "," : "") + row[c];
-        s += "\n";
-    }
-    return s;
 }
 
 // a NaN value is never the best
@@ -153,7 +143,7 @@ bool Selector::evaluate(rl::Trainer& trainer, std::int64_t env_steps, bool final
     const double took = now_s() - t0;
     row[std::size_t(table_.column("seconds"))] = cell(took);
     table_.rows.push_back(std::move(row));
-    run::atomic_write(dir_ + "/select.csv", table_text(table_));
+    run::atomic_write(dir_ + "/select.csv", run::metrics_text(table_));
     last_value_ = v;
     seconds_ += took;
     return true;

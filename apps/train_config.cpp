@@ -513,17 +513,23 @@ namespace {
 // the validation set must be one the env's suite can select on, clear of what training draws from
 // and of the held-out items (the final evaluation always selects, so any select_from will do)
 void select_validate(const RunConfig& cfg, const envs::EnvInfo& env) {
-    if (cfg.select_paths < 0 || cfg.select_paths > kSelectMaxPaths)
-        throw UsageError("key 'select_paths' = " + std::to_string(cfg.select_paths) + " must be in [0, " +
-                         std::to_string(kSelectMaxPaths) + "]");
-    if (cfg.select_from < 0)
-        throw UsageError("key 'select_from' = " + std::to_string(cfg.select_from) + " must be >= 0");
+    try {
+        rl::config_range_check("select_paths", double(cfg.select_paths), "config");
+        rl::config_range_check("select_first", double(cfg.select_first), "config");
+        rl::config_range_check("select_from", double(cfg.select_from), "config");
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(e.what());
+    }
     if (cfg.select_paths == 0) return;
-    if (!env.suite || !env.suite->select_key)
+    if (!env.suite || !env.suite->select_key) {
+        std::string some;  // the registry's envs that have them
+        for (const envs::EnvInfo* e : envs::env_registry())
+            if (e->suite && e->suite->select_key) some += (some.empty() ? "" : ", ") + std::string(e->name);
         throw UsageError("key 'select_paths': env '" + cfg.env +
-                         "' has no validation items to select a policy on (only drive has)");
+                         "' has no validation items to select a policy on (envs that have: " + some + ")");
+    }
     const auto lo = env.suite->select_lo, hi = env.suite->select_hi;
-    if (cfg.select_first < 0 || std::uint64_t(cfg.select_first) < lo ||
+    if (std::uint64_t(cfg.select_first) < lo ||
         std::uint64_t(cfg.select_first) + std::uint64_t(cfg.select_paths) > hi)
         throw UsageError("keys 'select_first' = " + std::to_string(cfg.select_first) +
                          ", 'select_paths' = " + std::to_string(cfg.select_paths) + ": env '" + cfg.env +

@@ -64,9 +64,6 @@ void config_finalise(RunConfig& cfg);
 // "key  type  help  [range]  [default: value]" lines for --help, the defaults those of `defaults`
 std::string config_keys_help(const RunConfig& defaults);
 
-// the most validation items model selection may drive at each evaluation (select_paths)
-inline constexpr std::int64_t kSelectMaxPaths = 10000;
-
 // the most bytes a --config file may have
 inline constexpr std::size_t kConfigMaxBytes = std::size_t(1) << 20;
 

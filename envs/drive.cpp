@@ -704,10 +704,6 @@ EnvSuiteReport drive_run_suite(std::string_view which, const EnvActor& actor,
     for (std::size_t i = 0; i < n; i++) {
         st[i].mode = DriveMode::Evaluate;
         st[i].eval_seed = seeds[i];
-        st[i].no_hand_brake = 0;
-        st[i].stall_reward = 0;
-        st[i].crash_reward = kDriveCrashPenalty;
-        st[i].straight_past_end = 0;
         if (!options.empty()) DriveTask::set_options(st[i], options);
         drive_reset(st[i], unused);
         marks[i] = path_marks(st[i].path);

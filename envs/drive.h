@@ -154,11 +154,13 @@ struct DriveState {
     double s;   // progress (m)
     double e_y, e_psi;
     double prev_a, prev_steer;
-    double stall_reward;  // added when the stall rule ends an episode (option stall_penalty; spec: 0)
+    // the env options (kDriveOptions; set_options), here with their defaults: batches and the suite
+    // value-initialise their states
+    double stall_reward = 0;  // added when the stall rule ends an episode (option stall_penalty; spec: 0)
     // added when leaving the road or spinning ends an episode (option crash_penalty; spec: −10)
-    double crash_reward = -10;
+    double crash_reward = kDriveCrashPenalty;
     std::uint8_t prev_hb, rear_sliding;
-    std::uint8_t no_hand_brake;  // the ablation: the hand brake is never applied
+    std::uint8_t no_hand_brake = 0;  // the ablation: the hand brake is never applied
     // look-ahead points past the path's end continue it straight along its last heading (option
     // lookahead_past_end = 1); 0 repeats its last point (spec §4.1)
     std::uint8_t straight_past_end = 0;
@@ -260,10 +262,6 @@ struct DriveTask {
     static void on_seed(State& s, Rng&) {
         drive_train_pool_build();
         s.mode = DriveMode::Train;
-        s.no_hand_brake = 0;
-        s.stall_reward = 0;
-        s.crash_reward = kDriveCrashPenalty;
-        s.straight_past_end = 0;
     }
 
     template <class Rng>

@@ -66,6 +66,10 @@ constexpr ConfigRange kRanges[] = {
     {"per_beta", 0, 1},
     {"per_beta_updates", 0, kBig, false, false, true},
     {"per_eps", 1e-12, 1e3},
+    // model selection (apps/run_select.h; the env's suite bounds select_first further)
+    {"select_paths", 0, 10000, false, false, true},
+    {"select_first", 0, kBig, false, false, true},
+    {"select_from", 0, kBig, false, false, true},
 };
 // clang-format on
 

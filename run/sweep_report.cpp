@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <string_view>
 
 #include "run/csv.h"
 #include "run/files.h"
@@ -100,11 +101,11 @@ void table_suite(std::ostringstream& os, const std::vector<SweepSeed>& seeds, co
     const bool selected = std::any_of(seeds.begin(), seeds.end(), [](const SweepSeed& s) {
         return s.status == SeedStatus::Done && s.summary.contains("selected");
     });
-    const std::string final_field = "suite_final";
+    const bool final_weights = std::string_view(field) == "suite_final";
     os << "\n## Held-out suite (`" << which << "`, "
-       << (field == final_field ? "each seed's final weights, beside the selected policy above"
-           : selected           ? "each seed's policy selected on validation paths (select_paths)"
-                                : "each seed's final policy")
+       << (final_weights ? "each seed's final weights, beside the selected policy above"
+           : selected    ? "each seed's policy selected on validation paths (select_paths)"
+                         : "each seed's final policy")
        << "; `hsac eval --paths`)\n\n| seed |";
     for (const auto& k : keys) os << " " << k << " |";
     os << "\n|---|";
@@ -122,7 +123,7 @@ void table_suite(std::ostringstream& os, const std::vector<SweepSeed>& seeds, co
         os << " " << fmt_fixed(st.mean) << " ± " << fmt_fixed(st.ci95) << " |";
     }
     os << "\n";
-    if (!selected || field == final_field) return;
+    if (!selected || final_weights) return;
     os << "\nSelected at env step:";
     for (const auto& s : seeds)
         if (s.status == SeedStatus::Done && s.summary.contains("selected"))

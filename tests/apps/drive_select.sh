@@ -31,7 +31,7 @@ refused "an env without a validation set" "has no validation items" --env platfo
 refused "paths in the training pool" "clear of the training pool" --env drive --set select_paths=3 --set select_first=998
 refused "paths reaching the test stream" "clear of the training pool" --env drive --set select_paths=3 \
     --set select_first=2147483646
-refused "too many paths" "must be in \[0, 10000\]" --env drive --set select_paths=10001
+refused "too many paths" "is outside \[0, 10000\]" --env drive --set select_paths=10001
 
 "$hsac" train --env drive "${tiny[@]}" --quiet --out "$dir/a" > "$dir/a.out" 2>&1 ||
     fail "train exited $?: $(tail -3 "$dir/a.out")"
