@@ -16,7 +16,6 @@
 // - Under mpirun (dist/sweep_mpi.h) rank 0 plans, trains its share and writes every output; the
 //   other ranks train the seeds it hands them. --jobs is per rank.
 #include <algorithm>
-#include <chrono>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -29,6 +28,7 @@
 #include "apps/curves.h"
 #include "apps/env_adapter.h"
 #include "apps/train_config.h"
+#include "rl/clock.h"
 #include "run/dir_lock.h"
 #include "run/files.h"
 #include "run/sweep_plan.h"
@@ -44,9 +44,7 @@ namespace hsac::apps {
 
 namespace {
 
-double now_s() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+using rl::now_s;
 
 Args sweep_args(int argc, char** argv, int first, int hw) {
     return Args(

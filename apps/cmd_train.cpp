@@ -3,7 +3,6 @@
 // and locked while it trains, a progress line, and resume from the last checkpoint. The files
 // themselves are the run library's (run/checkpoint.h, run/metrics.h, run/summary.h).
 #include <algorithm>
-#include <chrono>
 #include <cinttypes>
 #include <cstdio>
 #include <memory>
@@ -20,6 +19,7 @@
 #include "apps/run_select.h"
 #include "apps/run_wiring.h"
 #include "apps/train_config.h"
+#include "rl/clock.h"
 #include "rl/trainer.h"
 #include "run/checkpoint.h"
 #include "run/dir_lock.h"
@@ -34,6 +34,8 @@
 namespace hsac::apps {
 
 namespace {
+
+using rl::now_s;
 
 // time left at the current rate, to whichever budget (env steps or episodes) is met first
 double eta_s(const rl::TrainerConfig& t, const rl::TrainMetrics& m) {
@@ -287,10 +289,6 @@ struct Checkpointer {
     std::int64_t last_steps = -1;
     double last_s = now_s();  // this process's clock: a resumed run waits a whole interval too
 
-    static double now_s() {
-        return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-    }
-
     void write(std::int64_t steps) {
         run::checkpoint_write(dir, checkpoint_blob(cfg, trainer), steps);
         last_steps = steps;
@@ -459,6 +457,13 @@ int cmd_train(int argc, char** argv, int first) {
         const std::string which = info.suite->train_which;
         try {
             const nn::PolicyFile last = policy_of_trainer(cfg, *trainer);
+            if (select.on() && !select.has_best()) {
+                // only a validation score that was NaN at every row, or a select.csv whose rows were
+                // lost, leaves no best: say so rather than pass the final weights off as selected
+                s.warnings.push_back("model selection found no best policy on paths " + select.which() +
+                                     ": the held-out suite is of the final weights");
+                std::fprintf(stderr, "hsac train: warning: %s\n", s.warnings.back().c_str());
+            }
             const envs::EnvSuiteReport rep =
                 suite_run(select.has_best() ? select.best() : last, which, "the held-out suite");
             summary["suite"] = suite_summary_json(rep, which);

@@ -1,6 +1,5 @@
 #include "apps/run_select.h"
 
-#include <chrono>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -9,6 +8,7 @@
 #include "apps/env_adapter.h"
 #include "apps/policy_eval.h"
 #include "nn/blob.h"
+#include "rl/clock.h"
 #include "run/files.h"
 #include "run/input_error.h"
 #include "run/metrics.h"
@@ -17,9 +17,7 @@ namespace hsac::apps {
 
 namespace {
 
-double now_s() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+using rl::now_s;
 
 std::string hex64(std::uint64_t v) {
     char b[24];

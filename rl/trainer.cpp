@@ -1,7 +1,6 @@
 #include "rl/trainer.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -11,6 +10,7 @@
 #include <oneapi/tbb/parallel_for.h>
 
 #include "nn/blob.h"
+#include "rl/clock.h"
 #include "rl/config_range.h"
 
 namespace hsac::rl {
@@ -26,10 +26,6 @@ constexpr std::uint32_t kTrainerVersion = 5;
 
 // random streams by purpose (the learner has its own)
 constexpr std::uint64_t kStreamAct = 11, kStreamSample = 12, kStreamTail = 13;
-
-double now_s() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 // env slices for parallel_for: at least 4 envs per task so the scheduling cost stays small
 constexpr int kEnvGrain = 4;

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <chrono>
 #include <csignal>
 #include <cstring>
 #include <fcntl.h>
@@ -14,6 +13,7 @@
 #include <thread>
 #include <unistd.h>
 
+#include "rl/clock.h"
 #include "run/files.h"
 
 #include <sys/prctl.h>
@@ -23,9 +23,7 @@ namespace hsac::run {
 
 namespace {
 
-double now_s() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+using rl::now_s;
 
 // this process's environment without an MPI launcher's variables: a seed's training is a process
 // of its own, never a rank of the sweep's job (it would try to join it)
