@@ -6,6 +6,7 @@
 #include <cinttypes>
 #include <cstdint>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -46,8 +47,8 @@ rl::EvalResult evaluate_policy_file(const nn::PolicyFile& f, int episodes, std::
 
 // `hsac eval --paths WHICH`: the env's own held-out suite, one line per item and the summary
 int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json, const std::string& trace,
-               const std::string& source) {
-    const envs::EnvSuiteReport rep = suite_run(f, which, "eval --paths");
+               const std::string& source, std::optional<std::uint64_t> stochastic_seed) {
+    const envs::EnvSuiteReport rep = suite_run(f, which, "eval --paths", stochastic_seed);
     if (!trace.empty()) {
         if (rep.traces.empty())
             throw UsageError("eval --trace: env '" + f.env + "'s suite records no traces");
@@ -65,9 +66,14 @@ int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json, con
         for (double v : rep.rows[i]) std::printf(" %12.4g", v);
         std::printf("\n");
     }
-    std::printf("%s paths %s:%s\n", f.env.c_str(), which.c_str(), suite_summary_text(rep).c_str());
+    // the deterministic line as it always was; a sampled run says so
+    const std::string mode =
+        stochastic_seed ? " (stochastic, seed " + std::to_string(*stochastic_seed) + ")" : "";
+    std::printf("%s paths %s%s:%s\n", f.env.c_str(), which.c_str(), mode.c_str(),
+                suite_summary_text(rep).c_str());
     if (!json) return 0;
     nlohmann::json j = {{"env", f.env}};
+    if (stochastic_seed) j.update({{"mode", "stochastic"}, {"seed", *stochastic_seed}});
     j.update(suite_summary_json(rep, which));
     nlohmann::json items = nlohmann::json::array();
     for (std::size_t i = 0; i < rep.rows.size(); i++) {
@@ -119,7 +125,8 @@ int cmd_eval(int argc, char** argv, int first) {
                {"mode", "M", "deterministic (argmax, mean action) or stochastic (sampled)", "deterministic"},
                {"paths", "WHICH",
                 "the env's held-out suite instead (drive: test = the 20 held-out paths and the test track, "
-                "track, or A-B), deterministic, one episode per path"},
+                "track, or A-B), one episode per path: deterministic, or with --mode stochastic sampled "
+                "from --seed's stream [default seed: 0]"},
                {"trace", "FILE",
                 "with --paths: every path's driven line to FILE (JSON; hsac plot FILE draws it), written "
                 "before the table is printed"},
@@ -142,11 +149,17 @@ int cmd_eval(int argc, char** argv, int first) {
                                  : policy_read(args.str("policy", ""));
     if (args.has("trace") && !args.has("paths")) throw UsageError("eval --trace: needs --paths WHICH");
     if (args.has("paths")) {
-        if (args.has("episodes") || args.has("seed") || mode != rl::ActMode::Deterministic)
+        if (args.has("episodes"))
+            throw UsageError("eval --paths: the suite sets its own episodes; --episodes does not apply");
+        if (args.has("seed") && mode != rl::ActMode::Stochastic)
             throw UsageError(
-                "eval --paths: the suite sets its own episodes; --episodes, --seed and --mode do not apply");
+                "eval --paths: --seed needs --mode stochastic (a deterministic suite draws nothing)");
+        std::optional<std::uint64_t> stochastic_seed;
+        if (mode == rl::ActMode::Stochastic)
+            stochastic_seed = std::uint64_t(args.integer("seed", 0, 0, INT64_MAX));
         return eval_suite(f, args.str("paths", ""), args.flag("json"), args.str("trace", ""),
-                          args.has("checkpoint") ? args.str("checkpoint", "") : args.str("policy", ""));
+                          args.has("checkpoint") ? args.str("checkpoint", "") : args.str("policy", ""),
+                          stochastic_seed);
     }
     const int episodes = static_cast<int>(args.integer("episodes", f.eval.episodes, 1, 100000000));
     const std::uint64_t seed = std::uint64_t(args.integer("seed", std::int64_t(f.eval.seed), 0, INT64_MAX));

@@ -11,30 +11,47 @@
 #include "nn/mlp.h"
 #include "nn/policy.h"
 #include "rl/evaluate.h"
+#include "rl/rng.h"
 
 namespace hsac::apps {
 
 namespace {
 
-// the policy of a file as an env suite's actor: deterministic actions (argmax, mean), pre-packed
-// weights, so each row acts as it would alone
+// the policy of a file as an env suite's actor, pre-packed, so each row acts as it would alone:
+// deterministic actions (argmax, mean), or sampled ones with every call's normals and uniforms drawn
+// in turn from one stream of the seed (eps (n, C), then u (D, n) component-major)
+constexpr std::uint64_t kStreamSuite = 78;
+
 struct SuiteActor {
     const nn::Policy* pol;
     const float* params;
     std::vector<float> packed;
     nn::PolicyCache<float> cache;
     int rows = 0;
+    bool stochastic = false;
+    rl::RngStream rng{0, kStreamSuite};
+    std::vector<float> eps, uni;
 
     static void act(void* ctx, int n, const float* obs, std::int32_t* ad, float* ac) {
         auto& a = *static_cast<SuiteActor*>(ctx);
+        const int C = a.pol->lay.C, D = a.pol->lay.D;
         if (n > a.rows) {
             a.cache = nn::policy_cache_create<float>(*a.pol, n);
+            a.eps.resize(std::size_t(n) * std::size_t(C));
+            a.uni.resize(std::size_t(n) * std::size_t(D));
             a.rows = n;
         }
-        nn::policy_act(ad, nullptr, a.cache, obs, nullptr, nullptr, a.params, *a.pol, n, a.packed.data());
-        const int C = a.pol->lay.C;
+        const float *e = nullptr, *u = nullptr;
+        if (a.stochastic) {
+            rl::rng_fill_normals(a.eps.data(), std::size_t(n) * std::size_t(C), a.rng);
+            for (std::size_t i = 0; i < std::size_t(n) * std::size_t(D); i++)
+                a.uni[i] = a.rng.uniform_float();
+            e = C > 0 ? a.eps.data() : nullptr;
+            u = D > 0 ? a.uni.data() : nullptr;
+        }
+        nn::policy_act(ad, nullptr, a.cache, obs, e, u, a.params, *a.pol, n, a.packed.data());
         if (C > 0) std::copy(a.cache.b, a.cache.b + std::size_t(n) * std::size_t(C), ac);
-        if (a.pol->lay.D == 0) std::fill(ad, ad + n, 0);
+        if (D == 0) std::fill(ad, ad + n, 0);
     }
 };
 
@@ -97,13 +114,18 @@ std::vector<double> policy_env_options(const nn::PolicyFile& f) {
     return c.env_options;
 }
 
-envs::EnvSuiteReport suite_run(const nn::PolicyFile& f, const std::string& which, const std::string& what) {
+envs::EnvSuiteReport suite_run(const nn::PolicyFile& f, const std::string& which, const std::string& what,
+                               std::optional<std::uint64_t> stochastic_seed) {
     const envs::EnvInfo& env = policy_env(f);
     if (!env.suite) throw UsageError(what + ": env '" + f.env + "' has no held-out evaluation suite");
     nn::ParamLayout layout;
     const nn::Policy pol = nn::policy_layout(layout, f.spec);
     SuiteActor a{&pol, f.params.data(), std::vector<float>(nn::mlp_packed_size(pol.net)), {}, 0};
     nn::mlp_pack(a.packed.data(), f.params.data(), pol.net);
+    if (stochastic_seed) {
+        a.stochastic = true;
+        a.rng = rl::RngStream(*stochastic_seed, kStreamSuite);
+    }
     try {
         return env.suite->run(which, envs::EnvActor{&a, &SuiteActor::act}, policy_env_options(f));
     } catch (const std::invalid_argument& e) {

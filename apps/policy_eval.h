@@ -3,6 +3,7 @@
 // run on it (deterministic actions, pre-packed weights).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,9 +29,11 @@ const envs::EnvInfo& policy_env(const nn::PolicyFile& f);
 // row; the defaults when it has none)
 std::vector<double> policy_env_options(const nn::PolicyFile& f);
 
-// the env's held-out suite `which` driven by the policy; UsageError when the env has none or does not
-// know the selector (`what` names the caller in the message: "eval --paths")
-envs::EnvSuiteReport suite_run(const nn::PolicyFile& f, const std::string& which, const std::string& what);
+// the env's held-out suite `which` driven by the policy, deterministically (argmax, mean action), or
+// with sampled actions drawn from stochastic_seed's stream when given; UsageError when the env has
+// none or does not know the selector (`what` names the caller in the message: "eval --paths")
+envs::EnvSuiteReport suite_run(const nn::PolicyFile& f, const std::string& which, const std::string& what,
+                               std::optional<std::uint64_t> stochastic_seed = std::nullopt);
 
 // the suite's summary as one JSON object: {"paths": which, key: value, ...}, null for a value with
 // nothing to measure (NaN)

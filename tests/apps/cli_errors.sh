@@ -176,8 +176,10 @@ done
 # held-out suites: an env without one, and a selector the env does not know
 expect "env 'platform' has no held-out evaluation suite" "$hsac" eval --checkpoint "$dir/done/checkpoints/latest.bin" \
     --paths test
-expect "--episodes, --seed and --mode do not apply" "$hsac" eval --checkpoint "$dir/done/checkpoints/latest.bin" \
+expect "--episodes does not apply" "$hsac" eval --checkpoint "$dir/done/checkpoints/latest.bin" \
     --paths test --episodes 3
+expect "--seed needs --mode stochastic" "$hsac" eval --checkpoint "$dir/done/checkpoints/latest.bin" \
+    --paths test --seed 3
 expect "eval --trace: needs --paths WHICH" "$hsac" eval --checkpoint "$dir/done/checkpoints/latest.bin" \
     --trace "$dir/t.json"
 [ ! -e "$dir/t.json" ] || { echo "FAIL: a refused eval wrote its trace"; fail=1; }

@@ -35,6 +35,23 @@ got = " ".join("%s=%r" % (k, e[k]) for k in sorted(e) if k not in ("paths", "env
 want = open(sys.argv[2]).read().strip()
 assert got == want, (got, want)
 PY
+# the suite with sampled actions: a seed's draws are the same every time, and the line says how it drove
+ck="$dir/run/checkpoints/latest.bin"
+for k in 1 2; do
+    "$hsac" eval --checkpoint "$ck" --paths 0-3 --mode stochastic --seed 7 --json > "$dir/sto$k.out" 2>&1 ||
+        fail "eval --paths --mode stochastic exited $?: $(tail -3 "$dir/sto$k.out")"
+done
+cmp -s "$dir/sto1.out" "$dir/sto2.out" || fail "two stochastic suites of one seed differ"
+grep -q '^drive paths 0-3 (stochastic, seed 7): completion_rate ' "$dir/sto1.out" ||
+    fail "the stochastic suite's line does not say so: $(tail -2 "$dir/sto1.out")"
+"$hsac" eval --checkpoint "$ck" --paths 0-3 --json > "$dir/det.out" 2>&1 || fail "eval --paths 0-3 exited $?"
+python3 - "$dir/sto1.out" "$dir/det.out" <<'PY' || fail "the stochastic suite's JSON is not that of sampled actions"
+import json, sys
+s, d = (json.loads(open(p).read().splitlines()[-1]) for p in sys.argv[1:3])
+assert s["mode"] == "stochastic" and s["seed"] == 7 and "mode" not in d, (s.get("mode"), d.get("mode"))
+# sampled actions drive other lines than the argmax and the mean (the hand-brake steps at least)
+assert [i["hb_steps"] for i in s["items"]] != [i["hb_steps"] for i in d["items"]], "no draw changed anything"
+PY
 "$hsac" sweep --env drive --seeds 0-1 --protocol preset "${tiny[@]}" --jobs 2 --out "$dir/sw" --quiet > "$dir/sweep.out" 2>&1 ||
     fail "sweep exited $?: $(tail -3 "$dir/sweep.out")"
 grep -q '^## Held-out suite (`test`' "$dir/sw/table.md" || fail "the sweep table has no held-out section"
