@@ -126,7 +126,7 @@ int cmd_eval(int argc, char** argv, int first) {
                {"paths", "WHICH",
                 "the env's held-out suite instead (drive: test = the 20 held-out paths and the test track, "
                 "track, or A-B), one episode per path: deterministic, or with --mode stochastic sampled "
-                "from --seed's stream [default seed: 0]"},
+                "from --seed's stream, the same for the same WHICH and seed [default seed: 0]"},
                {"trace", "FILE",
                 "with --paths: every path's driven line to FILE (JSON; hsac plot FILE draws it), written "
                 "before the table is printed"},

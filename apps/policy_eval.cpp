@@ -17,9 +17,11 @@ namespace hsac::apps {
 
 namespace {
 
-// the policy of a file as an env suite's actor, pre-packed, so each row acts as it would alone:
-// deterministic actions (argmax, mean), or sampled ones with every call's normals and uniforms drawn
-// in turn from one stream of the seed (eps (n, C), then u (D, n) component-major)
+// the policy of a file as an env suite's actor, pre-packed: deterministic actions (argmax, mean), in
+// which each row acts as it would alone, or sampled ones with every call's normals and uniforms drawn
+// in turn from one stream of the seed (eps (n, C), then u (D, n) component-major), so a row's draws
+// depend on its position and on how many items the suite drives together (the same selector and seed
+// give the same bits; another selector draws otherwise for the same path)
 constexpr std::uint64_t kStreamSuite = 78;
 
 struct SuiteActor {

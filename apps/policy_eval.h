@@ -1,6 +1,6 @@
 // A trained policy as `hsac eval` sees it, shared by `hsac eval`, `hsac export` and the end of `hsac
 // train`: a policy file from a trainer or a checkpoint, the env it names, and the env's held-out suite
-// run on it (deterministic actions, pre-packed weights).
+// run on it (pre-packed weights; deterministic actions, or sampled ones from a seed).
 #pragma once
 
 #include <optional>

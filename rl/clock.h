@@ -1,5 +1,5 @@
-// The one wall clock of the trainer, the run library and the commands: seconds on the steady clock,
-// for intervals only (it never goes back, and its zero is arbitrary).
+// The interval clock of the trainer, the run library and the commands: seconds on the steady clock
+// (it never goes back, and its zero is arbitrary, so only differences mean anything).
 #pragma once
 
 #include <chrono>

@@ -16,7 +16,7 @@ fail() {
 }
 tiny=(--set total_env_steps=1200 --set warmup_steps=300 --set learning_starts=300 --set eval_every=300
     --set eval_episodes=1 --set final_eval_episodes=2 --set num_envs=2 --set batch=16 --set threads=1
-    --set select_paths=3 --set select_from=600)
+    --set select_paths=3 --set select_from=600 --set buffer=2000)
 
 refused() {  # refused "what" "expected message" args...
     local what=$1 msg=$2

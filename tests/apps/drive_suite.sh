@@ -12,7 +12,7 @@ fail() {
     exit 1
 }
 tiny=(--set total_env_steps=600 --set warmup_steps=300 --set learning_starts=300 --set eval_every=0
-    --set final_eval_episodes=2 --set num_envs=2 --set batch=16 --set threads=1)
+    --set final_eval_episodes=2 --set num_envs=2 --set batch=16 --set threads=1 --set buffer=2000)
 "$hsac" train --env drive "${tiny[@]}" --quiet --stop-at 300 --out "$dir/run" > "$dir/stop.out" 2>&1 ||
     fail "train --stop-at exited $?: $(tail -3 "$dir/stop.out")"
 [ ! -e "$dir/run/summary.json" ] || ! grep -q '"suite"' "$dir/run/summary.json" ||
@@ -42,6 +42,13 @@ for k in 1 2; do
         fail "eval --paths --mode stochastic exited $?: $(tail -3 "$dir/sto$k.out")"
 done
 cmp -s "$dir/sto1.out" "$dir/sto2.out" || fail "two stochastic suites of one seed differ"
+"$hsac" eval --checkpoint "$ck" --paths 0-3 --mode stochastic --seed 8 --json > "$dir/sto8.out" 2>&1 ||
+    fail "eval --paths --mode stochastic --seed 8 exited $?"
+python3 - "$dir/sto1.out" "$dir/sto8.out" <<'PY' || fail "another seed drew the same actions"
+import json, sys
+a, b = (json.loads(open(p).read().splitlines()[-1])["items"] for p in sys.argv[1:3])
+assert a != b, "seeds 7 and 8 drove the same lines"
+PY
 grep -q '^drive paths 0-3 (stochastic, seed 7): completion_rate ' "$dir/sto1.out" ||
     fail "the stochastic suite's line does not say so: $(tail -2 "$dir/sto1.out")"
 "$hsac" eval --checkpoint "$ck" --paths 0-3 --json > "$dir/det.out" 2>&1 || fail "eval --paths 0-3 exited $?"

@@ -48,7 +48,7 @@ out=$(LD_LIBRARY_PATH=$libdir "$dir/game_loop_pc" "$dir/p.hsac" 77 5) || fail "g
 compare "$dir/eval2.out" "$out" || fail "the pkg-config-built game loop's return differs"
 # a drive policy trained with env options: the game loop sets them from the policy (hsac_env_set_option
 # with hsac_policy_env_options), or the crash price makes its return differ from hsac eval's
-"$hsac" train --env drive --set total_env_steps=1200 --set warmup_steps=600 --set learning_starts=600 \
+"$hsac" train --env drive --set total_env_steps=1200 --set warmup_steps=600 --set learning_starts=600 --set buffer=2000 \
     --set eval_every=0 --set final_eval_episodes=8 --set env.crash_penalty=-20 --set env.lookahead_past_end=1 \
     --quiet --out "$dir/drive" > "$dir/drive.out" 2>&1 || fail "train drive: $(tail -3 "$dir/drive.out")"
 "$hsac" export --checkpoint "$dir/drive/checkpoints/latest.bin" --out "$dir/d.hsac" > /dev/null || fail "export drive"
