@@ -1,7 +1,6 @@
 #include "dist/actors.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -15,6 +14,7 @@
 #include "nn/action_space.h"
 #include "nn/blob.h"
 #include "rl/acting.h"
+#include "rl/clock.h"
 #include "rl/learner.h"
 #include "rl/policy_snapshot.h"
 #include "run/input_error.h"
@@ -34,9 +34,7 @@ constexpr char kBye = 'b', kAck = 'a', kFail = 'e';
 constexpr std::string_view kActorMagic = "hsac-actor-state";
 constexpr std::uint32_t kActorVersion = 1, kRemoteVersion = 1;
 
-double now_s() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+using rl::now_s;
 
 // a waiting loop's pause: 64 yields first (a lock-step tick waits microseconds for the other rank's
 // work, and usleep(20) takes some 87 us here; a yield gives the core away only when

@@ -1,9 +1,10 @@
 #include "dist/message_bench.h"
 
 #include <algorithm>
-#include <chrono>
 #include <stdexcept>
 #include <string>
+
+#include "rl/clock.h"
 
 namespace hsac::dist {
 
@@ -11,9 +12,7 @@ namespace {
 
 constexpr int kTagBench = 40;
 
-double now_s() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+using rl::now_s;
 
 // the next message of kTagBench from rank `from`, polled without sleeping
 void take(const World& w, int from, std::vector<char>& b) {

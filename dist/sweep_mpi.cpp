@@ -1,7 +1,6 @@
 #include "dist/sweep_mpi.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cinttypes>
 #include <csignal>
 #include <cstdio>
@@ -10,6 +9,7 @@
 #include <stdexcept>
 #include <unistd.h>
 
+#include "rl/clock.h"
 #include "run/files.h"
 #include "run/input_error.h"
 
@@ -21,9 +21,7 @@ namespace {
 
 using Json = nlohmann::json;
 
-double now_s() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+using rl::now_s;
 
 constexpr double kBeat = 1.0;        // seconds between heartbeats
 constexpr useconds_t kIdle = 20000;  // the loops' sleep when nothing happened

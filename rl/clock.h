@@ -1,5 +1,5 @@
-// The interval clock of the trainer, the run library and the commands: seconds on the steady clock
-// (it never goes back, and its zero is arbitrary, so only differences mean anything).
+// The interval clock of the trainer, the run library, the commands and the MPI actors: seconds on the steady
+// clock (it never goes back, and its zero is arbitrary, so only differences mean anything).
 #pragma once
 
 #include <chrono>
