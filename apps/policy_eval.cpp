@@ -67,7 +67,8 @@ nn::PolicyFile policy_of_trainer(const RunConfig& cfg, rl::Trainer& trainer) {
     f.eval.episodes = cfg.trainer.final_eval_episodes;
     f.eval.seed = rl::evaluation_seed(cfg.seed, trainer.env_steps());
     f.spec = learner.policy().spec;
-    f.params.assign(learner.actor_params(), learner.actor_params() + learner.actor_size());
+    // the averaged actor when the run keeps one (actor_ema), as the run's evaluations read
+    f.params.assign(learner.policy_params(), learner.policy_params() + learner.actor_size());
     const nlohmann::json j = config_to_json(cfg);
     if (j.contains("env_options")) f.env_options = j["env_options"].dump();
     return f;

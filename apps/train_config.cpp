@@ -155,6 +155,10 @@ const std::vector<Key>& keys() {
                       [](L& c) { return &c.learner.init_passthrough; }),
         real_key("gamma", "discount", [](L& c) { return &c.learner.gamma; }),
         real_key("tau", "Polyak rate of the target critics", [](L& c) { return &c.learner.tau; }),
+        real_key("actor_ema",
+                 "Polyak rate of an averaged actor, after every actor step (0: off); evaluations, model "
+                 "selection and the policy files read the average, training acts with the actor",
+                 [](L& c) { return &c.learner.actor_ema; }),
         real_key("reward_scale", "reward multiplier seen by the critic",
                  [](L& c) { return &c.learner.reward_scale; }),
         real_key("lr_actor", "actor Adam learning rate", [](L& c) { return &c.learner.lr_actor; }),

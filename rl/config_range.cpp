@@ -16,6 +16,7 @@ constexpr ConfigRange kRanges[] = {
     // learner
     {"gamma", 0, 1},
     {"tau", 0, 1, true},
+    {"actor_ema", 0, 1},
     {"reward_scale", 0, 1e9, true},
     {"lr_actor", 0, 1, true},
     {"lr_critic", 0, 1, true},

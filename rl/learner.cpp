@@ -116,6 +116,7 @@ void learner_config_validate(const LearnerConfig& cfg) {
     }
     range("gamma", cfg.gamma);
     range("tau", cfg.tau);
+    range("actor_ema", cfg.actor_ema);
     range("reward_scale", cfg.reward_scale);
     range("lr_actor", double(cfg.lr_actor));
     range("lr_critic", double(cfg.lr_critic));
@@ -275,6 +276,7 @@ LearnerT<T>::LearnerT(const LearnerConfig& cfg) : cfg_(cfg), rng_(cfg.seed, 0x1e
     Kc_ = lay.Kc;
     C_ = lay.C;
     init_param_policy();  // sizes checked by learner_config_validate
+    if (cfg_.actor_ema > 0) actor_avg_.assign(actor_.p, actor_.p + actor_.n);
     obs_ = cfg_.obs_dim;
     cc_ = lay.critic_cont;
 
@@ -903,6 +905,10 @@ UpdateStats LearnerT<T>::update(const LearnerBatch<T>& batch, int B) {
         st.actor_grad_norm = clip_any(actor_.g, actor_.n, cfg_.grad_clip);
         adam(actor_, scheduled_lr(cfg_.lr_actor, updates_));
         pack_ok_[0] = false;
+        if (!actor_avg_.empty())
+            ranges(actor_.n, [&](std::size_t b, std::size_t e) {
+                polyak_any(actor_avg_.data() + b, actor_.p + b, e - b, cfg_.actor_ema);
+            });
         // temperatures: Adam on log α
         alpha_t_++;
         const kernels::AdamConfig ac{cfg_.lr_alpha, 0.9f, 0.999f, 1e-8f};
@@ -1096,6 +1102,7 @@ std::string LearnerT<T>::nonfinite_state(double* value) const {
                  {"critic adam m", finite(critic_.m, critic_.n)},
                  {"critic adam v", finite(critic_.v, critic_.n)},
                  {"target critics", finite(target_.data(), target_.size())},
+                 {"averaged actor", finite(actor_avg_.data(), actor_avg_.size())},
                  {"temperatures", finite(log_alpha_.data(), log_alpha_.size())},
                  {"temperature adam m", finite(alpha_m_.data(), alpha_m_.size())},
                  {"temperature adam v", finite(alpha_v_.data(), alpha_v_.size())}};
@@ -1127,6 +1134,8 @@ std::string LearnerT<T>::save_state() const {
     w.put<std::uint64_t>(rng_.seed());
     w.put<std::uint64_t>(rng_.stream());
     w.put<std::uint64_t>(rng_.position());
+    // only with actor_ema > 0, so a blob of a run without it is the same bytes as before the average
+    if (!actor_avg_.empty()) w.put_array(actor_avg_.data(), actor_avg_.size());
     return w.finish();
 }
 
@@ -1162,6 +1171,16 @@ void LearnerT<T>::load_state(std::string_view blob) {
     const auto upd = rd.get<std::uint64_t>();
     const auto seed = rd.get<std::uint64_t>(), stream = rd.get<std::uint64_t>(),
                pos = rd.get<std::uint64_t>();
+    // the averaged actor, present exactly when this learner keeps one (actor_ema > 0)
+    std::vector<T> avg(actor_avg_.size());
+    if (!avg.empty() && rd.at_end())
+        throw std::runtime_error(
+            "learner state: it has no averaged actor, and this learner keeps one (actor_ema)");
+    if (avg.empty() && !rd.at_end())
+        throw std::runtime_error(
+            "learner state: it has more than this learner's state (an averaged actor, and this learner keeps "
+            "none: actor_ema 0)");
+    if (!avg.empty()) rd.get_array(avg.data(), avg.size(), "averaged actor");
     rd.expect_end();
     // values: parameters, targets and Adam moments finite (second moments ≥ 0), step counts ≥ 0,
     // temperatures within the clamp of the update, the stream this learner's
@@ -1179,6 +1198,7 @@ void LearnerT<T>::load_state(std::string_view blob) {
     finite(cm, "critic adam m", false);
     finite(cv, "critic adam v", true);
     finite(tg, "target critics", false);
+    finite(avg, "averaged actor", false);
     finite(lm, "temperature adam m", false);
     finite(lv, "temperature adam v", true);
     for (double x : la)
@@ -1199,6 +1219,7 @@ void LearnerT<T>::load_state(std::string_view blob) {
     std::copy(cv.begin(), cv.end(), critic_.v);
     critic_.t = ct;
     target_ = std::move(tg);
+    if (!avg.empty()) actor_avg_ = std::move(avg);
     log_alpha_ = std::move(la);
     alpha_m_ = std::move(lm);
     alpha_v_ = std::move(lv);

@@ -110,6 +110,10 @@ public:
 
     T* actor_grad() { return actor_.g; }
 
+    // the weights that evaluations, model selection and policy files read: the averaged actor with
+    // actor_ema > 0, else the actor's own (actor_size values either way)
+    const T* policy_params() const { return actor_avg_.empty() ? actor_.p : actor_avg_.data(); }
+
     std::size_t actor_size() const { return actor_.n; }
 
     T* critic_params() { return critic_.p; }
@@ -261,6 +265,7 @@ private:
     std::vector<int> md_k_, md_off_;
     Block actor_, critic_;
     std::vector<T> target_;
+    std::vector<T> actor_avg_;  // actor_ema > 0: the averaged actor (empty otherwise)
     std::vector<double> log_alpha_, alpha_m_, alpha_v_, alpha_g_;
     std::int64_t alpha_t_ = 0;
     std::vector<double> target_d_;  // per discrete component

@@ -55,6 +55,11 @@ struct LearnerConfig {
 
     double gamma = 0.99;
     double tau = 0.005;  // Polyak rate of the target critics, every update
+    // Polyak rate of an averaged copy of the actor, after every actor step (0: none). The average
+    // never acts in training and never enters a loss: evaluations, model selection and the policy
+    // files read it in place of the actor's own weights (Learner::policy_params), so it changes
+    // which weights are judged and shipped, not how the run learns
+    double actor_ema = 0.0;
     double reward_scale = 1.0;
     float lr_actor = 3e-4f;
     float lr_critic = 3e-4f;

@@ -597,7 +597,7 @@ TrainMetrics Trainer::run(const TrainerHooks& hooks, std::int64_t stop_at) {
 EvalResult Trainer::evaluate(int episodes, std::uint64_t seed) {
     if (episodes < 1) throw std::invalid_argument("trainer: evaluation episodes must be positive");
     std::unique_ptr<BatchEnv> env = make_eval_(seed, evaluate_num_envs(tcfg_.eval_envs, episodes));
-    return evaluate_policy(learner_->policy(), learner_->actor_params(), *env, episodes, seed,
+    return evaluate_policy(learner_->policy(), learner_->policy_params(), *env, episodes, seed,
                            tcfg_.eval_mode);
 }
 

@@ -4,7 +4,8 @@
 # the row, summary.json's suite that of the selected policy (as `hsac eval --policy selected.bin
 # --paths test` gives it) beside the final weights'; a run stopped, with a row written after its
 # checkpoint, resumed to the same files as the uninterrupted run; a resumed run whose best policy
-# file was replaced by another valid one refused (exit 2), naming the file, writing nothing.
+# file was replaced by another valid one refused (exit 2), naming the file, writing nothing; an
+# averaged actor (actor_ema) evaluated and selected in place of the actor, training untouched.
 # Usage: drive_select.sh path/to/hsac
 set -uo pipefail
 hsac=$1
@@ -118,6 +119,37 @@ cmp -s "$dir/c.json" "$dir/c/summary.json" || fail "the refused resume rewrote s
 [ "$(tail -n +2 "$dir/late/select.csv" | cut -d, -f1 | tr '\n' ' ')" = "1200 " ] ||
     fail "select_from past the budget: rows $(cat "$dir/late/select.csv")"
 cmp -s "$dir/late/selected.bin" "$dir/late/selected/1200.bin" || fail "select_from past the budget: not the final weights"
+
+# actor_ema: at rate 1 the average is the actor (the same rows and policy files); at another rate
+# training is untouched (the same metrics but for evaluations and timings) while every evaluated
+# policy is the average, and `hsac eval --checkpoint` reads the average as the run's final suite did
+"$hsac" train --env drive "${tiny[@]}" --set actor_ema=1 --quiet --out "$dir/e1" > "$dir/e1.out" 2>&1 ||
+    fail "train with actor_ema=1 exited $?: $(tail -3 "$dir/e1.out")"
+same_rows "$dir/a/select.csv" "$dir/e1/select.csv" || fail "actor_ema=1 changed select.csv"
+cmp -s "$dir/a/selected.bin" "$dir/e1/selected.bin" || fail "actor_ema=1 selected another policy"
+"$hsac" train --env drive "${tiny[@]}" --set actor_ema=0.05 --quiet --out "$dir/e2" > "$dir/e2.out" 2>&1 ||
+    fail "train with actor_ema=0.05 exited $?: $(tail -3 "$dir/e2.out")"
+python3 - "$dir/a" "$dir/e2" <<'PY' || fail "actor_ema=0.05 changed training or evaluated the actor"
+import csv, sys
+a, e = sys.argv[1:]
+def training(d):
+    return [{k: v for k, v in r.items() if not (k.startswith("eval_") or k == "wall_s" or k.endswith("_per_s"))}
+            for r in csv.DictReader(open(d + "/metrics.csv"))]
+assert training(a) == training(e)
+pa, pe = ([r["policy"] for r in csv.DictReader(open(d + "/select.csv"))] for d in (a, e))
+assert len(pa) == len(pe) and all(x != y for x, y in zip(pa, pe)), (pa, pe)
+PY
+"$hsac" eval --checkpoint "$dir/e2/checkpoints/latest.bin" --paths test --json > "$dir/e2.eval" 2>&1 ||
+    fail "eval --checkpoint of the actor_ema run exited $?: $(tail -3 "$dir/e2.eval")"
+python3 - "$dir/e2.eval" "$dir/e2/summary.json" <<'PY' || fail "hsac eval --checkpoint does not read the averaged actor"
+import json, sys
+e = json.loads(open(sys.argv[1]).read().splitlines()[-1])
+s = json.load(open(sys.argv[2]))["suite_final"]
+for k, v in s.items():
+    if k != "paths":
+        assert e[k] == v, (k, e[k], v)
+PY
+refused "an actor_ema out of range" "actor_ema" --env drive --set actor_ema=1.5
 
 # a sweep tabulates the selected policies' suite and the final weights' beside it
 "$hsac" sweep --env drive --seeds 0-1 --protocol preset "${tiny[@]}" --jobs 2 --out "$dir/sw" --quiet > "$dir/sw.out" 2>&1 ||

@@ -954,3 +954,66 @@ TEST_CASE("the learning-rate schedule: constant, then linear to lr_final, then l
     bad.lr_final = 1.5;
     REQUIRE_THROWS_WITH(hr::Learner(bad), Catch::Matchers::Contains("lr_final"));
 }
+
+TEST_CASE("actor_ema: an averaged actor that changes no training bits, follows its recursion and resumes",
+          "[learner][ema]") {
+    auto base = tiny_config(representations()[4]);
+    base.hidden_act = hsac::kernels::Act::Relu;
+    base.actor_hidden = {40};  // more than one SIMD width per shard's range
+    base.policy_delay = 2;     // the average moves on actor steps only
+    base.update_shards = 2;
+    auto cfg = base;
+    cfg.actor_ema = 0.1;
+    hr::Learner off(base), on(cfg);
+    const std::size_t n = on.actor_size();
+    REQUIRE(off.policy_params() == off.actor_params());
+    REQUIRE(on.policy_params() != on.actor_params());
+    REQUIRE(std::memcmp(on.policy_params(), on.actor_params(), n * sizeof(float)) == 0);
+
+    const auto batch = random_batch<float>(4, 3, on.layout(), 31);
+    std::vector<double> avg(on.policy_params(), on.policy_params() + n);
+    int actor_steps = 0;
+    for (int k = 0; k < 7; k++) {
+        off.update(batch.view(), 4);
+        const auto st = on.update(batch.view(), 4);
+        if (st.actor_stepped) {
+            actor_steps++;
+            for (std::size_t i = 0; i < n; i++) avg[i] = 0.9 * avg[i] + 0.1 * double(on.actor_params()[i]);
+        }
+    }
+    REQUIRE(actor_steps == 4);
+    // training is untouched: the same actor, critics and targets as without the average
+    REQUIRE(std::memcmp(off.actor_params(), on.actor_params(), n * sizeof(float)) == 0);
+    REQUIRE(std::memcmp(off.critic_params(), on.critic_params(), on.critic_size() * sizeof(float)) == 0);
+    REQUIRE(std::memcmp(off.target_params(), on.target_params(), on.critic_size() * sizeof(float)) == 0);
+    double worst = 0, moved = 0;
+    for (std::size_t i = 0; i < n; i++) {
+        worst = std::max(worst, std::fabs(double(on.policy_params()[i]) - avg[i]));
+        moved = std::max(moved, std::fabs(double(on.policy_params()[i]) - double(on.actor_params()[i])));
+    }
+    CHECK(worst <= 1e-6);
+    CHECK(moved > 1e-4);  // the average lags the actor
+
+    // the average is state: it resumes bit for bit, without allocating in the updates
+    hr::Learner back(cfg);
+    back.load_state(on.save_state());
+    REQUIRE(std::memcmp(back.policy_params(), on.policy_params(), n * sizeof(float)) == 0);
+    require_resume_without_allocation(on, cfg, batch, 3);
+
+    // a blob of a run without the average, or with it, is refused by the other kind, which stays as it was
+    const std::vector<float> before(back.policy_params(), back.policy_params() + n);
+    REQUIRE_THROWS_WITH(back.load_state(off.save_state()), Catch::Matchers::Contains("averaged actor"));
+    REQUIRE(std::memcmp(before.data(), back.policy_params(), n * sizeof(float)) == 0);
+    REQUIRE_THROWS_WITH(off.load_state(on.save_state()), Catch::Matchers::Contains("actor_ema 0"));
+
+    // rate 1: the average is the actor after every actor step
+    cfg.actor_ema = 1.0;
+    hr::Learner one(cfg);
+    for (int k = 0; k < 4; k++) one.update(batch.view(), 4);
+    REQUIRE(std::memcmp(one.policy_params(), one.actor_params(), n * sizeof(float)) == 0);
+
+    for (double bad : {-0.1, 1.5, std::nan("")}) {
+        cfg.actor_ema = bad;
+        REQUIRE_THROWS_WITH(hr::Learner(cfg), Catch::Matchers::Contains("actor_ema"));
+    }
+}
