@@ -956,23 +956,32 @@ void LearnerT<T>::reset_layers() {
     // a fresh draw of every network from a seed of (seed, update count), of which the last
     // reset_layers layers are kept, with zero Adam moments; the targets take the new critic layers
     const std::uint64_t s = cfg_.seed * 0x9E3779B97F4A7C15ull + updates_;
-    const auto keep_last = [&](Block& blk, const nn::Mlp& net, T* also) {
+    // f(offset, count) over the weights and biases of net's last reset_layers layers
+    const auto reset_ranges = [&](const nn::Mlp& net, auto&& f) {
         const int L = net.layers();
         for (int l = std::max(0, L - cfg_.reset_layers); l < L; l++) {
             const std::size_t I = std::size_t(net.dims[std::size_t(l)]),
                               O = std::size_t(net.dims[std::size_t(l) + 1]);
-            for (const auto& [off, n] :
-                 {std::pair{net.w[std::size_t(l)], O * I}, std::pair{net.b[std::size_t(l)], O}}) {
-                std::copy(reset_tmp_.data() + off, reset_tmp_.data() + off + n, blk.p + off);
-                std::fill(blk.m + off, blk.m + off + n, T(0));
-                std::fill(blk.v + off, blk.v + off + n, T(0));
-                if (also) std::copy(blk.p + off, blk.p + off + n, also + off);
-            }
+            f(net.w[std::size_t(l)], O * I);
+            f(net.b[std::size_t(l)], O);
         }
+    };
+    const auto keep_last = [&](Block& blk, const nn::Mlp& net, T* also) {
+        reset_ranges(net, [&](std::size_t off, std::size_t n) {
+            std::copy(reset_tmp_.data() + off, reset_tmp_.data() + off + n, blk.p + off);
+            std::fill(blk.m + off, blk.m + off + n, T(0));
+            std::fill(blk.v + off, blk.v + off + n, T(0));
+            if (also) std::copy(blk.p + off, blk.p + off + n, also + off);
+        });
     };
     nn::policy_init(reset_tmp_.data(), policy_, s * 3 + 1);
     keep_last(actor_, policy_.net, nullptr);
     init_param_policy();
+    // the averaged actor takes the new layers too: a blend of the old and the new ones is no policy
+    if (!actor_avg_.empty())
+        reset_ranges(policy_.net, [&](std::size_t off, std::size_t n) {
+            std::copy(actor_.p + off, actor_.p + off + n, actor_avg_.data() + off);
+        });
     nn::critic_init(reset_tmp_.data(), critic_net_, s * 3 + 2);
     for (const nn::Mlp& q : critic_net_.q) keep_last(critic_, q, target_.data());
     invalidate_packs();

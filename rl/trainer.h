@@ -158,7 +158,8 @@ public:
     // when the budget is reached; returns the last metrics. Throws DivergenceError (see there).
     TrainMetrics run(const TrainerHooks& hooks, std::int64_t stop_at = 0);
 
-    // evaluate_policy of the learner's current actor on fresh envs from the EnvFactory
+    // evaluate_policy of the learner's current policy weights (the averaged actor with actor_ema, else
+    // the actor) on fresh envs from the EnvFactory
     // (evaluate_num_envs(eval_envs, episodes) of them), in the configured eval_mode
     EvalResult evaluate(int episodes, std::uint64_t seed);
 

@@ -136,6 +136,9 @@ def training(d):
     return [{k: v for k, v in r.items() if not (k.startswith("eval_") or k == "wall_s" or k.endswith("_per_s"))}
             for r in csv.DictReader(open(d + "/metrics.csv"))]
 assert training(a) == training(e)
+def evals(d):
+    return [r["eval_return_mean"] for r in csv.DictReader(open(d + "/metrics.csv"))]
+assert evals(a) != evals(e), "the evaluations read the actor, not the average"
 pa, pe = ([r["policy"] for r in csv.DictReader(open(d + "/select.csv"))] for d in (a, e))
 assert len(pa) == len(pe) and all(x != y for x, y in zip(pa, pe)), (pa, pe)
 PY

@@ -959,8 +959,9 @@ TEST_CASE("actor_ema: an averaged actor that changes no training bits, follows i
           "[learner][ema]") {
     auto base = tiny_config(representations()[4]);
     base.hidden_act = hsac::kernels::Act::Relu;
-    base.actor_hidden = {40};  // more than one SIMD width per shard's range
-    base.policy_delay = 2;     // the average moves on actor steps only
+    base.actor_hidden = {128, 64};  // over 8,192 parameters: the average's update runs in parallel ranges
+    base.max_batch = 4;
+    base.policy_delay = 2;  // the average moves on actor steps only
     base.update_shards = 2;
     auto cfg = base;
     cfg.actor_ema = 0.1;
@@ -1011,6 +1012,25 @@ TEST_CASE("actor_ema: an averaged actor that changes no training bits, follows i
     hr::Learner one(cfg);
     for (int k = 0; k < 4; k++) one.update(batch.view(), 4);
     REQUIRE(std::memcmp(one.policy_params(), one.actor_params(), n * sizeof(float)) == 0);
+
+    // a periodic reset gives the average the actor's new last layer; the earlier layers stay averaged
+    cfg.actor_ema = 0.1;
+    cfg.reset_every = 3;
+    cfg.reset_layers = 1;
+    cfg.policy_delay = 1;
+    hr::Learner reset(cfg);
+    for (int k = 0; k < 3; k++) reset.update(batch.view(), 4);
+    const hn::Mlp& net = reset.policy().net;
+    const int last = net.layers() - 1;
+    const std::size_t w0 = std::size_t(net.w[std::size_t(last)]),
+                      nw = std::size_t(net.dims[std::size_t(last)]) *
+                           std::size_t(net.dims[std::size_t(last) + 1]),
+                      b0 = std::size_t(net.b[std::size_t(last)]),
+                      nb = std::size_t(net.dims[std::size_t(last) + 1]);
+    REQUIRE(std::memcmp(reset.policy_params() + w0, reset.actor_params() + w0, nw * sizeof(float)) == 0);
+    REQUIRE(std::memcmp(reset.policy_params() + b0, reset.actor_params() + b0, nb * sizeof(float)) == 0);
+    REQUIRE(std::memcmp(reset.policy_params(), reset.actor_params(),
+                        std::size_t(net.w[0] + 8) * sizeof(float)) != 0);
 
     for (double bad : {-0.1, 1.5, std::nan("")}) {
         cfg.actor_ema = bad;
