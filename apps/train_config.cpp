@@ -242,6 +242,10 @@ const std::vector<Key>& keys() {
         // trainer
         int_key("nstep", "n-step returns (1: one-step TD; > 1 stages whole episodes)",
                 [](L& c) { return &c.trainer.nstep; }),
+        bool_key("mirror",
+                 "mirror augmentation: every second row of each batch reflected by the env's mirror "
+                 "symmetry (drive: left and right) before the update",
+                 [](L& c) { return &c.trainer.mirror; }),
         real_key("per_alpha", "prioritised replay: priority exponent (0: uniform replay)",
                  [](L& c) { return &c.trainer.per_alpha; }),
         real_key("per_beta", "prioritised replay: importance-weight exponent at the start",
@@ -558,6 +562,13 @@ void config_finalise(RunConfig& cfg) {
         throw UsageError("key 'checkpoint_every_s' = " +
                          rl::config_number_text(cfg.checkpoint_every_s, false) + " must be >= 0");
     select_validate(cfg, env);
+    cfg.trainer.mirror_obs.clear();
+    cfg.trainer.mirror_params.clear();
+    if (cfg.trainer.mirror) {
+        if (!env.mirror) throw UsageError("key 'mirror': env '" + cfg.env + "' declares no mirror symmetry");
+        cfg.trainer.mirror_obs.assign(env.mirror->obs.begin(), env.mirror->obs.end());
+        cfg.trainer.mirror_params.assign(env.mirror->params.begin(), env.mirror->params.end());
+    }
     cfg.learner.max_batch = cfg.trainer.batch;
     try {
         rl::learner_config_validate(cfg.learner);

@@ -1,6 +1,7 @@
 #include "envs/drive.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iterator>
 #include <limits>
@@ -847,6 +848,20 @@ constexpr EnvOption kDriveOptions[] = {
      "straight (the finish is a line, not a wall)",
      0, 1, 0}};
 
+// left and right (specs/drive.md §6's mirror test): lateral velocity, yaw rate, the slip angle's sine,
+// the steering angle and the last steering action, the lateral offset, the heading error's sine, and
+// every look-ahead point's lateral coordinate and curvature; the steering column of the actions
+constexpr auto kDriveMirrorObs = [] {
+    std::array<int, 7 + 2 * kDriveLookahead> m{1, 2, 3, 5, 8, 11, 12};
+    for (int k = 0; k < kDriveLookahead; k++) {
+        m[std::size_t(7 + 2 * k)] = 15 + 3 * k;
+        m[std::size_t(8 + 2 * k)] = 16 + 3 * k;
+    }
+    return m;
+}();
+constexpr int kDriveMirrorParams[] = {1};
+constexpr EnvMirror kDriveMirror = {kDriveMirrorObs, kDriveMirrorParams};
+
 // validation sets for model selection lie past the training pool and below the test stream (2^31 + i)
 constexpr EnvSuite kDriveSuite = {
     "test (the 20 held-out paths and the test track), track, or A-B (generated paths A..B)",
@@ -872,7 +887,8 @@ const EnvInfo& drive_env_info() {
         &any_batch_create<DriveTask>,
         nullptr,
         &kDriveSuite,
-        kDriveOptions};
+        kDriveOptions,
+        &kDriveMirror};
     return info;
 }
 

@@ -101,6 +101,15 @@ struct EnvOption {
     double lo, hi, def;
 };
 
+// A mirror symmetry of a task (drive: left and right): reflecting the world changes the sign of these
+// observation columns and of these parameter columns (of the row EnvBatch::step_range reads) and
+// leaves everything else, the reward and the discrete action included; the reflected transition is
+// one the task could have produced. The trainer's `mirror` augmentation reads it.
+struct EnvMirror {
+    std::span<const int> obs;
+    std::span<const int> params;
+};
+
 struct EnvInfo {
     const char* name;  // what --env takes
     const char* help;  // one line for `hsac --help` and `hsac train --help`
@@ -114,6 +123,7 @@ struct EnvInfo {
     const EnvHeuristic* heuristic = nullptr;                         // a hand-written controller, or null
     const EnvSuite* suite = nullptr;                                 // held-out evaluation items, or null
     std::span<const EnvOption> options = {};                         // its settings (none for most envs)
+    const EnvMirror* mirror = nullptr;                               // its mirror symmetry, or null
 };
 
 // the option's index in env.options, or −1

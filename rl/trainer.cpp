@@ -91,10 +91,24 @@ void trainer_config_validate(const TrainerConfig& c) {
     range("threads", c.threads);
     range("nstep", c.nstep);
     range("per_alpha", c.per_alpha);
+    if (c.mirror && c.mirror_obs.empty() && c.mirror_params.empty())
+        bad("mirror needs the task's mirror symmetry (the columns that change sign)");
     range("per_beta", c.per_beta);
     range("per_beta_updates", double(c.per_beta_updates));
     range("per_eps", c.per_eps);
     if (c.eval_mode == ActMode::BestOfN) bad("eval_mode must be stochastic or deterministic");
+}
+
+void mirror_rows(const BatchView& v, int rows, int obs_dim, int cont_dim, const std::vector<int>& obs_cols,
+                 const std::vector<int>& param_cols) {
+    const std::size_t O = std::size_t(obs_dim), C = std::size_t(cont_dim);
+    for (std::size_t b = 1; b < std::size_t(rows); b += 2) {
+        for (int i : obs_cols) {
+            v.obs[b * O + std::size_t(i)] = -v.obs[b * O + std::size_t(i)];
+            v.next_obs[b * O + std::size_t(i)] = -v.next_obs[b * O + std::size_t(i)];
+        }
+        for (int j : param_cols) v.action_c[b * C + std::size_t(j)] = -v.action_c[b * C + std::size_t(j)];
+    }
 }
 
 Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::unique_ptr<BatchEnv> env,
@@ -111,6 +125,16 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
     if (obs_dim_ != lcfg_.obs_dim)
         throw std::invalid_argument("trainer: env and learner observation sizes differ");
     const nn::ActionLayout& lay = learner_->layout();
+    if (tcfg_.mirror) {
+        for (int i : tcfg_.mirror_obs)
+            if (i < 0 || i >= obs_dim_)
+                throw std::invalid_argument("trainer: mirror observation column " + std::to_string(i) +
+                                            " is outside [0, " + std::to_string(obs_dim_) + ")");
+        for (int j : tcfg_.mirror_params)
+            if (j < 0 || j >= lay.C)
+                throw std::invalid_argument("trainer: mirror parameter column " + std::to_string(j) +
+                                            " is outside [0, " + std::to_string(lay.C) + ")");
+    }
     // without discrete components the env and the replay still get one (zero) action per env
     cd_ = std::max(lay.C, 1);
     dd_ = std::max(lay.D, 1);
@@ -279,6 +303,7 @@ void Trainer::learn() {
             sample_prioritised(v, count_.committed);
         else if (!ring_->sample_at(v, std::size_t(tcfg_.batch), learn_.rng, count_.committed))
             throw std::logic_error("trainer: replay sample lapped while the writer was idle");
+        if (tcfg_.mirror) mirror_rows(v, tcfg_.batch, obs_dim_, cd_, tcfg_.mirror_obs, tcfg_.mirror_params);
         LearnerBatch<float> lb{v.obs, v.next_obs, v.action_d, v.action_c, v.reward, v.terminated};
         if (stage_.rows) lb.ret = {v.discount, v.pen_d, v.pen_c, v.mc_return, v.mc_pen_d, v.mc_pen_c};
         if (learn_.tree) {

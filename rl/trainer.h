@@ -82,10 +82,22 @@ struct TrainerConfig {
     double per_beta = 0.4;
     std::int64_t per_beta_updates = 0;
     double per_eps = 1e-6;
+    // mirror augmentation: every second row of each update's batch (rows 1, 3, 5, ...) is reflected
+    // by the task's symmetry (envs/registry.h EnvMirror) before the update: these observation columns
+    // of obs and next_obs and these parameter columns of action_c change sign, the reward, discrete
+    // action and returns stay. The replay keeps what happened; the rows sampled are uniform, so each
+    // update sees half of them reflected. Off when mirror is false; apps fill the columns from the env
+    bool mirror = false;
+    std::vector<int> mirror_obs, mirror_params;
     std::uint64_t seed = 0;
 };
 
 void trainer_config_validate(const TrainerConfig& cfg);
+
+// TrainerConfig::mirror's reflection, in place: in rows 1, 3, 5, ... < rows of v, the obs_cols of obs
+// and next_obs (obs_dim wide) and the param_cols of action_c (cont_dim wide) change sign
+void mirror_rows(const BatchView& v, int rows, int obs_dim, int cont_dim, const std::vector<int>& obs_cols,
+                 const std::vector<int>& param_cols);
 
 // one row of the learning curve (metrics.csv)
 struct TrainMetrics {

@@ -20,6 +20,8 @@ expect() {  # expect "what it must say" command...
 expect "unknown config key 'nope'" "$hsac" train --env platform --set nope=1 --out "$dir/a"
 expect "key 'gamma'" "$hsac" train --env platform --set gamma=2 --out "$dir/a"
 expect "not one of" "$hsac" train --env platform --set weighting=best --out "$dir/a"
+expect "env 'platform' declares no mirror symmetry" "$hsac" train --env platform --set mirror=1 --out "$dir/a"
+expect "key 'actor_ema'" "$hsac" train --env platform --set actor_ema=-1 --out "$dir/a"
 expect "unknown environment 'chess'" "$hsac" train --env chess --out "$dir/a"
 expect "unknown preset" "$hsac" train --env goal --preset fastest --out "$dir/a"
 expect "unknown option '--sed'" "$hsac" train --sed 3

@@ -5,10 +5,12 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
 #include "envs/drive.h"
+#include "envs/registry.h"
 #include "envs/rng.h"
 
 using namespace hsac::envs;
@@ -121,6 +123,56 @@ TEST_CASE("drive: steering the other way mirrors the trajectory", "[envs][drive]
         REQUIRE(a.v == Approx(-b.v).margin(1e-9));
         REQUIRE(a.r == Approx(-b.r).margin(1e-9));
     }
+}
+
+TEST_CASE("drive: the registry's mirror symmetry maps the observations of a mirrored path and steering",
+          "[envs][drive][mirror]") {
+    // a path and its mirror image (every turn the other way), driven with the steering negated: the
+    // declared columns change sign, the others stay, step for step, through corners, a hairpin and slides
+    const EnvMirror* m = drive_env_info().mirror;
+    REQUIRE(m != nullptr);
+    REQUIRE(m->params.size() == 1);
+    REQUIRE(m->params[0] == 1);  // the steering column (drive_unscale_params: accel, steer)
+    std::vector<int> sign(kDriveObsDim, 1);
+    for (int i : m->obs) {
+        REQUIRE(i >= 0);
+        REQUIRE(i < kDriveObsDim);
+        REQUIRE(sign[std::size_t(i)] == 1);  // each column once
+        sign[std::size_t(i)] = -1;
+    }
+    const DriveSegment left[] = {{60, 0, 0}, {0, 20, kPi / 2}, {40, 0, 0}, {0, 5, -2.8},
+                                 {40, 0, 0}, {0, 80, 0.6},     {300, 0, 0}};
+    DriveSegment right[7];
+    for (int k = 0; k < 7; k++) right[k] = {left[k].length, left[k].radius, -left[k].angle};
+    auto a = std::make_unique<DriveState>(), b = std::make_unique<DriveState>();
+    REQUIRE(drive_path_from_segments(a->path, left, 7, 0));
+    REQUIRE(drive_path_from_segments(b->path, right, 7, 0));
+    a->mode = b->mode = DriveMode::Evaluate;
+    a->straight_past_end = b->straight_past_end = 1;
+    drive_start(*a, 0, 15);
+    drive_start(*b, 0, 15);
+    StreamRng r = stream_rng(9, 0);
+    float oa[kDriveObsDim], ob[kDriveObsDim];
+    int steps = 0, flipped = 0;
+    for (int k = 0; k < 300; k++) {
+        drive_observe(oa, *a);
+        drive_observe(ob, *b);
+        for (int i = 0; i < kDriveObsDim; i++) {
+            INFO("step " << k << " column " << i);
+            REQUIRE(ob[i] == Approx(sign[std::size_t(i)] * oa[i]).margin(2e-5));
+            flipped += sign[std::size_t(i)] < 0 && std::fabs(oa[i]) > 1e-3;
+        }
+        const double acc = r.uniform(-0.3, 1), st = r.uniform(-1, 1);
+        const int hb = r.next_double() < 0.1;
+        const DriveStepResult ra = drive_step(*a, acc, st, hb), rb = drive_step(*b, acc, -st, hb);
+        REQUIRE(ra.reward == Approx(rb.reward).margin(1e-6));
+        REQUIRE(ra.outcome == rb.outcome);
+        steps++;
+        if (ra.outcome != DriveOutcome::Running) break;
+    }
+    INFO("steps " << steps);
+    CHECK(steps > 20);
+    CHECK(flipped > 100 * steps / 10);  // the sign changes were seen, not zeros
 }
 
 TEST_CASE("drive: the generator's rejections, lengths and corners are section 3.1's", "[envs][drive]") {

@@ -877,3 +877,68 @@ TEST_CASE("prioritised replay with staged returns and an ensemble: same bits at 
         REQUIRE(tr->state_hash() == reference);
     }
 }
+
+TEST_CASE(
+    "mirror augmentation: odd rows reflected in place, same bits at 1 and 2 threads, bad columns refused",
+    "[trainer][mirror]") {
+    // the reflection itself: rows 1 and 3 of 4 change sign in the named columns, nothing else moves
+    const int B = 4, O = 3, C = 2;
+    std::vector<float> obs(B * O), next(B * O), ac(B * C), obs0, next0, ac0;
+    for (int i = 0; i < B * O; i++) {
+        obs[std::size_t(i)] = 1.0f + float(i);
+        next[std::size_t(i)] = 100.0f + float(i);
+    }
+    for (int i = 0; i < B * C; i++) ac[std::size_t(i)] = 0.5f + float(i);
+    obs0 = obs, next0 = next, ac0 = ac;
+    hr::BatchView v;
+    v.obs = obs.data();
+    v.next_obs = next.data();
+    v.action_c = ac.data();
+    hr::mirror_rows(v, B, O, C, {0, 2}, {1});
+    for (int b = 0; b < B; b++) {
+        for (int i = 0; i < O; i++) {
+            const float s = (b % 2 == 1 && i != 1) ? -1.0f : 1.0f;
+            const std::size_t k = std::size_t(b * O + i);
+            CHECK(obs[k] == s * obs0[k]);
+            CHECK(next[k] == s * next0[k]);
+        }
+        for (int j = 0; j < C; j++) {
+            const std::size_t k = std::size_t(b * C + j);
+            CHECK(ac[k] == ((b % 2 == 1 && j == 1) ? -ac0[k] : ac0[k]));
+        }
+    }
+
+    // in a run: a different training from the plain one, and the same bits at any thread count
+    std::string plain, mirrored;
+    {
+        auto tr = Setup(1, 600).make();
+        tr->run({});
+        plain = tr->learner().save_state();
+    }
+    for (int threads : {1, 2}) {
+        Setup s(threads, 600);
+        s.t.mirror = true;
+        s.t.mirror_obs = {0};
+        s.t.mirror_params = {1};
+        auto tr = s.make();
+        tr->run({});
+        const std::string st = tr->learner().save_state();
+        CHECK(st != plain);
+        if (mirrored.empty())
+            mirrored = st;
+        else
+            REQUIRE(st == mirrored);
+    }
+
+    // columns outside the env's, or no columns at all, are refused by name
+    const auto refused = [](std::vector<int> o, std::vector<int> p, const char* what) {
+        Setup s(1, 600);
+        s.t.mirror = true;
+        s.t.mirror_obs = std::move(o);
+        s.t.mirror_params = std::move(p);
+        REQUIRE_THROWS_WITH(s.make(), Catch::Matchers::Contains(what));
+    };
+    refused({2}, {}, "mirror observation column 2");
+    refused({0}, {-1}, "mirror parameter column -1");
+    refused({}, {}, "mirror needs");
+}
