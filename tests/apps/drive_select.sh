@@ -19,6 +19,16 @@ tiny=(--set total_env_steps=1200 --set warmup_steps=300 --set learning_starts=30
     --set eval_episodes=1 --set final_eval_episodes=2 --set num_envs=2 --set batch=16 --set threads=1
     --set select_paths=3 --set select_from=600 --set buffer=2000)
 
+same_suite() {  # same_suite EVAL_JSON_OUTPUT SUMMARY_JSON KEY: hsac eval's last line equals summary[KEY]
+    python3 - "$@" <<'PY'
+import json, sys
+e = json.loads(open(sys.argv[1]).read().splitlines()[-1])
+s = json.load(open(sys.argv[2]))[sys.argv[3]]
+for k, v in s.items():
+    if k != "paths":
+        assert e[k] == v, (k, e[k], v)
+PY
+}
 refused() {  # refused "what" "expected message" args...
     local what=$1 msg=$2
     shift 2
@@ -65,14 +75,7 @@ for r in rows:
 PY
 "$hsac" eval --policy "$dir/a/selected.bin" --paths test --json > "$dir/eval.out" 2>&1 ||
     fail "eval --policy selected.bin exited $?: $(tail -3 "$dir/eval.out")"
-python3 - "$dir/eval.out" "$dir/a/summary.json" <<'PY' || fail "summary.json's suite is not the selected policy's"
-import json, sys
-e = json.loads(open(sys.argv[1]).read().splitlines()[-1])
-s = json.load(open(sys.argv[2]))["suite"]
-for k, v in s.items():
-    if k != "paths":
-        assert e[k] == v, (k, e[k], v)
-PY
+same_suite "$dir/eval.out" "$dir/a/summary.json" suite || fail "summary.json's suite is not the selected policy's"
 
 # stopped at 750 (its checkpoint after the row of 600), a row of a later step written before a crash
 "$hsac" train --env drive "${tiny[@]}" --quiet --stop-at 750 --out "$dir/b" > "$dir/b.out" 2>&1 ||
@@ -144,14 +147,8 @@ assert len(pa) == len(pe) and all(x != y for x, y in zip(pa, pe)), (pa, pe)
 PY
 "$hsac" eval --checkpoint "$dir/e2/checkpoints/latest.bin" --paths test --json > "$dir/e2.eval" 2>&1 ||
     fail "eval --checkpoint of the actor_ema run exited $?: $(tail -3 "$dir/e2.eval")"
-python3 - "$dir/e2.eval" "$dir/e2/summary.json" <<'PY' || fail "hsac eval --checkpoint does not read the averaged actor"
-import json, sys
-e = json.loads(open(sys.argv[1]).read().splitlines()[-1])
-s = json.load(open(sys.argv[2]))["suite_final"]
-for k, v in s.items():
-    if k != "paths":
-        assert e[k] == v, (k, e[k], v)
-PY
+same_suite "$dir/e2.eval" "$dir/e2/summary.json" suite_final ||
+    fail "hsac eval --checkpoint does not read the averaged actor"
 refused "an actor_ema out of range" "actor_ema" --env drive --set actor_ema=1.5
 
 # a sweep tabulates the selected policies' suite and the final weights' beside it
