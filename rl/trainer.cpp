@@ -100,14 +100,28 @@ void trainer_config_validate(const TrainerConfig& c) {
 }
 
 void mirror_rows(const BatchView& v, int rows, int obs_dim, int cont_dim, const std::vector<int>& obs_cols,
-                 const std::vector<int>& param_cols) {
+                 const std::vector<int>& param_cols, const std::uint8_t* which) {
     const std::size_t O = std::size_t(obs_dim), C = std::size_t(cont_dim);
-    for (std::size_t b = 1; b < std::size_t(rows); b += 2) {
+    for (std::size_t b = which ? 0 : 1; b < std::size_t(rows); b += which ? 1 : 2) {
+        if (which && !which[b]) continue;
         for (int i : obs_cols) {
             v.obs[b * O + std::size_t(i)] = -v.obs[b * O + std::size_t(i)];
             v.next_obs[b * O + std::size_t(i)] = -v.next_obs[b * O + std::size_t(i)];
         }
         for (int j : param_cols) v.action_c[b * C + std::size_t(j)] = -v.action_c[b * C + std::size_t(j)];
+    }
+}
+
+void mirror_draw(std::uint8_t* which, int rows, std::uint64_t seed, std::uint64_t update) {
+    std::uint64_t h = (seed + 0x13198A2E03707344ull) * 0x9E3779B97F4A7C15ull ^ update, bits = 0;
+    for (int b = 0; b < rows; b++) {
+        if (b % 64 == 0) {
+            std::uint64_t z = (h += 0x9E3779B97F4A7C15ull);
+            z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+            z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+            bits = z ^ (z >> 31);
+        }
+        which[b] = std::uint8_t((bits >> (b % 64)) & 1);
     }
 }
 
@@ -158,6 +172,7 @@ Trainer::Trainer(const LearnerConfig& lcfg, const TrainerConfig& tcfg, std::uniq
         learn_.point.assign(std::size_t(tcfg_.batch), 0.0);
         learn_.leaf.assign(std::size_t(tcfg_.batch), 0);
         learn_.td.assign(std::size_t(tcfg_.batch), 0.0f);
+        if (tcfg_.mirror) learn_.flip.assign(std::size_t(tcfg_.batch), 0);
     }
     snapshot_ = std::make_unique<PolicySnapshot>(learner_->actor_size(), learner_->actor_params(), 3);
     act_ = acting_create(learner_->policy(), learner_->actor_params(), learner_->actor_size(), N_,
@@ -303,7 +318,14 @@ void Trainer::learn() {
             sample_prioritised(v, count_.committed);
         else if (!ring_->sample_at(v, std::size_t(tcfg_.batch), learn_.rng, count_.committed))
             throw std::logic_error("trainer: replay sample lapped while the writer was idle");
-        if (tcfg_.mirror) mirror_rows(v, tcfg_.batch, obs_dim_, cd_, tcfg_.mirror_obs, tcfg_.mirror_params);
+        if (tcfg_.mirror) {
+            const std::uint8_t* which = nullptr;
+            if (learn_.tree) {
+                mirror_draw(learn_.flip.data(), tcfg_.batch, tcfg_.seed, std::uint64_t(count_.updates));
+                which = learn_.flip.data();
+            }
+            mirror_rows(v, tcfg_.batch, obs_dim_, cd_, tcfg_.mirror_obs, tcfg_.mirror_params, which);
+        }
         LearnerBatch<float> lb{v.obs, v.next_obs, v.action_d, v.action_c, v.reward, v.terminated};
         if (stage_.rows) lb.ret = {v.discount, v.pen_d, v.pen_c, v.mc_return, v.mc_pen_d, v.mc_pen_c};
         if (learn_.tree) {

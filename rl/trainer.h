@@ -86,7 +86,9 @@ struct TrainerConfig {
     // by the task's symmetry (envs/registry.h EnvMirror) before the update: these observation columns
     // of obs and next_obs and these parameter columns of action_c change sign, the reward, discrete
     // action and returns stay. The replay keeps what happened; the rows sampled are uniform, so each
-    // update sees half of them reflected. Off when mirror is false; apps fill the columns from the env
+    // update sees half of them reflected. Prioritised replay orders a batch's rows by their place in
+    // the replay, so there each row is reflected with probability 1/2 instead, by bits of
+    // splitmix64(seed, update). Off when mirror is false; apps fill the columns from the env
     bool mirror = false;
     std::vector<int> mirror_obs, mirror_params;
     std::uint64_t seed = 0;
@@ -94,10 +96,14 @@ struct TrainerConfig {
 
 void trainer_config_validate(const TrainerConfig& cfg);
 
-// TrainerConfig::mirror's reflection, in place: in rows 1, 3, 5, ... < rows of v, the obs_cols of obs
-// and next_obs (obs_dim wide) and the param_cols of action_c (cont_dim wide) change sign
+// TrainerConfig::mirror's reflection, in place: in rows 1, 3, 5, ... < rows of v (which null), or in
+// the rows b with which[b] != 0, the obs_cols of obs and next_obs (obs_dim wide) and the param_cols
+// of action_c (cont_dim wide) change sign
 void mirror_rows(const BatchView& v, int rows, int obs_dim, int cont_dim, const std::vector<int>& obs_cols,
-                 const std::vector<int>& param_cols);
+                 const std::vector<int>& param_cols, const std::uint8_t* which = nullptr);
+
+// which[b] for b < rows: independent fair bits from splitmix64 of (seed, update), for mirror_rows
+void mirror_draw(std::uint8_t* which, int rows, std::uint64_t seed, std::uint64_t update);
 
 // one row of the learning curve (metrics.csv)
 struct TrainMetrics {
@@ -243,9 +249,10 @@ private:
         std::unique_ptr<PriorityTree> tree;
         std::vector<std::uint64_t> seq;
         std::vector<float> weight, td;
-        std::vector<double> prio;       // the drawn rows' priorities
-        std::vector<double> point;      // the stratified draws, then the new priorities
-        std::vector<std::size_t> leaf;  // their leaves (PriorityTree::find_many / set_many)
+        std::vector<double> prio;        // the drawn rows' priorities
+        std::vector<double> point;       // the stratified draws, then the new priorities
+        std::vector<std::size_t> leaf;   // their leaves (PriorityTree::find_many / set_many)
+        std::vector<std::uint8_t> flip;  // mirror with prioritised replay: the rows reflected
     };
 
     struct Counters {

@@ -930,6 +930,42 @@ TEST_CASE(
             REQUIRE(st == mirrored);
     }
 
+    // with prioritised replay the rows reflected are fair random bits of (seed, update), not the odd
+    // positions (which follow the rows' places in the replay there): the same bits at 1 and 2 threads
+    std::vector<std::uint8_t> w1(200), w2(200), w3(200);
+    hr::mirror_draw(w1.data(), 200, 3, 7);
+    hr::mirror_draw(w2.data(), 200, 3, 7);
+    hr::mirror_draw(w3.data(), 200, 3, 8);
+    REQUIRE(w1 == w2);
+    CHECK(w1 != w3);
+    int ones = 0;
+    for (std::uint8_t x : w1) ones += x;
+    CHECK(ones > 70);
+    CHECK(ones < 130);
+    obs = obs0, next = next0, ac = ac0;
+    const std::uint8_t pick[B] = {1, 0, 0, 1};
+    hr::mirror_rows(v, B, O, C, {0, 2}, {1}, pick);
+    for (int b = 0; b < B; b++)
+        for (int i = 0; i < O; i++) {
+            const std::size_t k = std::size_t(b * O + i);
+            CHECK(obs[k] == ((pick[b] && i != 1) ? -obs0[k] : obs0[k]));
+        }
+    std::string per;
+    for (int threads : {1, 2}) {
+        Setup s(threads, 600);
+        s.t.mirror = true;
+        s.t.mirror_obs = {0};
+        s.t.mirror_params = {1};
+        s.t.per_alpha = 0.6;
+        auto tr = s.make();
+        tr->run({});
+        const std::string st = tr->learner().save_state();
+        if (per.empty())
+            per = st;
+        else
+            REQUIRE(st == per);
+    }
+
     // columns outside the env's, or no columns at all, are refused by name
     const auto refused = [](std::vector<int> o, std::vector<int> p, const char* what) {
         Setup s(1, 600);
