@@ -77,13 +77,8 @@ void critic_subset_draw(int* out, std::uint64_t seed, std::uint64_t u, int N, in
     if (M < N) {
         // a partial Fisher–Yates shuffle driven by splitmix64 of (seed, u)
         std::uint64_t h = (seed + 0x243F6A8885A308D3ull) * 0x9E3779B97F4A7C15ull ^ u;
-        const auto next = [&h] {
-            std::uint64_t z = (h += 0x9E3779B97F4A7C15ull);
-            z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-            z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-            return z ^ (z >> 31);
-        };
-        for (int j = 0; j < M; j++) std::swap(all[j], all[j + int(next() % std::uint64_t(N - j))]);
+        for (int j = 0; j < M; j++)
+            std::swap(all[j], all[j + int(splitmix64_next(h) % std::uint64_t(N - j))]);
         std::sort(all, all + M);
     }
     std::copy(all, all + M, out);

@@ -18,6 +18,15 @@
 
 namespace hsac::rl {
 
+// splitmix64 (Steele, Lea and Flood 2014): advances the state x and returns its next output; for the
+// small keyed draws that need no stream of their own (critic subsets, mirrored rows)
+constexpr std::uint64_t splitmix64_next(std::uint64_t& x) {
+    std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
 using PhiloxCounter = std::array<std::uint32_t, 4>;
 using PhiloxKey = std::array<std::uint32_t, 2>;
 

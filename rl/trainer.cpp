@@ -115,12 +115,7 @@ void mirror_rows(const BatchView& v, int rows, int obs_dim, int cont_dim, const 
 void mirror_draw(std::uint8_t* which, int rows, std::uint64_t seed, std::uint64_t update) {
     std::uint64_t h = (seed + 0x13198A2E03707344ull) * 0x9E3779B97F4A7C15ull ^ update, bits = 0;
     for (int b = 0; b < rows; b++) {
-        if (b % 64 == 0) {
-            std::uint64_t z = (h += 0x9E3779B97F4A7C15ull);
-            z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-            z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-            bits = z ^ (z >> 31);
-        }
+        if (b % 64 == 0) bits = splitmix64_next(h);
         which[b] = std::uint8_t((bits >> (b % 64)) & 1);
     }
 }
