@@ -58,6 +58,12 @@ inline double wrap_near(double a) {
 }
 
 const DriveCarParams kCar{};
+// the option kinematic_low_speed: kinematic below the slip angles' regulariser speed
+constexpr DriveCarParams kCarKinematic = [] {
+    DriveCarParams p{};
+    p.kinematic_below = p.u_eff_min;
+    return p;
+}();
 
 }  // namespace
 
@@ -123,11 +129,27 @@ DriveCarStep drive_car_step(DriveCar& c, const DriveCarParams& p, double a, doub
         // 8. semi-implicit Euler: velocities, then heading, then position with the new velocity
         const double du = fx / p.m + c.v * c.r, dv = fy / p.m - c.u * c.r;
         const double dr = (p.a * fy_front - p.b * fyr) / p.iz;
-        c.ax = fx / p.m;
-        c.u += du * p.dt;
-        c.v += dv * p.dt;
-        c.r += dr * p.dt;
-        if (a <= 0 && c.u < 0) c.u = 0;
+        if (p.kinematic_below > 0 && c.u < p.kinematic_below + 1) {
+            // the kinematic single-track model, blended in linearly over the 1 m/s above
+            // kinematic_below: the rear axle moves along the body and the front along its wheels, so
+            // r = u tan δ / L and v = b r, and only the tyres' longitudinal forces drive u (the lateral
+            // forces of the slip angles u_eff makes up would brake a crawling car). A locked rear
+            // slides only in the dynamic part, so a crawling car cannot spin
+            const double w = clip(c.u - p.kinematic_below, 0.0, 1.0);
+            const double ax_kin = (fxf * cd + fxr - res) / p.m;
+            c.ax = w * fx / p.m + (1 - w) * ax_kin;
+            c.u += (w * du + (1 - w) * ax_kin) * p.dt;
+            if (a <= 0 && c.u < 0) c.u = 0;
+            const double r_kin = c.u * sd / (cd * L);
+            c.v = w * (c.v + dv * p.dt) + (1 - w) * p.b * r_kin;
+            c.r = w * (c.r + dr * p.dt) + (1 - w) * r_kin;
+        } else {
+            c.ax = fx / p.m;
+            c.u += du * p.dt;
+            c.v += dv * p.dt;
+            c.r += dr * p.dt;
+            if (a <= 0 && c.u < 0) c.u = 0;
+        }
         c.psi = wrap_near(c.psi + c.r * p.dt);
         const double cp = std::cos(c.psi), sp = std::sin(c.psi);
         c.x += (c.u * cp - c.v * sp) * p.dt;
@@ -444,7 +466,7 @@ DriveStepResult drive_step(DriveState& s, double accel, double steer, int hand_b
     const bool hb = hand_brake != 0 && !s.no_hand_brake;
     accel = action_clip(accel);
     steer = action_clip(steer);
-    const DriveCarStep cs = drive_car_step(s.car, kCar, accel, steer, hb);
+    const DriveCarStep cs = drive_car_step(s.car, s.kinematic_low ? kCarKinematic : kCar, accel, steer, hb);
     const DriveProjection pr = drive_project(s.path, s.index, s.car.x, s.car.y, s.car.psi);
     double reward = (pr.s - s.s) / (kVRef * kStepS);
     s.index = pr.index;
@@ -533,7 +555,7 @@ bool drive_state_valid(const DriveState& s) {
     return car_ok && hist_ok && s.index >= 0 && s.index < p.n && within(s.s, 0, p.length()) &&
            within(s.e_y, -1e4, 1e4) && within(s.e_psi, -kPi, kPi) && within(s.prev_a, -1, 1) &&
            within(s.prev_steer, -1, 1) && s.prev_hb <= 1 && s.rear_sliding <= 1 && s.no_hand_brake <= 1 &&
-           s.straight_past_end <= 1 && within(s.stall_reward, kStallPenaltyMin, 0) &&
+           s.straight_past_end <= 1 && s.kinematic_low <= 1 && within(s.stall_reward, kStallPenaltyMin, 0) &&
            within(s.crash_reward, kCrashPenaltyMin, 0) && std::uint8_t(s.mode) <= 1 &&
            std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) && s.steps >= 0 &&
            s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps && s.hb_steps >= 0 &&
@@ -846,6 +868,11 @@ constexpr EnvOption kDriveOptions[] = {
     {"lookahead_past_end",
      "look-ahead points past the path's end: 0 repeat its last point (specs/drive.md §4.1), 1 continue it "
      "straight (the finish is a line, not a wall)",
+     0, 1, 0},
+    {"kinematic_low_speed",
+     "1: below 2 m/s the car follows the kinematic single-track model, blended into the dynamic one by 3 "
+     "m/s; 0: the spec's slip-angle regulariser alone, under which a crawling car at full lock pivots far "
+     "inside its 8.5 m turning radius",
      0, 1, 0}};
 
 // left and right (specs/drive.md §6's mirror test): lateral velocity, yaw rate, the slip angle's sine,

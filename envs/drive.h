@@ -48,6 +48,12 @@ struct DriveCarParams {
     double c_d = 0.55, c_rr = 0.015;                  // drag N/(m/s)², rolling resistance (× m g)
     double delta_max = 0.30, steer_rate = 3.0;        // rad, rad/s
     double u_eff_min = 2.0;                           // the slip angles' low-speed regulariser (m/s)
+    // below this forward speed (m/s) the yaw rate and lateral velocity are the kinematic single-track
+    // model's (no sideways slip at the rear axle, the front following the steering), blended into the
+    // dynamic model's over the next 1 m/s; 0: off, the spec's model (the option kinematic_low_speed).
+    // Under u_eff_min alone the slip angles see 2 m/s at any lower speed, so a crawling car at full lock
+    // keeps the yaw rate of 2 m/s and pivots on a circle far inside its 8.5 m turning radius
+    double kinematic_below = 0;
     double dt = 0.005;
     int substeps = 10;
 };
@@ -166,6 +172,9 @@ struct DriveState {
     std::uint8_t straight_past_end = 0;
     DriveMode mode;
     DriveOutcome outcome;
+    // the car is kinematic at low speed (option kinematic_low_speed = 1; DriveCarParams::
+    // kinematic_below); 0 is the spec's model. Placed in what was padding: older checkpoints read 0
+    std::uint8_t kinematic_low = 0;
     std::int32_t steps;       // steps this episode
     std::int32_t wrong_way;   // consecutive steps with cos e_ψ < −0.5
     std::int32_t hb_steps;    // steps with the hand brake on this episode
@@ -271,13 +280,15 @@ struct DriveTask {
 
     // kDriveOptions: hand_brake (1: the agent's hand brake acts; 0: never, the ablation),
     // stall_penalty (the reward of an episode's stall, ≤ 0), crash_penalty (that of leaving the road
-    // or spinning, ≤ 0), lookahead_past_end (0: the last point repeated, 1: the path continued straight)
+    // or spinning, ≤ 0), lookahead_past_end (0: the last point repeated, 1: the path continued straight),
+    // kinematic_low_speed (1: the car is kinematic below 2 m/s)
     static void set_options(State& s, std::span<const double> v) {
-        if (v.size() != 4) throw std::invalid_argument("drive takes 4 option values");
+        if (v.size() != 5) throw std::invalid_argument("drive takes 5 option values");
         s.no_hand_brake = v[0] == 0 ? 1 : 0;
         s.stall_reward = v[1];
         s.crash_reward = v[2];
         s.straight_past_end = v[3] != 0 ? 1 : 0;
+        s.kinematic_low = v[4] != 0 ? 1 : 0;
     }
 
     template <class Rng>

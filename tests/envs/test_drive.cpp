@@ -1,7 +1,9 @@
 // drift-drive (specs/drive.md): the car model against §2.2's derived numbers, the generator against
 // §3.1's measured statistics, the projection's window, and §5.3's reading that hairpins tighter than
 // the steering lock's circle need the hand brake.
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -105,6 +107,68 @@ TEST_CASE("drive: at 3 m/s on full lock the centre of gravity circles at 8.5 m",
     const double speed = std::hypot(c.u, c.v);
     CHECK(speed == Approx(3.0).epsilon(0.02));
     CHECK(speed / c.r == Approx(8.55).epsilon(0.02));
+}
+
+namespace {
+
+// the radius (m) of the centre of gravity's path at full lock, the throttle holding the forward
+// speed near `speed`: |velocity| / yaw rate after 30 s
+double lock_circle(const DriveCarParams& p, double speed) {
+    DriveCar c = at_rest();
+    c.u = speed;
+    for (int k = 0; k < 20 * 30; k++)
+        drive_car_step(c, p, std::clamp(2.0 * (speed - c.u), -1.0, 1.0), 1, false);
+    REQUIRE(c.u == Approx(speed).epsilon(0.05));
+    return std::hypot(c.u, c.v) / c.r;
+}
+
+}  // namespace
+
+TEST_CASE("drive: kinematic_low_speed keeps a crawling car on its turning circle",
+          "[envs][drive][low_speed]") {
+    const DriveCarParams spec;
+    DriveCarParams kin;
+    kin.kinematic_below = kin.u_eff_min;
+    // the spec's model: below u_eff_min the slip angles see 2 m/s, so the yaw rate stays that of
+    // 2 m/s and the circle shrinks with the speed (what the option is for)
+    CHECK(lock_circle(spec, 2.0) == Approx(8.5).epsilon(0.02));
+    CHECK(lock_circle(spec, 1.0) < 5.0);
+    CHECK(lock_circle(spec, 0.3) < 2.5);
+    // kinematic: sqrt((L / tan δmax)² + b²) = 8.55 m at any crawl, and the blend keeps it by 3 m/s
+    for (double v : {0.3, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0}) {
+        INFO("speed " << v);
+        CHECK(lock_circle(kin, v) == Approx(8.55).epsilon(0.02));
+    }
+    // above 3 m/s the two models give the same bits, slides and hand brake included
+    DriveCar a = at_rest(), b = at_rest();
+    a.u = b.u = 25;
+    StreamRng r = stream_rng(9, 0);
+    for (int k = 0; k < 300 && a.u > 6; k++) {  // a step loses well under 3 m/s
+        const double acc = r.uniform(-0.5, 1), st = r.uniform(-1, 1);
+        const bool hb = r.next_double() < 0.2;
+        const DriveCarStep sa = drive_car_step(a, spec, acc, st, hb),
+                           sb = drive_car_step(b, kin, acc, st, hb);
+        REQUIRE(sa.alpha_r == sb.alpha_r);
+        REQUIRE(std::memcmp(&a, &b, sizeof a) == 0);
+    }
+    // at a crawl they differ, and the env option is what selects the model
+    auto on = std::make_unique<DriveState>(), off = std::make_unique<DriveState>();
+    const DriveSegment segs[] = {{100, 0, 0}};
+    REQUIRE(drive_path_from_segments(on->path, segs, 1, 0));
+    off->path = on->path;
+    on->mode = off->mode = DriveMode::Evaluate;
+    drive_start(*on, 10, 0.5);
+    drive_start(*off, 10, 0.5);
+    const double opts[] = {1.0, 0.0, -10.0, 0.0, 1.0};
+    DriveTask::set_options(*on, opts);
+    CHECK(on->kinematic_low == 1);
+    CHECK(off->kinematic_low == 0);
+    for (int k = 0; k < 20; k++) {
+        drive_step(*on, 0.05, 1, 0);
+        drive_step(*off, 0.05, 1, 0);
+    }
+    CHECK(on->car.r != off->car.r);
+    CHECK(on->car.r < off->car.r);  // the spec's model turns a crawl faster than the kinematic one
 }
 
 TEST_CASE("drive: steering the other way mirrors the trajectory", "[envs][drive]") {
@@ -435,12 +499,12 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
         CHECK(b.outcomes[i] == drive_outcome_name(DriveOutcome(int(b.rows[i][3]))));
     }
     // the ablation (env option hand_brake = 0): the same actor never gets its hand brake
-    const double off[] = {0.0, 0.0, -10.0, 0.0};
+    const double off[] = {0.0, 0.0, -10.0, 0.0, 0.0};
     const EnvSuiteReport nb = drive_run_suite("0-2", EnvActor{&braked, &ConstantActor::act}, off);
     for (const auto& row : nb.rows) CHECK(row[5] == 0);
     CHECK(summary_of(nb, "straight_hand_brake_rate") == 0);
     for (const auto& tr : nb.traces) CHECK(std::count(tr.flag.begin(), tr.flag.end(), 1) == 0);
-    const double bad_count[] = {0.0, 1.0, -10.0, 0.0, 0.0};
+    const double bad_count[] = {0.0, 1.0, -10.0, 0.0, 0.0, 0.0};
     CHECK_THROWS_AS(drive_run_suite("0", EnvActor{&braked, &ConstantActor::act}, bad_count),
                     std::invalid_argument);
     // the selectors
@@ -459,11 +523,13 @@ TEST_CASE("drive: the options reach every env of a batch and survive its checkpo
     CHECK(env_option_index(info, "x") == -1);
     REQUIRE(env_option_index(info, "crash_penalty") == 2);
     REQUIRE(env_option_index(info, "lookahead_past_end") == 3);
-    CHECK(env_option_names(info) == "hand_brake, stall_penalty, crash_penalty, lookahead_past_end");
+    REQUIRE(env_option_index(info, "kinematic_low_speed") == 4);
+    CHECK(env_option_names(info) ==
+          "hand_brake, stall_penalty, crash_penalty, lookahead_past_end, kinematic_low_speed");
     CHECK(env_option_names(env_get("platform")) == "none");
     const int n = 3;
     auto on = info.create(n, 7), off = info.create(n, 7), grip = info.create(n, 7);
-    const double zero[] = {0.0, 0.0, -10.0, 0.0};
+    const double zero[] = {0.0, 0.0, -10.0, 0.0, 0.0};
     off->set_options(zero);
     const double one_value[] = {0.0};
     CHECK_THROWS_AS(off->set_options(one_value), std::invalid_argument);
@@ -505,7 +571,7 @@ TEST_CASE("drive: stall_penalty reaches every env of a batch and survives its ch
     const EnvInfo& info = env_get("drive");
     const int n = 8;
     auto plain = info.create(n, 11), priced = info.create(n, 11);
-    const double opts[] = {1.0, -10.0, -10.0, 0.0};
+    const double opts[] = {1.0, -10.0, -10.0, 0.0, 0.0};
     priced->set_options(opts);
     const int obs = info.spec->obs_dim;
     std::vector<float> o(std::size_t(n * obs)), fo(o.size()), r0(n), r1(n), r2(n);
