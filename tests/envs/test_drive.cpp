@@ -171,6 +171,35 @@ TEST_CASE("drive: kinematic_low_speed keeps a crawling car on its turning circle
     CHECK(on->car.r < off->car.r);  // the spec's model turns a crawl faster than the kinematic one
 }
 
+TEST_CASE("drive: a crawling controller passes a 4 m hairpin without the hand brake only in the spec's model",
+          "[envs][drive][low_speed]") {
+    // §5.3's pure-pursuit family with a speed profile for a crawl (lateral acceleration 0.02-0.3
+    // m/s², 0.3-1.1 m/s in a 4 m arc): the spec's car pivots round, the kinematic one cannot turn
+    // inside its 8.5 m circle, and both crawl round a 10 m hairpin (measured: 25, 0 and 36 of 40)
+    auto crawl = [](double radius, bool kinematic) {
+        StreamRng r = stream_rng(3, 0);
+        int finished = 0;
+        for (int t = 0; t < 40; t++) {
+            auto s = corner(radius, 180);
+            s->kinematic_low = kinematic;
+            DriveControllerParams k = sample_controller(r, false);
+            k.lookahead_min = r.uniform(1, 8);
+            k.lat_acc = r.uniform(0.02, 0.3);
+            for (;;) {
+                const DriveCommand c = drive_controller(*s, k);
+                const DriveStepResult res = drive_step(*s, c.accel, c.steer, 0);
+                if (res.outcome == DriveOutcome::Running) continue;
+                finished += res.outcome == DriveOutcome::Finished;
+                break;
+            }
+        }
+        return finished;
+    };
+    CHECK(crawl(4.0, false) >= 20);
+    CHECK(crawl(4.0, true) == 0);
+    CHECK(crawl(10.0, true) >= 30);
+}
+
 TEST_CASE("drive: steering the other way mirrors the trajectory", "[envs][drive]") {
     DriveCar a = at_rest(), b = at_rest();
     a.u = b.u = 20;
