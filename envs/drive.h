@@ -48,9 +48,9 @@ struct DriveCarParams {
     double c_d = 0.55, c_rr = 0.015;                  // drag N/(m/s)², rolling resistance (× m g)
     double delta_max = 0.30, steer_rate = 3.0;        // rad, rad/s
     double u_eff_min = 2.0;                           // the slip angles' low-speed regulariser (m/s)
-    // below this forward speed (m/s) the yaw rate and lateral velocity are the kinematic single-track
-    // model's (no sideways slip at the rear axle, the front following the steering), blended into the
-    // dynamic model's over the next 1 m/s; 0: off, the spec's model (the option kinematic_low_speed).
+    // below this speed (m/s) the yaw rate and lateral velocity are the kinematic single-track model's
+    // (no sideways slip at the rear axle, the front following the steering), blended into the dynamic
+    // model's over the next 1 m/s; 0: off, the spec's model (the option kinematic_low_speed).
     // Under u_eff_min alone the slip angles see 2 m/s at any lower speed, so a crawling car at full lock
     // keeps the yaw rate of 2 m/s and pivots on a circle far inside its 8.5 m turning radius
     double kinematic_below = 0;

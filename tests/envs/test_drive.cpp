@@ -151,6 +151,14 @@ TEST_CASE("drive: kinematic_low_speed keeps a crawling car on its turning circle
         REQUIRE(sa.alpha_r == sb.alpha_r);
         REQUIRE(std::memcmp(&a, &b, sizeof a) == 0);
     }
+    // the speed decides, not u: a car sliding sideways at 8 m/s keeps its slide through a step
+    DriveCar side = at_rest(), side_spec = at_rest();
+    side.u = side_spec.u = 0.5;
+    side.v = side_spec.v = 8;
+    drive_car_step(side, kin, 0, 0, false);
+    drive_car_step(side_spec, spec, 0, 0, false);
+    CHECK(side.v == side_spec.v);
+    CHECK(side.v > 6);
     // at a crawl they differ, and the env option is what selects the model
     auto on = std::make_unique<DriveState>(), off = std::make_unique<DriveState>();
     const DriveSegment segs[] = {{100, 0, 0}};
