@@ -16,6 +16,8 @@
 #include "apps/plot_trace.h"
 #include "apps/policy_eval.h"
 #include "apps/run_wiring.h"
+#include "apps/train_config.h"
+#include "envs/registry.h"
 #include "nn/policy_file.h"
 #include "rl/evaluate.h"
 #include "run/files.h"
@@ -45,9 +47,47 @@ rl::EvalResult evaluate_policy_file(const nn::PolicyFile& f, int episodes, std::
     return rl::evaluate_policy(pol, f.params.data(), *batch, episodes, seed, mode);
 }
 
+// --set env.NAME=V ...: the policy's env options with these changed, so that a policy can be judged
+// under other env settings than it was trained with (the policy itself does not change); `changed`
+// lists them as given, for the output
+nn::PolicyFile with_env_sets(nn::PolicyFile f, const Args& args, nlohmann::json& changed) {
+    const std::vector<std::string> sets = args.all("set");
+    if (sets.empty()) return f;
+    RunConfig c;
+    c.env = f.env;
+    c.env_options = policy_env_options(f);
+    for (const std::string& s : sets) {
+        const auto eq = s.find('=');
+        if (eq == std::string::npos) throw UsageError("eval --set: '" + clip(s) + "' is not env.NAME=VALUE");
+        const std::string key = s.substr(0, eq);
+        if (key.rfind("env.", 0) != 0)
+            throw UsageError(
+                "eval --set: '" + clip(key) +
+                "' is not an env option (env.NAME); a trained policy's other keys do not change");
+        config_set(c, key, s.substr(eq + 1));
+        const int k = envs::env_option_index(env_info(f.env), key.substr(4));  // config_set checked the name
+        changed[key.substr(4)] = c.env_options[std::size_t(k)];
+    }
+    f.env_options = config_to_json(c)["env_options"].dump();
+    return f;
+}
+
+// the line that says an evaluation ran under changed env options
+void print_env_sets(const nlohmann::json& changed) {
+    if (changed.empty()) return;
+    std::string text;
+    for (const auto& [k, v] : changed.items()) {
+        char b[48];
+        std::snprintf(b, sizeof b, "=%g", v.get<double>());
+        text += " " + k + b;
+    }
+    std::printf("env options changed from the policy's:%s\n", text.c_str());
+}
+
 // `hsac eval --paths WHICH`: the env's own held-out suite, one line per item and the summary
 int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json, const std::string& trace,
-               const std::string& source, std::optional<std::uint64_t> stochastic_seed) {
+               const std::string& source, std::optional<std::uint64_t> stochastic_seed,
+               const nlohmann::json& changed) {
     const envs::EnvSuiteReport rep = suite_run(f, which, "eval --paths", stochastic_seed);
     if (!trace.empty()) {
         if (rep.traces.empty())
@@ -58,6 +98,7 @@ int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json, con
             throw UsageError(std::string("eval --trace: ") + e.what());
         }
     }
+    print_env_sets(changed);
     std::printf("%-12s", "path");
     for (const std::string& c : rep.columns) std::printf(" %12s", c.c_str());
     std::printf("\n");
@@ -74,6 +115,7 @@ int eval_suite(const nn::PolicyFile& f, const std::string& which, bool json, con
     if (!json) return 0;
     nlohmann::json j = {{"env", f.env}};
     if (stochastic_seed) j.update({{"mode", "stochastic"}, {"seed", *stochastic_seed}});
+    if (!changed.empty()) j["env_options_set"] = changed;
     j.update(suite_summary_json(rep, which));
     nlohmann::json items = nlohmann::json::array();
     for (std::size_t i = 0; i < rep.rows.size(); i++) {
@@ -94,8 +136,9 @@ rl::ActMode mode_arg(const Args& args) {
 }
 
 void print_eval(const nn::PolicyFile& f, const rl::EvalResult& e, const char* mode, std::uint64_t seed,
-                std::int64_t env_steps, bool json) {
+                std::int64_t env_steps, bool json, const nlohmann::json& changed) {
     const char* success = env_info(f.env).success_label;
+    print_env_sets(changed);
     std::printf("%s: %d episodes (%s, seed %" PRIu64 "), return %.4f ± %.4f, length %.2f", f.env.c_str(),
                 e.episodes, mode, seed, e.return_mean, e.return_std, e.length_mean);
     if (success) std::printf(", %s %.4f", success, e.success_rate);
@@ -110,6 +153,7 @@ void print_eval(const nn::PolicyFile& f, const rl::EvalResult& e, const char* mo
                         {"eval_return_std", e.return_std},
                         {"eval_length_mean", e.length_mean}};
     if (env_steps >= 0) j["env_steps"] = env_steps;
+    if (!changed.empty()) j["env_options_set"] = changed;
     if (success) j["eval_goal_rate"] = e.success_rate;
     std::printf("%s\n", j.dump().c_str());
 }
@@ -130,6 +174,10 @@ int cmd_eval(int argc, char** argv, int first) {
                {"trace", "FILE",
                 "with --paths: every path's driven line to FILE (JSON; hsac plot FILE draws it), written "
                 "before the table is printed"},
+               {"set", "env.NAME=V",
+                "evaluate under this env option instead of the policy's (e.g. env.hand_brake=0; the "
+                "policy's options otherwise)",
+                "", true},
                {"json", "", "print one JSON object as the last line"}},
               argc, argv, first);
     if (args.help()) {
@@ -144,9 +192,11 @@ int cmd_eval(int argc, char** argv, int first) {
         throw UsageError("eval: give one of --checkpoint PATH and --policy FILE");
     const rl::ActMode mode = mode_arg(args);
     std::int64_t env_steps = -1;
-    const nn::PolicyFile f = args.has("checkpoint")
-                                 ? policy_of_checkpoint(args.str("checkpoint", ""), env_steps)
-                                 : policy_read(args.str("policy", ""));
+    nlohmann::json changed = nlohmann::json::object();
+    const nn::PolicyFile f =
+        with_env_sets(args.has("checkpoint") ? policy_of_checkpoint(args.str("checkpoint", ""), env_steps)
+                                             : policy_read(args.str("policy", "")),
+                      args, changed);
     if (args.has("trace") && !args.has("paths")) throw UsageError("eval --trace: needs --paths WHICH");
     if (args.has("paths")) {
         if (args.has("episodes"))
@@ -159,13 +209,13 @@ int cmd_eval(int argc, char** argv, int first) {
             stochastic_seed = std::uint64_t(args.integer("seed", 0, 0, INT64_MAX));
         return eval_suite(f, args.str("paths", ""), args.flag("json"), args.str("trace", ""),
                           args.has("checkpoint") ? args.str("checkpoint", "") : args.str("policy", ""),
-                          stochastic_seed);
+                          stochastic_seed, changed);
     }
     const int episodes = static_cast<int>(args.integer("episodes", f.eval.episodes, 1, 100000000));
     const std::uint64_t seed = std::uint64_t(args.integer("seed", std::int64_t(f.eval.seed), 0, INT64_MAX));
     const rl::EvalResult e = evaluate_policy_file(f, episodes, seed, mode);
     print_eval(f, e, mode == rl::ActMode::Stochastic ? "stochastic" : "deterministic", seed, env_steps,
-               args.flag("json"));
+               args.flag("json"), changed);
     return 0;
 }
 

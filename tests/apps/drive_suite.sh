@@ -59,6 +59,27 @@ assert s["mode"] == "stochastic" and s["seed"] == 7 and "mode" not in d, (s.get(
 # sampled actions drive other lines than the argmax and the mean (the hand-brake steps at least)
 assert [i["hb_steps"] for i in s["items"]] != [i["hb_steps"] for i in d["items"]], "no draw changed anything"
 PY
+# a policy judged under other env options (eval --set env.NAME=V): the sampled suite again with the
+# hand brake forced off, named in the output; only env options, in their ranges, and nothing written
+"$hsac" eval --checkpoint "$ck" --paths 0-3 --mode stochastic --seed 7 --set env.hand_brake=0 --json \
+    > "$dir/off.out" 2>&1 || fail "eval --set env.hand_brake=0 exited $?: $(tail -3 "$dir/off.out")"
+grep -q '^env options changed from the policy.s: hand_brake=0$' "$dir/off.out" ||
+    fail "eval --set does not say what it changed: $(head -2 "$dir/off.out")"
+python3 - "$dir/sto1.out" "$dir/off.out" <<'PY' || fail "eval --set env.hand_brake=0 did not drive without the hand brake"
+import json, sys
+on, off = (json.loads(open(p).read().splitlines()[-1]) for p in sys.argv[1:3])
+assert off["env_options_set"] == {"hand_brake": 0.0}, off.get("env_options_set")
+assert "env_options_set" not in on
+assert sum(i["hb_steps"] for i in on["items"]) > 0 and all(i["hb_steps"] == 0 for i in off["items"])
+PY
+for bad in "tau=0.01|is not an env option" "env.hand_brake=3|env.hand_brake = 3 is outside [0, 1]" \
+    "env.wings=1|unknown option 'env.wings' of env drive" "env.hand_brake|is not env.NAME=VALUE"; do
+    "$hsac" eval --checkpoint "$ck" --paths 0-3 --set "${bad%%|*}" --trace "$dir/bad.json" > "$dir/bad.out" 2>&1
+    rc=$?
+    [ $rc = 2 ] && grep -qF "${bad#*|}" "$dir/bad.out" ||
+        fail "eval --set ${bad%%|*}: exit $rc, $(tail -1 "$dir/bad.out")"
+    [ ! -e "$dir/bad.json" ] || fail "a refused eval --set wrote its trace"
+done
 "$hsac" sweep --env drive --seeds 0-1 --protocol preset "${tiny[@]}" --jobs 2 --out "$dir/sw" --quiet > "$dir/sweep.out" 2>&1 ||
     fail "sweep exited $?: $(tail -3 "$dir/sweep.out")"
 grep -q '^## Held-out suite (`test`' "$dir/sw/table.md" || fail "the sweep table has no held-out section"
