@@ -131,8 +131,8 @@ DriveCarStep drive_car_step(DriveCar& c, const DriveCarParams& p, double a, doub
         const double dr = (p.a * fy_front - p.b * fyr) / p.iz;
         const double speed2 = c.u * c.u + c.v * c.v;
         if (p.kinematic_below > 0 && speed2 < sq(p.kinematic_below + 1)) {
-            // the kinematic single-track model, blended in linearly over the 1 m/s of speed above
-            // kinematic_below: the rear axle moves along the body and the front along its wheels, so
+            // the kinematic single-track model, weighted 1 − w in each sub-step over the 1 m/s of speed
+            // above kinematic_below: the rear axle moves along the body and the front along its wheels, so
             // r = u tan δ / L and v = b r, and only the tyres' longitudinal forces drive u (the lateral
             // forces of the slip angles u_eff makes up would brake a crawling car). The speed, not u,
             // decides: a car sliding sideways keeps its slide until it has slowed. A locked rear
@@ -468,7 +468,8 @@ DriveStepResult drive_step(DriveState& s, double accel, double steer, int hand_b
     const bool hb = hand_brake != 0 && !s.no_hand_brake;
     accel = action_clip(accel);
     steer = action_clip(steer);
-    const DriveCarStep cs = drive_car_step(s.car, s.kinematic_low ? kCarKinematic : kCar, accel, steer, hb);
+    const DriveCarStep cs =
+        drive_car_step(s.car, s.kinematic_low_speed ? kCarKinematic : kCar, accel, steer, hb);
     const DriveProjection pr = drive_project(s.path, s.index, s.car.x, s.car.y, s.car.psi);
     double reward = (pr.s - s.s) / (kVRef * kStepS);
     s.index = pr.index;
@@ -557,11 +558,11 @@ bool drive_state_valid(const DriveState& s) {
     return car_ok && hist_ok && s.index >= 0 && s.index < p.n && within(s.s, 0, p.length()) &&
            within(s.e_y, -1e4, 1e4) && within(s.e_psi, -kPi, kPi) && within(s.prev_a, -1, 1) &&
            within(s.prev_steer, -1, 1) && s.prev_hb <= 1 && s.rear_sliding <= 1 && s.no_hand_brake <= 1 &&
-           s.straight_past_end <= 1 && s.kinematic_low <= 1 && within(s.stall_reward, kStallPenaltyMin, 0) &&
-           within(s.crash_reward, kCrashPenaltyMin, 0) && std::uint8_t(s.mode) <= 1 &&
-           std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) && s.steps >= 0 &&
-           s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps && s.hb_steps >= 0 &&
-           s.hb_steps <= s.steps;
+           s.straight_past_end <= 1 && s.kinematic_low_speed <= 1 &&
+           within(s.stall_reward, kStallPenaltyMin, 0) && within(s.crash_reward, kCrashPenaltyMin, 0) &&
+           std::uint8_t(s.mode) <= 1 && std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) &&
+           s.steps >= 0 && s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps &&
+           s.hb_steps >= 0 && s.hb_steps <= s.steps;
 }
 
 // ---- the scripted controller ----
@@ -872,9 +873,9 @@ constexpr EnvOption kDriveOptions[] = {
      "straight (the finish is a line, not a wall)",
      0, 1, 0},
     {"kinematic_low_speed",
-     "1: below 2 m/s the car follows the kinematic single-track model, blended into the dynamic one by 3 "
-     "m/s; 0: the spec's slip-angle regulariser alone, under which a crawling car at full lock pivots far "
-     "inside its 8.5 m turning radius",
+     "1: below 2 m/s the car follows the kinematic single-track model, and from 3 m/s the dynamic one "
+     "(between, each sub-step pulls it towards the kinematic one); 0: the spec's slip-angle regulariser "
+     "alone, under which a crawling car at full lock pivots far inside its 8.5 m turning radius",
      0, 1, 0}};
 
 // left and right (specs/drive.md §6's mirror test): lateral velocity, yaw rate, the slip angle's sine,

@@ -21,6 +21,7 @@
 //                rest, 3600 steps.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <stdexcept>
@@ -49,8 +50,10 @@ struct DriveCarParams {
     double delta_max = 0.30, steer_rate = 3.0;        // rad, rad/s
     double u_eff_min = 2.0;                           // the slip angles' low-speed regulariser (m/s)
     // below this speed (m/s) the yaw rate and lateral velocity are the kinematic single-track model's
-    // (no sideways slip at the rear axle, the front following the steering), blended into the dynamic
-    // model's over the next 1 m/s; 0: off, the spec's model (the option kinematic_low_speed).
+    // (no sideways slip at the rear axle, the front following the steering); over the next 1 m/s each
+    // sub-step moves them a share 1 − w of the way there from the dynamic model's (w = speed − this),
+    // so the car is close to kinematic up to about 2.9 m/s (w¹⁰ a step) and dynamic from 3 m/s on;
+    // 0: off, the spec's model (the option kinematic_low_speed).
     // Under u_eff_min alone the slip angles see 2 m/s at any lower speed, so a crawling car at full lock
     // keeps the yaw rate of 2 m/s and pivots on a circle far inside its 8.5 m turning radius
     double kinematic_below = 0;
@@ -174,13 +177,18 @@ struct DriveState {
     DriveOutcome outcome;
     // the car is kinematic at low speed (option kinematic_low_speed = 1; DriveCarParams::
     // kinematic_below); 0 is the spec's model. Placed in what was padding: older checkpoints read 0
-    std::uint8_t kinematic_low = 0;
+    std::uint8_t kinematic_low_speed = 0;
     std::int32_t steps;       // steps this episode
     std::int32_t wrong_way;   // consecutive steps with cos e_ψ < −0.5
     std::int32_t hb_steps;    // steps with the hand brake on this episode
     double s_hist[80];        // progress at the last 80 steps (ring, index steps % 80)
     std::uint64_t eval_seed;  // Evaluate: the path to drive
 };
+
+// kinematic_low_speed took a byte of the padding before steps: the layout, and so older checkpoints'
+// bytes, did not move
+static_assert(offsetof(DriveState, kinematic_low_speed) == offsetof(DriveState, outcome) + 1 &&
+              offsetof(DriveState, steps) == offsetof(DriveState, outcome) + 3);
 
 // starts an episode: Train draws a path seed and a start from the stream, Evaluate drives
 // s.eval_seed from its start at rest
@@ -288,7 +296,7 @@ struct DriveTask {
         s.stall_reward = v[1];
         s.crash_reward = v[2];
         s.straight_past_end = v[3] != 0 ? 1 : 0;
-        s.kinematic_low = v[4] != 0 ? 1 : 0;
+        s.kinematic_low_speed = v[4] != 0 ? 1 : 0;
     }
 
     template <class Rng>

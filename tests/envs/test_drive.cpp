@@ -111,14 +111,19 @@ TEST_CASE("drive: at 3 m/s on full lock the centre of gravity circles at 8.5 m",
 
 namespace {
 
-// the radius (m) of the centre of gravity's path at full lock, the throttle holding the forward
-// speed near `speed`: |velocity| / yaw rate after 30 s
-double lock_circle(const DriveCarParams& p, double speed) {
+// the car after 30 s at full lock, the throttle holding the forward speed near `speed`
+DriveCar on_lock(const DriveCarParams& p, double speed) {
     DriveCar c = at_rest();
     c.u = speed;
     for (int k = 0; k < 20 * 30; k++)
         drive_car_step(c, p, std::clamp(2.0 * (speed - c.u), -1.0, 1.0), 1, false);
     REQUIRE(c.u == Approx(speed).epsilon(0.05));
+    return c;
+}
+
+// the radius (m) of the centre of gravity's path there: |velocity| / yaw rate
+double lock_circle(const DriveCarParams& p, double speed) {
+    const DriveCar c = on_lock(p, speed);
     return std::hypot(c.u, c.v) / c.r;
 }
 
@@ -134,16 +139,29 @@ TEST_CASE("drive: kinematic_low_speed keeps a crawling car on its turning circle
     CHECK(lock_circle(spec, 2.0) == Approx(8.5).epsilon(0.02));
     CHECK(lock_circle(spec, 1.0) < 5.0);
     CHECK(lock_circle(spec, 0.3) < 2.5);
-    // kinematic: sqrt((L / tan δmax)² + b²) = 8.55 m at any crawl, and the blend keeps it by 3 m/s
-    for (double v : {0.3, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0}) {
+    // kinematic: v = b r and r = u tan δmax / L, a circle of sqrt((L / tan δmax)² + b²) = 8.52 m, at
+    // any crawl and through the band up to 3 m/s
+    const double L = kin.a + kin.b, circle = std::hypot(L / std::tan(kin.delta_max), kin.b);
+    for (double v : {0.3, 0.5, 1.0, 1.5, 1.9}) {
         INFO("speed " << v);
-        CHECK(lock_circle(kin, v) == Approx(8.55).epsilon(0.02));
+        const DriveCar c = on_lock(kin, v);
+        CHECK(c.r == Approx(c.u * std::tan(kin.delta_max) / L).epsilon(1e-9));
+        CHECK(c.v == Approx(kin.b * c.r).epsilon(1e-9));
     }
-    // above 3 m/s the two models give the same bits, slides and hand brake included
+    for (double v : {0.3, 1.0, 2.0, 2.5}) {
+        INFO("speed " << v);
+        CHECK(lock_circle(kin, v) == Approx(circle).epsilon(2e-3));
+    }
+    // near the band's top the dynamic model shows through: between the kinematic circle and §2's
+    CHECK(lock_circle(kin, 2.9) > circle + 0.01);
+    CHECK(lock_circle(kin, 2.9) < lock_circle(spec, 2.9));
+    // from 3 m/s up the two models give the same bits: random driving with slides and the hand brake
+    // down to 6 m/s, then braking in a straight line to 3 m/s (the band's edge)
     DriveCar a = at_rest(), b = at_rest();
     a.u = b.u = 25;
     StreamRng r = stream_rng(9, 0);
-    for (int k = 0; k < 300 && a.u > 6; k++) {  // a step loses well under 3 m/s
+    int same = 0;
+    for (; same < 300 && a.u > 6; same++) {  // a step loses well under 3 m/s
         const double acc = r.uniform(-0.5, 1), st = r.uniform(-1, 1);
         const bool hb = r.next_double() < 0.2;
         const DriveCarStep sa = drive_car_step(a, spec, acc, st, hb),
@@ -151,6 +169,16 @@ TEST_CASE("drive: kinematic_low_speed keeps a crawling car on its turning circle
         REQUIRE(sa.alpha_r == sb.alpha_r);
         REQUIRE(std::memcmp(&a, &b, sizeof a) == 0);
     }
+    CHECK(same > 40);
+    a = b = at_rest();
+    a.u = b.u = 25;
+    int braking = 0;
+    for (; std::hypot(a.u, a.v) > 3.2; braking++) {  // a step at this brake loses about 0.15 m/s
+        drive_car_step(a, spec, -0.3, 0, false);
+        drive_car_step(b, kin, -0.3, 0, false);
+        REQUIRE(std::memcmp(&a, &b, sizeof a) == 0);
+    }
+    CHECK(braking > 100);
     // the speed decides, not u: a car sliding sideways at 8 m/s keeps its slide through a step
     DriveCar side = at_rest(), side_spec = at_rest();
     side.u = side_spec.u = 0.5;
@@ -169,27 +197,56 @@ TEST_CASE("drive: kinematic_low_speed keeps a crawling car on its turning circle
     drive_start(*off, 10, 0.5);
     const double opts[] = {1.0, 0.0, -10.0, 0.0, 1.0};
     DriveTask::set_options(*on, opts);
-    CHECK(on->kinematic_low == 1);
-    CHECK(off->kinematic_low == 0);
+    CHECK(on->kinematic_low_speed == 1);
+    CHECK(drive_state_valid(*on));
+    on->kinematic_low_speed = 2;
+    CHECK_FALSE(drive_state_valid(*on));  // a checkpoint's state byte is checked
+    on->kinematic_low_speed = 1;
     for (int k = 0; k < 20; k++) {
         drive_step(*on, 0.05, 1, 0);
         drive_step(*off, 0.05, 1, 0);
     }
-    CHECK(on->car.r != off->car.r);
     CHECK(on->car.r < off->car.r);  // the spec's model turns a crawl faster than the kinematic one
+    // a batch's checkpoint keeps the option: a batch loaded from it steps as the saved one does
+    const EnvInfo& info = env_get("drive");
+    const int n = 2, obs = info.spec->obs_dim;
+    auto kb = info.create(n, 5), back = info.create(n, 5);
+    kb->set_options(opts);
+    std::vector<float> o(std::size_t(n * obs)), o2(o.size()), fo(o.size()), rw(n);
+    std::vector<std::uint8_t> term(n), trunc(n);
+    kb->reset_range(0, n, o.data());
+    std::vector<std::int32_t> hb(n, 0);
+    std::vector<float> params(std::size_t(n * 2), 0.0f);
+    for (int i = 0; i < n; i++) params[std::size_t(i * 2)] = -1.0f;  // braking to a crawl
+    const BatchActions act{hb.data(), params.data()};
+    for (int t = 0; t < 40; t++)
+        kb->step_range(0, n, act,
+                       {o.data(), fo.data(), rw.data(), term.data(), trunc.data(), nullptr, nullptr});
+    back->load(kb->save());
+    for (int i = 0; i < n; i++) {  // then creeping on full lock
+        params[std::size_t(i * 2)] = 0.1f;
+        params[std::size_t(i * 2 + 1)] = 1.0f;
+    }
+    for (int t = 0; t < 20; t++) {
+        kb->step_range(0, n, act,
+                       {o.data(), fo.data(), rw.data(), term.data(), trunc.data(), nullptr, nullptr});
+        back->step_range(0, n, act,
+                         {o2.data(), fo.data(), rw.data(), term.data(), trunc.data(), nullptr, nullptr});
+    }
+    CHECK(o == o2);
 }
 
 TEST_CASE("drive: a crawling controller passes a 4 m hairpin without the hand brake only in the spec's model",
           "[envs][drive][low_speed]") {
     // §5.3's pure-pursuit family with a speed profile for a crawl (lateral acceleration 0.02-0.3
     // m/s², 0.3-1.1 m/s in a 4 m arc): the spec's car pivots round, the kinematic one cannot turn
-    // inside its 8.5 m circle, and both crawl round a 10 m hairpin (measured: 25, 0 and 36 of 40)
+    // inside its 8.5 m circle, and both crawl round a 10 m hairpin (measured at 93893e5: 25, 0 and 36 of 40)
     auto crawl = [](double radius, bool kinematic) {
         StreamRng r = stream_rng(3, 0);
         int finished = 0;
         for (int t = 0; t < 40; t++) {
             auto s = corner(radius, 180);
-            s->kinematic_low = kinematic;
+            s->kinematic_low_speed = kinematic;
             DriveControllerParams k = sample_controller(r, false);
             k.lookahead_min = r.uniform(1, 8);
             k.lat_acc = r.uniform(0.02, 0.3);

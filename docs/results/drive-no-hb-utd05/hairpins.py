@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """How a policy takes the hairpins of a traced suite (hsac eval --paths test --trace T).
 
-For every run of course samples whose curvature passes 1/6.5 m (the hairpins; R 4-6 m) it prints
+For every run of course samples whose curvature passes 1/6.5 m (radius under 6.5 m: the hairpins, R 4-6 m) it prints
 whether the car got 15 m past it (passed) or not (failed), the steps it spent within 15 m of it, its
 slowest and entry speed there, and the range of its lateral offset (left positive). usage: hairpins.py TRACE.json
 """

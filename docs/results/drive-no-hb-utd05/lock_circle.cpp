@@ -1,6 +1,6 @@
 // The radius of the centre of gravity's path on full lock at a held speed, under spec section 2's model
-// and under the option kinematic_low_speed (docs/RESULTS.md, "The ablation's crawl"). From the
-// checkout, after a release build:
+// and under the option kinematic_low_speed (docs/RESULTS.md, the drive ablation's "How it gets round"). From
+// the checkout, after a release build:
 //   g++ -std=c++20 -O2 -ffp-contract=off -I. docs/results/drive-no-hb-utd05/lock_circle.cpp \
 //       build/envs/libhsac_envs.a -lcrypto -o /tmp/lock_circle && /tmp/lock_circle
 #include <algorithm>
@@ -15,7 +15,7 @@ int main() {
     DriveCarParams spec, kin;
     kin.kinematic_below = kin.u_eff_min;
     std::printf("held u (m/s) spec: yaw rate (rad/s)  radius (m)   kinematic_low_speed: yaw rate  radius\n");
-    for (double v : {0.3, 0.45, 0.6, 1.0, 1.5, 2.0, 3.0, 5.0}) {
+    for (double v : {0.3, 0.45, 0.6, 1.0, 1.5, 2.0, 2.5, 2.9, 3.0, 5.0}) {
         double yaw[2], radius[2];
         for (int m = 0; m < 2; m++) {
             DriveCar c{0, 0, 0, v, 0, 0, 0, 0};
