@@ -22,3 +22,9 @@ target_include_directories(hsac_envs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hsac_envs PRIVATE OpenSSL::Crypto box2d::box2d hsac_warnings)
 # errno from libm is never read: sqrt becomes one instruction; IEEE results are unchanged (no fast-math)
 target_compile_options(hsac_envs PRIVATE -fno-math-errno)
+# GCC 12's SLP vectoriser fuses a vector multiply with the add/sub pair after it (vfmaddsub) in spite
+# of -ffp-contract=off: the drive car's position update was fused until 93893e5 changed the code
+# around it, and the car's bits changed with it (Box2D issue #1086 is the same bug on RISC-V). Off for
+# drive, whose trainings must not change with unrelated edits: the bits of -O0, the same instruction
+# count (callgrind). tests/envs/no_fused.sh keeps drive and platform free of fused instructions
+set_source_files_properties(drive.cpp PROPERTIES COMPILE_OPTIONS -fno-tree-slp-vectorize)

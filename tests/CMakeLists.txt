@@ -99,6 +99,7 @@ target_compile_definitions(test_envs PRIVATE HSAC_REFERENCE_DIR="${CMAKE_CURRENT
 # dev preset only, like the training scripts
 catch_discover_tests(test_envs TEST_PREFIX "envs/" TEST_SPEC "~[dist]")
 catch_discover_tests(test_envs TEST_PREFIX "envs/" TEST_SPEC "[dist]" PROPERTIES LABELS e2e)
+add_test(NAME envs/no_fused_multiply_add COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/envs/no_fused.sh $<TARGET_FILE:hsac_envs>)
 
 # run/: the run library on its own (files, CSV, checkpoints, metrics.csv, the lock, sweep plan and
 # statistics), without apps/ or any env
