@@ -129,15 +129,14 @@ DriveCarStep drive_car_step(DriveCar& c, const DriveCarParams& p, double a, doub
         // 8. semi-implicit Euler: velocities, then heading, then position with the new velocity
         const double du = fx / p.m + c.v * c.r, dv = fy / p.m - c.u * c.r;
         const double dr = (p.a * fy_front - p.b * fyr) / p.iz;
-        const double speed2 = c.u * c.u + c.v * c.v;
-        if (p.kinematic_below > 0 && speed2 < sq(p.kinematic_below + 1)) {
+        if (p.kinematic_below > 0 && c.u * c.u + c.v * c.v < sq(p.kinematic_below + 1)) {
             // the kinematic single-track model, weighted 1 − w in each sub-step over the 1 m/s of speed
             // above kinematic_below: the rear axle moves along the body and the front along its wheels, so
             // r = u tan δ / L and v = b r, and only the tyres' longitudinal forces drive u (the lateral
             // forces of the slip angles u_eff makes up would brake a crawling car). The speed, not u,
             // decides: a car sliding sideways keeps its slide until it has slowed. A locked rear
             // slides only in the dynamic part, so a crawling car cannot spin
-            const double w = clip(std::sqrt(speed2) - p.kinematic_below, 0.0, 1.0);
+            const double w = clip(std::sqrt(c.u * c.u + c.v * c.v) - p.kinematic_below, 0.0, 1.0);
             const double ax_kin = (fxf * cd + fxr - res) / p.m;
             c.ax = w * fx / p.m + (1 - w) * ax_kin;
             c.u += (w * du + (1 - w) * ax_kin) * p.dt;
