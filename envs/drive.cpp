@@ -489,7 +489,8 @@ DriveStepResult drive_step(DriveState& s, double accel, double steer, int hand_b
     if (s.s >= s.path.length() - kDriveDs) {
         o = DriveOutcome::Finished;
         reward += kFinishBonus;
-    } else if (std::fabs(s.e_y) > kDriveHalfWidth) {
+    } else if (std::fabs(s.e_y) >
+               (s.mode == DriveMode::Train ? kDriveHalfWidth - s.train_margin_cm / 100.0 : kDriveHalfWidth)) {
         o = DriveOutcome::OffRoad;
         reward += s.crash_reward;
     } else if (s.wrong_way >= kSpinSteps) {
@@ -557,7 +558,7 @@ bool drive_state_valid(const DriveState& s) {
     return car_ok && hist_ok && s.index >= 0 && s.index < p.n && within(s.s, 0, p.length()) &&
            within(s.e_y, -1e4, 1e4) && within(s.e_psi, -kPi, kPi) && within(s.prev_a, -1, 1) &&
            within(s.prev_steer, -1, 1) && s.prev_hb <= 1 && s.rear_sliding <= 1 && s.no_hand_brake <= 1 &&
-           s.straight_past_end <= 1 && s.kinematic_low_speed <= 1 &&
+           s.straight_past_end <= 1 && s.kinematic_low_speed <= 1 && s.train_margin_cm <= 200 &&
            within(s.stall_reward, kStallPenaltyMin, 0) && within(s.crash_reward, kCrashPenaltyMin, 0) &&
            std::uint8_t(s.mode) <= 1 && std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) &&
            s.steps >= 0 && s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps &&
@@ -881,7 +882,12 @@ constexpr EnvOption kDriveOptions[] = {
      "1: below 2 m/s the car follows the kinematic single-track model, and from 3 m/s the dynamic one "
      "(between, each sub-step pulls it towards the kinematic one); 0: the spec's slip-angle regulariser "
      "alone, under which a crawling car at full lock pivots far inside its 8.5 m turning radius",
-     0, 1, 0}};
+     0, 1, 0},
+    {"train_margin",
+     "metres inside the road's edge at which a training episode leaves the road (to the cm; 0: the edge, "
+     "specs/drive.md §4.2); evaluations, validation and the suites keep the edge, so a policy learns to "
+     "keep this much road in hand",
+     0, 2, 0}};
 
 // left and right (specs/drive.md §6's mirror test): lateral velocity, yaw rate, the slip angle's sine,
 // the steering angle and the last steering action, the lateral offset, the heading error's sine, and

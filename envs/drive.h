@@ -21,6 +21,7 @@
 //                rest, 3600 steps.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -178,6 +179,10 @@ struct DriveState {
     // the car is kinematic at low speed (option kinematic_low_speed = 1; DriveCarParams::
     // kinematic_below); 0 is the spec's model. Placed in what was padding: older checkpoints read 0
     std::uint8_t kinematic_low_speed = 0;
+    // Train episodes leave the road this far inside its edge (option train_margin, stored in cm,
+    // 0..200): |e_y| > W − margin ends them; Evaluate episodes keep the spec's W. 0 is the spec.
+    // The last byte of the padding: older checkpoints read 0
+    std::uint8_t train_margin_cm = 0;
     std::int32_t steps;       // steps this episode
     std::int32_t wrong_way;   // consecutive steps with cos e_ψ < −0.5
     std::int32_t hb_steps;    // steps with the hand brake on this episode
@@ -185,9 +190,10 @@ struct DriveState {
     std::uint64_t eval_seed;  // Evaluate: the path to drive
 };
 
-// kinematic_low_speed took a byte of the padding before steps: the layout, and so older checkpoints'
-// bytes, did not move
+// kinematic_low_speed and train_margin_cm took the padding before steps: the layout, and so older
+// checkpoints' bytes, did not move
 static_assert(offsetof(DriveState, kinematic_low_speed) == offsetof(DriveState, outcome) + 1 &&
+              offsetof(DriveState, train_margin_cm) == offsetof(DriveState, outcome) + 2 &&
               offsetof(DriveState, steps) == offsetof(DriveState, outcome) + 3);
 
 // starts an episode: Train draws a path seed and a start from the stream, Evaluate drives
@@ -289,14 +295,17 @@ struct DriveTask {
     // kDriveOptions: hand_brake (1: the agent's hand brake acts; 0: never, the ablation),
     // stall_penalty (the reward of an episode's stall, ≤ 0), crash_penalty (that of leaving the road
     // or spinning, ≤ 0), lookahead_past_end (0: the last point repeated, 1: the path continued straight),
-    // kinematic_low_speed (1: the car is kinematic below 2 m/s)
+    // kinematic_low_speed (1: the car is kinematic below 2 m/s), train_margin (metres inside the
+    // road's edge at which Train episodes leave the road, to the centimetre)
     static void set_options(State& s, std::span<const double> v) {
-        if (v.size() != 5) throw std::invalid_argument("drive takes 5 option values");
+        if (v.size() != 6) throw std::invalid_argument("drive takes 6 option values");
+        if (!(v[5] >= 0 && v[5] <= 2)) throw std::invalid_argument("drive: train_margin is outside [0, 2]");
         s.no_hand_brake = v[0] == 0 ? 1 : 0;
         s.stall_reward = v[1];
         s.crash_reward = v[2];
         s.straight_past_end = v[3] != 0 ? 1 : 0;
         s.kinematic_low_speed = v[4] != 0 ? 1 : 0;
+        s.train_margin_cm = static_cast<std::uint8_t>(std::lround(v[5] * 100));
     }
 
     template <class Rng>

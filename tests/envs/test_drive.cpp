@@ -195,7 +195,7 @@ TEST_CASE("drive: kinematic_low_speed keeps a crawling car on its turning circle
     on->mode = off->mode = DriveMode::Evaluate;
     drive_start(*on, 10, 0.5);
     drive_start(*off, 10, 0.5);
-    const double opts[] = {1.0, 0.0, -10.0, 0.0, 1.0};
+    const double opts[] = {1.0, 0.0, -10.0, 0.0, 1.0, 0.0};
     DriveTask::set_options(*on, opts);
     CHECK(on->kinematic_low_speed == 1);
     CHECK(drive_state_valid(*on));
@@ -593,12 +593,12 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
         CHECK(b.outcomes[i] == drive_outcome_name(DriveOutcome(int(b.rows[i][3]))));
     }
     // the ablation (env option hand_brake = 0): the same actor never gets its hand brake
-    const double off[] = {0.0, 0.0, -10.0, 0.0, 0.0};
+    const double off[] = {0.0, 0.0, -10.0, 0.0, 0.0, 0.0};
     const EnvSuiteReport nb = drive_run_suite("0-2", EnvActor{&braked, &ConstantActor::act}, off);
     for (const auto& row : nb.rows) CHECK(row[5] == 0);
     CHECK(summary_of(nb, "straight_hand_brake_rate") == 0);
     for (const auto& tr : nb.traces) CHECK(std::count(tr.flag.begin(), tr.flag.end(), 1) == 0);
-    const double bad_count[] = {0.0, 1.0, -10.0, 0.0, 0.0, 0.0};
+    const double bad_count[] = {0.0, 1.0, -10.0, 0.0, 0.0, 0.0, 0.0};
     CHECK_THROWS_AS(drive_run_suite("0", EnvActor{&braked, &ConstantActor::act}, bad_count),
                     std::invalid_argument);
     // the selectors
@@ -619,11 +619,11 @@ TEST_CASE("drive: the options reach every env of a batch and survive its checkpo
     REQUIRE(env_option_index(info, "lookahead_past_end") == 3);
     REQUIRE(env_option_index(info, "kinematic_low_speed") == 4);
     CHECK(env_option_names(info) ==
-          "hand_brake, stall_penalty, crash_penalty, lookahead_past_end, kinematic_low_speed");
+          "hand_brake, stall_penalty, crash_penalty, lookahead_past_end, kinematic_low_speed, train_margin");
     CHECK(env_option_names(env_get("platform")) == "none");
     const int n = 3;
     auto on = info.create(n, 7), off = info.create(n, 7), grip = info.create(n, 7);
-    const double zero[] = {0.0, 0.0, -10.0, 0.0, 0.0};
+    const double zero[] = {0.0, 0.0, -10.0, 0.0, 0.0, 0.0};
     off->set_options(zero);
     const double one_value[] = {0.0};
     CHECK_THROWS_AS(off->set_options(one_value), std::invalid_argument);
@@ -665,7 +665,7 @@ TEST_CASE("drive: stall_penalty reaches every env of a batch and survives its ch
     const EnvInfo& info = env_get("drive");
     const int n = 8;
     auto plain = info.create(n, 11), priced = info.create(n, 11);
-    const double opts[] = {1.0, -10.0, -10.0, 0.0, 0.0};
+    const double opts[] = {1.0, -10.0, -10.0, 0.0, 0.0, 0.0};
     priced->set_options(opts);
     const int obs = info.spec->obs_dim;
     std::vector<float> o(std::size_t(n * obs)), fo(o.size()), r0(n), r1(n), r2(n);
@@ -704,4 +704,72 @@ TEST_CASE("drive: stall_penalty reaches every env of a batch and survives its ch
     INFO(stalls << " stalls of " << ends << " episode ends");
     CHECK(stalls > 0);
     CHECK(stalls < ends);  // leaving the road costs the same in both
+}
+
+TEST_CASE("drive: train_margin ends training episodes inside the road's edge and leaves evaluation at it",
+          "[envs][drive]") {
+    // a straight road, the car aligned at 15 m/s with a little steering: it drifts to the left edge
+    const DriveSegment segs[] = {{400, 0, 0}};
+    auto drift = [&](DriveMode mode, double margin, double* e_y_end) {
+        auto s = std::make_unique<DriveState>();
+        REQUIRE(drive_path_from_segments(s->path, segs, 1, 0));
+        s->mode = mode;
+        const double opts[] = {1.0, 0.0, -10.0, 0.0, 0.0, margin};
+        DriveTask::set_options(*s, opts);
+        drive_start(*s, 20, 15);
+        double last = 0;
+        int steps = 0;
+        DriveStepResult res{};
+        do {
+            last = s->e_y;
+            res = drive_step(*s, 0, 0.05, 0);
+            steps++;
+        } while (res.outcome == DriveOutcome::Running && steps < 1000);
+        CHECK(res.outcome == DriveOutcome::OffRoad);
+        CHECK(res.reward < -9);
+        // the step before was still on the road
+        CHECK(last <= (mode == DriveMode::Train ? kDriveHalfWidth - margin : kDriveHalfWidth));
+        *e_y_end = s->e_y;
+        return steps;
+    };
+    double spec_end = 0, margin_end = 0, eval_end = 0, eval_spec_end = 0;
+    const int spec = drift(DriveMode::Train, 0, &spec_end);
+    const int margin = drift(DriveMode::Train, 0.5, &margin_end);
+    const int eval = drift(DriveMode::Evaluate, 0.5, &eval_end);
+    const int eval_spec = drift(DriveMode::Evaluate, 0, &eval_spec_end);
+    CHECK(spec_end > kDriveHalfWidth);
+    CHECK(margin_end > kDriveHalfWidth - 0.5);
+    CHECK(margin_end <= kDriveHalfWidth);
+    CHECK(margin < spec);  // the same drift, ended earlier
+    // evaluation keeps the edge: the same steps and the same place as with no margin
+    CHECK(eval == eval_spec);
+    CHECK(eval_end == eval_spec_end);
+    CHECK(eval_end > kDriveHalfWidth);
+    // the option is stored to the centimetre, range-checked, validated in a checkpoint's state
+    auto st = std::make_unique<DriveState>();
+    const double half[] = {1.0, 0.0, -10.0, 0.0, 0.0, 0.5}, over[] = {1.0, 0.0, -10.0, 0.0, 0.0, 2.5};
+    DriveTask::set_options(*st, half);
+    CHECK(st->train_margin_cm == 50);
+    CHECK_THROWS_AS(DriveTask::set_options(*st, over), std::invalid_argument);
+    const EnvInfo& info = env_get("drive");
+    REQUIRE(env_option_index(info, "train_margin") == 5);
+    CHECK(info.options[5].lo == 0);
+    CHECK(info.options[5].hi == 2);
+    auto b = info.create(2, 3);
+    b->set_options(half);
+    std::vector<float> o(std::size_t(2 * info.spec->obs_dim));
+    b->reset_range(0, 2, o.data());
+    const std::string saved = b->save();
+    auto back = info.create(2, 3);
+    back->load(saved);
+    CHECK(back->save() == saved);
+    // a checkpoint's state byte is checked
+    auto v = std::make_unique<DriveState>();
+    REQUIRE(drive_path_from_segments(v->path, segs, 1, 0));
+    v->mode = DriveMode::Train;
+    drive_start(*v, 20, 15);
+    v->train_margin_cm = 200;
+    CHECK(drive_state_valid(*v));
+    v->train_margin_cm = 201;
+    CHECK_FALSE(drive_state_valid(*v));
 }
