@@ -884,9 +884,10 @@ constexpr EnvOption kDriveOptions[] = {
      "alone, under which a crawling car at full lock pivots far inside its 8.5 m turning radius",
      0, 1, 0},
     {"train_margin",
-     "metres inside the road's edge at which a training episode leaves the road (to the cm; 0: the edge, "
-     "specs/drive.md §4.2); evaluations, validation and the suites keep the edge, so a policy learns to "
-     "keep this much road in hand",
+     "metres inside the road's edge at which an episode of a batch leaves the road (to the cm; 0: the edge, "
+     "specs/drive.md §4.2): training, the trainer's evaluations and `hsac eval` without --paths; the "
+     "held-out suites (--paths) and model selection keep the edge, so a policy learns to keep this much "
+     "road in hand",
      0, 2, 0}};
 
 // left and right (specs/drive.md §6's mirror test): lateral velocity, yaw rate, the slip angle's sine,

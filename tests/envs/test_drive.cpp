@@ -728,7 +728,7 @@ TEST_CASE("drive: train_margin ends training episodes inside the road's edge and
         CHECK(res.outcome == DriveOutcome::OffRoad);
         CHECK(res.reward < -9);
         // the step before was still on the road
-        CHECK(last <= (mode == DriveMode::Train ? kDriveHalfWidth - margin : kDriveHalfWidth));
+        CHECK(std::fabs(last) <= (mode == DriveMode::Train ? kDriveHalfWidth - margin : kDriveHalfWidth));
         *e_y_end = s->e_y;
         return steps;
     };
@@ -755,14 +755,25 @@ TEST_CASE("drive: train_margin ends training episodes inside the road's edge and
     REQUIRE(env_option_index(info, "train_margin") == 5);
     CHECK(info.options[5].lo == 0);
     CHECK(info.options[5].hi == 2);
-    auto b = info.create(2, 3);
+    // a batch's checkpoint keeps it: loaded into a batch without it, the batch saves it again
+    auto b = info.create(2, 3), b0 = info.create(2, 3);
     b->set_options(half);
     std::vector<float> o(std::size_t(2 * info.spec->obs_dim));
     b->reset_range(0, 2, o.data());
-    const std::string saved = b->save();
+    b0->reset_range(0, 2, o.data());
+    const std::string saved = b->save(), saved0 = b0->save();
+    REQUIRE(saved.size() == saved0.size());
+    REQUIRE(saved != saved0);
     auto back = info.create(2, 3);
     back->load(saved);
     CHECK(back->save() == saved);
+    // the first byte that differs is env 0's margin: out of range, the load is refused
+    std::size_t at = 0;
+    while (saved[at] == saved0[at]) at++;
+    CHECK(std::uint8_t(saved[at]) == 50);
+    std::string broken = saved;
+    broken[at] = char(201);
+    CHECK_THROWS(info.create(2, 3)->load(broken));
     // a checkpoint's state byte is checked
     auto v = std::make_unique<DriveState>();
     REQUIRE(drive_path_from_segments(v->path, segs, 1, 0));
