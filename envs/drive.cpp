@@ -558,11 +558,12 @@ bool drive_state_valid(const DriveState& s) {
     return car_ok && hist_ok && s.index >= 0 && s.index < p.n && within(s.s, 0, p.length()) &&
            within(s.e_y, -1e4, 1e4) && within(s.e_psi, -kPi, kPi) && within(s.prev_a, -1, 1) &&
            within(s.prev_steer, -1, 1) && s.prev_hb <= 1 && s.rear_sliding <= 1 && s.no_hand_brake <= 1 &&
-           s.straight_past_end <= 1 && s.kinematic_low_speed <= 1 && s.train_margin_cm <= 200 &&
-           within(s.stall_reward, kStallPenaltyMin, 0) && within(s.crash_reward, kCrashPenaltyMin, 0) &&
-           std::uint8_t(s.mode) <= 1 && std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) &&
-           s.steps >= 0 && s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps &&
-           s.hb_steps >= 0 && s.hb_steps <= s.steps;
+           s.straight_past_end <= 1 && s.kinematic_low_speed <= 1 &&
+           s.train_margin_cm <= 100 * kDriveTrainMarginMax && within(s.stall_reward, kStallPenaltyMin, 0) &&
+           within(s.crash_reward, kCrashPenaltyMin, 0) && std::uint8_t(s.mode) <= 1 &&
+           std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) && s.steps >= 0 &&
+           s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps && s.hb_steps >= 0 &&
+           s.hb_steps <= s.steps;
 }
 
 // ---- the scripted controller ----
@@ -894,7 +895,7 @@ constexpr EnvOption kDriveOptions[] = {
      "specs/drive.md §4.2): training, the trainer's evaluations and `hsac eval` without --paths; the "
      "held-out suites (--paths) and model selection keep the edge, so a policy learns to keep this much "
      "road in hand",
-     0, 2, 0}};
+     0, kDriveTrainMarginMax, 0}};
 
 // left and right (specs/drive.md §6's mirror test): lateral velocity, yaw rate, the slip angle's sine,
 // the steering angle and the last steering action, the lateral offset, the heading error's sine, and

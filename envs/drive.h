@@ -154,6 +154,9 @@ inline constexpr double kDriveLookaheadM[kDriveLookahead] = {5,  10,  15,  20,  
 // §4.2's reward when leaving the road or spinning ends an episode (the crash_penalty option's default)
 inline constexpr double kDriveCrashPenalty = -10;
 
+// the largest train_margin (m); DriveState stores it in cm in a byte
+inline constexpr double kDriveTrainMarginMax = 2;
+
 // how an episode ended
 enum class DriveOutcome : std::uint8_t { Running = 0, Finished, OffRoad, Spun, Stalled, TimeLimit };
 
@@ -180,8 +183,8 @@ struct DriveState {
     // kinematic_below); 0 is the spec's model. Placed in what was padding: older checkpoints read 0
     std::uint8_t kinematic_low_speed = 0;
     // Train episodes leave the road this far inside its edge (option train_margin, stored in cm,
-    // 0..200): |e_y| > W − margin ends them; Evaluate episodes keep the spec's W. 0 is the spec.
-    // The last byte of the padding: older checkpoints read 0
+    // 0 .. 100 kDriveTrainMarginMax): |e_y| > W − margin ends them; Evaluate episodes keep the spec's W. 0 is
+    // the spec. The last byte of the padding: older checkpoints read 0
     std::uint8_t train_margin_cm = 0;
     std::int32_t steps;       // steps this episode
     std::int32_t wrong_way;   // consecutive steps with cos e_ψ < −0.5
@@ -299,7 +302,8 @@ struct DriveTask {
     // road's edge at which Train episodes leave the road, to the centimetre)
     static void set_options(State& s, std::span<const double> v) {
         if (v.size() != 6) throw std::invalid_argument("drive takes 6 option values");
-        if (!(v[5] >= 0 && v[5] <= 2)) throw std::invalid_argument("drive: train_margin is outside [0, 2]");
+        if (!(v[5] >= 0 && v[5] <= kDriveTrainMarginMax))
+            throw std::invalid_argument("drive: train_margin is outside [0, 2]");
         s.no_hand_brake = v[0] == 0 ? 1 : 0;
         s.stall_reward = v[1];
         s.crash_reward = v[2];
