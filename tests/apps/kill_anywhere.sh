@@ -21,11 +21,20 @@ args=(--env platform --seed 3 --quiet --set total_env_steps=12000 --set warmup_s
 # halfway through its temporary file), then at random moments, resumed after every kill
 HSAC_FAULT_WRITE_PAUSE_MS=400 "$hsac" train "${args[@]}" --out "$dir/killed" > "$dir/k0.log" 2>&1 &
 pid=$!
+# the run is frozen (SIGSTOP) before its directory is looked at, so the write seen in progress is the
+# write the kill lands in: looked at while running, a write can finish between the look and the kill
+caught=
 for _ in $(seq 1 3000); do  # up to 30 s on a loaded machine
-    ls "$dir/killed/checkpoints/"*.tmp.* > /dev/null 2>&1 && [ -f "$dir/killed/checkpoints/latest.bin" ] && break
+    if [ -f "$dir/killed/checkpoints/latest.bin" ] && kill -STOP "$pid" 2>/dev/null; then
+        if ls "$dir/killed/checkpoints/"*.tmp.* > /dev/null 2>&1; then
+            caught=1
+            break
+        fi
+        kill -CONT "$pid"
+    fi
     sleep 0.01
 done
-ls "$dir/killed/checkpoints/"*.tmp.* > /dev/null 2>&1 || fail "no checkpoint write was caught in progress"
+[ -n "$caught" ] || fail "no checkpoint write was caught in progress"
 kill -9 "$pid"
 wait "$pid" 2>/dev/null
 "$hsac" train --resume "$dir/killed" --quiet > "$dir/k0r.log" 2>&1 &
