@@ -24,8 +24,10 @@ constexpr double kVRef = 40.0, kStepS = 0.05;  // the reward's reference speed a
 constexpr double kFinishBonus = 10;
 constexpr int kSpinSteps = 20, kStallSteps = 80;
 constexpr double kStallMetres = 2.0;
-constexpr double kStallPenaltyMin = -100;           // the stall_penalty option's range: [kStallPenaltyMin, 0]
-constexpr double kCrashPenaltyMin = -1000;          // the crash_penalty option's range: [kCrashPenaltyMin, 0]
+constexpr double kStallPenaltyMin = -100;   // the stall_penalty option's range: [kStallPenaltyMin, 0]
+constexpr double kCrashPenaltyMin = -1000;  // the crash_penalty option's range: [kCrashPenaltyMin, 0]
+// train_mu_min's range in DriveState's units: 1 − kDriveTrainMuMin
+constexpr int kMuDropMax = static_cast<int>((1 - kDriveTrainMuMin) / kDriveMuDropUnit + 0.5);
 constexpr int kWindowBack = 20, kWindowAhead = 60;  // §3.2's [s − 10 m, s + 30 m] in samples
 constexpr int kMaxAttempts = 64;                    // path draws before the last one is kept
 constexpr double kMinGap = 2 * kDriveHalfWidth + 0.5;
@@ -394,6 +396,7 @@ void drive_start(DriveState& s, double s0, double speed) {
     s.prev_hb = s.rear_sliding = 0;
     s.outcome = DriveOutcome::Running;
     s.steps = s.wrong_way = s.hb_steps = 0;
+    s.mu_drop = 0;
     std::fill(std::begin(s.s_hist), std::end(s.s_hist), s.s);
 }
 
@@ -461,14 +464,24 @@ void drive_reset(DriveState& s, Rng& rng) {
     const double s0 = rng.uniform(0, std::max(0.0, s.path.length() - 300));
     const double speed = rng.uniform(0, 30);
     drive_start(s, s0, speed);
+    // the option's draw comes last, and only with the option on: the spec's streams are unchanged
+    if (s.train_mu_drop > 0)
+        s.mu_drop = static_cast<std::uint16_t>(std::lround(rng.uniform(0, double(s.train_mu_drop))));
 }
 
 DriveStepResult drive_step(DriveState& s, double accel, double steer, int hand_brake) {
     const bool hb = hand_brake != 0 && !s.no_hand_brake;
     accel = action_clip(accel);
     steer = action_clip(steer);
-    const DriveCarStep cs =
-        drive_car_step(s.car, s.kinematic_low_speed ? kCarKinematic : kCar, accel, steer, hb);
+    const DriveCarParams& car = s.kinematic_low_speed ? kCarKinematic : kCar;
+    DriveCarStep cs;
+    if (s.mu_drop == 0) {
+        cs = drive_car_step(s.car, car, accel, steer, hb);
+    } else {  // this Train episode's road (train_mu_min)
+        DriveCarParams road = car;
+        road.mu = car.mu * (1 - s.mu_drop * kDriveMuDropUnit);
+        cs = drive_car_step(s.car, road, accel, steer, hb);
+    }
     const DriveProjection pr = drive_project(s.path, s.index, s.car.x, s.car.y, s.car.psi);
     double reward = (pr.s - s.s) / (kVRef * kStepS);
     s.index = pr.index;
@@ -559,11 +572,12 @@ bool drive_state_valid(const DriveState& s) {
            within(s.e_y, -1e4, 1e4) && within(s.e_psi, -kPi, kPi) && within(s.prev_a, -1, 1) &&
            within(s.prev_steer, -1, 1) && s.prev_hb <= 1 && s.rear_sliding <= 1 && s.no_hand_brake <= 1 &&
            s.straight_past_end <= 1 && s.kinematic_low_speed <= 1 &&
-           s.train_margin_cm <= 100 * kDriveTrainMarginMax && within(s.stall_reward, kStallPenaltyMin, 0) &&
-           within(s.crash_reward, kCrashPenaltyMin, 0) && std::uint8_t(s.mode) <= 1 &&
-           std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) && s.steps >= 0 &&
-           s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps && s.hb_steps >= 0 &&
-           s.hb_steps <= s.steps;
+           s.train_margin_cm <= 100 * kDriveTrainMarginMax && s.train_mu_drop <= kMuDropMax &&
+           s.mu_drop <= kMuDropMax && (s.mode == DriveMode::Train || s.mu_drop == 0) &&
+           within(s.stall_reward, kStallPenaltyMin, 0) && within(s.crash_reward, kCrashPenaltyMin, 0) &&
+           std::uint8_t(s.mode) <= 1 && std::uint8_t(s.outcome) <= std::uint8_t(DriveOutcome::TimeLimit) &&
+           s.steps >= 0 && s.steps <= kDriveEvalSteps && s.wrong_way >= 0 && s.wrong_way <= kSpinSteps &&
+           s.hb_steps >= 0 && s.hb_steps <= s.steps;
 }
 
 // ---- the scripted controller ----
@@ -895,7 +909,13 @@ constexpr EnvOption kDriveOptions[] = {
      "specs/drive.md §4.2): training, the trainer's evaluations and `hsac eval` without --paths; the "
      "held-out suites (--paths) and model selection keep the edge, so a policy learns to keep this much "
      "road in hand",
-     0, kDriveTrainMarginMax, 0}};
+     0, kDriveTrainMarginMax, 0},
+    {"train_mu_min",
+     "the least road friction of an episode of a batch (× the car's mu = 1.0, to 1e-4; 1: the spec's road): "
+     "each draws its mu uniformly from [train_mu_min, 1], hidden from the policy; training, the trainer's "
+     "evaluations and `hsac eval` without --paths; the held-out suites (--paths) and model selection keep "
+     "mu = 1, so a policy learns to keep grip in hand",
+     kDriveTrainMuMin, 1, 1}};
 
 // left and right (specs/drive.md §6's mirror test): lateral velocity, yaw rate, the slip angle's sine,
 // the steering angle and the last steering action, the lateral offset, the heading error's sine, and

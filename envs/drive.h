@@ -157,6 +157,10 @@ inline constexpr double kDriveCrashPenalty = -10;
 // the largest train_margin (m); DriveState stores it in cm in a byte
 inline constexpr double kDriveTrainMarginMax = 2;
 
+// train_mu_min's lower bound; DriveState stores 1 − μ in units of 1e-4 in two 16-bit fields
+inline constexpr double kDriveTrainMuMin = 0.5;
+inline constexpr double kDriveMuDropUnit = 1e-4;
+
 // how an episode ended
 enum class DriveOutcome : std::uint8_t { Running = 0, Finished, OffRoad, Spun, Stalled, TimeLimit };
 
@@ -186,9 +190,15 @@ struct DriveState {
     // 0 .. 100 kDriveTrainMarginMax): |e_y| > W − margin ends them; Evaluate episodes keep the spec's W. 0 is
     // the spec. The last byte of the padding: older checkpoints read 0
     std::uint8_t train_margin_cm = 0;
-    std::int32_t steps;       // steps this episode
-    std::int32_t wrong_way;   // consecutive steps with cos e_ψ < −0.5
-    std::int32_t hb_steps;    // steps with the hand brake on this episode
+    std::int32_t steps;      // steps this episode
+    std::int32_t wrong_way;  // consecutive steps with cos e_ψ < −0.5
+    std::int32_t hb_steps;   // steps with the hand brake on this episode
+    // Train episodes draw the road's peak friction μ uniformly from [train_mu_min, 1] × the car's μ
+    // (option train_mu_min, hidden from the policy); Evaluate episodes keep the spec's μ. Both in units
+    // of kDriveMuDropUnit below 1: train_mu_drop = 1 − train_mu_min (the option), mu_drop this
+    // episode's. 0 is the spec. They took the padding after hb_steps: older checkpoints read 0
+    std::uint16_t train_mu_drop = 0;
+    std::uint16_t mu_drop = 0;
     double s_hist[80];        // progress at the last 80 steps (ring, index steps % 80)
     std::uint64_t eval_seed;  // Evaluate: the path to drive
 };
@@ -198,6 +208,9 @@ struct DriveState {
 static_assert(offsetof(DriveState, kinematic_low_speed) == offsetof(DriveState, outcome) + 1 &&
               offsetof(DriveState, train_margin_cm) == offsetof(DriveState, outcome) + 2 &&
               offsetof(DriveState, steps) == offsetof(DriveState, outcome) + 3);
+// train_mu_drop and mu_drop took the padding after hb_steps: s_hist did not move
+static_assert(offsetof(DriveState, mu_drop) + 2 == offsetof(DriveState, s_hist) &&
+              offsetof(DriveState, train_mu_drop) == offsetof(DriveState, hb_steps) + 4);
 
 // starts an episode: Train draws a path seed and a start from the stream, Evaluate drives
 // s.eval_seed from its start at rest
@@ -299,17 +312,21 @@ struct DriveTask {
     // stall_penalty (the reward of an episode's stall, ≤ 0), crash_penalty (that of leaving the road
     // or spinning, ≤ 0), lookahead_past_end (0: the last point repeated, 1: the path continued straight),
     // kinematic_low_speed (1: the car is kinematic below 2 m/s), train_margin (metres inside the
-    // road's edge at which Train episodes leave the road, to the centimetre)
+    // road's edge at which Train episodes leave the road, to the centimetre), train_mu_min (the least
+    // friction, × the car's μ, a Train episode draws, to 1e-4)
     static void set_options(State& s, std::span<const double> v) {
-        if (v.size() != 6) throw std::invalid_argument("drive takes 6 option values");
+        if (v.size() != 7) throw std::invalid_argument("drive takes 7 option values");
         if (!(v[5] >= 0 && v[5] <= kDriveTrainMarginMax))
             throw std::invalid_argument("drive: train_margin is outside [0, 2]");
+        if (!(v[6] >= kDriveTrainMuMin && v[6] <= 1))
+            throw std::invalid_argument("drive: train_mu_min is outside [0.5, 1]");
         s.no_hand_brake = v[0] == 0 ? 1 : 0;
         s.stall_reward = v[1];
         s.crash_reward = v[2];
         s.straight_past_end = v[3] != 0 ? 1 : 0;
         s.kinematic_low_speed = v[4] != 0 ? 1 : 0;
         s.train_margin_cm = static_cast<std::uint8_t>(std::lround(v[5] * 100));
+        s.train_mu_drop = static_cast<std::uint16_t>(std::lround((1 - v[6]) / kDriveMuDropUnit));
     }
 
     template <class Rng>

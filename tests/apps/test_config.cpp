@@ -144,25 +144,25 @@ TEST_CASE("config.json writes the value the user gave, not float noise", "[apps]
 
 TEST_CASE("env options: --set env.NAME, config.json's env_options, refused by name", "[apps]") {
     ha::RunConfig c = ha::preset_config("drive", "default");
-    REQUIRE(c.env_options == std::vector<double>{1.0, 0.0, -10.0, 1.0, 0.0,
+    REQUIRE(c.env_options == std::vector<double>{1.0, 0.0, -10.0, 1.0, 0.0, 1.0,
                                                  1.0});  // the preset's lookahead_past_end, train_margin
     ha::config_set(c, "env.hand_brake", "0");
-    CHECK(c.env_options == std::vector<double>{0.0, 0.0, -10.0, 1.0, 0.0, 1.0});
+    CHECK(c.env_options == std::vector<double>{0.0, 0.0, -10.0, 1.0, 0.0, 1.0, 1.0});
     ha::config_set(c, "env.stall_penalty", "-10");
-    CHECK(c.env_options == std::vector<double>{0.0, -10.0, -10.0, 1.0, 0.0, 1.0});
+    CHECK(c.env_options == std::vector<double>{0.0, -10.0, -10.0, 1.0, 0.0, 1.0, 1.0});
     ha::config_set(c, "env.crash_penalty", "-100");
-    CHECK(c.env_options == std::vector<double>{0.0, -10.0, -100.0, 1.0, 0.0, 1.0});
+    CHECK(c.env_options == std::vector<double>{0.0, -10.0, -100.0, 1.0, 0.0, 1.0, 1.0});
     const nlohmann::json j = ha::config_to_json(c);
     CHECK(j["env_options"]["hand_brake"] == 0.0);
     CHECK(j["env_options"]["stall_penalty"] == -10.0);
     ha::RunConfig d = ha::preset_config("drive", "default");
     ha::config_apply_json(d, j, "config.json");
-    CHECK(d.env_options == std::vector<double>{0.0, -10.0, -100.0, 1.0, 0.0, 1.0});
+    CHECK(d.env_options == std::vector<double>{0.0, -10.0, -100.0, 1.0, 0.0, 1.0, 1.0});
     // a config.json from before an option existed keeps that option's default (the registry's, not
     // the preset's: the preset sets lookahead_past_end = 1)
     ha::RunConfig old = ha::preset_config("drive", "default");
     ha::config_apply_json(old, nlohmann::json{{"env_options", {{"hand_brake", 0.0}}}}, "old.json");
-    CHECK(old.env_options == std::vector<double>{0.0, 0.0, -10.0, 0.0, 0.0, 0.0});
+    CHECK(old.env_options == std::vector<double>{0.0, 0.0, -10.0, 0.0, 0.0, 0.0, 1.0});
     // an env without options keeps its config.json as before
     CHECK_FALSE(ha::config_to_json(ha::preset_config("platform", "default")).contains("env_options"));
     auto refused = [](auto f, const std::string& what) {
@@ -180,7 +180,7 @@ TEST_CASE("env options: --set env.NAME, config.json's env_options, refused by na
             "env.crash_penalty = -2000 is outside [-1000, 0]");
     refused([&] { ha::config_set(c, "env.x", "0"); },
             "unknown option 'env.x' of env drive (known: hand_brake, stall_penalty, crash_penalty, "
-            "lookahead_past_end, kinematic_low_speed, train_margin)");
+            "lookahead_past_end, kinematic_low_speed, train_margin, train_mu_min)");
     refused([&] { ha::config_set(c, "env.hand_brake", "off"); }, "env.hand_brake");
     ha::RunConfig p = ha::preset_config("platform", "default");
     refused([&] { ha::config_set(p, "env.hand_brake", "0"); }, "(known: none)");

@@ -195,7 +195,7 @@ TEST_CASE("drive: kinematic_low_speed keeps a crawling car on its turning circle
     on->mode = off->mode = DriveMode::Evaluate;
     drive_start(*on, 10, 0.5);
     drive_start(*off, 10, 0.5);
-    const double opts[] = {1.0, 0.0, -10.0, 0.0, 1.0, 0.0};
+    const double opts[] = {1.0, 0.0, -10.0, 0.0, 1.0, 0.0, 1.0};
     DriveTask::set_options(*on, opts);
     CHECK(on->kinematic_low_speed == 1);
     CHECK(drive_state_valid(*on));
@@ -593,12 +593,12 @@ TEST_CASE("drive: the held-out suite drives each path once and counts what the s
         CHECK(b.outcomes[i] == drive_outcome_name(DriveOutcome(int(b.rows[i][3]))));
     }
     // the ablation (env option hand_brake = 0): the same actor never gets its hand brake
-    const double off[] = {0.0, 0.0, -10.0, 0.0, 0.0, 0.0};
+    const double off[] = {0.0, 0.0, -10.0, 0.0, 0.0, 0.0, 1.0};
     const EnvSuiteReport nb = drive_run_suite("0-2", EnvActor{&braked, &ConstantActor::act}, off);
     for (const auto& row : nb.rows) CHECK(row[5] == 0);
     CHECK(summary_of(nb, "straight_hand_brake_rate") == 0);
     for (const auto& tr : nb.traces) CHECK(std::count(tr.flag.begin(), tr.flag.end(), 1) == 0);
-    const double bad_count[] = {0.0, 1.0, -10.0, 0.0, 0.0, 0.0, 0.0};
+    const double bad_count[] = {0.0, 1.0, -10.0, 0.0, 0.0, 0.0, 1.0, 0.0};
     CHECK_THROWS_AS(drive_run_suite("0", EnvActor{&braked, &ConstantActor::act}, bad_count),
                     std::invalid_argument);
     // the selectors
@@ -619,11 +619,12 @@ TEST_CASE("drive: the options reach every env of a batch and survive its checkpo
     REQUIRE(env_option_index(info, "lookahead_past_end") == 3);
     REQUIRE(env_option_index(info, "kinematic_low_speed") == 4);
     CHECK(env_option_names(info) ==
-          "hand_brake, stall_penalty, crash_penalty, lookahead_past_end, kinematic_low_speed, train_margin");
+          "hand_brake, stall_penalty, crash_penalty, lookahead_past_end, kinematic_low_speed, train_margin, "
+          "train_mu_min");
     CHECK(env_option_names(env_get("platform")) == "none");
     const int n = 3;
     auto on = info.create(n, 7), off = info.create(n, 7), grip = info.create(n, 7);
-    const double zero[] = {0.0, 0.0, -10.0, 0.0, 0.0, 0.0};
+    const double zero[] = {0.0, 0.0, -10.0, 0.0, 0.0, 0.0, 1.0};
     off->set_options(zero);
     const double one_value[] = {0.0};
     CHECK_THROWS_AS(off->set_options(one_value), std::invalid_argument);
@@ -665,7 +666,7 @@ TEST_CASE("drive: stall_penalty reaches every env of a batch and survives its ch
     const EnvInfo& info = env_get("drive");
     const int n = 8;
     auto plain = info.create(n, 11), priced = info.create(n, 11);
-    const double opts[] = {1.0, -10.0, -10.0, 0.0, 0.0, 0.0};
+    const double opts[] = {1.0, -10.0, -10.0, 0.0, 0.0, 0.0, 1.0};
     priced->set_options(opts);
     const int obs = info.spec->obs_dim;
     std::vector<float> o(std::size_t(n * obs)), fo(o.size()), r0(n), r1(n), r2(n);
@@ -714,7 +715,7 @@ TEST_CASE("drive: train_margin ends training episodes inside the road's edge and
         auto s = std::make_unique<DriveState>();
         REQUIRE(drive_path_from_segments(s->path, segs, 1, 0));
         s->mode = mode;
-        const double opts[] = {1.0, 0.0, -10.0, 0.0, 0.0, margin};
+        const double opts[] = {1.0, 0.0, -10.0, 0.0, 0.0, margin, 1.0};
         DriveTask::set_options(*s, opts);
         drive_start(*s, 20, 15);
         double last = 0;
@@ -747,7 +748,8 @@ TEST_CASE("drive: train_margin ends training episodes inside the road's edge and
     CHECK(eval_end > kDriveHalfWidth);
     // the option is stored to the centimetre, range-checked, validated in a checkpoint's state
     auto st = std::make_unique<DriveState>();
-    const double half[] = {1.0, 0.0, -10.0, 0.0, 0.0, 0.5}, over[] = {1.0, 0.0, -10.0, 0.0, 0.0, 2.5};
+    const double half[] = {1.0, 0.0, -10.0, 0.0, 0.0, 0.5, 1.0},
+                 over[] = {1.0, 0.0, -10.0, 0.0, 0.0, 2.5, 1.0};
     DriveTask::set_options(*st, half);
     CHECK(st->train_margin_cm == 50);
     CHECK_THROWS_AS(DriveTask::set_options(*st, over), std::invalid_argument);
@@ -782,5 +784,87 @@ TEST_CASE("drive: train_margin ends training episodes inside the road's edge and
     v->train_margin_cm = 200;
     CHECK(drive_state_valid(*v));
     v->train_margin_cm = 201;
+    CHECK_FALSE(drive_state_valid(*v));
+}
+
+TEST_CASE(
+    "drive: train_mu_min draws each training episode's road friction and leaves evaluation on the spec's",
+    "[envs][drive]") {
+    const double spec_opts[] = {1.0, 0.0, -10.0, 0.0, 0.0, 0.0, 1.0};
+    const double low_opts[] = {1.0, 0.0, -10.0, 0.0, 0.0, 0.0, 0.8};
+    // the option: stored in units of 1e-4 below 1, range-checked
+    auto st = std::make_unique<DriveState>();
+    DriveTask::set_options(*st, low_opts);
+    CHECK(st->train_mu_drop == 2000);
+    for (double bad : {0.49, 1.01}) {
+        const double o[] = {1.0, 0.0, -10.0, 0.0, 0.0, 0.0, bad};
+        CHECK_THROWS_AS(DriveTask::set_options(*st, o), std::invalid_argument);
+    }
+    const EnvInfo& info = env_get("drive");
+    REQUIRE(env_option_index(info, "train_mu_min") == 6);
+    CHECK(info.options[6].lo == kDriveTrainMuMin);
+    CHECK(info.options[6].hi == 1);
+    CHECK(info.options[6].def == 1);
+    // Train resets draw μ from [0.8, 1], after the path and the start: the same paths and starts as
+    // without the option; with it off nothing is drawn
+    auto a = std::make_unique<DriveState>(), b = std::make_unique<DriveState>();
+    DriveTask::set_options(*a, low_opts);
+    DriveTask::set_options(*b, spec_opts);
+    a->mode = b->mode = DriveMode::Train;
+    StreamRng ra = stream_rng(11, 0), rb = stream_rng(11, 0);
+    int lo_half = 0, hi_half = 0;
+    for (int ep = 0; ep < 200; ep++) {
+        drive_reset(*a, ra);
+        drive_reset(*b, rb);
+        REQUIRE(drive_state_valid(*a));
+        CHECK(b->mu_drop == 0);
+        CHECK(a->mu_drop <= 2000);
+        (a->mu_drop < 1000 ? lo_half : hi_half)++;
+        CHECK(a->car.x == b->car.x);
+        CHECK(a->car.u == b->car.u);
+        CHECK(a->path.seed == b->path.seed);
+        rb.next_u64();  // a's draw
+    }
+    CHECK(lo_half > 60);
+    CHECK(hi_half > 60);
+    // Evaluate episodes keep the spec's road whatever the option
+    a->mode = DriveMode::Evaluate;
+    a->eval_seed = kDriveTestTrack;
+    drive_reset(*a, ra);
+    CHECK(a->mu_drop == 0);
+    // the friction acts: a full foot-brake stop from 25 m/s on a straight takes longer on the slippery
+    // road (ABS and EBD cap the brake forces at shares of μ F_z)
+    const DriveSegment segs[] = {{400, 0, 0}};
+    auto stop = [&](int drop) {
+        auto s = std::make_unique<DriveState>();
+        REQUIRE(drive_path_from_segments(s->path, segs, 1, 0));
+        s->mode = DriveMode::Train;
+        DriveTask::set_options(*s, spec_opts);
+        drive_start(*s, 20, 25);
+        s->mu_drop = static_cast<std::uint16_t>(drop);
+        const double s0 = s->s;
+        for (int t = 0; t < 200 && s->car.u > 0.01; t++) drive_step(*s, -1, 0, 0);
+        return s->s - s0;
+    };
+    const double d_spec = stop(0), d_low = stop(2000);
+    INFO("stopping distance from 25 m/s: mu 1.0 " << d_spec << " m, mu 0.8 " << d_low << " m");
+    CHECK(d_spec > 25);
+    CHECK(d_low > 1.15 * d_spec);
+    CHECK(d_low < 1.35 * d_spec);
+    // a checkpoint's state fields are checked
+    auto v = std::make_unique<DriveState>();
+    REQUIRE(drive_path_from_segments(v->path, segs, 1, 0));
+    v->mode = DriveMode::Train;
+    drive_start(*v, 20, 15);
+    v->train_mu_drop = 5000;
+    v->mu_drop = 5000;
+    CHECK(drive_state_valid(*v));
+    v->mu_drop = 5001;
+    CHECK_FALSE(drive_state_valid(*v));
+    v->mu_drop = 1;
+    v->mode = DriveMode::Evaluate;
+    CHECK_FALSE(drive_state_valid(*v));
+    v->mode = DriveMode::Train;
+    v->train_mu_drop = 5001;
     CHECK_FALSE(drive_state_valid(*v));
 }
