@@ -464,7 +464,9 @@ void drive_reset(DriveState& s, Rng& rng) {
     const double s0 = rng.uniform(0, std::max(0.0, s.path.length() - 300));
     const double speed = rng.uniform(0, 30);
     drive_start(s, s0, speed);
-    // the option's draw comes last, and only with the option on: the spec's streams are unchanged
+    // the option's draw comes last, and only with the option on: the spec's streams are unchanged.
+    // Rounded from a continuous draw, so 0 and train_mu_drop have half the weight of the steps
+    // between (1/3000 each at train_mu_min = 0.85)
     if (s.train_mu_drop > 0)
         s.mu_drop = static_cast<std::uint16_t>(std::lround(rng.uniform(0, double(s.train_mu_drop))));
 }

@@ -17,8 +17,8 @@
 //                progress. A stall (under 2 m in 80 steps) ends the episode without a penalty.
 //   episodes     training: a path of the training pool every episode (drawn from the env's
 //                stream), a start anywhere but the last 300 m, on the centre line, aligned, at
-//                U[0, 30] m/s; truncated after 600 steps. DriveMode::Evaluate: the path's start, at
-//                rest, 3600 steps.
+//                U[0, 30] m/s (with the option train_mu_min < 1, then a road friction μ); truncated
+//                after 600 steps. DriveMode::Evaluate: the path's start, at rest, 3600 steps, μ = 1.
 #pragma once
 
 #include <cmath>
@@ -212,8 +212,8 @@ static_assert(offsetof(DriveState, kinematic_low_speed) == offsetof(DriveState, 
 static_assert(offsetof(DriveState, mu_drop) + 2 == offsetof(DriveState, s_hist) &&
               offsetof(DriveState, train_mu_drop) == offsetof(DriveState, hb_steps) + 4);
 
-// starts an episode: Train draws a path seed and a start from the stream, Evaluate drives
-// s.eval_seed from its start at rest
+// starts an episode: Train draws a path seed and a start from the stream (and, with train_mu_min
+// < 1, its road's μ), Evaluate drives s.eval_seed from its start at rest
 template <class Rng>
 void drive_reset(DriveState& s, Rng& rng);
 

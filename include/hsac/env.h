@@ -53,8 +53,9 @@ HSAC_API hsac_status hsac_env_info_get(const hsac_env* env, hsac_env_info* info)
 
 /* sets one of the env's options (hsac train's --set env.NAME=VALUE; drive: hand_brake, stall_penalty,
  * crash_penalty, lookahead_past_end, kinematic_low_speed, train_margin, train_mu_min) on every env,
- * effective from the next reset or step: an env must have the options its policy was trained with, which
- * hsac_policy_env_options (hsac/policy.h) gives and `hsac eval` applies itself. HSAC_ERR_ARGUMENT with *err
+ * effective from the next reset or step (train_mu_min from the next reset: an episode keeps its road):
+ * an env must have the options its policy was trained with, which hsac_policy_env_options (hsac/policy.h)
+ * gives and `hsac eval` applies itself. HSAC_ERR_ARGUMENT with *err
  * filled for an unknown name or a value outside the option's range */
 HSAC_API hsac_status hsac_env_set_option(hsac_env* env, const char* name, double value, hsac_error* err);
 

@@ -145,7 +145,8 @@ TEST_CASE("config.json writes the value the user gave, not float noise", "[apps]
 TEST_CASE("env options: --set env.NAME, config.json's env_options, refused by name", "[apps]") {
     ha::RunConfig c = ha::preset_config("drive", "default");
     REQUIRE(c.env_options == std::vector<double>{1.0, 0.0, -10.0, 1.0, 0.0, 1.0,
-                                                 1.0});  // the preset's lookahead_past_end, train_margin
+                                                 1.0});  // the preset's lookahead_past_end and train_margin,
+                                                         // train_mu_min's default
     ha::config_set(c, "env.hand_brake", "0");
     CHECK(c.env_options == std::vector<double>{0.0, 0.0, -10.0, 1.0, 0.0, 1.0, 1.0});
     ha::config_set(c, "env.stall_penalty", "-10");

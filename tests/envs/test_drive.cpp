@@ -851,6 +851,40 @@ TEST_CASE(
     CHECK(d_spec > 25);
     CHECK(d_low > 1.15 * d_spec);
     CHECK(d_low < 1.35 * d_spec);
+    // the held-out suite drives on the spec's road whatever the option: the same rows and lines (full
+    // throttle is traction-limited, so a slippery road would reach the first corner later)
+    ConstantActor full{0};
+    const EnvSuiteReport su = drive_run_suite("0-2", EnvActor{&full, &ConstantActor::act}, low_opts);
+    const EnvSuiteReport su1 = drive_run_suite("0-2", EnvActor{&full, &ConstantActor::act}, spec_opts);
+    CHECK(su.rows == su1.rows);
+    for (std::size_t i = 0; i < su.traces.size(); i++) CHECK(su.traces[i].x == su1.traces[i].x);
+    // a batch's envs get the option and draw their roads
+    auto bb = info.create(2, 3), bb0 = info.create(2, 3);
+    bb->set_options(low_opts);
+    std::vector<float> ob(std::size_t(2 * info.spec->obs_dim));
+    bb->reset_range(0, 2, ob.data());
+    bb0->reset_range(0, 2, ob.data());
+    const std::string saved = bb->save(), saved0 = bb0->save();
+    REQUIRE(saved.size() == saved0.size());
+    REQUIRE(saved != saved0);
+    // the checkpoint keeps both fields: loaded into a batch without the option, it saves the same bytes
+    auto back = info.create(2, 3);
+    back->load(saved);
+    CHECK(back->save() == saved);
+    // env 0's train_mu_drop (2000, little-endian) among the bytes that differ, then its mu_drop: past
+    // 5000 either is refused
+    std::size_t at = 0;
+    while (at + 1 < saved.size() && !(saved[at] != saved0[at] && std::uint8_t(saved[at]) == 0xD0 &&
+                                      std::uint8_t(saved[at + 1]) == 0x07))
+        at++;
+    REQUIRE(at + 3 < saved.size());
+    CHECK(std::uint8_t(saved0[at]) == 0);
+    for (std::size_t k : {at, at + 2}) {
+        std::string broken = saved;
+        broken[k] = char(0x89);  // 5001 = 0x1389
+        broken[k + 1] = char(0x13);
+        CHECK_THROWS(info.create(2, 3)->load(broken));
+    }
     // a checkpoint's state fields are checked
     auto v = std::make_unique<DriveState>();
     REQUIRE(drive_path_from_segments(v->path, segs, 1, 0));
