@@ -870,6 +870,11 @@ namespace {
 // the suites and selection keep the edge): over 5 seeds the selected policies finished 99 % of the
 // test paths, every seed 95 % or more, the track on 4 seeds; a margin of 0.5 m gave 98 % and 4 seeds
 // (docs/RESULTS.md).
+// Since the fourteenth session each training episode also draws its road's friction from [0.85, 1]
+// (env.train_mu_min; the suites and selection drive on mu = 1): the policies had taken R 20 m corners
+// past their grip speed and lost the track where one runs into the chicane without a straight, a
+// junction no generated path has; over 5 seeds the selected policies finished 99 % of the test paths
+// and the track on all 5, and the final weights 100 % and all 5 (docs/RESULTS.md).
 constexpr EnvPreset kDrivePresets[] = {
     {"default",
      "2x128 networks, 8 envs, 3,000,000 env steps at 0.5 updates each (1,500,000 updates), gamma 0.99 "
@@ -877,13 +882,13 @@ constexpr EnvPreset kDrivePresets[] = {
      "500,000 and 1,500,000, bf16 products, two threads with two update shards, the policy selected on "
      "100 validation paths from 1,000,000 steps, the look-ahead continued straight past a path's end, "
      "half of each batch mirrored left to right, target critics at tau 0.002, training episodes leaving "
-     "the road 1 m inside its edge",
+     "the road 1 m inside its edge, each on a road of friction drawn from [0.85, 1]",
      "gamma=0.99 buffer=1000000 batch=128 actor_hidden=128,128 critic_hidden=128,128 lr_actor=0.0003 "
      "lr_critic=0.0003 lr_alpha=0.0003 tau=0.002 num_envs=8 total_env_steps=3000000 utd=0.5 mirror=1 "
      "warmup_steps=5000 learning_starts=5000 eval_every=50000 eval_episodes=16 final_eval_episodes=64 "
      "nstep=3 lr_decay_start=500000 lr_decay_updates=1000000 lr_final=0.1 precision=bf16 threads=2 "
      "update_shards=2 select_paths=100 select_first=1000000 select_from=1000000 env.lookahead_past_end=1 "
-     "env.train_margin=1"},
+     "env.train_margin=1 env.train_mu_min=0.85"},
 };
 
 constexpr EnvOption kDriveOptions[] = {

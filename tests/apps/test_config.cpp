@@ -144,21 +144,20 @@ TEST_CASE("config.json writes the value the user gave, not float noise", "[apps]
 
 TEST_CASE("env options: --set env.NAME, config.json's env_options, refused by name", "[apps]") {
     ha::RunConfig c = ha::preset_config("drive", "default");
-    REQUIRE(c.env_options == std::vector<double>{1.0, 0.0, -10.0, 1.0, 0.0, 1.0,
-                                                 1.0});  // the preset's lookahead_past_end and train_margin,
-                                                         // train_mu_min's default
+    // the preset's lookahead_past_end, train_margin and train_mu_min
+    REQUIRE(c.env_options == std::vector<double>{1.0, 0.0, -10.0, 1.0, 0.0, 1.0, 0.85});
     ha::config_set(c, "env.hand_brake", "0");
-    CHECK(c.env_options == std::vector<double>{0.0, 0.0, -10.0, 1.0, 0.0, 1.0, 1.0});
+    CHECK(c.env_options == std::vector<double>{0.0, 0.0, -10.0, 1.0, 0.0, 1.0, 0.85});
     ha::config_set(c, "env.stall_penalty", "-10");
-    CHECK(c.env_options == std::vector<double>{0.0, -10.0, -10.0, 1.0, 0.0, 1.0, 1.0});
+    CHECK(c.env_options == std::vector<double>{0.0, -10.0, -10.0, 1.0, 0.0, 1.0, 0.85});
     ha::config_set(c, "env.crash_penalty", "-100");
-    CHECK(c.env_options == std::vector<double>{0.0, -10.0, -100.0, 1.0, 0.0, 1.0, 1.0});
+    CHECK(c.env_options == std::vector<double>{0.0, -10.0, -100.0, 1.0, 0.0, 1.0, 0.85});
     const nlohmann::json j = ha::config_to_json(c);
     CHECK(j["env_options"]["hand_brake"] == 0.0);
     CHECK(j["env_options"]["stall_penalty"] == -10.0);
     ha::RunConfig d = ha::preset_config("drive", "default");
     ha::config_apply_json(d, j, "config.json");
-    CHECK(d.env_options == std::vector<double>{0.0, -10.0, -100.0, 1.0, 0.0, 1.0, 1.0});
+    CHECK(d.env_options == std::vector<double>{0.0, -10.0, -100.0, 1.0, 0.0, 1.0, 0.85});
     // a config.json from before an option existed keeps that option's default (the registry's, not
     // the preset's: the preset sets lookahead_past_end = 1)
     ha::RunConfig old = ha::preset_config("drive", "default");
