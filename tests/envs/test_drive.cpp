@@ -5,8 +5,10 @@
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <span>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -547,6 +549,33 @@ double summary_of(const EnvSuiteReport& r, const std::string& key) {
     return 0;
 }
 
+// a training episode on this one straight, 20 m in at 15 m/s
+std::unique_ptr<DriveState> training_on_straight(const DriveSegment& straight) {
+    auto s = std::make_unique<DriveState>();
+    REQUIRE(drive_path_from_segments(s->path, &straight, 1, 0));
+    s->mode = DriveMode::Train;
+    drive_start(*s, 20, 15);
+    return s;
+}
+
+// a two-env batch with these options and one without, both reset, saved: the checkpoints differ and
+// one with the options loads into a batch without them and saves the same bytes again
+std::pair<std::string, std::string> saved_with_and_without(std::span<const double> options) {
+    const EnvInfo& info = env_get("drive");
+    auto b = info.create(2, 3), b0 = info.create(2, 3);
+    b->set_options(options);
+    std::vector<float> o(std::size_t(2 * info.spec->obs_dim));
+    b->reset_range(0, 2, o.data());
+    b0->reset_range(0, 2, o.data());
+    std::string saved = b->save(), saved0 = b0->save();
+    REQUIRE(saved.size() == saved0.size());
+    REQUIRE(saved != saved0);
+    auto back = info.create(2, 3);
+    back->load(saved);
+    CHECK(back->save() == saved);
+    return {saved, saved0};
+}
+
 }  // namespace
 
 TEST_CASE("drive: the held-out suite drives each path once and counts what the spec asks", "[envs][drive]") {
@@ -758,17 +787,7 @@ TEST_CASE("drive: train_margin ends training episodes inside the road's edge and
     CHECK(info.options[5].lo == 0);
     CHECK(info.options[5].hi == 2);
     // a batch's checkpoint keeps it: loaded into a batch without it, the batch saves it again
-    auto b = info.create(2, 3), b0 = info.create(2, 3);
-    b->set_options(half);
-    std::vector<float> o(std::size_t(2 * info.spec->obs_dim));
-    b->reset_range(0, 2, o.data());
-    b0->reset_range(0, 2, o.data());
-    const std::string saved = b->save(), saved0 = b0->save();
-    REQUIRE(saved.size() == saved0.size());
-    REQUIRE(saved != saved0);
-    auto back = info.create(2, 3);
-    back->load(saved);
-    CHECK(back->save() == saved);
+    const auto [saved, saved0] = saved_with_and_without(half);
     // the first byte that differs is env 0's margin: out of range, the load is refused
     std::size_t at = 0;
     while (saved[at] == saved0[at]) at++;
@@ -777,10 +796,7 @@ TEST_CASE("drive: train_margin ends training episodes inside the road's edge and
     broken[at] = char(201);
     CHECK_THROWS(info.create(2, 3)->load(broken));
     // a checkpoint's state byte is checked
-    auto v = std::make_unique<DriveState>();
-    REQUIRE(drive_path_from_segments(v->path, segs, 1, 0));
-    v->mode = DriveMode::Train;
-    drive_start(*v, 20, 15);
+    auto v = training_on_straight(segs[0]);
     v->train_margin_cm = 200;
     CHECK(drive_state_valid(*v));
     v->train_margin_cm = 201;
@@ -858,19 +874,8 @@ TEST_CASE(
     const EnvSuiteReport su1 = drive_run_suite("0-2", EnvActor{&full, &ConstantActor::act}, spec_opts);
     CHECK(su.rows == su1.rows);
     for (std::size_t i = 0; i < su.traces.size(); i++) CHECK(su.traces[i].x == su1.traces[i].x);
-    // a batch's envs get the option and draw their roads
-    auto bb = info.create(2, 3), bb0 = info.create(2, 3);
-    bb->set_options(low_opts);
-    std::vector<float> ob(std::size_t(2 * info.spec->obs_dim));
-    bb->reset_range(0, 2, ob.data());
-    bb0->reset_range(0, 2, ob.data());
-    const std::string saved = bb->save(), saved0 = bb0->save();
-    REQUIRE(saved.size() == saved0.size());
-    REQUIRE(saved != saved0);
-    // the checkpoint keeps both fields: loaded into a batch without the option, it saves the same bytes
-    auto back = info.create(2, 3);
-    back->load(saved);
-    CHECK(back->save() == saved);
+    // a batch's envs get the option and draw their roads; its checkpoint keeps both fields
+    const auto [saved, saved0] = saved_with_and_without(low_opts);
     // env 0's train_mu_drop (2000, little-endian) among the bytes that differ, then its mu_drop: past
     // 5000 either is refused
     std::size_t at = 0;
@@ -886,10 +891,7 @@ TEST_CASE(
         CHECK_THROWS(info.create(2, 3)->load(broken));
     }
     // a checkpoint's state fields are checked
-    auto v = std::make_unique<DriveState>();
-    REQUIRE(drive_path_from_segments(v->path, segs, 1, 0));
-    v->mode = DriveMode::Train;
-    drive_start(*v, 20, 15);
+    auto v = training_on_straight(segs[0]);
     v->train_mu_drop = 5000;
     v->mu_drop = 5000;
     CHECK(drive_state_valid(*v));
